@@ -143,13 +143,13 @@ def time_to_walk(budget_s: float, chunk_updates: int = 5, preset: str = "quick")
     ``seconds`` counts PPO training wall time only (evaluations excluded); ``None`` if not reached.
     """
     from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.training import _callbacks, make_env, make_ppo, set_torch_threads
+    from glamdring_core.training import _callbacks, make_env, make_ppo, set_torch_threads, wrap_for_training
 
     with tempfile.TemporaryDirectory() as tmp:
         job = default_group_job(preset, Path(tmp))
     cfg = job.cfg
     set_torch_threads(cfg.torch_threads)
-    env = make_env(job)
+    env = wrap_for_training(make_env(job), cfg)
     model = make_ppo(env, cfg, job.seed)
     chunk = chunk_updates * cfg.n_steps * cfg.n_envs
     train_s, curve, reached, started = 0.0, [], None, time.perf_counter()
@@ -176,24 +176,66 @@ high-water mark of the process that forked it (Linux carries it across exec): me
 benchmark process (~500 MB with torch loaded) every run would read ≥ 500 MB."""
 
 
-def synthesis_run(preset: str, k: int | None = None, workers: int = 1) -> dict[str, Any]:
+def _measured(cmd: list[str]) -> tuple[float, float, int, str]:
+    """Run ``cmd`` under :data:`RSS_WRAPPER`: (wall s, peak RSS MB, exit code, stderr tail)."""
+    with tempfile.TemporaryFile() as err:
+        t = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-c", RSS_WRAPPER, *cmd], stdout=subprocess.PIPE, stderr=err)
+        wall = time.perf_counter() - t
+        err.seek(0)
+        message = err.read().decode(errors="replace")[-2000:]
+    return wall, int(proc.stdout.split()[-1]) / 1024, proc.returncode, message
+
+
+def _spec_with_overrides(directory: str, overrides: dict[str, Any] | None) -> str:
+    """The default spec, or a copy of it in ``directory`` with ``[training.overrides]`` appended."""
+    if not overrides:
+        return str(DEFAULT_SPEC)
+    path = Path(directory) / "default.toml"
+    lines = [f"{k} = {v}" for k, v in overrides.items()]
+    path.write_text(DEFAULT_SPEC.read_text() + "\n[training.overrides]\n" + "\n".join(lines) + "\n")
+    return str(path)
+
+
+def synthesis_run(preset: str, k: int | None = None, workers: int = 1,
+                  overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Wall time (s) and peak RSS (MB: the largest single process, the CLI or one of its workers, whose reading
-    includes the CLI's RSS when it spawned them) of one ``glamdring run specs/default.toml`` in a subprocess."""
+    includes the CLI's RSS when it spawned them) of one ``glamdring run specs/default.toml`` in a subprocess.
+
+    :param overrides: ``[training.overrides]`` for the run (e.g. a per-group step budget for the K-scaling rows).
+    """
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-c", "from glamdring_core.cli import main; main()", "run", str(DEFAULT_SPEC),
-               "--preset", preset, "--workers", str(workers), "--out", tmp, "--quiet"]
+        spec = _spec_with_overrides(tmp, overrides)
+        cmd = [sys.executable, "-c", "from glamdring_core.cli import main; main()", "run", spec,
+               "--preset", preset, "--workers", str(workers), "--out", str(Path(tmp) / "run"), "--quiet"]
         if k is not None:
             cmd += ["--k", str(k)]
-        with tempfile.TemporaryFile() as err:
-            t = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-c", RSS_WRAPPER, *cmd], stdout=subprocess.PIPE, stderr=err)
-            wall = time.perf_counter() - t
-            err.seek(0)
-            message = err.read().decode(errors="replace")
-    if proc.returncode not in (0, 3):  # 0 feasible, 3 infeasible: both are a finished synthesis
-        raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}:\n{message[-2000:]}")
-    return {"preset": preset, "k": k, "workers": workers, "wall_s": wall,
-            "peak_rss_mb": int(proc.stdout.split()[-1]) / 1024, "feasible": proc.returncode == 0}
+        wall, rss, rc, message = _measured(cmd)
+    if rc not in (0, 3):  # 0 feasible, 3 infeasible: both are a finished synthesis
+        raise RuntimeError(f"{' '.join(cmd)} exited {rc}:\n{message}")
+    return {"preset": preset, "k": k, "workers": workers, "wall_s": wall, "peak_rss_mb": rss, "feasible": rc == 0,
+            "overrides": overrides or {}}
+
+
+def group_run(preset: str) -> dict[str, Any]:
+    """Wall time (s) and peak RSS (MB) of ``glamdring train specs/default.toml --group 0 --preset PRESET`` (one
+    group trained alone in one process, then its evaluation)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-c", "from glamdring_core.cli import main; main()", "train", str(DEFAULT_SPEC),
+               "--group", "0", "--preset", preset, "--out", tmp, "--json"]
+        wall, rss, rc, message = _measured(cmd)
+    if rc != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {rc}:\n{message}")
+    return {"preset": preset, "wall_s": wall, "peak_rss_mb": rss}
+
+
+def linear_fit(xs: list[float], ys: list[float]) -> dict[str, float]:
+    """Least-squares line y = intercept + slope·x and its R² (the K-scaling check: wall time linear in K)."""
+    slope, intercept = np.polyfit(np.asarray(xs, float), np.asarray(ys, float), 1)
+    pred = intercept + slope * np.asarray(xs, float)
+    ss_res = float(((np.asarray(ys) - pred) ** 2).sum())
+    ss_tot = float(((np.asarray(ys) - np.mean(ys)) ** 2).sum())
+    return {"slope": float(slope), "intercept": float(intercept), "r2": 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0}
 
 
 def self_peak_rss_mb() -> float:

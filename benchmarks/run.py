@@ -8,7 +8,8 @@ compare the ratios of one run. Results are recorded in ``docs/performance.md`` (
 Rows: (1) bare engine loop of the default robot; (2) ``CPGVecEnv`` collection at batch 1/8/32/64 under random
 actions; (3) SB3 PPO end to end with the quick preset's PPO config over ``CPGVecEnv`` vs over a ``DummyVecEnv`` of
 per-env gym envs; (4) time-to-walk of the default spec's group 0; (5) ``glamdring run`` wall time, peak RSS and
-scaling in K and workers.
+scaling in K (smoke preset with a per-group step budget large enough that training, not start-up, dominates;
+a least-squares line wall = a + b·K with its R²) and workers, and one ``standard`` group trained alone.
 """
 
 from __future__ import annotations
@@ -26,8 +27,12 @@ TARGETS = {"env_over_raw": 0.5, "ppo_over_naive": 3.0, "time_to_walk_s": 300.0, 
 SIZES = (1, 8, 32, 64)
 MODES = {
     # raw physics steps, env-steps per batch size, timed PPO updates, time-to-walk budget (s), synthesis preset, Ks
-    "quick": dict(raw=20_000, env=3_000, updates=2, walk_s=60.0, preset="smoke", ks=(4, 8)),
-    "full": dict(raw=200_000, env=30_000, updates=5, walk_s=300.0, preset="quick", ks=(4, 8, 16)),
+    # K-scaling runs use the smoke preset with ``scale_steps`` PPO steps per group, so that training (which is what
+    # grows with K) and not process start-up dominates; ``group`` is the preset of the one-group row (None: skipped).
+    "quick": dict(raw=20_000, env=3_000, updates=2, walk_s=60.0, preset="smoke", ks=(4, 8), scale_steps=8_192,
+                  group=None),
+    "full": dict(raw=200_000, env=30_000, updates=5, walk_s=300.0, preset="quick", ks=(8, 16, 32),
+                 scale_steps=32_768, group="standard"),
 }
 
 
@@ -41,9 +46,12 @@ def measure(mode: str) -> dict[str, Any]:
     ppo_cfg = PRESETS["quick"]
     ppo = c.ppo_pair(ppo_cfg, m["updates"])
     walk = c.time_to_walk(m["walk_s"])
-    smoke = [c.synthesis_run("smoke", k) for k in m["ks"]]
-    two_workers = c.synthesis_run("smoke", 8, workers=2)
-    preset_run = smoke[0] if m["preset"] == "smoke" else c.synthesis_run(m["preset"])
+    budget = {"total_timesteps": m["scale_steps"]}
+    smoke = [c.synthesis_run("smoke", k, overrides=budget) for k in m["ks"]]
+    two_workers = c.synthesis_run("smoke", m["ks"][-1], workers=2, overrides=budget)
+    fit = c.linear_fit([p["k"] for p in smoke], [p["wall_s"] for p in smoke])
+    preset_run = c.synthesis_run(m["preset"])
+    group = c.group_run(m["group"]) if m["group"] else None
     batch = ppo_cfg.n_envs  # the headline env row: the batch size training uses
     return {
         "mode": mode,
@@ -63,6 +71,9 @@ def measure(mode: str) -> dict[str, Any]:
         "peak_rss_mb": preset_run["peak_rss_mb"],
         "synthesis": preset_run,
         "scaling": smoke + [two_workers],
+        "scaling_fit": {**fit, "seconds_per_variant": fit["slope"],
+                        "intercept_fraction_at_max_k": fit["intercept"] / smoke[-1]["wall_s"]},
+        "group": group,
         "bench_peak_rss_mb": c.self_peak_rss_mb(),
         "wall_s": time.perf_counter() - started,
     }
@@ -98,10 +109,18 @@ def rows(r: dict[str, Any]) -> list[tuple[str, ...]]:
     s = r["synthesis"]
     out.append(("5 run", f"glamdring run --preset {s['preset']}, 1 worker: wall | peak RSS",
                 f"{s['wall_s']:.1f} s | {s['peak_rss_mb']:.0f} MB", "", check("peak_rss_mb", s["peak_rss_mb"])))
-    base = r["scaling"][0]["wall_s"]
+    g = r.get("group")
+    if g:
+        out.append(("5 group", f"glamdring train --group 0 --preset {g['preset']}: wall | peak RSS",
+                    f"{g['wall_s']:.1f} s | {g['peak_rss_mb']:.0f} MB", "", check("peak_rss_mb", g["peak_rss_mb"])))
+    base = r["scaling"][0]
     for p in r["scaling"]:
-        out.append(("5 scale", f"smoke K={p['k']}, workers={p['workers']}: wall", f"{p['wall_s']:.1f} s",
-                    f"{p['wall_s'] / base:.2f}× K={r['scaling'][0]['k']}", ""))
+        steps = p.get("overrides", {}).get("total_timesteps")
+        out.append(("5 scale", f"smoke K={p['k']} ({steps:,} steps/group), workers={p['workers']}: wall",
+                    f"{p['wall_s']:.1f} s", f"{p['wall_s'] / base['wall_s']:.2f}× K={base['k']}", ""))
+    f = r["scaling_fit"]
+    out.append(("5 scale", "linear fit wall = a + b·K (workers=1)", f"b = {f['slope']:.2f} s/variant",
+                f"a = {f['intercept']:.1f} s, R² = {f['r2']:.3f}", ""))
     return out
 
 

@@ -602,6 +602,9 @@ class Assignment:
     """One line per uncovered joint type, saying how far the best motor is from covering it."""
     ratios: dict[str, float] = attrs.field(factory=dict, hash=False)
     """Joint type → coverage ratio of the chosen (or, if none, the best) actuator."""
+    binding: dict[str, tuple[float, float]] = attrs.field(factory=dict, hash=False)
+    """Uncovered joint type → its binding operating point (|q̇| rad/s, |τ| N·m): the one farthest outside the
+    best motor's envelope, as named in its message."""
 
     @property
     def ok(self) -> bool:
@@ -626,6 +629,7 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
     chosen: dict[str, str | None] = {}
     ratios: dict[str, float] = {}
     messages: list[str] = []
+    binding: dict[str, tuple[float, float]] = {}
     for joint in (j for j in JOINT_TYPES if j in points_by_joint):  # messages in JOINT_TYPES order
         p = as_points(points_by_joint[joint], what=f"points for {joint}")
         r = {a.name: coverage_ratio(a, p) for a in ranked}
@@ -636,7 +640,10 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
         best = min(ranked, key=lambda a: (r[a.name], -a.no_load_speed_model, a.cost))  # all-inf ties → fastest
         chosen[joint], ratios[joint] = None, r[best.name]
         messages.append(_infeasible_message(joint, p, best, margin))
-    return Assignment(chosen, messages, ratios)
+        if len(p):
+            speed, tau = p[int(np.argmax(demand_ratios(best, p)))]
+            binding[joint] = (float(speed), float(tau))
+    return Assignment(chosen, messages, ratios, binding)
 
 
 def _infeasible_message(joint: str, points: np.ndarray, best: Actuator, margin: float) -> str:

@@ -79,10 +79,8 @@ def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, c
     points = {j: joint_points(m, j) for j in JOINT_TYPES}
     assignment = assign(points, catalog, margin)
     for joint, msg in zip([j for j in JOINT_TYPES if assignment.actuators[j] is None], assignment.messages):
-        pts = points[joint]
-        k = int(np.argmax(pts[:, 1])) if len(pts) else 0
-        reasons.append(Reason("envelope", msg, joint, float(pts[k, 1]) if len(pts) else None,
-                              float(pts[k, 0]) if len(pts) else None))
+        speed, tau = assignment.binding.get(joint, (None, None))
+        reasons.append(Reason("envelope", msg, joint, tau, speed))
     return Feasibility(not reasons, tuple(reasons), assignment)
 
 
@@ -131,7 +129,7 @@ def summarise(verdicts: list[Feasibility]) -> str:
                 key = f"no motor covers {r.joint}"
                 counts[key] += 1
                 if r.value is not None and key not in envelope_examples:
-                    envelope_examples[key] = f"{key} demand {r.value:.0f} N·m at {r.limit:.0f} rad/s"
+                    envelope_examples[key] = f"{key} demand {r.value:.1f} N·m at {r.limit:.1f} rad/s"
             else:
                 counts[{"fell": "fell", "too_slow": "too slow", "too_fast": "too fast"}[r.check]] += 1
     parts = [f"{c} {envelope_examples.get(k, k)}" for k, c in counts.most_common()]

@@ -36,6 +36,7 @@ class TrainingConfig:
     settle_seconds: float = attrs.field(default=1.0, metadata={"doc": "Settling period excluded from evaluation metrics (s)."})
     physics_dt: float = attrs.field(default=0.005, metadata={"doc": "Physics timestep (s); 2 substeps per 10 ms control step."})
     control_dt: float = attrs.field(default=0.01, metadata={"doc": "Control period (s): the paper's CPG runs at 100 Hz."})
+    normalize_reward: bool = attrs.field(default=True, metadata={"doc": "Scale rewards by a running std of the discounted return (SB3 VecNormalize, rewards only; observations are not normalised, so a policy needs no statistics at inference). Unscaled returns (≈ 10² at γ = 0.995) gave value losses of 10²–10³ that dominate PPO's shared gradient-norm clip; with the scaling the quick preset's group 0 went from 1/4 to 2/4 bodies upright at ≥ 0.3 m/s (docs/results.md)."})
     torch_threads: int = attrs.field(default=1, metadata={"doc": "torch intra-op threads per training worker (1 measured best on 2 cores)."})
 
 

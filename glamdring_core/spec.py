@@ -251,6 +251,10 @@ def _training_override(file: str, key: str, value: Any) -> Any:
         if not isinstance(value, list) or not value or not all(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 4096 for v in value):
             raise SpecError(file, field, value, "a non-empty list of integers in [1, 4096]", "expected a list of layer sizes")
         return tuple(value)
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise SpecError(file, field, value, "true or false", "expected a boolean")
+        return value
     if isinstance(default, int):
         v = _typed(file, field, value, "int", "a positive integer")
         if v < 1:

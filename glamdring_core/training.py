@@ -155,6 +155,20 @@ def load_policy(directory: Path, weights: str = POLICY_WEIGHTS, meta_name: str =
 # ------------------------------------------------------------------------------------------------------------------
 
 
+def _return_stats(env) -> dict[str, Any]:
+    """The running return statistics of a reward-normalising ``VecNormalize`` (for an exact checkpoint resume)."""
+    rms = getattr(env, "ret_rms", None)
+    if rms is None:
+        return {}
+    return {"return_rms": {"mean": float(np.asarray(rms.mean)), "var": float(np.asarray(rms.var)), "count": float(rms.count)}}
+
+
+def _restore_return_stats(env, meta: dict[str, Any]) -> None:
+    rms, saved = getattr(env, "ret_rms", None), meta.get("return_rms")
+    if rms is not None and saved:
+        rms.mean, rms.var, rms.count = np.float64(saved["mean"]), np.float64(saved["var"]), float(saved["count"])
+
+
 def _callbacks(total: int, ramp_fraction: float, reward_cfg: RewardConfig, ckpt_dir: Path | None, label: str,
                progress: bool, position: int):
     from stable_baselines3.common.callbacks import BaseCallback
@@ -164,7 +178,7 @@ def _callbacks(total: int, ramp_fraction: float, reward_cfg: RewardConfig, ckpt_
 
         def _on_step(self) -> bool:
             frac = min(1.0, self.model.num_timesteps / max(1.0, ramp_fraction * total))
-            env = self.training_env
+            env = self.training_env.unwrapped
             env.lambda_v = frac * reward_cfg.lambda_v_final
             env.lambda_p = frac * reward_cfg.lambda_p_final
             return True
@@ -188,13 +202,13 @@ def _callbacks(total: int, ramp_fraction: float, reward_cfg: RewardConfig, ckpt_
                 if "episode_velocity" in info:
                     self.vels.append(info["episode_velocity"])
                     self.falls.append(info["episode_fell"])
-                    self.lengths.append(info["episode"]["l"] * self.training_env.dt)
+                    self.lengths.append(info["episode"]["l"] * self.training_env.unwrapped.dt)
             if self.bar is not None:
                 self.bar.update(self.training_env.num_envs)
             return True
 
         def _on_rollout_end(self) -> None:
-            env = self.training_env
+            env = self.training_env.unwrapped
             v_now = float(np.mean(env.v_avg))
             self.logger.record("glamdring/velocity_ema", v_now)
             if self.vels:
@@ -207,7 +221,8 @@ def _callbacks(total: int, ramp_fraction: float, reward_cfg: RewardConfig, ckpt_
                 ep = f"{np.mean(self.lengths[-64:]):.1f}" if self.lengths else "-"
                 self.bar.set_postfix_str(f"v̄={v_now:.2f} m/s episode={ep} s")
             if ckpt_dir is not None:
-                save_policy(self.model, ckpt_dir, CHECKPOINT_WEIGHTS, CHECKPOINT_META)
+                save_policy(self.model, ckpt_dir, CHECKPOINT_WEIGHTS, CHECKPOINT_META,
+                            extra=_return_stats(self.training_env))
 
         def _on_training_end(self) -> None:
             if self.bar is not None:
@@ -258,6 +273,15 @@ def make_env(job: GroupJob, n_envs: int | None = None, seed_offset: int = 0):
                      bounds=job.bounds, seed=job.seed + seed_offset)
 
 
+def wrap_for_training(env, cfg: TrainingConfig):
+    """``env`` as PPO sees it: wrapped in a rewards-only ``VecNormalize`` when ``cfg.normalize_reward``."""
+    if not cfg.normalize_reward:
+        return env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    return VecNormalize(env, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+
+
 def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | None = None) -> Path:
     """Train (or resume) one group's policy; returns the directory holding ``policy.safetensors``.
 
@@ -273,7 +297,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     set_torch_threads(job.cfg.torch_threads)
     set_random_seed(job.seed)
     total = int(timesteps or job.cfg.total_timesteps)
-    env = make_env(job)
+    env = wrap_for_training(make_env(job), job.cfg)
     model = make_ppo(env, job.cfg, job.seed, tensorboard_log=str(out / "tb"))
     start_from = None
     if warm_start is not None:
@@ -286,6 +310,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
         model.policy.load_state_dict(load_state_dict(d / w))
         if d == out:
             model.num_timesteps = int(meta.get("num_timesteps", 0))
+            _restore_return_stats(env, meta)
     started = time.time()
     remaining = total - (model.num_timesteps if start_from and start_from[0] == out else 0)
     if remaining > 0:

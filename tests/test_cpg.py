@@ -273,6 +273,23 @@ def test_reset_mask_and_rng():
     np.testing.assert_allclose(wrap_phase(theta[:, :1] - theta), cpg.params()["phi"][:, 0, :], atol=1e-12)
 
 
+def test_initial_parameter_noise_only_with_an_rng_and_inside_the_ranges():
+    cfg = HopfConfig(init_param_noise=0.5, init_offset_noise=0.3)
+    cpg = make(n=64, config=cfg)
+    p0 = cpg.packed_params()
+    cpg.reset()  # no rng: the initial parameters exactly (evaluation rollouts)
+    np.testing.assert_array_equal(cpg.packed_params(), p0)
+    cpg.reset(rng=np.random.default_rng(3))
+    p = cpg.packed_params()
+    assert np.all(p >= cpg.param_low - 1e-12) and np.all(p <= cpg.param_high + 1e-12)
+    assert np.std(p[:, 0]) > 0.1 * p0[0, 0] and np.std(p[:, 1]) > 0.1 * p0[0, 1]  # ω and μ spread
+    np.testing.assert_array_equal(p[:, I_PHI], p0[:, I_PHI])  # the commanded gait is kept
+    assert np.std(p[:, 13]) > 0.1  # knee offset b_k spread (rad)
+    default = make(n=4)
+    default.reset(rng=np.random.default_rng(3))
+    np.testing.assert_array_equal(default.packed_params(), default._p0)  # off by default
+
+
 def test_observation_layout():
     cpg = make(n=2)
     obs = cpg.observation()

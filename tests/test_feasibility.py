@@ -69,6 +69,15 @@ def test_summary_counts_reasons():
     assert s.startswith("1/4 variants feasible: 2 too slow, 1 over power on knee")
 
 
+def test_summary_names_the_binding_point_not_the_largest_torque():
+    # 45 N·m at 11 rad/s is inside the strongest motor's envelope; 10 N·m at 30 rad/s is beyond every unit's
+    # reach at that speed, so it is the point that makes the joint infeasible and the one both texts must name
+    f = check(metrics(points={"hip_roll": [[1, 2]], "hip_pitch": [[11.0, 45.0], [30.0, 10.0]], "knee": [[5, 8]]}))
+    (reason,) = f.reasons
+    assert (reason.value, reason.limit) == (10.0, 30.0) and "10.0 N·m at 30.0 rad/s" in reason.message
+    assert "no motor covers hip_pitch demand 10.0 N·m at 30.0 rad/s" in summarise([f])
+
+
 def test_objectives_rank_feasible_variants():
     reg = plugins.registry("objective")
     rows = [(0, {"velocity": 0.5, "cot": 0.4, "upright": True, "in_band": True, "payload_margin": 3.0}),

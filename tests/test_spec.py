@@ -44,6 +44,7 @@ BAD_SPECS = [
     ("[training.overrides]\ntotal_timestep = 1000\n", "training.overrides.total_timestep", "did you mean 'total_timesteps'"),
     ("[training.overrides]\nn_envs = 0\n", "training.overrides.n_envs", "positive integer"),
     ("[training.overrides]\ngamma = 1.5\n", "training.overrides.gamma", "(0, 1]"),
+    ("[training.overrides]\nnormalize_reward = 1\n", "training.overrides.normalize_reward", "true or false"),
     ("[training.overrides]\nbatch_size = 100000\n", "training.overrides.batch_size", "n_envs·n_steps"),
     ("task = 3\n", "task", "expected a table"),
     ("[task\nv_min = 1\n", "<toml>", "TOML syntax error"),

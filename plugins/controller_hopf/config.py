@@ -97,6 +97,12 @@ class HopfConfig:
     """Std (rad) of the random phase perturbation of each oscillator at reset when an rng is given. Ours."""
     init_radius_noise: float = attrs.field(default=0.02, validator=_in(0.0, 0.5))
     """Std (fraction of the radius) of the random radius perturbation at reset when an rng is given. Ours."""
+    init_param_noise: float = attrs.field(default=0.0, validator=_in(0.0, 1.0))
+    """Relative std of a random perturbation of the initial ω, μ and joint-map scales at reset when an rng is given
+    (each multiplied by 1 + N(0, σ), then clamped). Ours: it starts episodes away from the initial limit cycle so
+    that the policy meets drifted parameters during training and learns to steer them back (docs/env.md)."""
+    init_offset_noise: float = attrs.field(default=0.0, validator=_in(0.0, 1.0))
+    """Std (rad) of a random perturbation of the initial joint-map offsets b at reset when an rng is given. Ours."""
     mirror_right_hip_roll: bool = False
     """Mirror the whole hip-roll target of the right legs (FR, RR) so a shared offset is left/right symmetric.
     Default False: the paper's map, where a shared b_hr shifts all feet sideways together (docs/cpg.md)."""

@@ -188,6 +188,13 @@ class HopfCPG:
         if k == 0:
             return
         self._p[m] = self._p0[m]
+        cfg = self.config
+        if rng is not None and (cfg.init_param_noise > 0 or cfg.init_offset_noise > 0):
+            p = self._p[m]
+            rel = np.concatenate([[I_OMEGA, I_MU], I_S])
+            p[:, rel] *= 1.0 + rng.normal(0.0, cfg.init_param_noise, size=(k, rel.size))
+            p[:, I_B] += rng.normal(0.0, cfg.init_offset_noise, size=(k, I_B.size))
+            self._p[m] = self._clamp(p, m)
         theta = -self.phi[m][:, 0, :]
         r0, _ = euler_limit_cycle(self._p[m, I_OMEGA], self._p[m, I_MU], self.config.alpha,
                                   self.config.coupling, self._h)
