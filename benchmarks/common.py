@@ -104,10 +104,12 @@ def naive_env(n_envs: int):
 
 
 def ppo_rate(env, cfg, updates: int, seed: int = 0) -> float:
-    """End-to-end env-steps/s of SB3 PPO (``make_ppo(env, cfg)``) over ``updates`` updates after one warm-up update."""
-    from glamdring_core.training import make_ppo, set_torch_threads
+    """End-to-end env-steps/s of SB3 PPO (``make_ppo`` over ``env`` wrapped as training wraps it, e.g. reward
+    normalisation) over ``updates`` updates after one warm-up update."""
+    from glamdring_core.training import make_ppo, set_torch_threads, wrap_for_training
 
     set_torch_threads(cfg.torch_threads)
+    env = wrap_for_training(env, cfg)
     model = make_ppo(env, cfg, seed)
     per_update = cfg.n_steps * env.num_envs
     model.learn(per_update)
