@@ -50,7 +50,7 @@ def measure(mode: str) -> dict[str, Any]:
     smoke = [c.synthesis_run("smoke", k, overrides=budget) for k in m["ks"]]
     two_workers = c.synthesis_run("smoke", m["ks"][-1], workers=2, overrides=budget)
     fit = c.linear_fit([p["k"] for p in smoke], [p["wall_s"] for p in smoke])
-    preset_run = c.synthesis_run(m["preset"])
+    preset_run = c.synthesis_run(m["preset"], workers=2)  # the default on this 2-core machine: one group per core
     group = c.group_run(m["group"]) if m["group"] else None
     batch = ppo_cfg.n_envs  # the headline env row: the batch size training uses
     return {
@@ -107,7 +107,7 @@ def rows(r: dict[str, Any]) -> list[tuple[str, ...]]:
     out.append(("4 walk", f"train s to v̄ ≥ {c.WALK_SPEED} m/s upright ({w['budget_s']:.0f} s budget)", value,
                 f"{w['timesteps']:,} steps, max v̄ {best:.2f}", check("time_to_walk_s", w["seconds"])))
     s = r["synthesis"]
-    out.append(("5 run", f"glamdring run --preset {s['preset']}, 1 worker: wall | peak RSS",
+    out.append(("5 run", f"glamdring run --preset {s['preset']}, {s['workers']} workers: wall | peak RSS",
                 f"{s['wall_s']:.1f} s | {s['peak_rss_mb']:.0f} MB", "", check("peak_rss_mb", s["peak_rss_mb"])))
     g = r.get("group")
     if g:
