@@ -44,7 +44,7 @@ def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = 
     from stable_baselines3 import PPO
 
     n_steps = cfg.n_steps
-    return PPO(
+    model = PPO(
         "MlpPolicy",
         env,
         n_steps=n_steps,
@@ -62,6 +62,12 @@ def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = 
         tensorboard_log=tensorboard_log,
         verbose=0,
     )
+    if tensorboard_log is None:
+        from stable_baselines3.common.logger import Logger
+
+        # without a TensorBoard folder SB3 would create an empty /tmp/SB3-<date> folder per model
+        model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 # ------------------------------------------------------------------------------------------------------------------

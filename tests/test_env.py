@@ -95,3 +95,27 @@ def test_gymnasium_env_passes_both_checkers():
     obs2, r, term, trunc, info = env.step(env.action_space.sample())
     assert obs2.shape == obs.shape and isinstance(r, float) and "reward_vel" in info
     env.close()
+
+
+def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robots, tmp_path, monkeypatch):
+    import tempfile
+
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from glamdring_core.presets import PRESETS
+    from glamdring_core.training import _callbacks, _restore_return_stats, _return_stats, make_ppo, wrap_for_training
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3 would put its /tmp/SB3-<date> folders
+    cfg = PRESETS["smoke"]
+    assert cfg.normalize_reward
+    env = wrap_for_training(CPGVecEnv(robots[:2], 4, BAND), cfg)
+    assert isinstance(env, VecNormalize) and not env.norm_obs and env.norm_reward
+    model = make_ppo(env, cfg, seed=0)
+    model.learn(4 * cfg.n_steps, callback=_callbacks(4 * cfg.n_steps, 0.5, RewardConfig(), None, "", False, 0))
+    assert env.unwrapped.lambda_v > 0.0  # the constraint ramp reached the inner env through the wrapper
+    stats = _return_stats(env)["return_rms"]
+    assert stats["count"] > 1 and stats["var"] > 0
+    fresh = wrap_for_training(CPGVecEnv(robots[:2], 4, BAND), cfg)
+    _restore_return_stats(fresh, {"return_rms": stats})
+    assert fresh.ret_rms.count == stats["count"] and float(fresh.ret_rms.var) == stats["var"]
+    assert not list(tmp_path.glob("SB3-*"))
