@@ -39,24 +39,24 @@ def _assert_outputs(out: Path, name: str) -> tuple[str, list[dict[str, str]], di
     return (out / "table.md").read_text(), _csv_rows(out / f"{name}.csv"), json.loads((out / f"{name}.json").read_text())
 
 
-@pytest.fixture(scope="module")
-def ablation_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("exp") / "ablation"
+def _smoke_dir(tmp_path_factory, name: str) -> Path:
+    """Run experiment ``name`` at the smoke preset into a fresh folder (under a minute) and return it."""
+    out = tmp_path_factory.mktemp("exp") / name
     t0 = time.time()
-    res = _smoke("ablation", out)
+    res = _smoke(name, out)
     assert res.exit_code == 0, res.output
     assert time.time() - t0 < 60
     return out
+
+
+@pytest.fixture(scope="module")
+def ablation_dir(tmp_path_factory) -> Path:
+    return _smoke_dir(tmp_path_factory, "ablation")
 
 
 @pytest.fixture(scope="module")
 def payload_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("exp") / "payload"
-    t0 = time.time()
-    res = _smoke("payload", out)
-    assert res.exit_code == 0, res.output
-    assert time.time() - t0 < 60
-    return out
+    return _smoke_dir(tmp_path_factory, "payload")
 
 
 def test_ablation_table_csv_json_plot(ablation_dir):
