@@ -28,6 +28,10 @@ BAND = Band(0.3, 2.0, 100.0)
 """The default spec's band (m/s) and per-actuator power budget (W)."""
 WALK_SPEED = 0.3
 """Time-to-walk threshold (m/s): the default spec's v_min (issue 9)."""
+QUALITY_SPEED = 0.5
+"""Time-to-quality threshold (m/s): the learning issue's bar."""
+QUALITY_VARIANTS = 3
+"""Time-to-quality: how many of group 0's four variants must be upright at ≥ :data:`QUALITY_SPEED`."""
 
 
 def rate(work: float, fn: Callable[[], Any]) -> float:
@@ -138,37 +142,53 @@ def default_group_job(preset: str, out: Path):
     return group_job(ctx, 0, stage_variants(ctx, bounds), bounds)
 
 
-def time_to_walk(budget_s: float, chunk_updates: int = 5, preset: str = "quick") -> dict[str, Any]:
+def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: int = 5, preset: str = "quick",
+            rollouts: list | None = None) -> dict[str, Any]:
     """Train group 0 of the default spec in chunks of PPO updates; after each chunk run the deterministic evaluation
-    (``evaluate_variants``) and stop once a variant is upright at v̄ ≥ :data:`WALK_SPEED`, or at ``budget_s``.
+    (``evaluate_variants``) and stop once ``criterion(metrics)`` holds, or at ``budget_s``.
 
     ``seconds`` counts PPO training wall time only (evaluations excluded); ``None`` if not reached.
     """
     from glamdring_core.evaluation import evaluate_variants
     from glamdring_core.training import _callbacks, make_env, make_ppo, set_torch_threads, wrap_for_training
+    from glamdring_core.training_log import TrainingLog
 
     with tempfile.TemporaryDirectory() as tmp:
         job = default_group_job(preset, Path(tmp))
-    cfg = job.cfg
-    set_torch_threads(cfg.torch_threads)
-    env = wrap_for_training(make_env(job), cfg)
-    model = make_ppo(env, cfg, job.seed)
-    chunk = chunk_updates * cfg.n_steps * cfg.n_envs
-    train_s, curve, reached, started = 0.0, [], None, time.perf_counter()
-    while reached is None and time.perf_counter() - started < budget_s:
-        callbacks = _callbacks(cfg.total_timesteps, job.reward.ramp_fraction, job.reward, None, "", False, 0)
-        train_s += chunk / rate(chunk, lambda: model.learn(chunk, callback=callbacks, reset_num_timesteps=False))
-        metrics = evaluate_variants(list(job.robots), model, job.band, eval_seconds=cfg.eval_seconds,
-                                    settle_seconds=cfg.settle_seconds, bounds=job.bounds, seed=job.seed,
-                                    physics_dt=cfg.physics_dt, control_dt=cfg.control_dt)
-        walking = [m.upright and m.velocity >= WALK_SPEED for m in metrics]
-        curve.append({"train_s": round(train_s, 1), "timesteps": int(model.num_timesteps),
-                      "velocities": [round(m.velocity, 3) for m in metrics], "upright": [m.upright for m in metrics]})
-        if any(walking):
-            reached = train_s
-    env.close()
+        cfg = job.cfg
+        set_torch_threads(cfg.torch_threads)
+        env = wrap_for_training(make_env(job), cfg)
+        model = make_ppo(env, cfg, job.seed)
+        chunk = chunk_updates * cfg.n_steps * cfg.n_envs
+        log = TrainingLog(len(job.robots))
+        train_s, curve, reached, started = 0.0, [], None, time.perf_counter()
+        while reached is None and time.perf_counter() - started < budget_s:
+            callbacks = _callbacks(job, cfg.total_timesteps, log, None, False)
+            train_s += chunk / rate(chunk, lambda: model.learn(chunk, callback=callbacks, reset_num_timesteps=False))
+            metrics = evaluate_variants(list(job.robots), model, job.band, eval_seconds=cfg.eval_seconds,
+                                        settle_seconds=cfg.settle_seconds, bounds=job.bounds, seed=job.seed,
+                                        physics_dt=cfg.physics_dt, control_dt=cfg.control_dt,
+                                        action_mode=cfg.action_mode)
+            curve.append({"train_s": round(train_s, 1), "timesteps": int(model.num_timesteps),
+                          "velocities": [round(m.velocity, 3) for m in metrics], "upright": [m.upright for m in metrics],
+                          "fall_fraction": log.rows["fall_fraction"][-1]})
+            if criterion(metrics):
+                reached = train_s
+        env.close()
     return {"seconds": reached, "wall_s": time.perf_counter() - started, "timesteps": int(model.num_timesteps),
             "curve": curve}
+
+
+def time_to_walk(budget_s: float, chunk_updates: int = 5, preset: str = "quick") -> dict[str, Any]:
+    """Training seconds until one variant of group 0 is upright for the evaluation at v̄ ≥ :data:`WALK_SPEED`."""
+    return time_to(budget_s, lambda ms: any(m.upright and m.velocity >= WALK_SPEED for m in ms), chunk_updates, preset)
+
+
+def time_to_quality(budget_s: float, chunk_updates: int = 10, preset: str = "quick") -> dict[str, Any]:
+    """Training seconds until :data:`QUALITY_VARIANTS` of group 0's four variants are upright for the 10 s
+    evaluation at v̄ ≥ :data:`QUALITY_SPEED` (the learning issue's bar)."""
+    return time_to(budget_s, lambda ms: sum(m.upright and m.velocity >= QUALITY_SPEED for m in ms) >= QUALITY_VARIANTS,
+                   chunk_updates, preset)
 
 
 RSS_WRAPPER = ("import resource, subprocess, sys; rc = subprocess.call(sys.argv[1:], stdout=subprocess.DEVNULL); "

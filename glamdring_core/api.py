@@ -121,7 +121,8 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     policy, meta = load_policy(directory)
     metrics = evaluate_variants(list(job.robots), policy, job.band, eval_seconds=job.cfg.eval_seconds,
                                 settle_seconds=job.cfg.settle_seconds, backend=backend, bounds=job.bounds,
-                                seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt)
+                                seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
+                                action_mode=job.cfg.action_mode)
     write_json(directory / "evaluation.json", [m.to_dict() for m in metrics])
     members = [v for v in variants if v.group == group]
     return {

@@ -65,14 +65,15 @@ def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: flo
     d = Path(directory)
     result = load_result(d)
     robot = design_robot(result, payload, str(d / "result.json"))
-    policy, _ = load_policy(d)
+    policy, meta = load_policy(d)
     spec = result["spec"]
     t, tr = spec["task"], spec["training"]
     bounds = (tuple(result["bounds"]["upper"]), tuple(result["bounds"]["lower"]))
     m = evaluate_variants([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]),
                           eval_seconds=seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds),
                           settle_seconds=tr.get("settle_seconds", 1.0), backend=backend, bounds=bounds, seed=0,
-                          physics_dt=tr.get("physics_dt", 0.005), control_dt=tr.get("control_dt", 0.01))[0]
+                          physics_dt=tr.get("physics_dt", 0.005), control_dt=tr.get("control_dt", 0.01),
+                          action_mode=meta.get("action_mode", "increment"))[0]
     return {
         "backend": backend,
         "payload_mass": robot.payload_mass,

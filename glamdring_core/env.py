@@ -9,7 +9,8 @@ Observation (float32, documented in ``docs/env.md``), in order:
 
 ====================  ====  ==========================================================
 oscillator state        8   x_i, y_i of the four Hopf oscillators
-CPG parameters         14   ω, μ, φ (6 free), s (3), b (3), each normalised to [−1, 1]
+CPG phases             12   cos φ, sin φ of the 6 free phase offsets
+CPG parameters          8   ω, μ, s (3), b (3) relative to their start, in units of 50 full-action increments
 joint positions        12   q − stance pose (rad)
 joint velocities       12   q̇ · 0.1 (rad/s scaled)
 base linear velocity    3   body frame (m/s)
@@ -50,6 +51,9 @@ class EnvConfig:
     ``init_phase_noise``/``init_radius_noise``); evaluations turn it off so they are deterministic."""
     backend: str = "mujoco"
     controller: str = "hopf"
+    action_mode: str = "increment"
+    """The controller's action mode (``TrainingConfig.action_mode``); passed to the controller when not the
+    paper's ``"increment"``."""
     init_stroke: float = 0.06
     """Initial foot stroke amplitude (m) of the zero-increment CPG: the initial joint-map scales are
     ``s_hp = s_k = init_stroke / (r₀ · h)`` with h the variant's hip-to-foot stance height and r₀ ≈ √(μ + 3k/α) the
@@ -103,7 +107,8 @@ class CPGVecEnv(VecEnv):
         stance = np.array([list(r.stance) for r in self.robots], dtype=np.float64)
         low = np.array([[r.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")] for r in self.robots])
         high = np.array([[r.joint_limits[j][1] for j in ("hip_roll", "hip_pitch", "knee")] for r in self.robots])
-        self.cpg = plugins.registry("controller").get(self.env_cfg.controller)(n_envs, stance, low, high)
+        options = {} if self.env_cfg.action_mode == "increment" else {"action_mode": self.env_cfg.action_mode}
+        self.cpg = plugins.registry("controller").get(self.env_cfg.controller)(n_envs, stance, low, high, **options)
         self._set_initial_scales()
         self.stance_q = np.tile(stance, (1, 4))
         self.stall = np.array([[r.actuators[j].stall_torque for j in ("hip_roll", "hip_pitch", "knee")] * 4 for r in self.robots])
@@ -125,6 +130,7 @@ class CPGVecEnv(VecEnv):
         self.prev_x = np.zeros(n_envs)
         self.ep_return = np.zeros(n_envs)
         self.ep_dist = np.zeros(n_envs)
+        self.ep_energy = np.zeros(n_envs)
         self.lambda_v = 0.0
         self.lambda_p = 0.0
         self.alpha = self.dt / max(self.reward_cfg.smoothing_tau, self.dt)
@@ -159,6 +165,7 @@ class CPGVecEnv(VecEnv):
         self.prev_x[mask] = self.state.base_pos[mask, 0]
         self.ep_return[mask] = 0.0
         self.ep_dist[mask] = 0.0
+        self.ep_energy[mask] = 0.0
 
     def _observe(self) -> np.ndarray:
         s = self.state
@@ -209,6 +216,7 @@ class CPGVecEnv(VecEnv):
         self.steps += 1
         self.ep_return += reward
         self.ep_dist += v_fwd * self.dt
+        self.ep_energy += s.power.mean(axis=1) * self.dt
         timeout = self.steps >= self.max_steps
         dones = fallen | timeout
         obs = self._observe()
@@ -223,6 +231,8 @@ class CPGVecEnv(VecEnv):
                     "episode": {"r": float(self.ep_return[i]), "l": length, "t": 0.0},
                     "episode_velocity": float(self.ep_dist[i] / max(length * self.dt, 1e-9)),
                     "episode_fell": bool(fallen[i]),
+                    "episode_variant": int(self.variant_of_env[i]),
+                    "episode_power": float(self.ep_energy[i] / max(length * self.dt, 1e-9)),
                 }
             self._reset_envs(dones)
             obs = self._observe()

@@ -75,10 +75,11 @@ def policy_actions(policy, obs: np.ndarray) -> np.ndarray:
 def evaluate_variants(robots: Sequence[Any], policy, band: Band, *, eval_seconds: float = 10.0,
                       settle_seconds: float = 1.0, backend: str = "mujoco", bounds=None, seed: int = 0,
                       physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
-                      trace: bool = False) -> list[VariantMetrics] | tuple[list[VariantMetrics], dict]:
+                      trace: bool = False, action_mode: str = "increment") -> list[VariantMetrics] | tuple[list[VariantMetrics], dict]:
     """Roll out ``policy`` once on each robot (one env per robot) and return their :class:`VariantMetrics`.
 
     :param zero_action: ignore the policy and hold the CPG's initial parameters (the zero-increment baseline).
+    :param action_mode: the controller's action mode the policy was trained with (``TrainingConfig.action_mode``).
     :param trace: also return time series (base x, oscillator phases, joint targets) for plots.
     """
     from glamdring_core.backend import SimConfig
@@ -87,7 +88,7 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, *, eval_seconds
 
     n = len(robots)
     total_s = settle_seconds + eval_seconds
-    env = CPGVecEnv(list(robots), n, band, RewardConfig(), EnvConfig(episode_seconds=total_s + 1.0, backend=backend,
+    env = CPGVecEnv(list(robots), n, band, RewardConfig(), EnvConfig(episode_seconds=total_s + 1.0, backend=backend, action_mode=action_mode,
                                                                       init_joint_noise=0.0, randomize_phases=False),
                     SimConfig(physics_dt=physics_dt, control_dt=control_dt), bounds=bounds, seed=seed)
     obs = env.reset()

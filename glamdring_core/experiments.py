@@ -520,7 +520,8 @@ def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
         metrics = evaluate_variants(robots, policy, ctx.band, eval_seconds=cfg.eval_seconds,
                                     settle_seconds=cfg.settle_seconds, backend=job.backend,
                                     bounds=(tuple(bounds.upper), tuple(bounds.lower)), seed=spec.search.seed * 1000 + g,
-                                    physics_dt=cfg.physics_dt, control_dt=cfg.control_dt)
+                                    physics_dt=cfg.physics_dt, control_dt=cfg.control_dt,
+                                    action_mode=cfg.action_mode)
         rows += [_verdict_row(ctx, v, m) for v, m in zip(members, metrics)]
     data = {"train_fraction": job.train_fraction, "eval_fraction": job.eval_fraction, "payload": payload,
             "seed": spec.search.seed, "variants": rows}

@@ -58,6 +58,21 @@ def render_report(result: dict[str, Any]) -> str:
             lines.append(f"- variant {r['variant']} (rank {r['rank'] + 1}) with {r['actuators']}, {how}: v̄ = "
                          f"{r['metrics']['velocity']:.3f} m/s, max power {r['metrics']['max_actuator_power']:.1f} W → {verdict}")
         lines.append("")
+    if result.get("training"):
+        lines += ["## Training", "",
+                  "Each group's diagnostics averaged over the last 20 % of PPO updates (training episodes, with "
+                  "exploration noise), and the checkpoint kept by selection (feasible variants, upright variants, "
+                  "objective; see docs/synthesis.md).", "",
+                  "| group | steps | wall (s) | falls | episode (s) | v (m/s) | P per actuator (W) | selected at | feasible / upright at selection |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for g in result["training"]:
+            score = g.get("selected_score") or [None, None, None]
+            sel = "last" if g.get("selected_timesteps") is None else f"{g['selected_timesteps']:,}"
+            fs = "—" if score[0] is None else f"{score[0]} / {score[1]}"
+            lines.append(f"| {g['group']} | {g['timesteps']:,} | {g['wall_seconds']:.0f} | {_f(g['fall_fraction_last20'], '.2f')} | "
+                         f"{_f(g['episode_seconds_last20'], '.1f')} | {_f(g['velocity_last20'], '.2f')} | "
+                         f"{_f(g['power_last20'], '.1f')} | {sel} | {fs} |")
+        lines += ["", "![training](training.png)", ""]
     lines += ["## Variants", "",
               "| # | group | l_u (m) | l_l (m) | v̄ (m/s) | upright | max P (W) | CoT | motors (hr / hp / k) | feasible | reasons |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]

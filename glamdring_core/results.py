@@ -16,7 +16,20 @@ from typing import Any
 from glamdring_core.kinematics import JOINT_TYPES
 
 BUNDLE_FILES = ("result.json", "robot.xml", "robot.urdf", "policy.zip", "policy.safetensors", "policy.json",
-                "policy.onnx", "envelopes.png", "variants.png", "gait.png", "report.md")
+                "policy.onnx", "envelopes.png", "variants.png", "gait.png", "training.png", "report.md")
+
+
+def group_training_logs(out: Path) -> dict[int, dict[str, Any]]:
+    """Each group's ``training.json`` of a run directory, by group index (groups without one are left out)."""
+    import json
+
+    logs = {}
+    for path in sorted((Path(out) / "groups").glob("g*/training.json")):
+        try:
+            logs[int(path.parent.name[1:])] = json.loads(path.read_text())
+        except (ValueError, OSError):
+            continue
+    return logs
 
 
 def _gait(phases: list[float]) -> dict[str, Any]:
@@ -31,6 +44,7 @@ def build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, c
     """Assemble ``result.json`` from the stage outputs."""
     from glamdring_core.feasibility import payload_margin
     from glamdring_core.synthesis import objective_metrics
+    from glamdring_core.training_log import summarise as summarise_training
 
     objective_name = ctx.spec.task.objective
     rows = []
@@ -57,6 +71,7 @@ def build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, c
         "design": None, "metrics": None, "gait": None,
         "refinement": refine_log,
         "variants": rows,
+        "training": [{"group": g, **summarise_training(log)} for g, log in group_training_logs(ctx.out).items()],
         "wall_seconds": wall,
     }
     if chosen:
@@ -134,7 +149,8 @@ def write_bundle(ctx, result: dict[str, Any], chosen) -> Path:
 
         _, trace = evaluate_variants([robot], policy, job.band, eval_seconds=3.0, settle_seconds=job.cfg.settle_seconds,
                                      backend=job.backend, bounds=job.bounds, seed=job.seed, physics_dt=job.cfg.physics_dt,
-                                     control_dt=job.cfg.control_dt, trace=True)
+                                     control_dt=job.cfg.control_dt, trace=True,
+                                     action_mode=job.cfg.action_mode)
         g = result["gait"]
         plots.plot_gait(out / "gait.png", trace, title=f"Selected design: nearest gait {g['nearest']} (distance {g['distance']:.3f})")
     else:
@@ -144,6 +160,11 @@ def write_bundle(ctx, result: dict[str, Any], chosen) -> Path:
     plots.plot_envelopes(out / "envelopes.png", result["variants"], acts_for_plot, ctx.margin, selected, refined)
     t = ctx.spec.task
     plots.plot_variants(out / "variants.png", result["variants"], t.v_min, t.v_max, t.p_max, selected)
+    logs = group_training_logs(out)
+    if logs:
+        from glamdring_core.training_log import plot_groups
+
+        plot_groups(out / "training.png", logs)
     from glamdring_core.report import render_report
 
     (out / "report.md").write_text(render_report(result))

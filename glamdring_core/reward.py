@@ -18,18 +18,28 @@ import numpy as np
 class RewardConfig:
     """Reward weights and shapes. Velocities in m/s, power in W, torques in N·m."""
 
+    velocity_reward: str = attrs.field(default="ramp", validator=attrs.validators.in_(("ramp", "band")))
+    """Shape of r_vel. ``"ramp"`` (default, ours): r_vel = max(v, 0)/v_target below the target speed v_target
+    (a constant pull upwards from standing still), full reward from v_target to the top of the rewarded band, a
+    Gaussian fall-off above it. ``"band"``: the earlier shape, full reward over [v_min + band_margin,
+    v_min + band_margin + band_width] and a Gaussian fall-off on both sides; it is flat from 0.35 to 0.85 m/s on
+    the default spec, so the policies settled just above v_min (docs/results.md compares both). The spec's band
+    stays the feasibility test either way; the reward only decides where inside it the policy aims."""
+    target_above_min: float = 0.6
+    """``"ramp"`` only: v_target = min(v_min + target_above_min, v_max − band_margin) (m/s), i.e. 0.9 m/s on the
+    default 0.3–2 m/s spec. CALIBRATION.md's speed-greedy reward reached ≈ 1 m/s with three of four bodies
+    upright and a 0.4–0.8 m/s band kept all four up at ≈ 0.5 m/s; a target between the two asks for speed
+    without rewarding the lunges that toppled the tallest body."""
     band_margin: float = 0.05
-    """Reward band starts this far above the spec's v_min (m/s): a policy rewarded right at v_min evaluates just
-    below it half of the time, so the target sits inside the feasible band. Measured on one group of four bodies
-    (3M steps): 0.05 → three of four upright at 0.26–0.41 m/s; 0.15 → the policy retreated to standing still."""
+    """Reward band starts this far above the spec's v_min (m/s) in ``"band"`` mode, and v_target stays this far
+    below v_max in ``"ramp"`` mode: a policy rewarded right at a band edge evaluates outside it half of the
+    time."""
     band_width: float = 0.5
-    """Width of the fully rewarded band (m/s), capped by v_max − band_margin. CALIBRATION.md: a 0.4 m/s-wide band
-    bought stability across a group of bodies at a quarter of the power of a speed-greedy reward."""
+    """Width of the fully rewarded band (m/s) above its start (v_target in ``"ramp"`` mode), capped by
+    v_max − band_margin. CALIBRATION.md: a 0.4 m/s-wide band bought stability across a group of bodies at a
+    quarter of the power of a speed-greedy reward."""
     band_sigma: float = 0.25
-    """Gaussian fall-off (m/s) of r_vel above the rewarded band: r_vel = exp(−(d/σ)²), d = distance to the band."""
-    linear_below: bool = False
-    """Below the band, r_vel = max(v, 0)/lo (a linear ramp) instead of the Gaussian: a constant gradient towards
-    the band from standing still, where the Gaussian is nearly flat (0.14 at v = 0, 0.53 at v = 0.15 m/s)."""
+    """Gaussian fall-off (m/s) of r_vel outside the rewarded band: r_vel = exp(−(d/σ)²), d = distance to it."""
     w_vel: float = 1.0
     """Scale of r_vel (reward per control step inside the band)."""
     w_power: float = 0.3
@@ -38,10 +48,11 @@ class RewardConfig:
     """w_τ: weight of r_effort = mean over joints of (τ/τ_stall)²."""
     w_smooth: float = 0.05
     """w_smooth: weight of r_smooth = mean squared change of the action (actions in [−1, 1])."""
-    w_increment: float = 0.2
-    """Our addition: weight of r_increment = mean a² (the policy's per-step CPG parameter change). It rewards
-    holding a good limit cycle instead of letting the parameters drift until the gait topples: without it the
-    deterministic policies kept drifting and fell after 3–9 s of evaluation (measured)."""
+    w_increment: float = 0.0
+    """Our addition, off by default: weight of r_increment = mean a² of the *sampled* action. The env only sees
+    the sampled action, so the penalty taxes the exploration noise itself (σ shrank 0.135 → 0.120 with
+    ent_coef = 0, measured) rather than the policy's drift; the parameter observations relative to their start
+    value (docs/cpg.md) are what lets a policy hold a limit cycle now. Set it > 0 to restore the old term."""
     fall_penalty: float = 50.0
     """r_fall: one-off penalty on the control step an env falls. It must exceed what a fall forfeits is not enough:
     with γ = 0.99 the value of walking on in band is ≈ 1/(1 − γ) = 100 steps of r_vel, and with a penalty of 10 the
@@ -83,9 +94,18 @@ class Band:
 
     def reward_band(self, cfg: RewardConfig) -> tuple[float, float]:
         """The fully rewarded velocity interval (m/s) inside [v_min, v_max]."""
-        lo = min(self.v_min + cfg.band_margin, 0.5 * (self.v_min + self.v_max))
+        if cfg.velocity_reward == "ramp":
+            lo = min(self.v_min + cfg.target_above_min, self.v_max - cfg.band_margin)
+            if lo <= self.v_min:  # a band narrower than the margin: aim at its middle
+                lo = 0.5 * (self.v_min + self.v_max)
+        else:
+            lo = min(self.v_min + cfg.band_margin, 0.5 * (self.v_min + self.v_max))
         hi = max(lo, min(lo + cfg.band_width, self.v_max - cfg.band_margin))
         return lo, hi
+
+    def target_velocity(self, cfg: RewardConfig) -> float:
+        """The speed (m/s) from which r_vel pays in full: v_target in ``"ramp"`` mode, the band start otherwise."""
+        return self.reward_band(cfg)[0]
 
 
 def compute_reward(
@@ -122,7 +142,7 @@ def compute_reward(
     lo, hi = band.reward_band(cfg)
     dist = np.maximum(lo - v_forward, 0.0) + np.maximum(v_forward - hi, 0.0)
     r_vel = cfg.w_vel * np.exp(-((dist / cfg.band_sigma) ** 2))
-    if cfg.linear_below:
+    if cfg.velocity_reward == "ramp":
         r_vel = np.where(v_forward < lo, cfg.w_vel * np.maximum(v_forward, 0.0) / max(lo, 1e-6), r_vel)
     r_power = power.mean(axis=1) / band.p_max
     r_effort = (tau_rel**2).mean(axis=1)

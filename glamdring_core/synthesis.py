@@ -194,6 +194,7 @@ def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBou
         group=group, robots=tuple(robot_for(ctx, v) for v in members), band=ctx.band, cfg=ctx.spec.training_config,
         reward=RewardConfig(), out_dir=str(group_dir(ctx, group)), seed=ctx.spec.search.seed * 1000 + group,
         backend=ctx.backend, bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=ctx.progress,
+        catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
     )
 
 
@@ -209,7 +210,8 @@ def _train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
     policy, _ = load_policy(out)
     metrics = evaluate_variants(list(job.robots), policy, job.band, eval_seconds=job.cfg.eval_seconds,
                                 settle_seconds=job.cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
-                                seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt)
+                                seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
+                                action_mode=job.cfg.action_mode)
     data = [m.to_dict() for m in metrics]
     write_json(eval_path, data)
     return data
@@ -267,7 +269,8 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
                     cfg=attrs.evolve(cfg, n_envs=min(cfg.n_envs, 16), batch_size=min(cfg.batch_size, min(cfg.n_envs, 16) * cfg.n_steps)),
                     reward=attrs.evolve(RewardConfig(), ramp_fraction=1e-9), out_dir=str(ctx.out / "refine" / f"c{candidate:02d}"),
                     seed=ctx.spec.search.seed * 1000 + 500 + candidate, backend=ctx.backend,
-                    bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=ctx.progress)
+                    bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=ctx.progress,
+                    catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective)
 
 
 @attrs.frozen
@@ -289,7 +292,8 @@ def _evaluate_job(job: GroupJob, policy_dir: Path) -> VariantMetrics:
     policy, _ = load_policy(policy_dir)
     return evaluate_variants(list(job.robots), policy, job.band, eval_seconds=job.cfg.eval_seconds,
                              settle_seconds=job.cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
-                             seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt)[0]
+                             seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
+                                action_mode=job.cfg.action_mode)[0]
 
 
 def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds) -> Refined:

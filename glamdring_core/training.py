@@ -28,6 +28,8 @@ POLICY_WEIGHTS = "policy.safetensors"
 POLICY_META = "policy.json"
 CHECKPOINT_WEIGHTS = "checkpoint.safetensors"
 CHECKPOINT_META = "checkpoint.json"
+BEST_WEIGHTS = "best.safetensors"
+BEST_META = "best.json"
 
 
 def set_torch_threads(n: int) -> None:
@@ -38,23 +40,67 @@ def set_torch_threads(n: int) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", str(n))
 
 
+LR_BOUNDS = (1e-5, 1e-2)
+"""Range (Adam learning rate) of the adaptive KL schedule (rsl_rl's bounds)."""
+
+
+class AdaptiveLR:
+    """A mutable learning-rate "schedule" for SB3: the value is set after each update from the measured KL.
+
+    rsl_rl's rule: ``lr /= 1.5`` when the update's mean approximate KL exceeds ``2 · desired_kl``, ``lr *= 1.5``
+    when it is below ``desired_kl / 2``, clamped to :data:`LR_BOUNDS`.
+    """
+
+    def __init__(self, initial: float, desired_kl: float) -> None:
+        self.value = float(initial)
+        self.desired_kl = float(desired_kl)
+
+    def __call__(self, _progress_remaining: float) -> float:
+        return self.value
+
+    def update(self, kl: float | None) -> None:
+        if kl is None or not math.isfinite(kl):
+            return
+        if kl > 2.0 * self.desired_kl:
+            self.value = max(LR_BOUNDS[0], self.value / 1.5)
+        elif kl < 0.5 * self.desired_kl:
+            self.value = min(LR_BOUNDS[1], self.value * 1.5)
+
+
+def _ppo_class():
+    from stable_baselines3 import PPO
+
+    class GlamdringPPO(PPO):
+        """SB3 PPO whose learning rate may follow :class:`AdaptiveLR` (``TrainingConfig.desired_kl``)."""
+
+        adaptive_lr: AdaptiveLR | None = None
+
+        def train(self) -> None:
+            super().train()
+            if self.adaptive_lr is not None:
+                self.adaptive_lr.update(self.logger.name_to_value.get("train/approx_kl"))
+
+    return GlamdringPPO
+
+
 def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = None):
     """An SB3 PPO over ``env`` configured from ``cfg``."""
     import torch
-    from stable_baselines3 import PPO
 
     n_steps = cfg.n_steps
-    model = PPO(
+    adaptive = AdaptiveLR(cfg.learning_rate, cfg.desired_kl) if cfg.desired_kl else None
+    model = _ppo_class()(
         "MlpPolicy",
         env,
         n_steps=n_steps,
         batch_size=cfg.batch_size,
         n_epochs=cfg.n_epochs,
-        learning_rate=cfg.learning_rate,
+        learning_rate=adaptive if adaptive is not None else cfg.learning_rate,
         gamma=cfg.gamma,
         gae_lambda=cfg.gae_lambda,
         clip_range=cfg.clip_range,
         ent_coef=cfg.ent_coef,
+        max_grad_norm=cfg.max_grad_norm,
         policy_kwargs={"net_arch": dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)), "log_std_init": cfg.log_std_init,
                        "activation_fn": torch.nn.ELU},
         seed=seed,
@@ -62,6 +108,7 @@ def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = 
         tensorboard_log=tensorboard_log,
         verbose=0,
     )
+    model.adaptive_lr = adaptive
     if tensorboard_log is None:
         from stable_baselines3.common.logger import Logger
 
@@ -175,60 +222,119 @@ def _restore_return_stats(env, meta: dict[str, Any]) -> None:
         rms.mean, rms.var, rms.count = np.float64(saved["mean"]), np.float64(saved["var"]), float(saved["count"])
 
 
-def _callbacks(total: int, ramp_fraction: float, reward_cfg: RewardConfig, ckpt_dir: Path | None, label: str,
-               progress: bool, position: int):
+def _checkpoint_extra(model) -> dict[str, Any]:
+    """What a checkpoint needs besides the weights for an exact resume: return statistics, adaptive rate."""
+    extra = _return_stats(model.get_env())
+    if getattr(model, "adaptive_lr", None) is not None:
+        extra["learning_rate"] = model.adaptive_lr.value
+    return extra
+
+
+class Selector:
+    """Checkpoint selection of one group training (:mod:`glamdring_core.selection`): evaluates, keeps the best."""
+
+    def __init__(self, job: "GroupJob", log) -> None:
+        from glamdring_core.actuators import load_catalog
+
+        self.job = job
+        self.log = log
+        self.catalog = load_catalog(job.catalog)
+        self.best = None
+        if log.selected is not None:
+            from glamdring_core.selection import SelectionScore
+
+            self.best = SelectionScore(*log.selected["score"])
+
+    def evaluate(self, model, update: int) -> bool:
+        """Evaluate ``model``'s current policy on every variant; keep it as ``best`` when it scores higher."""
+        from glamdring_core.evaluation import evaluate_variants
+        from glamdring_core.selection import score_checkpoint
+
+        job, cfg = self.job, self.job.cfg
+        metrics = evaluate_variants(list(job.robots), model.policy, job.band, eval_seconds=cfg.eval_seconds,
+                                    settle_seconds=cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
+                                    seed=job.seed, physics_dt=cfg.physics_dt, control_dt=cfg.control_dt,
+                                    action_mode=cfg.action_mode)
+        score = score_checkpoint(metrics, job.band.v_min, job.band.v_max, job.band.p_max, self.catalog, job.margin,
+                                 job.objective)
+        better = self.best is None or score > self.best
+        entry = {"update": update, "timesteps": int(model.num_timesteps), "score": score.to_list(), "best": better,
+                 "velocity": [m.velocity for m in metrics], "upright": [m.upright for m in metrics],
+                 "max_actuator_power": [m.max_actuator_power for m in metrics]}
+        self.log.selection.append(entry)
+        if better:
+            self.best = score
+            self.log.selected = entry
+            save_policy(model, Path(job.out_dir), BEST_WEIGHTS, BEST_META, extra={"selection": entry})
+        return better
+
+
+def _callbacks(job: "GroupJob", total: int, log, selector: "Selector | None", progress: bool):
     from stable_baselines3.common.callbacks import BaseCallback
+
+    reward_cfg, ckpt_dir, cfg = job.reward, Path(job.out_dir), job.cfg
 
     class ConstraintRamp(BaseCallback):
         """Sets λ_v(t), λ_P(t) on the env: a linear ramp from 0 to the final weights over ``ramp_fraction``."""
 
         def _on_step(self) -> bool:
-            frac = min(1.0, self.model.num_timesteps / max(1.0, ramp_fraction * total))
+            frac = min(1.0, self.model.num_timesteps / max(1.0, reward_cfg.ramp_fraction * total))
             env = self.training_env.unwrapped
             env.lambda_v = frac * reward_cfg.lambda_v_final
             env.lambda_p = frac * reward_cfg.lambda_p_final
             return True
 
     class Progress(BaseCallback):
-        """tqdm bar over env-steps with the live mean forward velocity and fall rate; TensorBoard scalars."""
+        """tqdm bar with the live velocity and fall fraction; per-update diagnostics (TensorBoard, training.json),
+        checkpoints for resume and checkpoint selection."""
 
         def _on_training_start(self) -> None:
             self.bar = None
-            self.vels: list[float] = []
-            self.falls: list[bool] = []
-            self.lengths: list[float] = []
+            self.started = time.time()
+            self.wall0 = log.rows["wall_seconds"][-1] if log.rows["wall_seconds"] else 0.0
             if progress:
                 from tqdm.auto import tqdm
 
-                self.bar = tqdm(total=total, initial=self.model.num_timesteps, desc=label, unit="step",
-                                unit_scale=True, position=position, leave=True, dynamic_ncols=True)
+                self.bar = tqdm(total=total, initial=self.model.num_timesteps, desc=f"group {job.group}", unit="step",
+                                unit_scale=True, position=job.group, leave=True, dynamic_ncols=True)
 
         def _on_step(self) -> bool:
+            dt = self.training_env.unwrapped.dt
             for info in self.locals.get("infos", []):
                 if "episode_velocity" in info:
-                    self.vels.append(info["episode_velocity"])
-                    self.falls.append(info["episode_fell"])
-                    self.lengths.append(info["episode"]["l"] * self.training_env.unwrapped.dt)
+                    log.add_episode(info.get("episode_variant", -1), info["episode_fell"],
+                                    info["episode"]["l"] * dt, info["episode_velocity"], info.get("episode_power", 0.0))
             if self.bar is not None:
                 self.bar.update(self.training_env.num_envs)
             return True
 
         def _on_rollout_end(self) -> None:
             env = self.training_env.unwrapped
-            v_now = float(np.mean(env.v_avg))
-            self.logger.record("glamdring/velocity_ema", v_now)
-            if self.vels:
-                self.logger.record("glamdring/episode_velocity", float(np.mean(self.vels[-64:])))
-                self.logger.record("glamdring/fall_rate", float(np.mean(self.falls[-64:])))
-                self.logger.record("glamdring/episode_seconds", float(np.mean(self.lengths[-64:])))
+            steps = int(self.model.num_timesteps)
+            g = log.end_update(steps, self.wall0 + time.time() - self.started)
+            self.logger.record("glamdring/velocity_ema", float(np.mean(env.v_avg)))
+            for key, value in g.items():
+                if value is not None:
+                    self.logger.record(f"glamdring/{key}", value)
+            for v, pv in enumerate(log.per_variant):
+                for key in ("fall_fraction", "velocity"):
+                    if pv[key][-1] is not None:
+                        self.logger.record(f"variant{v}/{key}", pv[key][-1])
             for k, v in env.last_terms.items():
                 self.logger.record(f"reward/{k}", float(np.mean(v)))
+            if getattr(self.model, "adaptive_lr", None) is not None:
+                self.logger.record("train/adaptive_learning_rate", self.model.adaptive_lr.value)
+            update = len(log.rows["timesteps"])
+            if (selector is not None and cfg.select_every > 0 and steps >= cfg.select_after * total
+                    and update % cfg.select_every == 0):
+                selector.evaluate(self.model, update)
+            save_policy(self.model, ckpt_dir, CHECKPOINT_WEIGHTS, CHECKPOINT_META, extra=_checkpoint_extra(self.model))
+            log.write(ckpt_dir)
             if self.bar is not None:
-                ep = f"{np.mean(self.lengths[-64:]):.1f}" if self.lengths else "-"
-                self.bar.set_postfix_str(f"v̄={v_now:.2f} m/s episode={ep} s")
-            if ckpt_dir is not None:
-                save_policy(self.model, ckpt_dir, CHECKPOINT_WEIGHTS, CHECKPOINT_META,
-                            extra=_return_stats(self.training_env))
+                ff = "-" if g["fall_fraction"] is None else f"{g['fall_fraction']:.2f}"
+                vel = "-" if g["velocity"] is None else f"{g['velocity']:.2f}"
+                best = "" if selector is None or selector.best is None else f" best={selector.best.feasible}/{len(job.robots)}"
+                self.bar.set_postfix_str(f"v={vel} m/s falls={ff}{best}")
 
         def _on_training_end(self) -> None:
             if self.bar is not None:
@@ -257,6 +363,12 @@ class GroupJob:
     bounds: tuple | None = None
     env: "EnvConfig" = attrs.field(factory=lambda: _env_config())
     progress: bool = True
+    catalog: str = "default"
+    """Actuator catalogue (registered name or TOML path) that checkpoint selection checks motor coverage against."""
+    margin: float = 0.15
+    """Torque–speed envelope margin of the coverage check."""
+    objective: str = "speed"
+    """Design objective that breaks ties in checkpoint selection (:mod:`glamdring_core.selection`)."""
     resume_checkpoint: bool = False
     """Continue from ``checkpoint.safetensors`` when present (``glamdring train``); otherwise an unfinished group
     restarts from scratch so a resumed synthesis reproduces an uninterrupted one exactly."""
@@ -275,7 +387,8 @@ def make_env(job: GroupJob, n_envs: int | None = None, seed_offset: int = 0):
 
     sim = SimConfig(physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt)
     return CPGVecEnv(list(job.robots), n_envs or job.cfg.n_envs, job.band, job.reward,
-                     attrs.evolve(job.env, episode_seconds=job.cfg.episode_seconds, backend=job.backend), sim,
+                     attrs.evolve(job.env, episode_seconds=job.cfg.episode_seconds, backend=job.backend,
+                                  action_mode=job.cfg.action_mode), sim,
                      bounds=job.bounds, seed=job.seed + seed_offset)
 
 
@@ -291,10 +404,16 @@ def wrap_for_training(env, cfg: TrainingConfig):
 def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | None = None) -> Path:
     """Train (or resume) one group's policy; returns the directory holding ``policy.safetensors``.
 
+    Writes ``training.json`` (per-update diagnostics, :mod:`glamdring_core.training_log`) and ``training.png``.
+    With checkpoint selection on (``cfg.select_every > 0``) the final policy is the best evaluated checkpoint
+    (the last policy competes too); otherwise the last policy.
+
     :param warm_start: a directory with ``policy.safetensors`` to start from (Refine's warm start).
     :param timesteps: override of ``job.cfg.total_timesteps``.
     """
     from stable_baselines3.common.utils import set_random_seed
+
+    from glamdring_core.training_log import TRAINING_LOG, TrainingLog, plot_training
 
     out = Path(job.out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -310,21 +429,40 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
         start_from = (warm_start, POLICY_WEIGHTS, POLICY_META)
     elif job.resume_checkpoint and (out / CHECKPOINT_WEIGHTS).exists():
         start_from = (out, CHECKPOINT_WEIGHTS, CHECKPOINT_META)
+    resumed = start_from is not None and start_from[0] == out
+    log = TrainingLog(len(job.robots))
     if start_from is not None:
         d, w, m = start_from
         meta = read_policy_meta(d, m)
         model.policy.load_state_dict(load_state_dict(d / w))
-        if d == out:
+        if resumed:
             model.num_timesteps = int(meta.get("num_timesteps", 0))
             _restore_return_stats(env, meta)
+            if model.adaptive_lr is not None and "learning_rate" in meta:
+                model.adaptive_lr.value = float(meta["learning_rate"])
+            if (out / TRAINING_LOG).exists():
+                from glamdring_core.synthesis import read_json
+
+                log = TrainingLog.from_dict(read_json(out / TRAINING_LOG), len(job.robots), model.num_timesteps)
+    if not resumed:
+        for stale in (BEST_WEIGHTS, BEST_META):  # a restarted training must not inherit an old best
+            (out / stale).unlink(missing_ok=True)
+    selector = Selector(job, log) if job.cfg.select_every > 0 else None
     started = time.time()
-    remaining = total - (model.num_timesteps if start_from and start_from[0] == out else 0)
+    remaining = total - (model.num_timesteps if resumed else 0)
     if remaining > 0:
-        model.learn(total_timesteps=remaining, callback=_callbacks(total, job.reward.ramp_fraction, job.reward, out,
-                                                                   f"group {job.group}", job.progress, job.group),
-                    reset_num_timesteps=start_from is None or start_from[0] != out, tb_log_name="ppo")
+        model.learn(total_timesteps=remaining, callback=_callbacks(job, total, log, selector, job.progress),
+                    reset_num_timesteps=not resumed, tb_log_name="ppo")
     wall = time.time() - started
+    if selector is not None:
+        if not log.selection or log.selection[-1]["timesteps"] != model.num_timesteps:
+            selector.evaluate(model, len(log.rows["timesteps"]))  # the last policy competes too
+        if not log.selection[-1]["best"] and (out / BEST_WEIGHTS).exists():
+            model.policy.load_state_dict(load_state_dict(out / BEST_WEIGHTS))
+    log.write(out)
+    plot_training(out / "training.png", log.to_dict(), title=f"group {job.group}")
     model.save(str(out / "policy.zip"))  # SB3 format for SB3 users; glamdring itself never loads it
-    save_policy(model, out, extra={"wall_seconds": wall, "group": job.group, "total_timesteps": total})
+    save_policy(model, out, extra={"wall_seconds": wall, "group": job.group, "total_timesteps": total,
+                                   "selected": log.selected, "action_mode": job.cfg.action_mode})
     env.close()
     return out

@@ -209,7 +209,9 @@ def test_parameters_stay_in_range_and_phi_skew_symmetric(kind):
     assert np.all((up > -math.pi) & (up <= math.pi))
     assert np.array_equal(p["phi"], -np.swapaxes(p["phi"], 1, 2))
     obs = cpg.observation()
-    assert np.all(np.abs(obs[:, 8:]) <= 1.0 + 1e-6) and np.all(np.isfinite(obs))
+    assert np.all(np.abs(obs[:, 8:20]) <= 1.0 + 1e-6) and np.all(np.isfinite(obs))  # cos/sin of the phases
+    # the other parameters: relative to the start, in units of 50 increments, so bounded by range / (50 · increment)
+    assert np.all(np.abs(obs[:, 20:]) <= np.max((cpg.param_high - cpg.param_low) / (50 * cpg.increment)) + 1e-6)
     if kind == "extreme":  # the last period pushed +1e6: ranged parameters sit at their upper bound
         assert np.allclose(p["omega"], 15.0) and np.allclose(p["mu"], 4.0) and np.allclose(p["s"], 1.5)
         assert np.allclose(p["b"], HIGH)
@@ -293,13 +295,31 @@ def test_initial_parameter_noise_only_with_an_rng_and_inside_the_ranges():
 def test_observation_layout():
     cpg = make(n=2)
     obs = cpg.observation()
-    assert obs.shape == (2, OBS_DIM) == (2, 22) and obs.dtype == np.float32
+    assert obs.shape == (2, OBS_DIM) == (2, 28) and obs.dtype == np.float32
     np.testing.assert_allclose(obs[:, :4], cpg.x, rtol=1e-6)
     np.testing.assert_allclose(obs[:, 4:8], cpg.y, atol=1e-6)
-    assert obs[0, 8] == pytest.approx(2 * (5 - 1) / 14 - 1)  # ω
-    assert obs[0, 9] == pytest.approx(2 * (1 - 0.1) / 3.9 - 1)  # μ
-    np.testing.assert_allclose(obs[0, 10:16], cpg.packed_params()[0, I_PHI] / math.pi, rtol=1e-6)
-    np.testing.assert_allclose(obs[0, 16:19], np.array([0.0, 0.25, 0.35]) / 1.5, rtol=1e-6)  # s_hr, s_hp, s_k
+    phi = cpg.packed_params()[0, I_PHI]
+    np.testing.assert_allclose(obs[0, 8:14], np.cos(phi), atol=1e-6)
+    np.testing.assert_allclose(obs[0, 14:20], np.sin(phi), atol=1e-6)
+    np.testing.assert_allclose(obs[:, 20:], 0.0, atol=1e-6)  # every parameter at its start value
+    a = np.zeros((2, ACTION_DIM))
+    a[:, 0] = 1.0  # one full ω increment: 0.005 · 14 rad/s
+    cpg.step(a)
+    assert cpg.observation()[0, 20] == pytest.approx(1 / 50)
+
+
+def test_phase_observation_has_no_seam_at_pi():
+    """The trot's phases start at +π; the smallest increment wraps them to −π + ε. φ/π jumped from +1 to −1 there
+    (defect 1 of the learning issue); cos/sin must move by about the increment only."""
+    cpg = make(n=1)
+    before = cpg.observation()[0, 8:20].copy()
+    phi0 = cpg.packed_params()[0, I_PHI]
+    assert np.any(np.isclose(np.abs(phi0), math.pi))
+    a = np.zeros((1, ACTION_DIM))
+    a[0, I_PHI] = 1.0
+    cpg.step(a)
+    assert np.any(cpg.packed_params()[0, I_PHI] < 0) and np.any(phi0 > 3.0)  # the wrap happened
+    np.testing.assert_allclose(cpg.observation()[0, 8:20], before, atol=0.05)
 
 
 def test_control_period_is_split_into_euler_substeps():
@@ -350,3 +370,24 @@ def test_cli_trace_rejects_bad_input(args, field):
     res = CliRunner().invoke(cpg_cli, ["trace", *args])
     assert res.exit_code == 2
     assert field in res.output and "Traceback" not in res.output
+
+
+def test_target_action_mode_moves_toward_the_target_by_bounded_increments():
+    """The ``target`` switch: a constant action holds a parameter at p₀ + a · spread instead of ramping it, and
+    no step moves a parameter by more than one increment."""
+    cpg = make(n=1, config=HopfConfig(action_mode="target"))
+    p0 = cpg.packed_params()
+    a = np.full((1, ACTION_DIM), 0.25)
+    prev = p0
+    for _ in range(400):
+        cpg.step(a)
+        p = cpg.packed_params()
+        step = p - prev
+        step[:, I_PHI] = (step[:, I_PHI] + math.pi) % (2 * math.pi) - math.pi
+        assert np.all(np.abs(step) <= cpg.increment + 1e-12)
+        prev = p
+    want = p0 + 0.25 * 100 * cpg.increment
+    non_phase = np.setdiff1d(np.arange(ACTION_DIM), I_PHI)
+    np.testing.assert_allclose(p[:, non_phase], np.clip(want, cpg.param_low, cpg.param_high)[:, non_phase], atol=1e-9)
+    cpg.step(np.zeros((1, ACTION_DIM)))  # a zero action heads back to the start value
+    assert abs(cpg.packed_params()[0, 0] - p0[0, 0]) < abs(p[0, 0] - p0[0, 0])

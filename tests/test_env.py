@@ -21,15 +21,16 @@ def robots():
 def test_observation_layout_matches_the_paper_list(robots):
     env = CPGVecEnv(robots, 6, BAND)
     obs = env.reset()
-    # oscillator state 8 + CPG params 14 + q 12 + q̇ 12 + v 3 + ω 3 + gravity 3 + previous action 14 + link lengths 2
-    assert obs.shape == (6, 8 + 14 + 12 + 12 + 3 + 3 + 3 + 14 + 2) and obs.dtype == np.float32
+    # oscillator state 8 + cos/sin of 6 phases 12 + 8 other CPG params + q 12 + q̇ 12 + v 3 + ω 3 + gravity 3
+    # + previous action 14 + link lengths 2
+    assert obs.shape == (6, 8 + 12 + 8 + 12 + 12 + 3 + 3 + 3 + 14 + 2) and obs.dtype == np.float32
     assert env.action_space.shape == (14,)
     # round-robin: env i simulates variant i % 3; link-length features differ between variants
     assert list(env.variant_of_env) == [0, 1, 2, 0, 1, 2]
     np.testing.assert_array_equal(obs[0, -2:], obs[3, -2:])
     assert not np.allclose(obs[0, -2:], obs[1, -2:])
     # projected gravity slot reads upright at reset
-    g = obs[:, 22 + 24 + 6: 22 + 24 + 9]
+    g = obs[:, 28 + 24 + 6: 28 + 24 + 9]
     np.testing.assert_allclose(g[:, 2], -1.0, atol=1e-6)
     env.close()
 
@@ -72,7 +73,7 @@ def test_reward_terms_and_fall_penalty(robots):
     assert rew[0] == pytest.approx(sum(float(v[0]) for v in terms.values()), rel=1e-5)
     from glamdring_core.reward import compute_reward
 
-    kw = dict(v_forward=np.array([0.6]), v_forward_avg=np.array([0.6]), v_lateral=np.zeros(1), yaw_rate=np.zeros(1),
+    kw = dict(v_forward=np.array([1.0]), v_forward_avg=np.array([1.0]), v_lateral=np.zeros(1), yaw_rate=np.zeros(1),
               projected_gravity=np.array([[0, 0, -1.0]]), power=np.zeros((1, 12)), power_avg=np.zeros((1, 12)),
               tau_rel=np.zeros((1, 12)), action=np.zeros((1, 14)), prev_action=np.zeros((1, 14)), lambda_v=1.0, lambda_p=1.0)
     up, _ = compute_reward(cfg, BAND, fallen=np.array([False]), **kw)
@@ -81,6 +82,30 @@ def test_reward_terms_and_fall_penalty(robots):
     slow, t = compute_reward(cfg, BAND, fallen=np.array([False]), **{**kw, "v_forward_avg": np.array([0.1])})
     assert t["reward_velocity_violation"][0] == pytest.approx(-0.2)
     env.close()
+
+
+def test_ramp_velocity_reward_keeps_paying_up_to_the_target():
+    """Defect 4 of the learning issue: the old band reward was flat from 0.35 to 0.85 m/s, so a policy had no
+    reason to walk faster than v_min. The ramp pays in proportion up to v_target = v_min + 0.6 m/s."""
+    from glamdring_core.reward import compute_reward
+
+    def r_vel(cfg, v):
+        n = len(v)
+        _, t = compute_reward(cfg, BAND, v_forward=np.asarray(v), v_forward_avg=np.asarray(v), v_lateral=np.zeros(n),
+                              yaw_rate=np.zeros(n), projected_gravity=np.tile([0, 0, -1.0], (n, 1)),
+                              power=np.zeros((n, 12)), power_avg=np.zeros((n, 12)), tau_rel=np.zeros((n, 12)),
+                              action=np.zeros((n, 14)), prev_action=np.zeros((n, 14)), fallen=np.zeros(n, bool),
+                              lambda_v=0.0, lambda_p=0.0)
+        return t["reward_vel"]
+
+    speeds = [0.0, 0.2, 0.35, 0.5, 0.7, 0.9, 1.2]
+    ramp = r_vel(RewardConfig(), speeds)
+    assert BAND.target_velocity(RewardConfig()) == pytest.approx(0.9)
+    assert np.all(np.diff(ramp) >= 0) and ramp[0] == 0.0 and ramp[3] == pytest.approx(0.5 / 0.9)
+    assert ramp[-2] == ramp[-1] == pytest.approx(1.0)
+    assert r_vel(RewardConfig(), [3.0])[0] < 0.01  # far above the band: nothing
+    band = r_vel(RewardConfig(velocity_reward="band"), speeds)
+    assert band[2] == band[3] == band[4] == pytest.approx(1.0)  # the old mode: flat from 0.35 m/s
 
 
 def test_gymnasium_env_passes_both_checkers():
@@ -110,8 +135,14 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
     assert cfg.normalize_reward
     env = wrap_for_training(CPGVecEnv(robots[:2], 4, BAND), cfg)
     assert isinstance(env, VecNormalize) and not env.norm_obs and env.norm_reward
+    from glamdring_core.training import GroupJob
+    from glamdring_core.training_log import TrainingLog
+
     model = make_ppo(env, cfg, seed=0)
-    model.learn(4 * cfg.n_steps, callback=_callbacks(4 * cfg.n_steps, 0.5, RewardConfig(), None, "", False, 0))
+    job = GroupJob(0, tuple(robots[:2]), BAND, cfg, RewardConfig(), str(tmp_path / "g"), 0, progress=False)
+    log = TrainingLog(2)
+    model.learn(4 * cfg.n_steps, callback=_callbacks(job, 4 * cfg.n_steps, log, None, False))
+    assert len(log.rows["fall_fraction"]) == len(log.rows["timesteps"]) >= 1
     assert env.unwrapped.lambda_v > 0.0  # the constraint ramp reached the inner env through the wrapper
     stats = _return_stats(env)["return_rms"]
     assert stats["count"] > 1 and stats["var"] > 0

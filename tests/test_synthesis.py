@@ -49,6 +49,8 @@ def _stable(result: dict) -> dict:
     r = json.loads(json.dumps(result))
     r.pop("wall_seconds", None)
     r["spec"].pop("source", None)
+    for group in r.get("training", []):
+        group.pop("wall_seconds", None)
     return r
 
 

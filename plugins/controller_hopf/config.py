@@ -28,9 +28,10 @@ I_MU = 1
 I_PHI = np.arange(2, 8)
 I_S = np.array([8, 10, 12])  # s_hr, s_hp, s_k
 I_B = np.array([9, 11, 13])  # b_hr, b_hp, b_k
-#: Observation: x (4), y (4), then the parameters normalised to [−1, 1] in the order ω, μ, φ(6), s(3), b(3).
-OBS_PARAM_ORDER = np.concatenate([[I_OMEGA, I_MU], I_PHI, I_S, I_B])
-OBS_DIM = 2 * N_OSC + ACTION_DIM
+#: Observation: x (4), y (4), cos φ (6), sin φ (6), then the non-phase parameters relative to their start value in
+#: units of ``HopfConfig.obs_spread_increments`` full-action increments, in the order ω, μ, s(3), b(3).
+OBS_PARAM_ORDER = np.concatenate([[I_OMEGA, I_MU], I_S, I_B])
+OBS_DIM = 2 * N_OSC + 2 * len(I_PHI) + len(OBS_PARAM_ORDER)
 
 #: Hip-roll sign per leg (FL, FR, RL, RR): the whole θ_hr of the right legs is mirrored so that a shared
 #: positive offset b_hr abducts (moves the foot outward) on both sides. Hip-roll axis is +x, so a positive
@@ -83,7 +84,7 @@ class HopfConfig:
     """Largest change of each parameter per control step, as a fraction of its range (|a| = 1 moves it by
     this much). Ours: 0.5 % (CALIBRATION.md: 1 % let the policy run to the range limits)."""
     increment_scale: float = attrs.field(default=0.002, validator=_in(1e-6, 1.0))
-    """Largest change of each joint-map scale s per control step (rad/unit). Ours: 0.005, i.e. 0.5 rad/unit per
+    """Largest change of each joint-map scale s per control step (rad/unit). Ours: 0.002, i.e. 0.2 rad/unit per
     second of full action. The range of s is 3 rad/unit but the useful values are 0.05–0.5; a range-fraction step
     (0.015) random-walked s by ±0.1 in 3 s of exploration noise and toppled tall bodies (measured)."""
     increment_offset: float = attrs.field(default=0.005, validator=_in(1e-6, 1.0))
@@ -103,6 +104,22 @@ class HopfConfig:
     that the policy meets drifted parameters during training and learns to steer them back (docs/env.md)."""
     init_offset_noise: float = attrs.field(default=0.0, validator=_in(0.0, 1.0))
     """Std (rad) of a random perturbation of the initial joint-map offsets b at reset when an rng is given. Ours."""
+    obs_spread_increments: float = attrs.field(default=50.0, validator=_in(1.0, 1e6))
+    """Observation scale of the non-phase parameters: each is observed as (p − p₀) / (this many full-action
+    increments), p₀ its start value. Ours: 50 increments (0.5 s of full action) = 3.5 rad/s of ω, 0.98 of μ,
+    0.1 rad/unit of each scale s, 0.25 rad of each offset b — the size of the moves that change a gait, where the
+    full parameter ranges are 20–40× wider and squeezed those moves into a few hundredths of the input
+    (docs/cpg.md § observation)."""
+    action_mode: str = attrs.field(default="increment", validator=attrs.validators.in_(("increment", "target")))
+    """How an action moves the parameters. ``"increment"`` (*paper*, default): p ← clamp(p + a · increment).
+    ``"target"`` (ours, a documented switch): the action names a target p* = p₀ + a · ``target_spread_increments``
+    · increment (clamped to the range; phases wrapped) and the parameter moves toward it by at most one increment
+    per step, p ← clamp(p + clip(p* − p, −increment, increment)). Every step is still a bounded increment, but a
+    constant action holds a parameter instead of ramping it, so exploration noise jitters the target rather
+    than random-walking the gait (docs/cpg.md, docs/results.md)."""
+    target_spread_increments: float = attrs.field(default=100.0, validator=_in(1.0, 1e6))
+    """``"target"`` mode: |a| = 1 names a target this many full increments from the start value (ω ± 7 rad/s,
+    μ ± 1.95, φ ± π, s ± 0.2 rad/unit, b ± 0.5 rad). Ours."""
     mirror_right_hip_roll: bool = False
     """Mirror the whole hip-roll target of the right legs (FR, RR) so a shared offset is left/right symmetric.
     Default False: the paper's map, where a shared b_hr shifts all feet sideways together (docs/cpg.md)."""

@@ -51,7 +51,11 @@ class HopfCPG:
     obs_dim: int = OBS_DIM
 
     def __init__(self, n_envs: int, stance, joint_low, joint_high, config: HopfConfig = HopfConfig(),
-                 dt: float = 0.01) -> None:
+                 dt: float = 0.01, action_mode: str | None = None) -> None:
+        if action_mode is not None:
+            import attrs
+
+            config = attrs.evolve(config, action_mode=action_mode)
         if int(n_envs) != n_envs or n_envs < 1:
             raise FieldError(_FILE, "n_envs", n_envs, "an integer ≥ 1")
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -94,6 +98,7 @@ class HopfCPG:
         self.increment = config.increment_fraction * (hi - lo)
         self.increment[:, I_S] = config.increment_scale
         self.increment[:, I_B] = config.increment_offset
+        self._obs_spread = config.obs_spread_increments * self.increment[:, OBS_PARAM_ORDER]
         self._is_phi = np.zeros(ACTION_DIM, dtype=bool)
         self._is_phi[I_PHI] = True
         self.action_low = -np.ones(ACTION_DIM, dtype=np.float32)
@@ -220,7 +225,8 @@ class HopfCPG:
         """Apply increments ``a`` ∈ [−1, 1]^14 (n, 14), integrate one control period, return targets (n, 12) rad.
 
         ``param ← clamp(param + a · increment)`` (φ entries wrap into (−π, π] instead); entries of ``a``
-        outside [−1, 1] are clipped. Parameters are updated before the oscillators are integrated.
+        outside [−1, 1] are clipped. In ``"target"`` mode (``HopfConfig.action_mode``) ``a`` names a target and
+        the parameter moves toward it by at most one increment. Parameters are updated before the oscillators are integrated.
         """
         a = np.asarray(action, dtype=float)
         if a.shape != (self.n_envs, ACTION_DIM):
@@ -228,7 +234,14 @@ class HopfCPG:
         if not np.all(np.isfinite(a)):
             raise ValueError("action contains NaN or inf")
         a = np.clip(a, -1.0, 1.0)
-        self._p = self._clamp(self._p + a * self.increment, np.ones(self.n_envs, dtype=bool))
+        everyone = np.ones(self.n_envs, dtype=bool)
+        if self.config.action_mode == "target":
+            target = self._clamp(self._p0 + a * self.config.target_spread_increments * self.increment, everyone)
+            delta = target - self._p
+            delta[:, self._is_phi] = wrap_phase(delta[:, self._is_phi])
+            self._p = self._clamp(self._p + np.clip(delta, -self.increment, self.increment), everyone)
+        else:
+            self._p = self._clamp(self._p + a * self.increment, everyone)
         self.advance()
         return self.targets()
 
@@ -249,10 +262,12 @@ class HopfCPG:
         return q
 
     def observation(self) -> np.ndarray:
-        """float32 (n, 22): x_FL..x_RR, y_FL..y_RR, then ω, μ, φ01..φ23, s_hr, s_hp, s_k, b_hr, b_hp, b_k
-        normalised to [−1, 1] (φ/π for the phases, 2(p − low)/(high − low) − 1 for the rest)."""
-        p = self._p[:, OBS_PARAM_ORDER]
-        lo = self.param_low[:, OBS_PARAM_ORDER]
-        hi = self.param_high[:, OBS_PARAM_ORDER]
-        norm = 2.0 * (p - lo) / (hi - lo) - 1.0
-        return np.concatenate([self.x, self.y, norm], axis=1).astype(np.float32)
+        """float32 (n, 28): x_FL..x_RR, y_FL..y_RR, cos φ01..cos φ23, sin φ01..sin φ23, then ω, μ, s_hr, s_hp, s_k,
+        b_hr, b_hp, b_k each as (p − p₀) / (``obs_spread_increments`` · increment), p₀ the start value.
+
+        Phases are observed as (cos φ, sin φ): the trot's entries sit at ±π, where the wrapped angle jumps from +π
+        to −π on the smallest increment. The other parameters are observed relative to their start, in units of
+        the moves that matter rather than their full ranges (``docs/cpg.md``)."""
+        phi = self._p[:, I_PHI]
+        rel = (self._p[:, OBS_PARAM_ORDER] - self._p0[:, OBS_PARAM_ORDER]) / self._obs_spread
+        return np.concatenate([self.x, self.y, np.cos(phi), np.sin(phi), rel], axis=1).astype(np.float32)
