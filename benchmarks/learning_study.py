@@ -10,6 +10,7 @@ a checkpoint evaluation has 3 of 4 variants upright at ≥ 0.5 m/s).
 
     python benchmarks/learning_study.py --name A --seeds 0 1 --groups 0 1 2 --out runs/study/A \\
         --train log_std_init=-1.5 --reward velocity_reward=band
+    python benchmarks/learning_study.py --table runs/study/A/study.json     # the Markdown table
 """
 
 from __future__ import annotations
@@ -110,7 +111,35 @@ def summarise(groups: list[dict]) -> dict:
             "time_to_quality_s": [g["time_to_quality_s"] for g in groups]}
 
 
+def markdown(doc: dict) -> str:
+    """One configuration's table for docs/results.md: a row per group, then the spread."""
+    lines = [f"**{doc['name']}** — `{' '.join(doc['train'] + doc['reward']) or 'defaults'}`", "",
+             "| seed | group | v̄ per variant (m/s; ✘ fell) | feasible | upright | fastest upright | falls, last 20 % | time to quality |",
+             "|---|---|---|---|---|---|---|---|"]
+    for g in doc["per_group"]:
+        vs = ", ".join(f"{v['velocity']:.2f}{'' if v['upright'] else ' ✘'}" for v in g["variants"])
+        feas = sum(v["feasible"] for v in g["variants"])
+        up = sum(v["upright"] for v in g["variants"])
+        fastest = max([v["velocity"] for v in g["variants"] if v["upright"]] or [0.0])
+        ff = "—" if g["final_fall_fraction"] is None else f"{g['final_fall_fraction']:.2f}"
+        ttq = "never" if g["time_to_quality_s"] is None else f"{g['time_to_quality_s']:.0f} s"
+        lines.append(f"| {g['seed']} | {g['group']} | {vs} | {feas}/4 | {up}/4 | {fastest:.2f} | {ff} | {ttq} |")
+    s = doc["summary"]
+    feas, up, fast = s["feasible_per_group"], s["upright_per_group"], s["fastest_upright_per_group"]
+    falls = [f for f in s["final_fall_fraction_per_group"] if f is not None]
+    lines += ["", f"Total: {sum(feas)}/{4 * len(feas)} feasible (per group {min(feas)}–{max(feas)}), "
+                  f"{sum(up)}/{4 * len(up)} upright, fastest upright per group {min(fast):.2f}–{max(fast):.2f} m/s, "
+                  f"training falls over the last 20 % {min(falls):.2f}–{max(falls):.2f} (mean {np.mean(falls):.2f}).", ""]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
+    if argv is None:
+        argv = sys.argv[1:]
+    if argv and argv[0] == "--table":  # python benchmarks/learning_study.py --table runs/study/*/study.json
+        for path in argv[1:]:
+            print(markdown(json.loads(Path(path).read_text())))
+        return 0
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--name", required=True)
     ap.add_argument("--spec", default=str(ROOT / "specs" / "default.toml"))

@@ -65,7 +65,7 @@ class EnvConfig:
     """Initial CPG frequency ω (rad/s) in training; ``None`` keeps the controller's default (the paper's 5 rad/s).
     A deviation from the paper's initial value, by measurement: at ω = 5 rad/s (a 0.8 Hz trot) the zero-increment
     gait of every body walks at only 0.05–0.10 m/s, and no PPO run on our CPU budget got a group above 0.3 m/s
-    upright; from ω = 10 rad/s (CALIBRATION.md's start too) the zero-increment gait walks at 0.15–0.33 m/s and
+    upright; from ω = 10 rad/s (docs/calibration.md's start too) the zero-increment gait walks at 0.15–0.33 m/s and
     PPO kept three of four bodies upright at 0.26–0.41 m/s in 3M steps (docs/env.md)."""
 
 

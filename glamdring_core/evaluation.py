@@ -1,7 +1,7 @@
 """Post-training evaluation rollouts (Algorithm 1 line 16, ``LogEnvelope``).
 
 One deterministic rollout per variant: a settling period, then ``eval_seconds`` of walking. Logged per variant:
-mean forward velocity *while upright* (CALIBRATION.md: counting velocity across fall-and-reset hides falls), upright
+mean forward velocity *while upright* (docs/calibration.md: counting velocity across fall-and-reset hides falls), upright
 flag and first-fall time, per-actuator time-averaged electrical power, CoT = P/(m_tot·g·v̄), per-joint-type
 operating points (|q̇|, max|τ|) binned over speed, and the time-averaged CPG phase matrix and parameters.
 """

@@ -216,7 +216,7 @@ class BoundsConstants:
     0.40 m for the default library, contradicting the paper's box."""
     swing_amplitude: float = 0.3
     """Hip-pitch swing half-amplitude (rad) of the leg-swing reserve: the trot's joint-map scale 0.3 rad/unit at
-    μ = 1 (CALIBRATION.md's upright zero-increment trot), a typical ±17° quadruped hip swing."""
+    μ = 1 (docs/calibration.md's upright zero-increment trot), a typical ±17° quadruped hip swing."""
     swing_frequency: float = 15.0
     """Swing angular frequency (rad/s) of the reserve: the top of the paper's CPG range ω ∈ [1, 15] rad/s, so the
     reserve covers the fastest gait the policy may learn. Peak swing acceleration = amplitude · frequency²."""

@@ -26,7 +26,7 @@ class TrainingConfig:
     clip_range: float = attrs.field(default=0.2, metadata={"doc": "PPO clip range (SB3 default)."})
     ent_coef: float = attrs.field(default=0.0, metadata={"doc": "Entropy bonus; 0 as in legged-locomotion PPO recipes."})
     log_std_init: float = attrs.field(
-        default=-2.0, metadata={"doc": "Initial log std of the Gaussian policy (σ ≈ 0.14 of the increment scale). The increments integrate, so exploration noise random-walks the CPG parameters: at σ = 0.37 (−1) only ~45 % of zero-mean episodes survived 10 s; −2 is what let a group learn to stay up (docs/env.md)."}
+        default=-2.0, metadata={"doc": "Initial log std of the Gaussian policy (σ ≈ 0.14). With incremental actions the noise integrates and random-walks the CPG parameters: at σ = 0.37 (−1) only ~45 % of zero-mean episodes survived 10 s; −2 is what let a group learn to stay up (docs/env.md). The CPU presets use −1.6 (σ ≈ 0.2) with the target action mode, where noise does not integrate: −1.0 fell in 23–60 % of late training episodes, −1.6 in 22–58 % (mean 0.38 → 0.31) with more feasible, faster variants (docs/results.md)."}
     )
     net_arch: tuple[int, ...] = attrs.field(
         default=(128, 128), converter=tuple, metadata={"doc": "Hidden layer sizes of actor and critic MLPs."}
@@ -45,21 +45,32 @@ class TrainingConfig:
     torch_threads: int = attrs.field(default=1, metadata={"doc": "torch intra-op threads per training worker (1 measured best on 2 cores)."})
 
 
+CPU_RECIPE = {"action_mode": "target", "log_std_init": -1.6}
+"""What the CPU presets (smoke, quick, standard) change from the paper-faithful :class:`TrainingConfig` defaults,
+chosen by measurement on 3 groups × 2 seeds (docs/results.md): with the paper's incremental actions 0 of 8
+variants of two groups were feasible after 1.1M steps and 83–97 % of training episodes fell; with actions that
+name a target the bounded increment moves toward, and σ = exp(−1.6) ≈ 0.2, 23 of 24 variants were feasible, all
+24 upright, at 0.37–1.04 m/s."""
+
 PRESETS: dict[str, TrainingConfig] = {
     # Tests: the whole pipeline in well under a minute; numbers are not meaningful.
     "smoke": TrainingConfig(
         total_timesteps=2048, n_envs=8, n_steps=64, batch_size=256, n_epochs=1, k=4, refine_timesteps=512,
-        eval_seconds=2.0, settle_seconds=0.5, episode_seconds=4.0,
+        eval_seconds=2.0, settle_seconds=0.5, episode_seconds=4.0, **CPU_RECIPE,
     ),
     # README main job: a real, small synthesis that ends in a walking design in ≤ 10 min on 2 CPU cores.
+    # The CPU presets use the measured recipe (docs/results.md, the learning study's configuration C): the
+    # ``target`` action mode and σ = 0.2 exploration; the ``paper`` preset keeps the paper's increments.
     "quick": TrainingConfig(
         total_timesteps=3_000_000, n_envs=32, n_steps=128, batch_size=1024, n_epochs=5, k=8, refine_timesteps=300_000,
+        **CPU_RECIPE,
     ),
     # K = 32 in groups of 4: about an hour on 2 cores.
     "standard": TrainingConfig(
         total_timesteps=4_000_000, n_envs=32, n_steps=128, batch_size=1024, n_epochs=5, k=32, refine_timesteps=500_000,
+        **CPU_RECIPE,
     ),
-    # The paper's budget (GPU-scale; days on a CPU).
+    # The paper's budget (GPU-scale; days on a CPU) and the paper's incremental actions.
     "paper": TrainingConfig(
         total_timesteps=20_000_000, n_envs=64, n_steps=256, batch_size=4096, n_epochs=5, k=32, refine_timesteps=2_000_000,
     ),

@@ -4,7 +4,7 @@
           − w_tilt·r_tilt − w_yaw·r_yaw
 
 The paper names the terms but gives no weights or exact shapes; every choice below is ours and documented in
-``docs/reward.md``. ``r_alive``, ``r_tilt``, ``r_yaw`` and ``r_lateral`` are our additions (the paper is silent): CALIBRATION.md found that a band
+``docs/reward.md``. ``r_alive``, ``r_tilt``, ``r_yaw`` and ``r_lateral`` are our additions (the paper is silent): docs/calibration.md found that a band
 reward plus a tilt penalty is what made all bodies of a group stay upright.
 """
 
@@ -27,7 +27,7 @@ class RewardConfig:
     stays the feasibility test either way; the reward only decides where inside it the policy aims."""
     target_above_min: float = 0.6
     """``"ramp"`` only: v_target = min(v_min + target_above_min, v_max − band_margin) (m/s), i.e. 0.9 m/s on the
-    default 0.3–2 m/s spec. CALIBRATION.md's speed-greedy reward reached ≈ 1 m/s with three of four bodies
+    default 0.3–2 m/s spec. docs/calibration.md's speed-greedy reward reached ≈ 1 m/s with three of four bodies
     upright and a 0.4–0.8 m/s band kept all four up at ≈ 0.5 m/s; a target between the two asks for speed
     without rewarding the lunges that toppled the tallest body."""
     band_margin: float = 0.05
@@ -36,7 +36,7 @@ class RewardConfig:
     time."""
     band_width: float = 0.5
     """Width of the fully rewarded band (m/s) above its start (v_target in ``"ramp"`` mode), capped by
-    v_max − band_margin. CALIBRATION.md: a 0.4 m/s-wide band bought stability across a group of bodies at a
+    v_max − band_margin. docs/calibration.md: a 0.4 m/s-wide band bought stability across a group of bodies at a
     quarter of the power of a speed-greedy reward."""
     band_sigma: float = 0.25
     """Gaussian fall-off (m/s) of r_vel outside the rewarded band: r_vel = exp(−(d/σ)²), d = distance to it."""
@@ -56,7 +56,7 @@ class RewardConfig:
     fall_penalty: float = 50.0
     """r_fall: one-off penalty on the control step an env falls. It must exceed what a fall forfeits is not enough:
     with γ = 0.99 the value of walking on in band is ≈ 1/(1 − γ) = 100 steps of r_vel, and with a penalty of 10 the
-    policy learned to lunge and fall within 1.1 s (measured); 50 (CALIBRATION.md's value) plus the forfeited future
+    policy learned to lunge and fall within 1.1 s (measured); 50 (docs/calibration.md's value) plus the forfeited future
     reward makes a fall cost more than any lunge gains."""
     lambda_v_final: float = 1.0
     """Final λ_v: weight of c_v = distance (m/s) of the smoothed velocity outside the spec band [v_min, v_max]."""

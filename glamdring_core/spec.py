@@ -46,7 +46,7 @@ class TaskSpec:
     """Payload as a fraction of ``body.nominal_mass`` (0.5 = the paper's +50 %)."""
     p_max: float = 100.0
     """Per-actuator time-averaged electrical power budget (W). The paper gives no default; 100 W is a loose budget
-    that a walking gait of a ~20 kg quadruped meets (≈ 6–25 W per actuator in CALIBRATION.md); 40 W is the paper's
+    that a walking gait of a ~20 kg quadruped meets (≈ 6–25 W per actuator in docs/calibration.md); 40 W is the paper's
     tight setting."""
     objective: str = "cot"
     """Design objective ranking feasible designs: ``speed`` (max v̄), ``cot`` (min CoT, the paper's default) or

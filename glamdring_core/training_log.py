@@ -102,10 +102,21 @@ class TrainingLog:
         return log
 
     def write(self, directory: Path) -> Path:
-        from glamdring_core.synthesis import write_json
+        """Write ``training.json`` atomically, compact (it is rewritten after every update: ≈ 10 ms at 700
+        updates, where indented JSON through the generic cleaner took 0.12 s)."""
+        import json
+        import os
 
         path = Path(directory) / TRAINING_LOG
-        write_json(path, self.to_dict())
+        tmp = path.with_name(path.name + ".tmp")
+        try:
+            text = json.dumps(self.to_dict(), allow_nan=False, separators=(",", ":"))
+        except ValueError:  # a non-finite number somewhere: the generic cleaner writes it as null
+            from glamdring_core.cli.common import _clean
+
+            text = json.dumps(_clean(self.to_dict()), separators=(",", ":"))
+        tmp.write_text(text)
+        os.replace(tmp, path)
         return path
 
 

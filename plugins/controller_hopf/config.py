@@ -82,7 +82,7 @@ class HopfConfig:
     swings forward (docs/cpg.md § knee sign). TODO: tune once the simulator can measure walking."""
     increment_fraction: float = attrs.field(default=0.005, validator=_in(1e-6, 1.0))
     """Largest change of each parameter per control step, as a fraction of its range (|a| = 1 moves it by
-    this much). Ours: 0.5 % (CALIBRATION.md: 1 % let the policy run to the range limits)."""
+    this much). Ours: 0.5 % (docs/calibration.md: 1 % let the policy run to the range limits)."""
     increment_scale: float = attrs.field(default=0.002, validator=_in(1e-6, 1.0))
     """Largest change of each joint-map scale s per control step (rad/unit). Ours: 0.002, i.e. 0.2 rad/unit per
     second of full action. The range of s is 3 rad/unit but the useful values are 0.05–0.5; a range-fraction step

@@ -38,7 +38,7 @@ def compile_model(desc: RobotDescription, cfg: SimConfig) -> mujoco.MjModel:
     m = mujoco.MjModel.from_xml_string(to_mjcf(desc, friction=cfg.friction, timestep=cfg.physics_dt))
     m.opt.gravity[:] = (0.0, 0.0, -cfg.gravity)
     names = desc.joint_names()
-    for a in range(m.nu):  # actuator order must equal joint order (CALIBRATION.md pitfall)
+    for a in range(m.nu):  # actuator order must equal joint order (docs/calibration.md pitfall)
         j = m.actuator_trnid[a, 0]
         if mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) != names[a] or m.jnt_qposadr[j] != 7 + a:
             raise AssertionError(f"actuator {a} does not drive joint {names[a]}")
