@@ -134,7 +134,8 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
 
 
 def regenerate_report(directory: Path) -> list[Path]:
-    """Rewrite ``report.md``, ``variants.png`` and ``envelopes.png`` of a run directory from ``result.json``."""
+    """Rewrite ``report.md``, ``variants.png``, ``envelopes.png`` and (when the groups' ``training.json`` are
+    there) ``training.png`` of a run directory from ``result.json``."""
     from glamdring_core import plots
     from glamdring_core.actuators import load_catalog
     from glamdring_core.bundle import load_result
@@ -157,6 +158,12 @@ def regenerate_report(directory: Path) -> list[Path]:
         plots.plot_envelopes(directory / "envelopes.png", result["variants"], acts, spec["catalog"]["margin"], selected,
                              result["refinement"][-1]["metrics"]["operating_points"] if design else None),
     ]
+    from glamdring_core.results import group_training_logs
+    from glamdring_core.training_log import plot_groups
+
+    logs = group_training_logs(directory)
+    if logs:
+        written.append(plot_groups(directory / "training.png", logs))
     (directory / "report.md").write_text(render_report(result))
     written.append(directory / "report.md")
     return written
