@@ -278,7 +278,8 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
                                "variant": variant.to_dict(), "actuators": names})
     return GroupJob(group=0, robots=(robot,), band=ctx.band, cfg=spec.training_config, reward=RewardConfig(),
                     out_dir=str(out), seed=spec.search.seed * 1000 + BASELINE_SEED_OFFSET, backend=opts.backend,
-                    bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=opts.progress)
+                    bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=opts.progress,
+                    catalog=spec.catalog.name, margin=spec.catalog.margin, objective=spec.task.objective)
 
 
 def _codesign_record(spec_name: str, seed: int, outcome: Outcome, run_dir: Path, root: Path) -> dict[str, Any]:
