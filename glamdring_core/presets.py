@@ -47,10 +47,10 @@ class TrainingConfig:
 
 CPU_RECIPE = {"action_mode": "target", "log_std_init": -1.6}
 """What the CPU presets (smoke, quick, standard) change from the paper-faithful :class:`TrainingConfig` defaults,
-chosen by measurement on 3 groups × 2 seeds (docs/results.md): with the paper's incremental actions 0 of 8
-variants of two groups were feasible after 1.1M steps and 83–97 % of training episodes fell; with actions that
-name a target the bounded increment moves toward, and σ = exp(−1.6) ≈ 0.2, 23 of 24 variants were feasible, all
-24 upright, at 0.37–1.04 m/s."""
+chosen by measurement on 3 groups × 2 seeds at the quick budget (docs/results.md): with the paper's incremental
+actions (and every other fix) 12 of 24 variants were feasible, 15 upright, and 67–100 % of late training episodes
+fell; with actions that name a target the bounded increment moves toward, and σ = exp(−1.6) ≈ 0.2, 23 of 24 were
+feasible, all 24 upright, at 0.37–1.04 m/s, with 22–58 % of late training episodes falling."""
 
 PRESETS: dict[str, TrainingConfig] = {
     # Tests: the whole pipeline in well under a minute; numbers are not meaningful.
