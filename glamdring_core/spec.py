@@ -255,10 +255,18 @@ def _training_override(file: str, key: str, value: Any) -> Any:
         if not isinstance(value, bool):
             raise SpecError(file, field, value, "true or false", "expected a boolean")
         return value
+    if key in _CHOICES:
+        allowed = " or ".join(repr(c) for c in _CHOICES[key])
+        v = _typed(file, field, value, "str", allowed)
+        if v not in _CHOICES[key]:
+            raise SpecError(file, field, value, allowed, "unknown choice")
+        return v
     if isinstance(default, int):
-        v = _typed(file, field, value, "int", "a positive integer")
-        if v < 1:
-            raise SpecError(file, field, value, "a positive integer", "out of range")
+        lo_int = _INT_MIN.get(key, 1)
+        text = "a positive integer" if lo_int == 1 else f"an integer ≥ {lo_int}"
+        v = _typed(file, field, value, "int", text)
+        if v < lo_int:
+            raise SpecError(file, field, value, text, "out of range")
         return v
     lo, hi, text = _FLOAT_RANGES.get(key, (0.0, math.inf, "a positive finite number"))
     v = _typed(file, field, value, "float", text)
@@ -274,8 +282,13 @@ _FLOAT_RANGES = {
     "clip_range": (0.0, 1.0, "a number in (0, 1]"),
     "ent_coef": (0.0, 1.0, "a number in [0, 1]"),
     "log_std_init": (-5.0, 1.0, "a number in [-5, 1]"),
+    "select_after": (0.0, 1.0, "a fraction of training in [0, 1]"),
 }
-_ZERO_OK = {"ent_coef"}
+_ZERO_OK = {"ent_coef", "select_after"}
+#: String training overrides and their allowed values.
+_CHOICES = {"action_mode": ("increment", "target")}
+#: Integer training overrides whose smallest value is not 1 (``select_every = 0`` turns selection off).
+_INT_MIN = {"select_every": 0}
 
 
 def spec_from_dict(data: dict[str, Any], file: str = "<spec>") -> Spec:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import string
 
 import pytest
@@ -138,3 +139,28 @@ def test_fuzz_raw_text_only_spec_or_spec_error(tmp_path_factory, text):
         assert isinstance(load_spec(path), Spec)
     except SpecError:
         pass
+
+
+@pytest.mark.parametrize("line, message", [
+    ('action_mode = "foo"', "training.overrides.action_mode = 'foo': unknown choice; allowed: 'increment' or 'target'"),
+    ("action_mode = 3", "training.overrides.action_mode = 3: expected a string"),
+    ("select_after = 5.0", "training.overrides.select_after = 5.0: out of range; allowed: a fraction of training in [0, 1]"),
+    ("select_every = -3", "training.overrides.select_every = -3: out of range; allowed: an integer ≥ 0"),
+])
+def test_learning_overrides_are_validated(tmp_path, line, message):
+    from glamdring_core.errors import SpecError
+    from glamdring_core.spec import load_spec
+
+    path = tmp_path / "s.toml"
+    path.write_text(f'[training]\npreset = "smoke"\n[training.overrides]\n{line}\n')
+    with pytest.raises(SpecError, match=re.escape(message)):
+        load_spec(path)
+
+
+def test_learning_overrides_accept_their_edge_values(tmp_path):
+    from glamdring_core.spec import load_spec
+
+    path = tmp_path / "s.toml"
+    path.write_text('[training]\npreset = "smoke"\n[training.overrides]\naction_mode = "increment"\nselect_every = 0\nselect_after = 0.0\n')
+    cfg = load_spec(path).training_config
+    assert (cfg.action_mode, cfg.select_every, cfg.select_after) == ("increment", 0, 0.0)
