@@ -32,7 +32,7 @@ DEFAULT_MARGIN = 0.15
 #: Joint types that receive one actuator each (hip roll, hip pitch, knee).
 JOINT_TYPES: tuple[str, ...] = ("hip_roll", "hip_pitch", "knee")
 
-#: Tolerance of the consistency check "V/Kt_joint predicts the datasheet no-load speed" (ACTUATORS.md: ~15 %). Not a
+#: Tolerance of the consistency check "V/Kt_joint predicts the datasheet no-load speed" (docs/actuator_sources.md: ~15 %). Not a
 #: model parameter: it only flags catalogue entries whose figures disagree with each other.
 NO_LOAD_CHECK_TOLERANCE = 0.15
 
