@@ -25,9 +25,9 @@ from pathlib import Path
 import attrs
 import numpy as np
 
+from common import QUALITY_SPEED, QUALITY_VARIANTS  # the benchmark suite's time-to-quality bar
+
 ROOT = Path(__file__).resolve().parents[1]
-QUALITY_SPEED = 0.5
-"""Time-to-quality threshold (m/s): 3 of 4 variants upright for the 10 s evaluation at ≥ this speed."""
 
 
 def _value(text: str):
@@ -47,7 +47,8 @@ def _pairs(items: list[str]) -> dict:
     return {k: _value(v) for k, v in (i.split("=", 1) for i in items)}
 
 
-def time_to_quality(log: dict, n_variants: int = 4, need: int = 3, speed: float = QUALITY_SPEED) -> float | None:
+def time_to_quality(log: dict, n_variants: int = 4, need: int = QUALITY_VARIANTS,
+                    speed: float = QUALITY_SPEED) -> float | None:
     """Training seconds until a checkpoint evaluation had ``need`` variants upright at ≥ ``speed`` (None: never)."""
     walls = dict(zip(log.get("timesteps", []), log.get("wall_seconds", [])))
     for sel in log.get("selection", []):

@@ -28,8 +28,18 @@ METRICS = ("fall_fraction", "episode_seconds", "velocity", "power")
 TRAINING_LOG = "training.json"
 
 
+LABELS = {"fall_fraction": "episodes ending in a fall", "episode_seconds": "episode length (s)",
+          "velocity": "forward velocity (m/s)", "power": "power per actuator (W)"}
+"""Axis labels of the training plots, one per diagnostic."""
+
+
 def _mean(values) -> float | None:
     return float(np.mean(values)) if len(values) else None
+
+
+def tail_mean(values: list, fraction: float = 0.2) -> float | None:
+    """Mean of the non-null entries among the last ``fraction`` of ``values`` (None if there are none)."""
+    return _mean([v for v in values[int(len(values) * (1 - fraction)):] if v is not None])
 
 
 class TrainingLog:
@@ -77,9 +87,7 @@ class TrainingLog:
 
     def last_fraction_mean(self, key: str = "fall_fraction", fraction: float = 0.2) -> float | None:
         """Mean of ``key`` over the last ``fraction`` of updates (ignoring nulls)."""
-        vals = self.rows[key]
-        tail = [v for v in vals[int(len(vals) * (1 - fraction)):] if v is not None]
-        return _mean(tail)
+        return tail_mean(self.rows[key], fraction)
 
     def to_dict(self) -> dict[str, Any]:
         return {"window_episodes": self.window, **self.rows, "per_variant": self.per_variant,
@@ -127,8 +135,6 @@ def plot_training(path: Path, log: dict[str, Any], title: str = "") -> Path:
     plt = _plt()
     steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
-    labels = {"fall_fraction": "episodes ending in a fall", "episode_seconds": "episode length (s)",
-              "velocity": "forward velocity (m/s)", "power": "power per actuator (W)"}
     for ax, key in zip(axes, METRICS):
         for v, pv in enumerate(log.get("per_variant", [])):
             y = np.array([np.nan if x is None else x for x in pv.get(key, [])], dtype=float)
@@ -143,7 +149,7 @@ def plot_training(path: Path, log: dict[str, Any], title: str = "") -> Path:
         if log.get("selected"):
             ax.axvline(log["selected"]["timesteps"] / 1e6, color="tab:green", lw=1.5, ls="--")
         ax.set_xlabel("PPO env-steps (millions)")
-        ax.set_ylabel(labels[key])
+        ax.set_ylabel(LABELS[key])
         ax.grid(alpha=0.3)
         if key == "fall_fraction":
             ax.set_ylim(-0.02, 1.02)
@@ -159,16 +165,10 @@ def summarise(log: dict[str, Any], fraction: float = 0.2) -> dict[str, Any]:
     """One group's training at a glance: each diagnostic averaged over the last ``fraction`` of updates, the
     number of updates and steps, and the selected checkpoint (``result.json["training"]``, ``report.md``)."""
     n = len(log.get("timesteps", []))
-    tail = slice(int(n * (1 - fraction)), n)
-
-    def mean(key: str) -> float | None:
-        vals = [v for v in log.get(key, [])[tail] if v is not None]
-        return _mean(vals)
-
     sel = log.get("selected") or {}
     return {"updates": n, "timesteps": log["timesteps"][-1] if n else 0,
             "wall_seconds": log["wall_seconds"][-1] if n else 0.0,
-            **{f"{k}_last20": mean(k) for k in METRICS},
+            **{f"{k}_last20": tail_mean(log.get(k, []), fraction) for k in METRICS},
             "selected_timesteps": sel.get("timesteps"), "selected_score": sel.get("score"),
             "selected_velocity": sel.get("velocity"), "selected_upright": sel.get("upright")}
 
@@ -180,8 +180,6 @@ def plot_groups(path: Path, logs: dict[int, dict[str, Any]]) -> Path:
 
     plt = _plt()
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
-    labels = {"fall_fraction": "episodes ending in a fall", "episode_seconds": "episode length (s)",
-              "velocity": "forward velocity (m/s)", "power": "power per actuator (W)"}
     for gi, (group, log) in enumerate(sorted(logs.items())):
         steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
         color = f"C{gi % 10}"
@@ -193,7 +191,7 @@ def plot_groups(path: Path, logs: dict[int, dict[str, Any]]) -> Path:
                 ax.axvline(log["selected"]["timesteps"] / 1e6, color=color, lw=1.0, ls="--")
     for ax, key in zip(axes, METRICS):
         ax.set_xlabel("PPO env-steps (millions)")
-        ax.set_ylabel(labels[key])
+        ax.set_ylabel(LABELS[key])
         ax.grid(alpha=0.3)
     axes[0].set_ylim(-0.02, 1.02)
     axes[0].legend(fontsize=8)
