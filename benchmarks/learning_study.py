@@ -63,8 +63,7 @@ def run_one(args: tuple) -> dict:
     from glamdring_core import api, synthesis
     from glamdring_core.feasibility import check_variant
     from glamdring_core.spec import override
-    from glamdring_core.training import train_group, load_policy
-    from glamdring_core.evaluation import evaluate_variants
+    from glamdring_core.training import evaluate_job, load_policy, train_group
 
     if zeta is not None:
         import glamdring_core.pd as pd
@@ -81,10 +80,7 @@ def run_one(args: tuple) -> dict:
     directory = train_group(job)
     wall = time.time() - t0
     policy, meta = load_policy(directory)
-    metrics = evaluate_variants(list(job.robots), policy, job.band, eval_seconds=job.cfg.eval_seconds,
-                                settle_seconds=job.cfg.settle_seconds, backend="mujoco", bounds=job.bounds,
-                                seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
-                                action_mode=job.cfg.action_mode)
+    metrics = evaluate_job(job, policy)
     log = json.loads((directory / "training.json").read_text())
     t = spec.task
     members = [v for v in variants if v.group == group]

@@ -103,9 +103,8 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     import time
 
     from glamdring_core.errors import GlamdringError
-    from glamdring_core.evaluation import evaluate_variants
     from glamdring_core.synthesis import _check_run_dir, group_job, stage_bounds, stage_variants, write_json
-    from glamdring_core.training import load_policy, read_policy_meta, train_group
+    from glamdring_core.training import evaluate_job, load_policy, read_policy_meta, train_group
 
     plugins.registry("simulator").get(backend)
     ctx = _context(spec, out, backend, progress)
@@ -119,10 +118,7 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     t0 = time.time()
     directory = train_group(job)
     policy, meta = load_policy(directory)
-    metrics = evaluate_variants(list(job.robots), policy, job.band, eval_seconds=job.cfg.eval_seconds,
-                                settle_seconds=job.cfg.settle_seconds, backend=backend, bounds=job.bounds,
-                                seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
-                                action_mode=job.cfg.action_mode)
+    metrics = evaluate_job(job, policy)
     write_json(directory / "evaluation.json", [m.to_dict() for m in metrics])
     members = [v for v in variants if v.group == group]
     return {

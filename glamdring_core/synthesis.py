@@ -25,7 +25,7 @@ import numpy as np
 from glamdring_core import plugins
 from glamdring_core.actuators import Catalog, load_catalog
 from glamdring_core.errors import BundleError, GlamdringError
-from glamdring_core.evaluation import VariantMetrics, evaluate_variants
+from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.feasibility import Feasibility, check_variant, check_with_actuators, payload_margin, summarise  # noqa: F401
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import (
@@ -41,7 +41,7 @@ from glamdring_core.pd import tune_pd
 from glamdring_core.reward import Band, RewardConfig
 from glamdring_core.robot_model import RobotDescription, build_robot, nominal_actuators
 from glamdring_core.spec import Spec
-from glamdring_core.training import GroupJob, train_group
+from glamdring_core.training import GroupJob, evaluate_job, train_group
 
 # ------------------------------------------------------------------------------------------------------------------
 # run-directory I/O: atomic writes, clear errors on corrupt files
@@ -208,10 +208,7 @@ def _train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
     from glamdring_core.training import load_policy
 
     policy, _ = load_policy(out)
-    metrics = evaluate_variants(list(job.robots), policy, job.band, eval_seconds=job.cfg.eval_seconds,
-                                settle_seconds=job.cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
-                                seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
-                                action_mode=job.cfg.action_mode)
+    metrics = evaluate_job(job, policy)
     data = [m.to_dict() for m in metrics]
     write_json(eval_path, data)
     return data
@@ -290,10 +287,7 @@ def _evaluate_job(job: GroupJob, policy_dir: Path) -> VariantMetrics:
     from glamdring_core.training import load_policy
 
     policy, _ = load_policy(policy_dir)
-    return evaluate_variants(list(job.robots), policy, job.band, eval_seconds=job.cfg.eval_seconds,
-                             settle_seconds=job.cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
-                             seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
-                                action_mode=job.cfg.action_mode)[0]
+    return evaluate_job(job, policy)[0]
 
 
 def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds) -> Refined:

@@ -247,14 +247,10 @@ class Selector:
 
     def evaluate(self, model, update: int) -> bool:
         """Evaluate ``model``'s current policy on every variant; keep it as ``best`` when it scores higher."""
-        from glamdring_core.evaluation import evaluate_variants
         from glamdring_core.selection import score_checkpoint
 
-        job, cfg = self.job, self.job.cfg
-        metrics = evaluate_variants(list(job.robots), model.policy, job.band, eval_seconds=cfg.eval_seconds,
-                                    settle_seconds=cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
-                                    seed=job.seed, physics_dt=cfg.physics_dt, control_dt=cfg.control_dt,
-                                    action_mode=cfg.action_mode)
+        job = self.job
+        metrics = evaluate_job(job, model.policy)
         score = score_checkpoint(metrics, job.band.v_min, job.band.v_max, job.band.p_max, self.catalog, job.margin,
                                  job.objective)
         better = self.best is None or score > self.best
@@ -372,6 +368,18 @@ class GroupJob:
     resume_checkpoint: bool = False
     """Continue from ``checkpoint.safetensors`` when present (``glamdring train``); otherwise an unfinished group
     restarts from scratch so a resumed synthesis reproduces an uninterrupted one exactly."""
+
+
+def evaluate_job(job: GroupJob, policy) -> list:
+    """The deterministic evaluation (``settle_seconds`` + ``eval_seconds``) of every robot of ``job`` under
+    ``policy``, with the job's backend, seed, time steps and action mode: what synthesis, checkpoint selection and
+    ``glamdring train`` all report, so they agree exactly."""
+    from glamdring_core.evaluation import evaluate_variants
+
+    cfg = job.cfg
+    return evaluate_variants(list(job.robots), policy, job.band, eval_seconds=cfg.eval_seconds,
+                             settle_seconds=cfg.settle_seconds, backend=job.backend, bounds=job.bounds, seed=job.seed,
+                             physics_dt=cfg.physics_dt, control_dt=cfg.control_dt, action_mode=cfg.action_mode)
 
 
 def _env_config():
