@@ -13,7 +13,6 @@ import time
 import mujoco
 import numpy as np
 
-
 from glamdring_core.backend import SimConfig
 from glamdring_core.robot_model import build_robot
 from glamdring_sim_mujoco.backend import MujocoBackend, compile_model

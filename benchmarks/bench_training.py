@@ -12,6 +12,7 @@ import cProfile
 import pstats
 
 import common as c
+
 from glamdring_core.presets import PRESETS
 
 

@@ -12,8 +12,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -164,7 +165,7 @@ def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: i
         train_s, curve, reached, started = 0.0, [], None, time.perf_counter()
         while reached is None and time.perf_counter() - started < budget_s:
             callbacks = _callbacks(job, cfg.total_timesteps, log, None, False)
-            train_s += chunk / rate(chunk, lambda: model.learn(chunk, callback=callbacks, reset_num_timesteps=False))
+            train_s += chunk / rate(chunk, lambda cbs=callbacks: model.learn(chunk, callback=cbs, reset_num_timesteps=False))
             metrics = evaluate_variants(list(job.robots), model, job.band, eval_seconds=cfg.eval_seconds,
                                         settle_seconds=cfg.settle_seconds, bounds=job.bounds, seed=job.seed,
                                         physics_dt=cfg.physics_dt, control_dt=cfg.control_dt,

@@ -24,7 +24,6 @@ from pathlib import Path
 
 import attrs
 import numpy as np
-
 from common import QUALITY_SPEED, QUALITY_VARIANTS  # the benchmark suite's time-to-quality bar
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,9 +49,9 @@ def _pairs(items: list[str]) -> dict:
 def time_to_quality(log: dict, n_variants: int = 4, need: int = QUALITY_VARIANTS,
                     speed: float = QUALITY_SPEED) -> float | None:
     """Training seconds until a checkpoint evaluation had ``need`` variants upright at ≥ ``speed`` (None: never)."""
-    walls = dict(zip(log.get("timesteps", []), log.get("wall_seconds", [])))
+    walls = dict(zip(log.get("timesteps", []), log.get("wall_seconds", []), strict=True))
     for sel in log.get("selection", []):
-        ok = sum(1 for v, up in zip(sel["velocity"], sel["upright"]) if up and v >= speed)
+        ok = sum(1 for v, up in zip(sel["velocity"], sel["upright"], strict=True) if up and v >= speed)
         if ok >= min(need, n_variants):
             return walls.get(sel["timesteps"])
     return None
@@ -85,7 +84,7 @@ def run_one(args: tuple) -> dict:
     t = spec.task
     members = [v for v in variants if v.group == group]
     rows = []
-    for v, m in zip(members, metrics):
+    for v, m in zip(members, metrics, strict=True):
         verdict = check_variant(m, t.v_min, t.v_max, t.p_max, ctx.catalog, ctx.margin)
         rows.append({"index": v.index, "links": [round(v.l_upper, 3), round(v.l_lower, 3)],
                      "velocity": round(m.velocity, 3), "upright": m.upright, "feasible": verdict.feasible,

@@ -21,6 +21,7 @@ import time
 from typing import Any
 
 import common as c
+
 from glamdring_core.presets import PRESETS
 
 TARGETS = {"env_over_raw": 0.5, "ppo_over_naive": 3.0, "time_to_walk_s": 300.0, "time_to_quality_s": 300.0,

@@ -17,8 +17,9 @@ import difflib
 import math
 import os
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import attrs
 import numpy as np
@@ -328,7 +329,7 @@ class Catalog:
 
     name: str
     """Catalogue name (the registered name when loaded from a plugin)."""
-    actuators: tuple[Actuator, ...] = attrs.field(converter=tuple)
+    actuators: tuple[Actuator, ...] = attrs.field(converter=lambda a: tuple(a))
     """The actuators, in file order."""
     source: str = ""
     """Where it was loaded from (file path or resource), for messages."""
@@ -610,6 +611,12 @@ class Assignment:
     def ok(self) -> bool:
         """True when every joint type got an actuator."""
         return all(v is not None for v in self.actuators.values())
+
+    def names(self) -> dict[str, str]:
+        """Joint type → chosen actuator name; raises ValueError when a joint type is uncovered (``not ok``)."""
+        if not self.ok:
+            raise ValueError("no complete motor assignment: " + "; ".join(self.messages))
+        return {j: str(n) for j, n in self.actuators.items()}
 
 
 def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float = DEFAULT_MARGIN) -> Assignment:

@@ -104,7 +104,7 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
 
     from glamdring_core.errors import GlamdringError
     from glamdring_core.synthesis import _check_run_dir, group_job, stage_bounds, stage_variants, write_json
-    from glamdring_core.training import evaluate_job, load_policy, read_policy_meta, train_group
+    from glamdring_core.training import evaluate_job, load_policy, train_group
 
     plugins.registry("simulator").get(backend)
     ctx = _context(spec, out, backend, progress)
@@ -125,7 +125,7 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
         "group": group, "timesteps": int(meta.get("num_timesteps", 0)),
         "wall_seconds": float(meta.get("wall_seconds", time.time() - t0)),
         "variants": [{"index": v.index, "l_upper": v.l_upper, "l_lower": v.l_lower, "metrics": m.to_dict()}
-                     for v, m in zip(members, metrics)],
+                     for v, m in zip(members, metrics, strict=True)],
     }
 
 

@@ -15,7 +15,8 @@ contract itself is :class:`Backend` (a Protocol): see ``docs/simulators.md``.
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol, Sequence, runtime_checkable
+from collections.abc import Sequence
+from typing import Any, Protocol, runtime_checkable
 
 import attrs
 import numpy as np
@@ -91,7 +92,7 @@ class BatchState:
     invalid: np.ndarray  #: (n,) bool: NaN/Inf or exploding state at this step; the env has been reset to stance
 
     @classmethod
-    def empty(cls, n: int) -> "BatchState":
+    def empty(cls, n: int) -> BatchState:
         """Zero-filled arrays for ``n`` envs."""
         f = lambda *s: np.zeros(s, dtype=np.float64)  # noqa: E731
         b = lambda *s: np.zeros(s, dtype=bool)  # noqa: E731
@@ -199,7 +200,7 @@ class ActuatorBank:
         if len(self.unique) == 1:
             out[:] = np.asarray(self.unique[0].electrical_power(tau, qd)).mean(axis=0)
             return out
-        for u, m in zip(self.unique, self.masks):
+        for u, m in zip(self.unique, self.masks, strict=True):
             out[m] = np.asarray(u.electrical_power(tau[:, m], qd[:, m])).mean(axis=0)
         return out
 
@@ -300,7 +301,7 @@ class BatchBackend:
         if qt.shape != (self.n_envs, N_JOINTS):
             raise FieldError("<sim>", "q_target", qt.shape, f"an array of shape ({self.n_envs}, {N_JOINTS})")
         st = self.state
-        bad = ~np.isfinite(qt).all(axis=1)
+        bad = np.asarray(~np.isfinite(qt).all(axis=1), dtype=bool)
         if bad.any():
             qt = np.where(bad[:, None], self.q_stance, qt)
         q, qd, err = st.q, st.qd, self._err

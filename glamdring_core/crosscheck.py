@@ -42,7 +42,7 @@ def run_engine(name: str, desc: RobotDescription, seconds: float, cfg: SimConfig
                                                                   backend=name, init_joint_noise=0.0, randomize_phases=False), sim=cfg)
     try:
         env.reset()
-        zero = np.zeros((1, env.action_space.shape[0]))
+        zero = np.zeros((1, env.action_dim))
         fell = False
         p, n = 0.0, 0
         x0 = 0.0

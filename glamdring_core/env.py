@@ -23,7 +23,8 @@ link lengths            2   (l_upper, l_lower) normalised to [−1, 1] over the 
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import attrs
 import numpy as np
@@ -120,6 +121,8 @@ class CPGVecEnv(VecEnv):
         observation_space = spaces.Box(-np.inf, np.inf, (self.obs_dim,), np.float32)
         action_space = spaces.Box(-1.0, 1.0, (a,), np.float32)
         self.render_mode = None
+        self.action_dim = a
+        """Action components per env (the controller's ``action_dim``)."""
         super().__init__(n_envs, observation_space, action_space)
 
         self.obs = np.zeros((n_envs, self.obs_dim), np.float32)
@@ -173,13 +176,10 @@ class CPGVecEnv(VecEnv):
         c = self.cpg.obs_dim
         o[:, :c] = self.cpg.observation()
         i = c
-        o[:, i:i + 12] = s.q - self.stance_q; i += 12
-        o[:, i:i + 12] = s.qd * QD_SCALE; i += 12
-        o[:, i:i + 3] = s.base_lin_vel; i += 3
-        o[:, i:i + 3] = s.base_ang_vel * ANG_VEL_SCALE; i += 3
-        o[:, i:i + 3] = s.projected_gravity; i += 3
-        a = self.prev_action.shape[1]
-        o[:, i:i + a] = self.prev_action; i += a
+        for block in (s.q - self.stance_q, s.qd * QD_SCALE, s.base_lin_vel, s.base_ang_vel * ANG_VEL_SCALE,
+                      s.projected_gravity, self.prev_action):
+            o[:, i:i + block.shape[1]] = block
+            i += block.shape[1]
         o[:, i:i + 2] = self.links
         np.nan_to_num(o, copy=False, nan=0.0, posinf=10.0, neginf=-10.0)
         np.clip(o, -10.0, 10.0, out=o)
@@ -244,7 +244,7 @@ class CPGVecEnv(VecEnv):
             close()
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self, attr_name)] * len(self._get_indices(indices))
+        return [getattr(self, attr_name)] * len(list(self._get_indices(indices)))
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         setattr(self, attr_name, value)
@@ -253,7 +253,7 @@ class CPGVecEnv(VecEnv):
         return [getattr(self, method_name)(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False] * len(self._get_indices(indices))
+        return [False] * len(list(self._get_indices(indices)))
 
     def seed(self, seed: int | None = None):
         self.rng = np.random.default_rng(seed)

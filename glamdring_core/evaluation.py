@@ -8,7 +8,8 @@ operating points (|q̇|, max|τ|) binned over speed, and the time-averaged CPG p
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import attrs
 import numpy as np
@@ -43,7 +44,7 @@ class VariantMetrics:
         return attrs.asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "VariantMetrics":
+    def from_dict(cls, d: dict[str, Any]) -> VariantMetrics:
         d = dict(d)
         d["actuator_power"] = tuple(d["actuator_power"])
         return cls(**d)
@@ -72,24 +73,39 @@ def policy_actions(policy, obs: np.ndarray) -> np.ndarray:
     return np.asarray(actions, dtype=np.float64)
 
 
-def evaluate_variants(robots: Sequence[Any], policy, band: Band, *, eval_seconds: float = 10.0,
-                      settle_seconds: float = 1.0, backend: str = "mujoco", bounds=None, seed: int = 0,
-                      physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
-                      trace: bool = False, action_mode: str = "increment") -> list[VariantMetrics] | tuple[list[VariantMetrics], dict]:
+def evaluate_variants(robots: Sequence[Any], policy, band: Band, **options: Any) -> list[VariantMetrics]:
     """Roll out ``policy`` once on each robot (one env per robot) and return their :class:`VariantMetrics`.
 
-    :param zero_action: ignore the policy and hold the CPG's initial parameters (the zero-increment baseline).
-    :param action_mode: the controller's action mode the policy was trained with (``TrainingConfig.action_mode``).
-    :param trace: also return time series (base x, oscillator phases, joint targets) for plots.
+    Keyword options (all optional): ``eval_seconds`` (10), ``settle_seconds`` (1), ``backend`` ("mujoco"),
+    ``bounds``, ``seed`` (0), ``physics_dt`` (0.005 s), ``control_dt`` (0.01 s), ``zero_action`` (ignore the
+    policy and hold the CPG's initial parameters: the zero-increment baseline) and ``action_mode`` (the
+    controller's action mode the policy was trained with, ``TrainingConfig.action_mode``).
     """
+    return _rollout(robots, policy, band, trace=False, **options)[0]
+
+
+def evaluate_with_trace(robots: Sequence[Any], policy, band: Band,
+                        **options: Any) -> tuple[list[VariantMetrics], dict[str, Any]]:
+    """:func:`evaluate_variants` that also returns time series for plots: base ``x`` (m), ``contacts``, the
+    oscillator states ``osc_x``/``osc_y``, joint ``targets`` (rad), ``settle_steps`` and ``dt`` (s)."""
+    results, trace = _rollout(robots, policy, band, trace=True, **options)
+    assert trace is not None
+    return results, trace
+
+
+def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_seconds: float = 10.0,
+             settle_seconds: float = 1.0, backend: str = "mujoco", bounds=None, seed: int = 0,
+             physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
+             action_mode: str = "increment") -> tuple[list[VariantMetrics], dict[str, Any] | None]:
     from glamdring_core.backend import SimConfig
     from glamdring_core.env import CPGVecEnv, EnvConfig
     from glamdring_core.gaits import time_averaged_phase_matrix
 
     n = len(robots)
     total_s = settle_seconds + eval_seconds
-    env = CPGVecEnv(list(robots), n, band, RewardConfig(), EnvConfig(episode_seconds=total_s + 1.0, backend=backend, action_mode=action_mode,
-                                                                      init_joint_noise=0.0, randomize_phases=False),
+    env_cfg = EnvConfig(episode_seconds=total_s + 1.0, backend=backend, action_mode=action_mode,
+                        init_joint_noise=0.0, randomize_phases=False)
+    env = CPGVecEnv(list(robots), n, band, RewardConfig(), env_cfg,
                     SimConfig(physics_dt=physics_dt, control_dt=control_dt), bounds=bounds, seed=seed)
     obs = env.reset()
     steps = int(round(total_s / control_dt))
@@ -103,7 +119,7 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, *, eval_seconds
     qd_hist, tau_hist, x_hist, y_hist, xs, targets_hist, contacts = [], [], [], [], [], [], []
     param_hist: dict[str, list[np.ndarray]] = {}
     for t in range(steps):
-        act = np.zeros((n, env.action_space.shape[0])) if zero_action else policy_actions(policy, obs)
+        act = np.zeros((n, env.action_dim)) if zero_action else policy_actions(policy, obs)
         env.step_async(act)
         obs, _, dones, _ = env.step_wait()
         s = env.state
@@ -159,5 +175,6 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, *, eval_seconds
             cpg=cpg, phases=[float(x) for x in np.asarray(phi)[0]], seconds=float(eval_seconds),
         ))
     if trace:
-        return results, {"x": np.stack(xs), "contacts": np.stack(contacts), "settle_steps": settle, "osc_x": ox, "osc_y": oy, "targets": np.stack(targets_hist), "dt": control_dt}
-    return results
+        return results, {"x": np.stack(xs), "contacts": np.stack(contacts), "settle_steps": settle, "osc_x": ox,
+                         "osc_y": oy, "targets": np.stack(targets_hist), "dt": control_dt}
+    return results, None

@@ -25,8 +25,9 @@ import csv
 import hashlib
 import json
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 import attrs
 import numpy as np
@@ -40,9 +41,23 @@ from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import Morphology
 from glamdring_core.reward import RewardConfig
 from glamdring_core.spec import Spec, bundled_spec, load_spec, spec_from_dict, spec_to_toml_dict
-from glamdring_core.synthesis import (Context, Outcome, Variant, _check_run_dir, _train_and_evaluate, fingerprint,
-                                      group_dir, group_job, read_json, robot_for, stage_bounds, stage_variants,
-                                      synthesize, tuned_variant, write_json)
+from glamdring_core.synthesis import (
+    Context,
+    Outcome,
+    Variant,
+    _check_run_dir,
+    _train_and_evaluate,
+    fingerprint,
+    group_dir,
+    group_job,
+    read_json,
+    robot_for,
+    stage_bounds,
+    stage_variants,
+    synthesize,
+    tuned_variant,
+    write_json,
+)
 from glamdring_core.training import GroupJob
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -439,7 +454,7 @@ def _plot_ablation(path: Path, specs: Sequence[str], cells: Mapping[str, Mapping
     w = 0.26
     colors = ("tab:green", "tab:blue", "tab:orange")
     for ax, key, label, pi in ((axes[0], "v", "mean forward velocity v (m/s)", 0), (axes[1], "cot", "CoT", 2)):
-        for k, (m, col) in enumerate(zip(METHODS, colors)):
+        for k, (m, col) in enumerate(zip(METHODS, colors, strict=True)):
             means = [cells[s][m][f"{key}_mean"] for s in specs]
             stds = [cells[s][m][f"{key}_std"] for s in specs]
             xs = x + (k - 1) * w
@@ -448,7 +463,7 @@ def _plot_ablation(path: Path, specs: Sequence[str], cells: Mapping[str, Mapping
             paper = [PAPER_ABLATION.get(s, {}).get(m, (None,) * 5)[pi] for s in specs]
             ax.scatter(xs, [np.nan if v is None else v for v in paper], marker="D", color="k", s=18, zorder=3,
                        label="paper" if k == 0 else None)
-            for xi, mean, s in zip(xs, means, specs):
+            for xi, mean, s in zip(xs, means, specs, strict=True):
                 if mean is None:
                     text = cells[s][m]["cot_text" if key == "cot" else "v_text"]
                     text = "infeasible" if text == "no feasible design" else text
@@ -523,7 +538,7 @@ def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
                                     bounds=(tuple(bounds.upper), tuple(bounds.lower)), seed=spec.search.seed * 1000 + g,
                                     physics_dt=cfg.physics_dt, control_dt=cfg.control_dt,
                                     action_mode=cfg.action_mode)
-        rows += [_verdict_row(ctx, v, m) for v, m in zip(members, metrics)]
+        rows += [_verdict_row(ctx, v, m) for v, m in zip(members, metrics, strict=True)]
     data = {"train_fraction": job.train_fraction, "eval_fraction": job.eval_fraction, "payload": payload,
             "seed": spec.search.seed, "variants": rows}
     write_json(path, data)
@@ -562,12 +577,14 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
     for f, seed, ctx, variants in runs:
         own = _zero_shot_path(ctx.out, f)
         if not own.exists():  # the training evaluation *is* the evaluation at the training payload
-            rows = []
+            own_rows = []
             for g in sorted({v.group for v in variants}):
                 members = [v for v in variants if v.group == g]
                 evals = read_json(group_dir(ctx, g) / "evaluation.json")
-                rows += [_verdict_row(ctx, v, VariantMetrics.from_dict(m)) for v, m in zip(members, evals)]
-            write_json(own, {"train_fraction": f, "eval_fraction": f, "payload": ctx.payload, "seed": seed, "variants": rows})
+                own_rows += [_verdict_row(ctx, v, VariantMetrics.from_dict(m))
+                             for v, m in zip(members, evals, strict=True)]
+            write_json(own, {"train_fraction": f, "eval_fraction": f, "payload": ctx.payload, "seed": seed,
+                             "variants": own_rows})
         for e in eval_fractions:
             p = _zero_shot_path(ctx.out, e)
             if _pct(e) != _pct(f) and not p.exists():
@@ -651,13 +668,13 @@ def _plot_payload(path: Path, train_fractions: Sequence[float], eval_fractions: 
     fig, left = plt.subplots(figsize=(8, 4.8), constrained_layout=True)
     right = left.twinx()
     x = [100 * e for e in eval_fractions]
-    for f, col in zip(train_fractions, ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")):
+    for f, col in zip(train_fractions, ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"), strict=False):
         cs = [cell[(_pct(f), _pct(e))] for e in eval_fractions]
         env = [np.nan if c["v_envelope"] is None else c["v_envelope"] for c in cs]
         vp = [np.nan if c["v_velocity_power"] is None else c["v_velocity_power"] for c in cs]
         left.plot(x, env, "-o", color=col, label=f"trained {_pct(f)} %: + envelope (left)")
         right.plot(x, vp, ":s", color=col, label=f"trained {_pct(f)} %: velocity+power (right)")
-        for xi, c, y in zip(x, cs, env):
+        for xi, c, y in zip(x, cs, env, strict=True):
             if np.isfinite(y):
                 left.annotate(f"{c['n_envelope']}/{c['n']}", (xi, y), fontsize=7, textcoords="offset points", xytext=(3, 4))
     left.set_xlabel("evaluation payload (% of nominal mass)")
@@ -838,7 +855,7 @@ def _write_gaits(opts: ExperimentOptions, designs: list[dict[str, Any]], feasibl
     data = {"experiment": "gaits", "options": _options_dict(opts), "random_baseline": baseline,
             "random_baseline_samples": RANDOM_BASELINE_SAMPLES, "designs": designs,
             "best_worst": bw, "best_worst_all": bw_all, "counts": counts, "closer_than_baseline": below,
-            "paper": {"table": [dict(zip(("gait", "kind", "l_upper", "l_lower", "velocity", "distance", "phases"), r))
+            "paper": {"table": [dict(zip(("gait", "kind", "l_upper", "l_lower", "velocity", "distance", "phases"), r, strict=True))
                                 for r in PAPER_GAITS], "random_baseline": PAPER_RANDOM_BASELINE}}
     write_json(out / "gaits.json", data)
     _plot_gaits(out / "gaits.png", designs, baseline)
@@ -853,7 +870,7 @@ def _plot_gaits(path: Path, designs: Sequence[Mapping[str, Any]], baseline: floa
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4.8), constrained_layout=True)
-    for g, col in zip(GAIT_NAMES, ("tab:blue", "tab:orange", "tab:green", "tab:red")):
+    for g, col in zip(GAIT_NAMES, ("tab:blue", "tab:orange", "tab:green", "tab:red"), strict=True):
         f = [d for d in designs if d["gait"] == g and d["feasible"]]
         n = [d for d in designs if d["gait"] == g and not d["feasible"]]
         ax.scatter([d["velocity"] for d in f], [d["distance"] for d in f], color=col, s=30, label=f"{g} (feasible)")

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import attrs
 import numpy as np
@@ -78,7 +79,7 @@ def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, c
     reasons = locomotion_reasons(m, v_min, v_max, p_max)
     points = {j: joint_points(m, j) for j in JOINT_TYPES}
     assignment = assign(points, catalog, margin)
-    for joint, msg in zip([j for j in JOINT_TYPES if assignment.actuators[j] is None], assignment.messages):
+    for joint, msg in zip([j for j in JOINT_TYPES if assignment.actuators[j] is None], assignment.messages, strict=True):
         speed, tau = assignment.binding.get(joint, (None, None))
         reasons.append(Reason("envelope", msg, joint, tau, speed))
     return Feasibility(not reasons, tuple(reasons), assignment)
@@ -87,7 +88,7 @@ def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, c
 def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min: float, v_max: float, p_max: float,
                          margin: float) -> tuple[bool, list[Reason]]:
     """Re-check a refined design against the *assigned* actuators (not the whole catalogue)."""
-    from glamdring_core.actuators import covers, coverage_ratio
+    from glamdring_core.actuators import coverage_ratio, covers
 
     reasons = locomotion_reasons(m, v_min, v_max, p_max)
     for joint in JOINT_TYPES:

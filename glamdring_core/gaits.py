@@ -20,7 +20,7 @@ All angles are in rad, relative phases in cycles (dimensionless).
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 import attrs
 import numpy as np
@@ -193,7 +193,7 @@ def classify(phases) -> GaitMatch:
         gait=GAIT_NAMES[best],
         distance=float(dist[best]),
         relative_phases=tuple(float(v) for v in p),
-        all_distances={g: float(d) for g, d in zip(GAIT_NAMES, dist)},
+        all_distances={g: float(d) for g, d in zip(GAIT_NAMES, dist, strict=True)},
     )
 
 

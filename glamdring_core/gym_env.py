@@ -44,7 +44,7 @@ class CPGQuadrupedEnv(gym.Env):
         morph = Morphology(l_upper, l_lower)
         acts = nominal_actuators()
         gains = tune_pd(morph, payload, Body(), {j: a.mass for j, a in acts.items()})
-        robot = build_robot(morph, Body(), acts, payload, pd=gains, stance=tuple(stance_pose(morph)))
+        robot = build_robot(morph, Body(), acts, payload, pd=gains, stance=stance_pose(morph).as_tuple())
         self._venv = CPGVecEnv([robot], 1, Band(v_min, v_max, p_max), env=EnvConfig(episode_seconds=episode_s, backend=backend))
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, self._venv.observation_space.shape, np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, self._venv.action_space.shape, np.float32)

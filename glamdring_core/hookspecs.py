@@ -15,7 +15,8 @@ A plugin module implements any subset of the hooks with :data:`hookimpl`::
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import pluggy
 

@@ -18,7 +18,8 @@ The derivation, with numbers, is in ``docs/morphology.md``. Every constant below
 from __future__ import annotations
 
 import math
-from typing import Any, Iterator, Protocol, Sequence
+from collections.abc import Iterator, Sequence
+from typing import Any, Protocol
 
 import attrs
 import numpy as np
@@ -153,9 +154,12 @@ class EmptyDesignSpaceError(GlamdringError):
 
 
 class _ActuatorLike(Protocol):
-    name: str
-    stall_torque: float
-    mass: float
+    @property
+    def name(self) -> str: ...
+    @property
+    def stall_torque(self) -> float: ...
+    @property
+    def mass(self) -> float: ...
 
 
 class _CatalogLike(Protocol):
@@ -398,7 +402,11 @@ class StancePose:
         return {"hip_roll": self.hip_roll, "hip_pitch": self.hip_pitch, "knee": self.knee, "height": self.height}
 
     def __iter__(self) -> Iterator[float]:
-        return iter((self.hip_roll, self.hip_pitch, self.knee, self.height))
+        return iter(self.as_tuple())
+
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        """``(hip_roll, hip_pitch, knee, height)``: rad, rad, rad, m."""
+        return (self.hip_roll, self.hip_pitch, self.knee, self.height)
 
 
 def _stance_arrays(lu: np.ndarray, ll: np.ndarray, frac: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -18,7 +18,7 @@ so tracking is comparable across very different bodies and payloads. The rule an
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 import attrs
 import numpy as np
@@ -26,11 +26,11 @@ import numpy as np
 from glamdring_core.errors import FieldError
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import (
-    G,
     FOOT_MASS,
     LINK_LINEAR_DENSITY,
     AdmissibilityRules,
     Body,
+    G,
     Morphology,
     stance_pose,
 )
@@ -85,7 +85,7 @@ class PDGains:
         return {"kp": {jt: float(self.kp[jt]) for jt in JOINT_TYPES}, "kd": {jt: float(self.kd[jt]) for jt in JOINT_TYPES}}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Mapping[str, float]]) -> "PDGains":
+    def from_dict(cls, data: Mapping[str, Mapping[str, float]]) -> PDGains:
         """Inverse of :meth:`to_dict`."""
         return cls(kp={k: float(v) for k, v in data["kp"].items()}, kd={k: float(v) for k, v in data["kd"].items()})
 

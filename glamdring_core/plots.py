@@ -9,8 +9,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,7 @@ def plot_envelopes(path: Path, variants: Sequence[Mapping[str, Any]], actuators:
         pre-refinement points)."""
     plt = _plt()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
-    for ax, joint in zip(axes, JOINT_TYPES):
+    for ax, joint in zip(axes, JOINT_TYPES, strict=True):
         act = actuators.get(joint)
         top = 1.0
         for v in variants:

@@ -12,8 +12,9 @@ naming both plugins; an unknown name is an :class:`UnknownPluginError` listing t
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from importlib import metadata
-from typing import Any, Iterator
+from typing import Any
 
 import attrs
 import pluggy

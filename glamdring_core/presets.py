@@ -6,6 +6,8 @@ preset and may override any field of :class:`TrainingConfig`; the CLI ``--preset
 
 from __future__ import annotations
 
+from typing import Any
+
 import attrs
 
 
@@ -13,39 +15,84 @@ import attrs
 class TrainingConfig:
     """PPO and rollout budget of one synthesis. Times in s, rates in 1/s."""
 
-    total_timesteps: int = attrs.field(metadata={"doc": "PPO env-steps per group (control steps summed over envs)."})
-    n_envs: int = attrs.field(metadata={"doc": "Parallel envs per group; they round-robin over the group's variants."})
-    n_steps: int = attrs.field(metadata={"doc": "Rollout length per env per PPO update (control steps)."})
-    batch_size: int = attrs.field(metadata={"doc": "PPO minibatch size (env-steps)."})
-    n_epochs: int = attrs.field(metadata={"doc": "PPO epochs per update."})
-    k: int = attrs.field(metadata={"doc": "Default number of sampled variants K when the spec does not set [search] K."})
-    refine_timesteps: int = attrs.field(metadata={"doc": "Warm-start fine-tuning steps of the selected design (Refine)."})
-    learning_rate: float = attrs.field(default=3e-4, metadata={"doc": "Adam learning rate (SB3 default)."})
-    gamma: float = attrs.field(default=0.995, metadata={"doc": "Discount per control step (100 Hz → 2 s horizon): a fall is the delayed result of a slow parameter drift; 0.99 (1 s) valued it too little (measured)."})
-    gae_lambda: float = attrs.field(default=0.95, metadata={"doc": "GAE λ (SB3 default)."})
-    clip_range: float = attrs.field(default=0.2, metadata={"doc": "PPO clip range (SB3 default)."})
-    ent_coef: float = attrs.field(default=0.0, metadata={"doc": "Entropy bonus; 0 as in legged-locomotion PPO recipes."})
-    log_std_init: float = attrs.field(
-        default=-2.0, metadata={"doc": "Initial log std of the Gaussian policy (σ ≈ 0.14). With incremental actions the noise integrates and random-walks the CPG parameters: at σ = 0.37 (−1) only ~45 % of zero-mean episodes survived 10 s; −2 is what let a group learn to stay up (docs/env.md). The CPU presets use −1.6 (σ ≈ 0.2) with the target action mode, where noise does not integrate: −1.0 fell in 23–60 % of late training episodes, −1.6 in 22–58 % (mean 0.38 → 0.31) with more feasible, faster variants (docs/results.md)."}
-    )
-    net_arch: tuple[int, ...] = attrs.field(
-        default=(128, 128), converter=tuple, metadata={"doc": "Hidden layer sizes of actor and critic MLPs."}
-    )
-    episode_seconds: float = attrs.field(default=20.0, metadata={"doc": "Training episode length (s) before time-out: twice the 10 s evaluation, so a gait that holds for the evaluation has been trained beyond it."})
-    eval_seconds: float = attrs.field(default=10.0, metadata={"doc": "Evaluation rollout length after settling (s)."})
-    settle_seconds: float = attrs.field(default=1.0, metadata={"doc": "Settling period excluded from evaluation metrics (s)."})
-    physics_dt: float = attrs.field(default=0.005, metadata={"doc": "Physics timestep (s); 2 substeps per 10 ms control step."})
-    control_dt: float = attrs.field(default=0.01, metadata={"doc": "Control period (s): the paper's CPG runs at 100 Hz."})
-    normalize_reward: bool = attrs.field(default=True, metadata={"doc": "Scale rewards by a running std of the discounted return (SB3 VecNormalize, rewards only; observations are not normalised, so a policy needs no statistics at inference). Unscaled returns (≈ 10² at γ = 0.995) gave value losses of 10²–10³ that dominate PPO's shared gradient-norm clip; with the scaling the quick preset's group 0 went from 1/4 to 2/4 bodies upright at ≥ 0.3 m/s (docs/results.md)."})
-    action_mode: str = attrs.field(default="increment", validator=attrs.validators.in_(("increment", "target")), metadata={"doc": "How the policy's action moves the CPG parameters: ``increment`` (the paper's bounded increments) or ``target`` (the action names a target that a bounded increment moves toward; ours, docs/cpg.md)."})
-    max_grad_norm: float = attrs.field(default=0.5, metadata={"doc": "Gradient-norm clip of the PPO update (SB3 default 0.5; legged-locomotion recipes use 1.0)."})
-    desired_kl: float | None = attrs.field(default=None, metadata={"doc": "Adaptive learning rate on a KL target (legged-locomotion PPO, rsl_rl's rule): after each update the rate is divided by 1.5 when the mean approximate KL exceeds 2× this value and multiplied by 1.5 when it is below half of it, within [1e-5, 1e-2]. None keeps the fixed ``learning_rate``."})
-    select_every: int = attrs.field(default=25, metadata={"doc": "Checkpoint selection: every this many PPO updates (after ``select_after`` of training) the current policy is evaluated deterministically on every variant of the group, exactly as the final evaluation does, and kept as ``best.safetensors`` when it scores better (docs/synthesis.md § checkpoint selection). 0 turns selection off: the last policy is the result."})
-    select_after: float = attrs.field(default=0.3, metadata={"doc": "Fraction of training before checkpoint selection starts: the constraint weights ramp over the first half, and early policies are never the best."})
-    torch_threads: int = attrs.field(default=1, metadata={"doc": "torch intra-op threads per training worker (1 measured best on 2 cores)."})
+    total_timesteps: int
+    """PPO env-steps per group (control steps summed over envs)."""
+    n_envs: int
+    """Parallel envs per group; they round-robin over the group's variants."""
+    n_steps: int
+    """Rollout length per env per PPO update (control steps)."""
+    batch_size: int
+    """PPO minibatch size (env-steps)."""
+    n_epochs: int
+    """PPO epochs per update."""
+    k: int
+    """Default number of sampled variants K when the spec does not set [search] K."""
+    refine_timesteps: int
+    """Warm-start fine-tuning steps of the selected design (Refine)."""
+    learning_rate: float = 3e-4
+    """Adam learning rate (SB3 default)."""
+    gamma: float = 0.995
+    """Discount per control step (100 Hz → 2 s horizon): a fall is the delayed result of a slow parameter drift; 0.99
+    (1 s) valued it too little (measured)."""
+    gae_lambda: float = 0.95
+    """GAE λ (SB3 default)."""
+    clip_range: float = 0.2
+    """PPO clip range (SB3 default)."""
+    ent_coef: float = 0.0
+    """Entropy bonus; 0 as in legged-locomotion PPO recipes."""
+    log_std_init: float = -2.0
+    """Initial log std of the Gaussian policy (σ ≈ 0.14). With incremental actions the noise integrates and
+    random-walks the CPG parameters: at σ = 0.37 (−1) only ~45 % of zero-mean episodes survived 10 s; −2 is what let a
+    group learn to stay up (docs/env.md). The CPU presets use −1.6 (σ ≈ 0.2) with the target action mode, where
+    noise does not integrate: −1.0 fell in 23–60 % of late training episodes, −1.6 in 22–58 % (mean 0.38 → 0.31)
+    with more feasible, faster variants (docs/results.md)."""
+    net_arch: tuple[int, ...] = attrs.field(default=(128, 128), converter=tuple)
+    """Hidden layer sizes of actor and critic MLPs."""
+    episode_seconds: float = 20.0
+    """Training episode length (s) before time-out: twice the 10 s evaluation, so a gait that holds for the evaluation
+    has been trained beyond it."""
+    eval_seconds: float = 10.0
+    """Evaluation rollout length after settling (s)."""
+    settle_seconds: float = 1.0
+    """Settling period excluded from evaluation metrics (s)."""
+    physics_dt: float = 0.005
+    """Physics timestep (s); 2 substeps per 10 ms control step."""
+    control_dt: float = 0.01
+    """Control period (s): the paper's CPG runs at 100 Hz."""
+    normalize_reward: bool = True
+    """Scale rewards by a running std of the discounted return (SB3 VecNormalize, rewards only; observations are not
+    normalised, so a policy needs no statistics at inference). Unscaled returns (≈ 10² at γ = 0.995) gave value
+    losses of 10²–10³ that dominate PPO's shared gradient-norm clip; with the scaling the quick preset's group 0
+    went from 1/4 to 2/4 bodies upright at ≥ 0.3 m/s (docs/results.md)."""
+    action_mode: str = attrs.field(default="increment", validator=attrs.validators.in_(("increment", "target")))
+    """How the policy's action moves the CPG parameters: ``increment`` (the paper's bounded increments) or ``target``
+    (the action names a target that a bounded increment moves toward; ours, docs/cpg.md)."""
+    max_grad_norm: float = 0.5
+    """Gradient-norm clip of the PPO update (SB3 default 0.5; legged-locomotion recipes use 1.0)."""
+    desired_kl: float | None = None
+    """Adaptive learning rate on a KL target (legged-locomotion PPO, rsl_rl's rule): after each update the rate is
+    divided by 1.5 when the mean approximate KL exceeds 2× this value and multiplied by 1.5 when it is below half of
+    it, within [1e-5, 1e-2]. None keeps the fixed ``learning_rate``."""
+    select_every: int = 25
+    """Checkpoint selection: every this many PPO updates (after ``select_after`` of training) the current policy is
+    evaluated deterministically on every variant of the group, exactly as the final evaluation does, and kept as
+    ``best.safetensors`` when it scores better (docs/synthesis.md § checkpoint selection). 0 turns selection off:
+    the last policy is the result."""
+    select_after: float = 0.3
+    """Fraction of training before checkpoint selection starts: the constraint weights ramp over the first half, and
+    early policies are never the best."""
+    anneal_after: float = 1.0
+    """Exploration annealing (ours; the paper is silent): from this fraction of training on, the policy's log std is
+    capped by a line falling from ``log_std_init`` to ``log_std_final`` at the end of training, so late training
+    collects episodes nearer the deterministic gait that evaluation and selection judge. 1.0 turns it off (the
+    paper's PPO)."""
+    log_std_final: float = -2.3
+    """Cap on the log std at the end of training when ``anneal_after`` < 1 (−2.3: σ ≈ 0.1, half the CPU recipe's 0.2)."""
+    torch_threads: int = 1
+    """torch intra-op threads per training worker (1 measured best on 2 cores)."""
 
 
-CPU_RECIPE = {"action_mode": "target", "log_std_init": -1.6}
+CPU_RECIPE: dict[str, Any] = {"action_mode": "target", "log_std_init": -1.6}
 """What the CPU presets (smoke, quick, standard) change from the paper-faithful :class:`TrainingConfig` defaults,
 chosen by measurement on 3 groups × 2 seeds at the quick budget (docs/results.md): with the paper's incremental
 actions (and every other fix) 12 of 24 variants were feasible, 15 upright, and 67–100 % of late training episodes

@@ -14,7 +14,7 @@ def render_report(result: dict[str, Any]) -> str:
     """Markdown report of a ``result.json`` dict."""
     spec = result["spec"]
     t = spec["task"]
-    lines = [f"# glamdring synthesis report", ""]
+    lines = ["# glamdring synthesis report", ""]
     lines += [f"**Status: {result['status'].upper()}** — {result['summary']}", ""]
     lines += ["## Specification", "",
               f"- velocity band: [{t['v_min']}, {t['v_max']}] m/s; payload {t['payload_mass']:.2f} kg; "
@@ -29,7 +29,7 @@ def render_report(result: dict[str, Any]) -> str:
     if result["status"] == "feasible":
         d, m, g = result["design"], result["metrics"], result["gait"]
         lines += ["## Design", "",
-                  f"| | value |", "|---|---|",
+                  "| | value |", "|---|---|",
                   f"| upper leg (thigh) | {d['link_lengths']['upper']:.3f} m |",
                   f"| lower leg (shank) | {d['link_lengths']['lower']:.3f} m |",
                   f"| hip-roll motor | {d['actuators']['hip_roll']} |",
@@ -38,13 +38,14 @@ def render_report(result: dict[str, Any]) -> str:
                   f"| motor cost (12 units) | ${d['actuator_cost_usd']:.0f} |",
                   f"| total mass | {m['total_mass']:.2f} kg |", "",
                   "## Performance (after refinement, in simulation)", "",
-                  f"| metric | value |", "|---|---|",
+                  "| metric | value |", "|---|---|",
                   f"| mean forward velocity | {m['velocity']:.3f} m/s |",
                   f"| cost of transport | {_f(m['cot'])} |",
                   f"| max per-actuator power | {m['max_actuator_power']:.1f} W (budget {t['p_max']} W) |",
                   f"| total power | {m['total_power']:.1f} W |",
                   f"| payload margin | {m['payload_margin']:.1f} kg |",
-                  f"| gait | nearest **{g['nearest']}**, distance {g['distance']:.3f} (relative phases {[round(p, 3) for p in g['relative_phases']]}) |",
+                  f"| gait | nearest **{g['nearest']}**, distance {g['distance']:.3f} "
+                  f"(relative phases {[round(p, 3) for p in g['relative_phases']]}) |",
                   "", "CPG parameters (time-averaged): " + ", ".join(
                       f"{k} = {[round(x, 3) for x in v] if isinstance(v, list) else round(v, 3)}"
                       for k, v in d["cpg"].items() if k != "phi"), ""]
@@ -63,7 +64,8 @@ def render_report(result: dict[str, Any]) -> str:
                   "Each group's diagnostics averaged over the last 20 % of PPO updates (training episodes, with "
                   "exploration noise), and the checkpoint kept by selection (feasible variants, upright variants, "
                   "objective; see docs/synthesis.md).", "",
-                  "| group | steps | wall (s) | falls | episode (s) | v (m/s) | P per actuator (W) | selected at | feasible / upright at selection |",
+                  "| group | steps | wall (s) | falls | episode (s) | v (m/s) | P per actuator (W) | selected at "
+                  "| feasible / upright at selection |",
                   "|---|---|---|---|---|---|---|---|---|"]
         for g in result["training"]:
             score = g.get("selected_score") or [None, None, None]

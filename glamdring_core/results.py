@@ -48,7 +48,7 @@ def build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, c
 
     objective_name = ctx.spec.task.objective
     rows = []
-    for v, m, f in zip(variants, metrics, verdicts):
+    for v, m, f in zip(variants, metrics, verdicts, strict=True):
         om = objective_metrics(ctx, m, f)
         rows.append({
             "index": v.index, "group": v.group, "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
@@ -145,12 +145,12 @@ def write_bundle(ctx, result: dict[str, Any], chosen) -> Path:
         policy, _ = load_policy(out)
         export_actor(policy, out / "policy.onnx")
         write_json(out / "design_robot.json", {"variant": idx, "actuators": {j: acts[j].name for j in JOINT_TYPES}})
-        from glamdring_core.evaluation import evaluate_variants
+        from glamdring_core.evaluation import evaluate_with_trace
 
-        _, trace = evaluate_variants([robot], policy, job.band, eval_seconds=3.0, settle_seconds=job.cfg.settle_seconds,
-                                     backend=job.backend, bounds=job.bounds, seed=job.seed, physics_dt=job.cfg.physics_dt,
-                                     control_dt=job.cfg.control_dt, trace=True,
-                                     action_mode=job.cfg.action_mode)
+        _, trace = evaluate_with_trace([robot], policy, job.band, eval_seconds=3.0,
+                                       settle_seconds=job.cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
+                                       seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
+                                       action_mode=job.cfg.action_mode)
         g = result["gait"]
         plots.plot_gait(out / "gait.png", trace, title=f"Selected design: nearest gait {g['nearest']} (distance {g['distance']:.3f})")
     else:

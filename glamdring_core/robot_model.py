@@ -29,19 +29,18 @@ with the chosen motors' masses and envelopes.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 import attrs
 import numpy as np
 
 from glamdring_core.errors import FieldError
-from glamdring_core.kinematics import JOINT_TYPES, LEGS, N_JOINTS, stance_angles
-
-from glamdring_core.morphology import (  # noqa: E402  (shared constants: one source of truth)
+from glamdring_core.kinematics import JOINT_TYPES, LEGS
+from glamdring_core.morphology import (
     FOOT_MASS,
     FOOT_RADIUS,
-    HIP_GIMBAL_RADIUS,
     HIP_PITCH_LIMITS,
     HIP_ROLL_LIMITS,
     KNEE_LIMITS,
@@ -64,9 +63,9 @@ HIP_INSET: float = MOTOR_RADIUS
 HIP_LATERAL_OFFSET: float = 0.08
 #: Joint limits (rad) per joint type, owned by :mod:`glamdring_core.morphology` (Go2-derived, see there).
 DEFAULT_JOINT_LIMITS: dict[str, tuple[float, float]] = {
-    "hip_roll": tuple(map(float, HIP_ROLL_LIMITS)),
-    "hip_pitch": tuple(map(float, HIP_PITCH_LIMITS)),
-    "knee": tuple(map(float, KNEE_LIMITS)),
+    "hip_roll": (float(HIP_ROLL_LIMITS[0]), float(HIP_ROLL_LIMITS[1])),
+    "hip_pitch": (float(HIP_PITCH_LIMITS[0]), float(HIP_PITCH_LIMITS[1])),
+    "knee": (float(KNEE_LIMITS[0]), float(KNEE_LIMITS[1])),
 }
 
 #: Ground sliding friction coefficient default (dimensionless); the backend's SimConfig overrides it.
@@ -260,7 +259,7 @@ class RobotDescription:
             + sphere_inertia(self.foot_mass, self.foot_radius)
             + point_shift(self.foot_mass, np.array([0.0, 0.0, -self.l_lower - z_c]))
         )
-        for leg, off in zip(LEGS, self.hip_pitch_offsets()):
+        for leg, off in zip(LEGS, self.hip_pitch_offsets(), strict=True):
             out[f"{leg}_hip"] = (off.copy(), i_hip.copy())
             out[f"{leg}_thigh"] = (np.array([0.0, 0.0, -self.l_upper / 2.0]), i_th.copy())
             out[f"{leg}_shank"] = (np.array([0.0, 0.0, z_c]), i_sh.copy())
@@ -386,10 +385,11 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
     inert = desc.body_inertias()
     masses = desc.body_masses()
     lim = desc.joint_limits
+    half = [desc.body_length / 2, desc.body_width / 2, desc.body_height / 2]  # trunk box half-extents (m)
     tor, rol = MJ_TORSION_ROLL
     fr = f"{_f(friction)} {tor} {rol}"
     lines = [
-        f'<mujoco model="glamdring_quadruped">',
+        '<mujoco model="glamdring_quadruped">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
         f'  <option timestep="{_f(timestep)}" gravity="0 0 -9.81" integrator="Euler"/>',
         f'  <default><geom contype="1" conaffinity="0" condim="3" friction="{fr}" solref="{_v(MJ_SOLREF)}"/>'
@@ -399,10 +399,10 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
         f'    <body name="trunk" pos="0 0 {_f(desc.standing_height)}">',
         "      <freejoint name=\"root\"/>",
         f'      <inertial pos="0 0 0" mass="{_f(masses["trunk"])}" diaginertia="{_v(inert["trunk"][1])}"/>',
-        f'      <geom name="trunk" type="box" size="{_v([desc.body_length / 2, desc.body_width / 2, desc.body_height / 2])}"/>',
-        f'      <site name="trunk_touch" type="box" size="{_v([desc.body_length / 2 + 0.005, desc.body_width / 2 + 0.005, desc.body_height / 2 + 0.005])}"/>',
+        f'      <geom name="trunk" type="box" size="{_v(half)}"/>',
+        f'      <site name="trunk_touch" type="box" size="{_v([h + 0.005 for h in half])}"/>',
     ]
-    for leg, mount, off in zip(LEGS, desc.hip_mounts(), desc.hip_pitch_offsets()):
+    for leg, mount, off in zip(LEGS, desc.hip_mounts(), desc.hip_pitch_offsets(), strict=True):
         com_h, i_h = inert[f"{leg}_hip"]
         com_t, i_t = inert[f"{leg}_thigh"]
         com_s, i_s = inert[f"{leg}_shank"]
@@ -417,7 +417,8 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
             f'          <body name="{leg}_shank" pos="0 0 {_f(-desc.l_upper)}">',
             f'            <joint name="{leg}_knee" type="hinge" axis="0 1 0" range="{_v(lim["knee"])}"/>',
             f'            <inertial pos="{_v(com_s)}" mass="{_f(masses[leg + "_shank"])}" diaginertia="{_v(i_s)}"/>',
-            f'            <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_lower)}" size="{_f(desc.link_radius * 0.8)}" contype="0" group="1"/>',
+            f'            <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_lower)}" size="{_f(desc.link_radius * 0.8)}"'
+            ' contype="0" group="1"/>',
             f'            <geom name="{leg}_foot" type="sphere" pos="0 0 {_f(-desc.l_lower)}" size="{_f(desc.foot_radius)}"/>',
             f'            <site name="{leg}_foot_touch" type="sphere" pos="0 0 {_f(-desc.l_lower)}" size="{_f(desc.foot_radius * 1.25)}"/>',
             "          </body>",
@@ -479,19 +480,22 @@ def to_urdf(desc: RobotDescription) -> str:
             "  </joint>",
         ]
 
-    for leg, mount, off in zip(LEGS, desc.hip_mounts(), desc.hip_pitch_offsets()):
+    for leg, mount, off in zip(LEGS, desc.hip_mounts(), desc.hip_pitch_offsets(), strict=True):
         for part in ("hip", "thigh", "shank"):
             com, diag = inert[f"{leg}_{part}"]
             lines.append(f'  <link name="{leg}_{part}">')
             lines += _urdf_inertial("    ", com, masses[f"{leg}_{part}"], diag)
             if part == "thigh":
                 lines.append(
-                    f'    <visual><origin xyz="0 0 {_f(-desc.l_upper / 2)}"/><geometry><cylinder radius="{_f(desc.link_radius)}" length="{_f(desc.l_upper)}"/></geometry></visual>'
+                    f'    <visual><origin xyz="0 0 {_f(-desc.l_upper / 2)}"/><geometry>'
+                    f'<cylinder radius="{_f(desc.link_radius)}" length="{_f(desc.l_upper)}"/></geometry></visual>'
                 )
             if part == "shank":
                 lines += [
-                    f'    <visual><origin xyz="0 0 {_f(-desc.l_lower / 2)}"/><geometry><cylinder radius="{_f(desc.link_radius * 0.8)}" length="{_f(desc.l_lower)}"/></geometry></visual>',
-                    f'    <collision><origin xyz="0 0 {_f(-desc.l_lower)}"/><geometry><sphere radius="{_f(desc.foot_radius)}"/></geometry></collision>',
+                    f'    <visual><origin xyz="0 0 {_f(-desc.l_lower / 2)}"/><geometry>'
+                    f'<cylinder radius="{_f(desc.link_radius * 0.8)}" length="{_f(desc.l_lower)}"/></geometry></visual>',
+                    f'    <collision><origin xyz="0 0 {_f(-desc.l_lower)}"/><geometry>'
+                    f'<sphere radius="{_f(desc.foot_radius)}"/></geometry></collision>',
                 ]
             lines.append("  </link>")
         lines += joint(f"{leg}_hip_roll", "trunk", f"{leg}_hip", mount, (1, 0, 0), "hip_roll")

@@ -20,9 +20,10 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import attrs
 
@@ -244,11 +245,14 @@ def _typed(file: str, field: str, value: Any, kind: str, allowed: str) -> Any:
 def _training_override(file: str, key: str, value: Any) -> Any:
     field = f"training.overrides.{key}"
     if key not in _TRAINING_FIELDS:
-        raise SpecError(file, field, value, "one of " + ", ".join(_TRAINING_FIELDS), "unknown training field" + _suggest(key, list(_TRAINING_FIELDS)))
+        raise SpecError(file, field, value, "one of " + ", ".join(_TRAINING_FIELDS),
+                        "unknown training field" + _suggest(key, list(_TRAINING_FIELDS)))
     f = _TRAINING_FIELDS[key]
     default = f.default if f.default is not attrs.NOTHING else PRESETS["quick"].__getattribute__(key)
     if isinstance(default, tuple):
-        if not isinstance(value, list) or not value or not all(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 4096 for v in value):
+        sizes_ok = isinstance(value, list) and bool(value) and all(
+            isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 4096 for v in value)
+        if not sizes_ok:
             raise SpecError(file, field, value, "a non-empty list of integers in [1, 4096]", "expected a list of layer sizes")
         return tuple(value)
     if isinstance(default, bool):
@@ -282,9 +286,11 @@ _FLOAT_RANGES = {
     "clip_range": (0.0, 1.0, "a number in (0, 1]"),
     "ent_coef": (0.0, 1.0, "a number in [0, 1]"),
     "log_std_init": (-5.0, 1.0, "a number in [-5, 1]"),
+    "log_std_final": (-5.0, 1.0, "a number in [-5, 1]"),
     "select_after": (0.0, 1.0, "a fraction of training in [0, 1]"),
+    "anneal_after": (0.0, 1.0, "a fraction of training in [0, 1]"),
 }
-_ZERO_OK = {"ent_coef", "select_after"}
+_ZERO_OK = {"ent_coef", "select_after", "anneal_after"}
 #: String training overrides and their allowed values.
 _CHOICES = {"action_mode": ("increment", "target")}
 #: Integer training overrides whose smallest value is not 1 (``select_every = 0`` turns selection off).
@@ -324,7 +330,8 @@ def spec_from_dict(data: dict[str, Any], file: str = "<spec>") -> Spec:
     task_kw = tables.get("task", {})
     task = TaskSpec(**task_kw, nominal_mass=body.nominal_mass)
     if task.payload is not None and task.payload_fraction is not None:
-        raise SpecError(file, "task.payload_fraction", task.payload_fraction, "either task.payload (kg) or task.payload_fraction, not both", "conflicting payload")
+        raise SpecError(file, "task.payload_fraction", task.payload_fraction,
+                        "either task.payload (kg) or task.payload_fraction, not both", "conflicting payload")
     if task.v_min > task.v_max:
         raise SpecError(file, "task.v_min", task.v_min, f"a number ≤ task.v_max = {task.v_max} m/s", "v_min > v_max")
     spec = Spec(
@@ -356,10 +363,13 @@ def _check_cross(spec: Spec) -> None:
     except (TypeError, ValueError) as exc:  # pragma: no cover - overrides are validated field by field
         raise SpecError(file, "training.overrides", spec.training.overrides, "TrainingConfig fields", str(exc)) from None
     if tc.batch_size > tc.n_envs * tc.n_steps:
-        raise SpecError(file, "training.overrides.batch_size", tc.batch_size, f"an integer ≤ n_envs·n_steps = {tc.n_envs * tc.n_steps}", "minibatch larger than rollout")
+        raise SpecError(file, "training.overrides.batch_size", tc.batch_size,
+                        f"an integer ≤ n_envs·n_steps = {tc.n_envs * tc.n_steps}", "minibatch larger than rollout")
     ratio = tc.control_dt / tc.physics_dt
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise SpecError(file, "training.overrides.control_dt", tc.control_dt, f"an integer multiple of physics_dt = {tc.physics_dt} s", "control period not a multiple of the physics step")
+        raise SpecError(file, "training.overrides.control_dt", tc.control_dt,
+                        f"an integer multiple of physics_dt = {tc.physics_dt} s",
+                        "control period not a multiple of the physics step")
 
 
 def load_spec(path: str | Path) -> Spec:

@@ -16,17 +16,17 @@ import hashlib
 import json
 import os
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import attrs
-import numpy as np
 
 from glamdring_core import plugins
 from glamdring_core.actuators import Catalog, load_catalog
 from glamdring_core.errors import BundleError, GlamdringError
 from glamdring_core.evaluation import VariantMetrics
-from glamdring_core.feasibility import Feasibility, check_variant, check_with_actuators, payload_margin, summarise  # noqa: F401
+from glamdring_core.feasibility import Feasibility, check_variant, check_with_actuators, payload_margin, summarise
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import (
     DEFAULT_RULES,
@@ -89,7 +89,7 @@ class Variant:
         return attrs.asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "Variant":
+    def from_dict(cls, d: dict[str, Any]) -> Variant:
         return cls(**{k: d[k] for k in ("index", "l_upper", "l_lower", "group", "kp", "kd", "stance")})
 
 
@@ -150,7 +150,7 @@ def stage_bounds(ctx: Context) -> LinkBounds:
     return bounds
 
 
-def robot_for(ctx: Context, v: Variant, actuators: dict[str, Any] | None = None, payload: float | None = None) -> RobotDescription:
+def robot_for(ctx: Context, v: Variant, actuators: Mapping[str, Any] | None = None, payload: float | None = None) -> RobotDescription:
     """The robot description of a variant (nominal actuators before assignment)."""
     from glamdring_core.pd import PDGains
 
@@ -161,7 +161,7 @@ def robot_for(ctx: Context, v: Variant, actuators: dict[str, Any] | None = None,
                        stance=(st["hip_roll"], st["hip_pitch"], st["knee"], st["height"]))
 
 
-def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actuators: dict[str, Any],
+def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actuators: Mapping[str, Any],
                   payload: float) -> Variant:
     """TunePD (Algorithm 1 line 4) for one morphology: PD gains and stance pose."""
     pose = stance_pose(morph)
@@ -220,7 +220,7 @@ def stage_train_and_evaluate(ctx: Context, variants: list[Variant], bounds: Link
     jobs = [group_job(ctx, g, variants, bounds) for g in groups]
     executor = plugins.registry("executor").get(ctx.executor)(ctx.workers)
     results = executor.map(_train_and_evaluate, jobs)
-    by_group = dict(zip(groups, results))
+    by_group = dict(zip(groups, results, strict=True))
     metrics: list[VariantMetrics] = []
     counters = {g: 0 for g in groups}
     for v in variants:
@@ -242,7 +242,7 @@ def objective_metrics(ctx: Context, m: VariantMetrics, verdict: Feasibility) -> 
     t = ctx.spec.task
     pm = None
     if verdict.assignment.ok:
-        acts = {j: ctx.catalog.get(verdict.assignment.actuators[j]) for j in JOINT_TYPES}
+        acts = {j: ctx.catalog.get(n) for j, n in verdict.assignment.names().items()}
         pm = payload_margin(m, acts, ctx.margin)
     return {"velocity": m.velocity, "cot": m.cot, "upright": m.upright, "in_band": t.v_min <= m.velocity <= t.v_max,
             "payload_margin": pm, "max_actuator_power": m.max_actuator_power}
@@ -370,7 +370,7 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     refine_log: list[dict[str, Any]] = []
     chosen = None
     for rank, idx in enumerate(ranked):
-        names = verdicts[idx].assignment.actuators
+        names = verdicts[idx].assignment.names()
         acts = {j: ctx.catalog.get(names[j]) for j in JOINT_TYPES}
         say(f"refining variant {idx} (rank {rank + 1}/{len(ranked)}) with {', '.join(f'{j}={names[j]}' for j in JOINT_TYPES)}")
         rf = refine(ctx, rank, variants[idx], acts, bounds)

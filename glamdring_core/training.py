@@ -15,7 +15,7 @@ import math
 import os
 import time
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import attrs
 import numpy as np
@@ -23,6 +23,9 @@ import numpy as np
 from glamdring_core.errors import BundleError
 from glamdring_core.presets import TrainingConfig
 from glamdring_core.reward import Band, RewardConfig
+
+if TYPE_CHECKING:
+    from glamdring_core.env import EnvConfig
 
 POLICY_WEIGHTS = "policy.safetensors"
 POLICY_META = "policy.json"
@@ -233,7 +236,7 @@ def _checkpoint_extra(model) -> dict[str, Any]:
 class Selector:
     """Checkpoint selection of one group training (:mod:`glamdring_core.selection`): evaluates, keeps the best."""
 
-    def __init__(self, job: "GroupJob", log) -> None:
+    def __init__(self, job: GroupJob, log) -> None:
         from glamdring_core.actuators import load_catalog
 
         self.job = job
@@ -265,7 +268,7 @@ class Selector:
         return better
 
 
-def _callbacks(job: "GroupJob", total: int, log, selector: "Selector | None", progress: bool):
+def _callbacks(job: GroupJob, total: int, log, selector: Selector | None, progress: bool):
     from stable_baselines3.common.callbacks import BaseCallback
 
     reward_cfg, ckpt_dir, cfg = job.reward, Path(job.out_dir), job.cfg
@@ -275,7 +278,7 @@ def _callbacks(job: "GroupJob", total: int, log, selector: "Selector | None", pr
 
         def _on_step(self) -> bool:
             frac = min(1.0, self.model.num_timesteps / max(1.0, reward_cfg.ramp_fraction * total))
-            env = self.training_env.unwrapped
+            env: Any = self.training_env.unwrapped
             env.lambda_v = frac * reward_cfg.lambda_v_final
             env.lambda_p = frac * reward_cfg.lambda_p_final
             return True
@@ -295,7 +298,8 @@ def _callbacks(job: "GroupJob", total: int, log, selector: "Selector | None", pr
                                 unit_scale=True, position=job.group, leave=True, dynamic_ncols=True)
 
         def _on_step(self) -> bool:
-            dt = self.training_env.unwrapped.dt
+            env: Any = self.training_env.unwrapped
+            dt = env.dt
             for info in self.locals.get("infos", []):
                 if "episode_velocity" in info:
                     log.add_episode(info.get("episode_variant", -1), info["episode_fell"],
@@ -305,7 +309,7 @@ def _callbacks(job: "GroupJob", total: int, log, selector: "Selector | None", pr
             return True
 
         def _on_rollout_end(self) -> None:
-            env = self.training_env.unwrapped
+            env: Any = self.training_env.unwrapped
             steps = int(self.model.num_timesteps)
             g = log.end_update(steps, self.wall0 + time.time() - self.started)
             self.logger.record("glamdring/velocity_ema", float(np.mean(env.v_avg)))
@@ -318,8 +322,9 @@ def _callbacks(job: "GroupJob", total: int, log, selector: "Selector | None", pr
                         self.logger.record(f"variant{v}/{key}", pv[key][-1])
             for k, v in env.last_terms.items():
                 self.logger.record(f"reward/{k}", float(np.mean(v)))
-            if getattr(self.model, "adaptive_lr", None) is not None:
-                self.logger.record("train/adaptive_learning_rate", self.model.adaptive_lr.value)
+            adaptive_lr = getattr(self.model, "adaptive_lr", None)
+            if adaptive_lr is not None:
+                self.logger.record("train/adaptive_learning_rate", adaptive_lr.value)
             update = len(log.rows["timesteps"])
             if (selector is not None and cfg.select_every > 0 and steps >= cfg.select_after * total
                     and update % cfg.select_every == 0):
@@ -336,7 +341,33 @@ def _callbacks(job: "GroupJob", total: int, log, selector: "Selector | None", pr
             if self.bar is not None:
                 self.bar.close()
 
-    return [ConstraintRamp(), Progress()]
+    class ExplorationAnneal(BaseCallback):
+        """Caps the policy's log std before each rollout (``cfg.anneal_after``/``cfg.log_std_final``)."""
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_start(self) -> None:
+            cap = exploration_cap(cfg, self.model.num_timesteps / max(1.0, float(total)))
+            log_std = getattr(self.model.policy, "log_std", None)
+            if cap is not None and log_std is not None:
+                import torch
+
+                with torch.no_grad():
+                    log_std.clamp_(max=cap)
+
+    callbacks = [ConstraintRamp(), Progress()]
+    if cfg.anneal_after < 1.0:
+        callbacks.append(ExplorationAnneal())
+    return callbacks
+
+
+def exploration_cap(cfg: TrainingConfig, progress: float) -> float | None:
+    """The log-std cap at ``progress`` ∈ [0, 1] of training, or None before ``cfg.anneal_after`` (no cap)."""
+    if cfg.anneal_after >= 1.0 or progress < cfg.anneal_after:
+        return None
+    frac = min(1.0, (progress - cfg.anneal_after) / (1.0 - cfg.anneal_after))
+    return cfg.log_std_init + frac * (cfg.log_std_final - cfg.log_std_init)
 
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -357,7 +388,7 @@ class GroupJob:
     seed: int
     backend: str = "mujoco"
     bounds: tuple | None = None
-    env: "EnvConfig" = attrs.field(factory=lambda: _env_config())
+    env: EnvConfig = attrs.field(factory=lambda: _env_config())
     progress: bool = True
     catalog: str = "default"
     """Actuator catalogue (registered name or TOML path) that checkpoint selection checks motor coverage against."""
@@ -391,7 +422,7 @@ def _env_config():
 def make_env(job: GroupJob, n_envs: int | None = None, seed_offset: int = 0):
     """The training VecEnv of a job."""
     from glamdring_core.backend import SimConfig
-    from glamdring_core.env import CPGVecEnv, EnvConfig
+    from glamdring_core.env import CPGVecEnv
 
     sim = SimConfig(physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt)
     return CPGVecEnv(list(job.robots), n_envs or job.cfg.n_envs, job.band, job.reward,

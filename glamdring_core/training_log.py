@@ -50,7 +50,7 @@ class TrainingLog:
         self.window = int(window)
         self.recent: deque = deque(maxlen=self.window)
         per = max(4, self.window // max(self.n_variants, 1))
-        self.recent_by_variant = [deque(maxlen=per) for _ in range(self.n_variants)]
+        self.recent_by_variant: list[deque] = [deque(maxlen=per) for _ in range(self.n_variants)]
         self.rows: dict[str, list] = {k: [] for k in ("timesteps", "wall_seconds", "episodes", *METRICS)}
         self.per_variant: list[dict[str, list]] = [{k: [] for k in METRICS} for _ in range(self.n_variants)]
         self.selection: list[dict[str, Any]] = []
@@ -95,7 +95,7 @@ class TrainingLog:
                 "final_fall_fraction": self.last_fraction_mean()}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any], n_variants: int, up_to_timesteps: int) -> "TrainingLog":
+    def from_dict(cls, d: dict[str, Any], n_variants: int, up_to_timesteps: int) -> TrainingLog:
         """Restore a log for a resumed training, dropping updates after ``up_to_timesteps`` (the checkpoint's)."""
         log = cls(n_variants, int(d.get("window_episodes", WINDOW_EPISODES)))
         keep = sum(1 for t in d.get("timesteps", []) if t <= up_to_timesteps)
@@ -135,7 +135,7 @@ def plot_training(path: Path, log: dict[str, Any], title: str = "") -> Path:
     plt = _plt()
     steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
-    for ax, key in zip(axes, METRICS):
+    for ax, key in zip(axes, METRICS, strict=True):
         for v, pv in enumerate(log.get("per_variant", [])):
             y = np.array([np.nan if x is None else x for x in pv.get(key, [])], dtype=float)
             if len(y) == len(steps):
@@ -183,13 +183,13 @@ def plot_groups(path: Path, logs: dict[int, dict[str, Any]]) -> Path:
     for gi, (group, log) in enumerate(sorted(logs.items())):
         steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
         color = f"C{gi % 10}"
-        for ax, key in zip(axes, METRICS):
+        for ax, key in zip(axes, METRICS, strict=True):
             y = np.array([np.nan if x is None else x for x in log.get(key, [])], dtype=float)
             if len(y) == len(steps):
                 ax.plot(steps, y, color=color, lw=1.4, label=f"group {group}")
             if log.get("selected"):
                 ax.axvline(log["selected"]["timesteps"] / 1e6, color=color, lw=1.0, ls="--")
-    for ax, key in zip(axes, METRICS):
+    for ax, key in zip(axes, METRICS, strict=True):
         ax.set_xlabel("PPO env-steps (millions)")
         ax.set_ylabel(LABELS[key])
         ax.grid(alpha=0.3)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from glamdring_core.backend import Backend, BatchState, SimConfig
+from glamdring_core.errors import FieldError
 from glamdring_core.plugins import registry
 from glamdring_core.robot_model import build_robot
 
@@ -48,7 +49,7 @@ def test_shapes_and_dtypes(sim):
     for name, shape in [("foot_contact", (n, 4)), ("fallen", (n,)), ("invalid", (n,))]:
         a = getattr(st, name)
         assert a.shape == shape and a.dtype == bool, name
-    with pytest.raises(Exception):
+    with pytest.raises(FieldError, match=rf"q_target = \({n + 1}, 12\).*shape \({n}, 12\)"):
         sim.step(np.zeros((n + 1, 12)))
 
 
@@ -103,7 +104,7 @@ def test_deterministic_for_a_seed(name, robots):
             st = b.step(target + 0.1 * np.sin(0.3 * k))
         out.append((st.q.copy(), st.base_pos.copy(), st.power.copy()))
         b.close()
-    for a, c in zip(out[0], out[1]):
+    for a, c in zip(out[0], out[1], strict=True):
         np.testing.assert_array_equal(a, c)
 
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
 import json
-import math
 import re
 from pathlib import Path
 
@@ -11,6 +11,7 @@ import attrs
 import numpy as np
 import pytest
 
+from glamdring_core.errors import FieldError
 from glamdring_core.kinematics import foot_position_sagittal, hip_to_foot_distance
 from glamdring_core.morphology import (
     FOOT_RADIUS,
@@ -80,7 +81,7 @@ def test_heavier_payload_and_weaker_catalogue_shrink_the_upper_bound():
     assert required_hip_torque(weak, weak, Body(), 0.0, GO.mass) == pytest.approx(GO.stall_torque, rel=1e-6)
     # monotone in payload
     ups = [compute_link_bounds(Body(), DEFAULT, p).upper[1] for p in (0, 10, 20, 40, 60)]
-    assert all(a >= b for a, b in zip(ups, ups[1:]))
+    assert all(a >= b for a, b in itertools.pairwise(ups))
 
 
 def test_longer_body_raises_the_cap_and_lower_bound_is_catalogue_independent():
@@ -105,7 +106,7 @@ def test_lower_bound_clears_the_gimbal_over_the_whole_box():
     pts = b.lo + rng.random((2000, 2)) * (b.hi - b.lo)
     pts = np.vstack([pts, b.lo])  # include the decisive corner
     need = c.hip_gimbal_radius + c.foot_radius + c.clearance_margin
-    d = np.array([hip_to_foot_distance(u, l, c.knee_flexion_limit) for u, l in pts])
+    d = np.array([hip_to_foot_distance(u, low, c.knee_flexion_limit) for u, low in pts])
     assert d.min() >= need - 1e-12
     assert d.min() == pytest.approx(need, abs=1e-9)  # and the bound is tight at (lo, lo)
     # a shorter leg would hit it
@@ -123,7 +124,7 @@ def test_link_bounds_json_shape():
     d = compute_link_bounds(Body(), DEFAULT, 0.0).to_dict()
     assert set(d) == {"upper", "lower"} and all(len(v) == 2 for v in d.values())
     json.dumps(d)
-    with pytest.raises(Exception):
+    with pytest.raises(FieldError, match=r"upper = \(0.3, 0.2\).*0 < lo ≤ hi"):
         LinkBounds(upper=(0.3, 0.2), lower=(0.1, 0.2))
 
 
@@ -150,7 +151,7 @@ def test_admissibility_rules():
     rng = np.random.default_rng(1)
     lu, ll = 0.1 + 0.5 * rng.random(500), 0.1 + 0.5 * rng.random(500)
     mask = admissible_mask(lu, ll)
-    assert mask.tolist() == [is_admissible(Morphology(a, b))[0] for a, b in zip(lu, ll)]
+    assert mask.tolist() == [is_admissible(Morphology(a, b))[0] for a, b in zip(lu, ll, strict=True)]
 
 
 def test_bad_morphology_is_a_field_error():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from glamdring_controller_hopf import ACTION_DIM, OBS_DIM, HopfCPG, HopfConfig, default_stance, open_loop_targets
+from glamdring_controller_hopf import ACTION_DIM, OBS_DIM, HopfConfig, HopfCPG, default_stance, open_loop_targets
 from glamdring_controller_hopf.config import HIP_ROLL_SIGN, I_PHI
 from glamdring_controller_hopf.dynamics import euler_limit_cycle, hopf_derivatives, locked_radius
 from glamdring_controller_hopf.trace import DEFAULT_JOINT_HIGH, DEFAULT_JOINT_LOW, measured_frequency
@@ -17,7 +17,12 @@ from glamdring_core.cli.cpg import cpg as cpg_cli
 from glamdring_core.controller import Controller, check_controller
 from glamdring_core.errors import FieldError
 from glamdring_core.gaits import (
-    CANONICAL_GAITS, GAIT_NAMES, canonical_phase_matrix, classify, phase_row_from_matrix, time_averaged_phase_matrix,
+    CANONICAL_GAITS,
+    GAIT_NAMES,
+    canonical_phase_matrix,
+    classify,
+    phase_row_from_matrix,
+    time_averaged_phase_matrix,
     wrap_phase,
 )
 from glamdring_core.plugins import registry

@@ -109,9 +109,10 @@ def test_ramp_velocity_reward_keeps_paying_up_to_the_target():
 
 
 def test_gymnasium_env_passes_both_checkers():
-    import glamdring_core.gym_env  # noqa: F401  (registers the id)
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    import glamdring_core.gym_env  # noqa: F401  (registers the id)
 
     env = gym.make("glamdring/CPGQuadruped-v0", l_upper=0.3, l_lower=0.28)
     check_env(env.unwrapped)

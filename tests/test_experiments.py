@@ -11,8 +11,15 @@ import pytest
 from click.testing import CliRunner
 
 from glamdring_core.cli import main
-from glamdring_core.experiments import (EVAL_PAYLOAD_FRACTIONS, METHODS, PAPER_GAITS, TRAIN_PAYLOAD_FRACTIONS,
-                                        ExperimentOptions, _ablation_cell, run_ablation)
+from glamdring_core.experiments import (
+    EVAL_PAYLOAD_FRACTIONS,
+    METHODS,
+    PAPER_GAITS,
+    TRAIN_PAYLOAD_FRACTIONS,
+    ExperimentOptions,
+    _ablation_cell,
+    run_ablation,
+)
 from glamdring_core.gaits import classify, random_baseline_distance
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -152,7 +159,7 @@ def test_gaits_collects_every_sub_run_and_matches_the_paper_layout(tmp_path, abl
     for r in rows:  # each row's label is the classifier's verdict on its phase row
         phases = [float(x) for x in r["phases"].split()]
         assert classify(phases).gait == r["gait"]
-    for gait, kind, *_rest, dist, phases in PAPER_GAITS:
+    for *_rest, dist, _phases in PAPER_GAITS:
         assert f"{dist:.4f}" in table
 
 

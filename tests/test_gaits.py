@@ -12,8 +12,17 @@ from click.testing import CliRunner
 from glamdring_core.cli.gait import gait as gait_cli
 from glamdring_core.errors import FieldError
 from glamdring_core.gaits import (
-    CANONICAL_GAITS, GAIT_NAMES, canonical_phase_matrix, circular_differences, classify, gait_distances,
-    phase_coherence, phase_row_from_matrix, random_baseline_distance, relative_phases, time_averaged_phase_matrix,
+    CANONICAL_GAITS,
+    GAIT_NAMES,
+    canonical_phase_matrix,
+    circular_differences,
+    classify,
+    gait_distances,
+    phase_coherence,
+    phase_row_from_matrix,
+    random_baseline_distance,
+    relative_phases,
+    time_averaged_phase_matrix,
     wrap_phase,
 )
 

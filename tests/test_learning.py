@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.selection import SelectionScore, score_checkpoint
-from glamdring_core.training import AdaptiveLR, LR_BOUNDS
+from glamdring_core.training import LR_BOUNDS, AdaptiveLR
 from glamdring_core.training_log import TrainingLog, plot_training
 
 

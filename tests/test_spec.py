@@ -115,8 +115,10 @@ scalars = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
     st.text(string.printable, max_size=8), st.sampled_from(["cot", "speed", "payload", "smoke", "quick", "default", "lhs"]),
 )
-values = st.recursive(scalars, lambda c: st.lists(c, max_size=3) | st.dictionaries(st.sampled_from(KEYS), c, max_size=3), max_leaves=6)
-documents = st.dictionaries(st.sampled_from(TABLES), st.one_of(values, st.dictionaries(st.sampled_from(KEYS), values, max_size=6)), max_size=5)
+values = st.recursive(scalars, lambda c: st.lists(c, max_size=3) | st.dictionaries(st.sampled_from(KEYS), c, max_size=3),
+                      max_leaves=6)
+documents = st.dictionaries(st.sampled_from(TABLES),
+                            st.one_of(values, st.dictionaries(st.sampled_from(KEYS), values, max_size=6)), max_size=5)
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])

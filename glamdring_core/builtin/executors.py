@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from glamdring_core.errors import GlamdringError
 from glamdring_core.hookspecs import hookimpl

@@ -83,7 +83,7 @@ def latin_hypercube(
 
     def admissible_unit(pts: np.ndarray) -> np.ndarray:
         m = _to_metres(pts, lo, span)
-        return admissible_mask(m[..., 0], m[..., 1], rules)
+        return np.asarray(admissible_mask(m[..., 0], m[..., 1], rules), dtype=bool)
 
     # --- which cells hold admissible geometry (probe grid) -----------------------------------------------
     off = _probe_offsets()
@@ -93,7 +93,7 @@ def latin_hypercube(
     pl = (ci[None, :, None, None] + ol[None, None]) / k  # (1, k, P, P)
     pu, pl = np.broadcast_arrays(pu, pl)
     probe_ok = admissible_unit(np.stack([pu, pl], axis=-1))  # (k, k, P, P)
-    cell_ok = probe_ok.any(axis=(2, 3))
+    cell_ok = np.asarray(probe_ok.any(axis=(2, 3)), dtype=bool)
     if not cell_ok.any():
         raise GlamdringError(f"no admissible link geometry in the box {bounds.to_dict()} under {rules}")
 
@@ -145,6 +145,6 @@ def latin_hypercube(
 
 
 @hookimpl
-def glamdring_register_samplers(register):  # noqa: ANN001 - pluggy callback
+def glamdring_register_samplers(register):
     """Register the built-in ``lhs`` sampler (:func:`latin_hypercube`)."""
     register("lhs", latin_hypercube)

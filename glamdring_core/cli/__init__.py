@@ -6,7 +6,6 @@ Exit codes: 0 success (feasible design), 2 bad input (the message names file, fi
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click

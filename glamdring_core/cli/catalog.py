@@ -103,7 +103,7 @@ def envelope_cmd(name: str, speeds: str, catalog_name: str, as_json: bool) -> No
         echo_json(out)
         return
     click.echo(f"{a.name}: speed rad/s → max / rated torque N·m")
-    for s, tm, tr in zip(out["speeds"], out["max_torque"], out["rated_torque"]):
+    for s, tm, tr in zip(out["speeds"], out["max_torque"], out["rated_torque"], strict=True):
         click.echo(f"  {s:8.2f}  {tm:8.2f}  {tr:8.2f}")
 
 
@@ -115,7 +115,7 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(11, 6.5), dpi=120)
-    colors = list(plt.get_cmap("tab10").colors) + ["black"]
+    colors = [plt.get_cmap("tab10")(i) for i in range(10)] + ["black"]
     for k, a in enumerate(sorted(cat, key=lambda x: -x.stall_torque)):
         w = np.linspace(0.0, a.no_load_speed_model, 400)[:-1]
         style = "-" if a.family == "qdd" else "--"

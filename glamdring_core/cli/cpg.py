@@ -7,17 +7,9 @@ import json
 import click
 import numpy as np
 
+from glamdring_core.cli.common import fail
 from glamdring_core.errors import FieldError, GlamdringError
 from glamdring_core.gaits import GAIT_NAMES, classify
-
-try:
-    from glamdring_core.cli.common import fail
-except ImportError:  # pragma: no cover - common.py is the lead's; keep working without it
-    import sys
-
-    def fail(exc, code=2):
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(code)
 
 
 def _round(a, nd: int = 6):
@@ -65,7 +57,7 @@ def plot_trace(trace, path: str) -> None:
         axes[0].plot(trace.t, trace.x[:, i], ls=ls, lw=lw, label=leg)
         for j in range(3):
             axes[j + 1].plot(trace.t, trace.targets[:, 3 * i + j], ls=ls, lw=lw, label=leg)
-    for ax, title in zip(axes, titles):
+    for ax, title in zip(axes, titles, strict=True):
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=4, fontsize=8, loc="upper right")
@@ -120,8 +112,8 @@ def trace_cmd(omega, mu, gait, seconds, l_upper, l_lower, every, seed, as_json, 
     click.echo(f"Hopf CPG {gait}: ω = {omega:g} rad/s, μ = {mu:g}, {seconds:g} s at dt = {trace.dt:g} s")
     click.echo(f"measured frequency {payload['measured_frequency']:.4f} rad/s, radius {payload['measured_radius']:.4f}"
                f", φ_0j = {[round(p, 3) for p in payload['phases']]} rad → {payload['nearest_gait']}")
-    head = "t(s)   " + " ".join(f"x_{l:<5}" for l in ("FL", "FR", "RL", "RR")) + "  " + \
-        " ".join(f"{l}_{j:<4}" for l in ("FL", "FR", "RL", "RR") for j in ("hr", "hp", "k"))
+    head = "t(s)   " + " ".join(f"x_{leg:<5}" for leg in ("FL", "FR", "RL", "RR")) + "  " + \
+        " ".join(f"{leg}_{j:<4}" for leg in ("FL", "FR", "RL", "RR") for j in ("hr", "hp", "k"))
     click.echo(head)
     step = every if every > 1 else 10
     for i in range(0, len(trace.t), step):

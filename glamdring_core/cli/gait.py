@@ -4,21 +4,9 @@ from __future__ import annotations
 
 import click
 
+from glamdring_core.cli.common import echo_json, fail
 from glamdring_core.errors import FieldError, GlamdringError
 from glamdring_core.gaits import CANONICAL_GAITS, classify
-
-try:
-    from glamdring_core.cli.common import echo_json, fail
-except ImportError:  # pragma: no cover - common.py is the lead's; keep working without it
-    import json
-    import sys
-
-    def fail(exc, code=2):
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(code)
-
-    def echo_json(obj):
-        click.echo(json.dumps(obj))
 
 
 def parse_phases(text: str) -> list[float]:

@@ -6,31 +6,18 @@ import json
 
 import click
 
+from glamdring_core.cli.common import fail
 from glamdring_core.errors import GlamdringError, SpecError
-
-try:
-    from glamdring_core.cli.common import fail
-except Exception:  # pragma: no cover
-    import sys
-
-    def fail(exc: BaseException, code: int = 2) -> None:  # type: ignore[misc]
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(code)
 
 
 def _description(spec_path: str, upper: float, lower: float, actuators: str | None):
     from glamdring_core.robot_model import Body, build_robot, nominal_actuators
+    from glamdring_core.spec import load_spec
 
-    body, payload, catalog = Body(), 0.0, "default"
-    try:
-        from glamdring_core.spec import load_spec
-
-        spec = load_spec(spec_path)
-        body = Body(length=spec.body.length, width=spec.body.width, height=spec.body.height, mass=spec.body.mass)
-        payload = float(spec.task.payload_mass)
-        catalog = spec.catalog.name
-    except ImportError:  # pragma: no cover - spec module not there yet
-        pass
+    spec = load_spec(spec_path)
+    body = Body(length=spec.body.length, width=spec.body.width, height=spec.body.height, mass=spec.body.mass)
+    payload = float(spec.task.payload_mass)
+    catalog = spec.catalog.name
     acts = nominal_actuators(catalog)
     if actuators:
         from glamdring_core.actuators import load_catalog
@@ -39,7 +26,7 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
         if len(names) != 3:
             raise SpecError("<cli>", "--actuators", actuators, "three catalogue names: hip_roll,hip_pitch,knee")
         cat = load_catalog(catalog)
-        acts = dict(zip(("hip_roll", "hip_pitch", "knee"), (cat.get(n) for n in names)))
+        acts = dict(zip(("hip_roll", "hip_pitch", "knee"), (cat.get(n) for n in names), strict=True))
     return build_robot((upper, lower), body, acts, payload)
 
 
@@ -61,8 +48,11 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
         fail(exc)
         return
     if out:
-        with open(out, "w") as fh:
-            fh.write(text)
+        try:
+            with open(out, "w") as fh:
+                fh.write(text)
+        except OSError as exc:
+            fail(GlamdringError(f"{out}: cannot write the model ({exc.strerror or exc})"))
         click.echo(f"wrote {out} ({fmt}, total mass {desc.total_mass:.3f} kg, standing height {desc.standing_height:.3f} m)")
     else:
         click.echo(text, nl=False)

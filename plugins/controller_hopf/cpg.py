@@ -13,7 +13,16 @@ import math
 import numpy as np
 
 from glamdring_controller_hopf.config import (
-    ACTION_DIM, I_B, I_MU, I_OMEGA, I_PHI, I_S, N_OSC, OBS_DIM, OBS_PARAM_ORDER, HopfConfig,
+    ACTION_DIM,
+    I_B,
+    I_MU,
+    I_OMEGA,
+    I_PHI,
+    I_S,
+    N_OSC,
+    OBS_DIM,
+    OBS_PARAM_ORDER,
+    HopfConfig,
 )
 from glamdring_controller_hopf.dynamics import euler_limit_cycle, euler_step, substeps
 from glamdring_controller_hopf.joint_map import joint_targets
@@ -185,8 +194,8 @@ class HopfCPG:
         """Restore the initial parameters of the masked envs and put their oscillators on the locked limit cycle.
 
         Oscillator ``i`` starts at phase ``θ_i = −φ_0i`` (leg 0 at phase 0; ``φ_0i = θ_0 − θ_i``) and the
-        radius of the locked forward-Euler limit cycle (≈ √(μ + 3k/α), see ``dynamics.euler_limit_cycle``). With ``rng`` each phase gets N(0, ``init_phase_noise``) rad and each radius a factor
-        1 + N(0, ``init_radius_noise``).
+        radius of the locked forward-Euler limit cycle (≈ √(μ + 3k/α), see ``dynamics.euler_limit_cycle``). With
+        ``rng`` each phase gets N(0, ``init_phase_noise``) rad and each radius a factor 1 + N(0, ``init_radius_noise``).
         """
         m = self._mask(mask)
         k = int(m.sum())

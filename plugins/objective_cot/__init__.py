@@ -9,7 +9,8 @@ variant is never selected by that objective.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import attrs
 

@@ -13,7 +13,7 @@ physics substep (see :class:`glamdring_core.backend.BatchBackend`). Two stepping
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np

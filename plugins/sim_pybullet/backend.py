@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -44,9 +44,9 @@ def _import_pybullet_quietly():
 
 pb = _import_pybullet_quietly()
 
-from glamdring_core.backend import BatchBackend, SimConfig
-from glamdring_core.kinematics import LEGS
-from glamdring_core.robot_model import RobotDescription, to_urdf
+from glamdring_core.backend import BatchBackend, SimConfig  # noqa: E402 (after the quiet pybullet import)
+from glamdring_core.kinematics import LEGS  # noqa: E402
+from glamdring_core.robot_model import RobotDescription, to_urdf  # noqa: E402
 
 #: Lateral spacing of the envs' spawn points (m). Robots never collide with each other (collision filters), so
 #: this only keeps them visually apart and the broadphase sparse.
@@ -171,7 +171,7 @@ class PybulletBackend(BatchBackend):
     def __del__(self) -> None:  # pragma: no cover - best effort
         try:
             self.close()
-        except Exception:  # noqa: BLE001
+        except Exception:
             pass
 
 
