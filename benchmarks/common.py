@@ -135,10 +135,10 @@ def ppo_pair(cfg, updates: int) -> dict[str, float]:
 def default_group_job(preset: str, out: Path):
     """Group 0 of the default spec at ``preset`` (K = the preset's K, groups of 4), as synthesis builds it."""
     from glamdring_core import api
-    from glamdring_core.synthesis import group_job, stage_bounds, stage_variants
+    from glamdring_core.synthesis import Context, group_job, stage_bounds, stage_variants
 
     spec = api.resolve_spec(DEFAULT_SPEC, preset=preset)
-    ctx = api._context(spec, out, "mujoco", False)
+    ctx = Context.create(spec, out)
     bounds = stage_bounds(ctx)
     return group_job(ctx, 0, stage_variants(ctx, bounds), bounds)
 
@@ -151,7 +151,7 @@ def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: i
     ``seconds`` counts PPO training wall time only (evaluations excluded); ``None`` if not reached.
     """
     from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.training import _callbacks, make_env, make_ppo, set_torch_threads, wrap_for_training
+    from glamdring_core.training import make_env, make_ppo, set_torch_threads, training_callbacks, wrap_for_training
     from glamdring_core.training_log import TrainingLog
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -164,7 +164,7 @@ def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: i
         log = TrainingLog(len(job.robots))
         train_s, curve, reached, started = 0.0, [], None, time.perf_counter()
         while reached is None and time.perf_counter() - started < budget_s:
-            callbacks = _callbacks(job, cfg.total_timesteps, log, None, False)
+            callbacks = training_callbacks(job, cfg.total_timesteps, log, None, False)
             train_s += chunk / rate(chunk, lambda cbs=callbacks: model.learn(chunk, callback=cbs, reset_num_timesteps=False))
             metrics = evaluate_variants(list(job.robots), model, job.band, eval_seconds=cfg.eval_seconds,
                                         settle_seconds=cfg.settle_seconds, bounds=job.bounds, seed=job.seed,

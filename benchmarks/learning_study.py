@@ -70,7 +70,7 @@ def run_one(args: tuple) -> dict:
         pd.tune_pd.__defaults__ = (pd.PDConstants(zeta=zeta), None)
     spec = override(api.load_spec(spec_path), preset=preset, seed=seed, k=k)
     run_dir = Path(out) / f"s{seed}"
-    ctx = api._context(spec, run_dir, "mujoco", False)
+    ctx = synthesis.Context.create(spec, run_dir)
     bounds = synthesis.stage_bounds(ctx)
     variants = synthesis.stage_variants(ctx, bounds)
     job = synthesis.group_job(ctx, group, variants, bounds)

@@ -34,7 +34,7 @@ def measure(omega: float, zeta: float, k: int = 8, seconds: float = 10.0, seed: 
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
-            ctx = api._context(spec, Path(tmp), "mujoco", False)
+            ctx = synthesis.Context.create(spec, Path(tmp))
             bounds = synthesis.stage_bounds(ctx)
             variants = synthesis.stage_variants(ctx, bounds)
             robots = [synthesis.robot_for(ctx, v) for v in variants]

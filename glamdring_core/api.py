@@ -90,12 +90,6 @@ def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
                       progress=progress, log=log)
 
 
-def _context(spec: Spec, out: Path, backend: str, progress: bool):
-    from glamdring_core.actuators import load_catalog
-    from glamdring_core.synthesis import Context
-
-    out.mkdir(parents=True, exist_ok=True)
-    return Context(spec, out, load_catalog(spec.catalog.name), backend, "local", 1, progress)
 
 
 def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", progress: bool = True) -> dict[str, Any]:
@@ -103,12 +97,13 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     import time
 
     from glamdring_core.errors import GlamdringError
-    from glamdring_core.synthesis import _check_run_dir, group_job, stage_bounds, stage_variants, write_json
+    from glamdring_core.rundir import check_run_dir, write_json
+    from glamdring_core.synthesis import Context, group_job, stage_bounds, stage_variants
     from glamdring_core.training import evaluate_job, load_policy, train_group
 
     plugins.registry("simulator").get(backend)
-    ctx = _context(spec, out, backend, progress)
-    _check_run_dir(ctx)
+    ctx = Context.create(spec, out, backend, progress=progress)
+    check_run_dir(ctx.out, ctx.spec, ctx.backend)
     bounds = stage_bounds(ctx)
     variants = stage_variants(ctx, bounds)
     groups = sorted({v.group for v in variants})
@@ -139,20 +134,20 @@ def regenerate_report(directory: Path) -> list[Path]:
     from glamdring_core.report import render_report
 
     result = load_result(directory)
-    spec = result["spec"]
+    spec = result.spec
     catalog = load_catalog(spec["catalog"]["name"])
-    design = result.get("design")
+    design = result.design
     if design:
-        acts = {j: catalog.get(design["actuators"][j]) for j in JOINT_TYPES}
-        selected = design["variant"]
+        acts = {j: catalog.get(design.actuators[j]) for j in JOINT_TYPES}
+        selected = design.variant
     else:
         acts = {j: catalog.strongest() for j in JOINT_TYPES}
         selected = None
     t = spec["task"]
     written = [
-        plots.plot_variants(directory / "variants.png", result["variants"], t["v_min"], t["v_max"], t["p_max"], selected),
-        plots.plot_envelopes(directory / "envelopes.png", result["variants"], acts, spec["catalog"]["margin"], selected,
-                             result["refinement"][-1]["metrics"]["operating_points"] if design else None),
+        plots.plot_variants(directory / "variants.png", result.variants, t["v_min"], t["v_max"], t["p_max"], selected),
+        plots.plot_envelopes(directory / "envelopes.png", result.variants, acts, spec["catalog"]["margin"], selected,
+                             result.refinement[-1]["metrics"]["operating_points"] if design else None),
     ]
     from glamdring_core.results import group_training_logs
     from glamdring_core.training_log import plot_groups

@@ -12,42 +12,35 @@ from typing import Any
 
 from glamdring_core.errors import BundleError
 from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.result_record import RunResult
 
 
-def load_result(directory: str | Path) -> dict[str, Any]:
-    """``result.json`` of a run directory (clear errors for a missing directory or a corrupt file)."""
-    from glamdring_core.synthesis import read_json
-
-    d = Path(directory)
-    if not d.is_dir():
-        raise BundleError(f"{d}: not a run directory")
-    result = read_json(d / "result.json")
-    for key in ("status", "spec", "design", "variants"):
-        if key not in result:
-            raise BundleError(f"{d / 'result.json'}: missing key {key!r}")
-    return result
+def load_result(directory: str | Path) -> RunResult:
+    """``result.json`` of a run directory as a shape-checked :class:`RunResult` (clear errors for a missing
+    directory or a corrupt or malformed file)."""
+    return RunResult.load(directory)
 
 
-def design_robot(result: dict[str, Any], payload: float | None = None, source: str = "result.json"):
+def design_robot(result: RunResult, payload: float | None = None, source: str = "result.json"):
     """The selected design's :class:`RobotDescription` rebuilt from ``result.json`` (catalogue motors by name)."""
     from glamdring_core.actuators import load_catalog
     from glamdring_core.morphology import Body, Morphology
     from glamdring_core.pd import PDGains
     from glamdring_core.robot_model import build_robot
 
-    design = result.get("design")
-    if result.get("status") != "feasible" or not design:
+    design = result.design
+    if not result.feasible or design is None:
         raise BundleError(f"{source}: the run is infeasible; there is no design to evaluate")
     try:
-        spec = result["spec"]
+        spec = result.spec
         catalog = load_catalog(spec["catalog"]["name"])
-        acts = {j: catalog.get(design["actuators"][j]) for j in JOINT_TYPES}
+        acts = {j: catalog.get(design.actuators[j]) for j in JOINT_TYPES}
         b = spec["body"]
-        st = design["stance"]
-        return build_robot(Morphology(design["link_lengths"]["upper"], design["link_lengths"]["lower"]),
+        st = design.stance
+        return build_robot(Morphology(design.link_lengths["upper"], design.link_lengths["lower"]),
                            Body(b["length"], b["width"], b["height"], b["mass"]), acts,
                            spec["task"]["payload_mass"] if payload is None else payload,
-                           pd=PDGains(kp=dict(design["pd"]["kp"]), kd=dict(design["pd"]["kd"])),
+                           pd=PDGains(kp=dict(design.pd["kp"]), kd=dict(design.pd["kd"])),
                            stance=(st["hip_roll"], st["hip_pitch"], st["knee"], st["height"]))
     except (KeyError, TypeError) as exc:
         raise BundleError(f"{source}: malformed design ({exc!r})") from None
@@ -66,14 +59,17 @@ def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: flo
     result = load_result(d)
     robot = design_robot(result, payload, str(d / "result.json"))
     policy, meta = load_policy(d)
-    spec = result["spec"]
+    spec = result.spec
     t, tr = spec["task"], spec["training"]
-    bounds = (tuple(result["bounds"]["upper"]), tuple(result["bounds"]["lower"]))
+    if result.bounds is None:
+        raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
+    bounds = (tuple(result.bounds["upper"]), tuple(result.bounds["lower"]))
     m = evaluate_variants([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]),
                           eval_seconds=seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds),
                           settle_seconds=tr.get("settle_seconds", 1.0), backend=backend, bounds=bounds, seed=0,
                           physics_dt=tr.get("physics_dt", 0.005), control_dt=tr.get("control_dt", 0.01),
-                          action_mode=meta.get("action_mode", "increment"))[0]
+                          action_mode=meta.get("action_mode", "increment"),
+                          controller=spec.get("controller", {}).get("name", "hopf"))[0]
     return {
         "backend": backend,
         "payload_mass": robot.payload_mass,

@@ -56,8 +56,20 @@ class Controller(Protocol):
         ...
 
     def params(self) -> dict[str, np.ndarray]:
-        """The current parameter arrays (copies), each with leading dimension ``n_envs``."""
+        """The current parameter arrays (copies), each with leading dimension ``n_envs``. Evaluation reports
+        their time average as the design's controller parameters (``result.json["design"]["cpg"]``)."""
         ...
+
+    def leg_phases(self) -> np.ndarray:
+        """Each leg's position in its cycle (rad), shape ``(n_envs, 4)``, legs FL, FR, RL, RR: evaluation's
+        time-averaged phase differences classify the gait (:mod:`glamdring_core.gaits`)."""
+        ...
+
+
+#: Optional controller capability (not part of :class:`Controller`): ``set_initial_gait(stroke, heights, omega)``
+#: with the foot stroke in m, each env's stance height (n,) in m and an initial frequency in rad/s (or None); the env
+#: calls it once after construction so every body starts with the same foot excursion (``EnvConfig.init_stroke``).
+INITIAL_GAIT_HOOK = "set_initial_gait"
 
 
 def check_controller(ctrl: Controller, steps: int = 5, seed: int = 0) -> None:
@@ -84,6 +96,8 @@ def check_controller(ctrl: Controller, steps: int = 5, seed: int = 0) -> None:
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(ctrl.observation())), "extreme action broke the state"
     for key, val in ctrl.params().items():
         assert np.asarray(val).shape[0] == n, f"params()[{key!r}] must have leading dimension n_envs"
+    phases = np.asarray(ctrl.leg_phases())
+    assert phases.shape == (n, 4) and np.all(np.isfinite(phases)), f"leg_phases() must be finite (n, 4), got {phases.shape}"
     mask = np.zeros(n, dtype=bool)
     mask[0] = True
     ctrl.reset(mask, None)

@@ -33,6 +33,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from glamdring_core import plugins
 from glamdring_core.backend import SimConfig
+from glamdring_core.controller import INITIAL_GAIT_HOOK
 from glamdring_core.reward import Band, RewardConfig, compute_reward
 
 QD_SCALE = 0.1
@@ -139,20 +140,16 @@ class CPGVecEnv(VecEnv):
         self.alpha = self.dt / max(self.reward_cfg.smoothing_tau, self.dt)
         self._actions: np.ndarray | None = None
         self.last_terms: dict[str, np.ndarray] = {}
+        self.joint_targets = np.tile(stance, (1, 4))
+        """The joint targets (rad, (n, 12)) the controller gave on the last step."""
 
     # ---------------------------------------------------------------------------------------------- helpers
     def _set_initial_scales(self) -> None:
         """Morphology-aware initial joint-map scales (see :attr:`EnvConfig.init_stroke`)."""
-        if not hasattr(self.cpg, "set_params"):
-            return
-        radius = np.sqrt(np.mean(self.cpg.x**2 + self.cpg.y**2, axis=1))  # on the locked limit cycle after reset
-        height = np.array([r.stance_height for r in self.robots])
-        s_leg = self.env_cfg.init_stroke / (radius * height)
-        scales = np.stack([np.zeros_like(s_leg), s_leg, s_leg], axis=1)
-        if self.env_cfg.init_omega is not None:
-            self.cpg.set_params(s=scales, omega=self.env_cfg.init_omega, as_initial=True)
-        else:
-            self.cpg.set_params(s=scales, as_initial=True)
+        set_initial_gait = getattr(self.cpg, INITIAL_GAIT_HOOK, None)
+        if set_initial_gait is not None:
+            heights = np.array([r.stance_height for r in self.robots])
+            set_initial_gait(self.env_cfg.init_stroke, heights, self.env_cfg.init_omega)
 
     @property
     def state(self):
@@ -196,6 +193,7 @@ class CPGVecEnv(VecEnv):
     def step_wait(self):
         action = self._actions
         targets = self.cpg.step(action)
+        self.joint_targets = targets
         self.sim.step(targets)
         s = self.state
         x = s.base_pos[:, 0]

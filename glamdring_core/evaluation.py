@@ -78,8 +78,9 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, **options: Any)
 
     Keyword options (all optional): ``eval_seconds`` (10), ``settle_seconds`` (1), ``backend`` ("mujoco"),
     ``bounds``, ``seed`` (0), ``physics_dt`` (0.005 s), ``control_dt`` (0.01 s), ``zero_action`` (ignore the
-    policy and hold the CPG's initial parameters: the zero-increment baseline) and ``action_mode`` (the
-    controller's action mode the policy was trained with, ``TrainingConfig.action_mode``).
+    policy and hold the CPG's initial parameters: the zero-increment baseline), ``action_mode`` (the
+    controller's action mode the policy was trained with, ``TrainingConfig.action_mode``) and ``controller`` (the
+    registered controller family, "hopf").
     """
     return _rollout(robots, policy, band, trace=False, **options)[0]
 
@@ -87,7 +88,7 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, **options: Any)
 def evaluate_with_trace(robots: Sequence[Any], policy, band: Band,
                         **options: Any) -> tuple[list[VariantMetrics], dict[str, Any]]:
     """:func:`evaluate_variants` that also returns time series for plots: base ``x`` (m), ``contacts``, the
-    oscillator states ``osc_x``/``osc_y``, joint ``targets`` (rad), ``settle_steps`` and ``dt`` (s)."""
+    controller's ``leg_phases`` (rad), joint ``targets`` (rad), ``settle_steps`` and ``dt`` (s)."""
     results, trace = _rollout(robots, policy, band, trace=True, **options)
     assert trace is not None
     return results, trace
@@ -96,15 +97,15 @@ def evaluate_with_trace(robots: Sequence[Any], policy, band: Band,
 def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_seconds: float = 10.0,
              settle_seconds: float = 1.0, backend: str = "mujoco", bounds=None, seed: int = 0,
              physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
-             action_mode: str = "increment") -> tuple[list[VariantMetrics], dict[str, Any] | None]:
+             action_mode: str = "increment", controller: str = "hopf") -> tuple[list[VariantMetrics], dict[str, Any] | None]:
     from glamdring_core.backend import SimConfig
     from glamdring_core.env import CPGVecEnv, EnvConfig
-    from glamdring_core.gaits import time_averaged_phase_matrix
+    from glamdring_core.gaits import time_averaged_phase_matrix_of_phases
 
     n = len(robots)
     total_s = settle_seconds + eval_seconds
     env_cfg = EnvConfig(episode_seconds=total_s + 1.0, backend=backend, action_mode=action_mode,
-                        init_joint_noise=0.0, randomize_phases=False)
+                        init_joint_noise=0.0, randomize_phases=False, controller=controller)
     env = CPGVecEnv(list(robots), n, band, RewardConfig(), env_cfg,
                     SimConfig(physics_dt=physics_dt, control_dt=control_dt), bounds=bounds, seed=seed)
     obs = env.reset()
@@ -116,7 +117,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
     x_last = env.state.base_pos[:, 0].copy()
     up_steps = np.zeros(n)
     power_sum = np.zeros((n, 12))
-    qd_hist, tau_hist, x_hist, y_hist, xs, targets_hist, contacts = [], [], [], [], [], [], []
+    qd_hist, tau_hist, phase_hist, xs, targets_hist, contacts = [], [], [], [], [], []
     param_hist: dict[str, list[np.ndarray]] = {}
     for t in range(steps):
         act = np.zeros((n, env.action_dim)) if zero_action else policy_actions(policy, obs)
@@ -135,19 +136,17 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
             power_sum += np.where(alive[:, None], s.power, 0.0)
             qd_hist.append(np.where(alive[:, None], np.abs(s.qd), np.nan))
             tau_hist.append(np.where(alive[:, None], np.abs(s.tau), np.nan))
-            x_hist.append(env.cpg.x.copy())
-            y_hist.append(env.cpg.y.copy())
+            phase_hist.append(np.asarray(env.cpg.leg_phases(), dtype=np.float64).copy())
             for k, v in env.cpg.params().items():
                 param_hist.setdefault(k, []).append(np.asarray(v, dtype=np.float64).copy())
         if trace:
             xs.append(s.base_pos[:, 0].copy())
-            targets_hist.append(env.cpg.targets())
+            targets_hist.append(env.joint_targets.copy())
             contacts.append(s.foot_contact.copy())
     env.close()
     qd = np.stack(qd_hist) if qd_hist else np.zeros((0, n, 12))
     tau = np.stack(tau_hist) if tau_hist else np.zeros((0, n, 12))
-    ox = np.stack(x_hist) if x_hist else np.zeros((0, n, 4))
-    oy = np.stack(y_hist) if y_hist else np.zeros((0, n, 4))
+    phases = np.stack(phase_hist) if phase_hist else np.zeros((0, n, 4))
     results = []
     for i, robot in enumerate(robots):
         up_t = up_steps[i] * control_dt
@@ -164,7 +163,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
             ok = np.isfinite(a) & np.isfinite(b)
             points[jt] = bin_operating_points(a[ok], b[ok])
         valid_t = np.isfinite(qd[:, i, 0]) if qd.shape[0] else np.zeros(0, bool)
-        phi = time_averaged_phase_matrix(ox[valid_t, i], oy[valid_t, i]) if valid_t.any() else np.zeros((4, 4))
+        phi = time_averaged_phase_matrix_of_phases(phases[valid_t, i]) if valid_t.any() else np.zeros((4, 4))
         cpg = {k: np.mean(np.stack(vs)[valid_t, i], axis=0).tolist() if valid_t.any() else np.stack(vs)[0, i].tolist()
                for k, vs in param_hist.items()}
         results.append(VariantMetrics(
@@ -175,6 +174,6 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
             cpg=cpg, phases=[float(x) for x in np.asarray(phi)[0]], seconds=float(eval_seconds),
         ))
     if trace:
-        return results, {"x": np.stack(xs), "contacts": np.stack(contacts), "settle_steps": settle, "osc_x": ox,
-                         "osc_y": oy, "targets": np.stack(targets_hist), "dt": control_dt}
+        return results, {"x": np.stack(xs), "contacts": np.stack(contacts), "settle_steps": settle,
+                         "leg_phases": phases, "targets": np.stack(targets_hist), "dt": control_dt}
     return results, None

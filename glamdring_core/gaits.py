@@ -232,7 +232,15 @@ def time_averaged_phase_matrix(x, y) -> np.ndarray:
     y = np.asarray(y, dtype=float)
     if x.shape != y.shape or x.ndim not in (2, 3) or x.shape[-1] != N_LEGS:
         raise ValueError(f"x and y must both have shape (T, 4) or (T, n, 4); got {x.shape} and {y.shape}")
-    theta = np.arctan2(y, x)
+    return time_averaged_phase_matrix_of_phases(np.arctan2(y, x))
+
+
+def time_averaged_phase_matrix_of_phases(theta) -> np.ndarray:
+    """:func:`time_averaged_phase_matrix` from leg phase histories ``theta`` (rad, shape (T, 4) or (T, n, 4)), as a
+    controller reports them (:meth:`glamdring_core.controller.Controller.leg_phases`)."""
+    theta = np.asarray(theta, dtype=float)
+    if theta.ndim not in (2, 3) or theta.shape[-1] != N_LEGS:
+        raise ValueError(f"theta must have shape (T, 4) or (T, n, 4); got {theta.shape}")
     i, j = UPPER
     diff = theta[..., i] - theta[..., j]  # (T, [n,] 6)
     mean = np.mean(np.exp(1j * diff), axis=0)

@@ -25,6 +25,8 @@ hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
 
 Register = Callable[[str, Any], None]
+"""``register(name, obj)``: the callback every hook receives; ``obj`` must satisfy its kind's protocol in
+:mod:`glamdring_core.contracts` (checked over every registered plugin by ``tests/test_contracts.py``)."""
 
 # ---------------------------------------------------------------------------------------------------------
 # Physics and control
@@ -35,7 +37,8 @@ Register = Callable[[str, Any], None]
 def glamdring_register_simulators(register: Register) -> None:
     """Register simulator backends.
 
-    :param register: call ``register(name, factory)`` once per backend. ``factory(robots, sim_config, seed)``
+    :param register: call ``register(name, factory)`` once per backend (:class:`glamdring_core.contracts.
+        SimulatorFactory`). ``factory(robots, sim_config, seed)``
         takes a list of :class:`glamdring_core.robot_model.RobotDescription` (one per env, different link
         lengths allowed), a :class:`glamdring_core.backend.SimConfig` and an integer seed, and returns an object
         implementing :class:`glamdring_core.backend.Backend` (batched reset/step over numpy arrays).
@@ -48,11 +51,13 @@ def glamdring_register_simulators(register: Register) -> None:
 def glamdring_register_controllers(register: Register) -> None:
     """Register controller families.
 
-    :param register: call ``register(name, factory)`` once per family. ``factory(n_envs, stance, joint_low,
-        joint_high)`` (stance and limits as (n, 3) arrays [hip_roll, hip_pitch, knee] in rad) returns an object
-        implementing :class:`glamdring_core.controller.Controller`: ``action_dim``, ``obs_dim``,
-        ``reset(mask, rng)``, ``step(action) -> joint targets (n, 12)``, ``observation()`` of its own state and
-        ``params()``.
+    :param register: call ``register(name, factory)`` once per family (:class:`glamdring_core.contracts.
+        ControllerFactory`). ``factory(n_envs, stance, joint_low, joint_high, **options)`` (stance and limits as (n, 3)
+        arrays [hip_roll, hip_pitch, knee] in rad; ``options`` may carry ``action_mode``) returns an object
+        implementing :class:`glamdring_core.controller.Controller`: ``n_envs``, ``dt``, ``action_dim``,
+        ``action_low``/``action_high``, ``obs_dim``, ``reset(mask, rng)``, ``step(action) -> joint targets (n, 12)``,
+        ``observation()`` of its own state, ``params()`` and ``leg_phases() -> (n, 4)`` rad; optionally
+        ``set_initial_gait(stroke, heights, omega)``.
 
     The return value of the hook is ignored; names must be unique across plugins.
     """
@@ -67,7 +72,8 @@ def glamdring_register_controllers(register: Register) -> None:
 def glamdring_register_samplers(register: Register) -> None:
     """Register morphology samplers.
 
-    :param register: call ``register(name, sampler)`` once per sampler. ``sampler(bounds, k, seed, rules)``
+    :param register: call ``register(name, sampler)`` once per sampler (:class:`glamdring_core.contracts.Sampler`).
+        ``sampler(bounds, k, seed, rules)``
         takes :class:`glamdring_core.morphology.LinkBounds`, the number of variants ``k``, an integer seed and
         the geometric admissibility rules, and returns a list of ``k`` link-length pairs ``(l_upper, l_lower)`` in m.
 
@@ -79,9 +85,10 @@ def glamdring_register_samplers(register: Register) -> None:
 def glamdring_register_objectives(register: Register) -> None:
     """Register design objectives.
 
-    :param register: call ``register(name, objective)`` once per objective. ``objective`` has a ``name``, a
-        ``direction`` (``"max"`` or ``"min"``) and ``score(metrics) -> float | None`` computed from a variant's
-        evaluation metrics (``None`` when the objective is undefined for that variant).
+    :param register: call ``register(name, objective)`` once per objective (:class:`glamdring_core.contracts.
+        Objective`). ``objective`` has a ``name``, a ``direction`` (``"max"`` or ``"min"``) and
+        ``score(metrics) -> float | None`` over :class:`glamdring_core.contracts.ObjectiveMetrics` (``None`` when
+        the objective is undefined for that variant). The core ranks (:func:`glamdring_core.ranking.rank`).
 
     The return value of the hook is ignored; names must be unique across plugins.
     """
@@ -108,9 +115,10 @@ def glamdring_register_catalogs(register: Register) -> None:
 def glamdring_register_executors(register: Register) -> None:
     """Register executors that run independent group trainings.
 
-    :param register: call ``register(name, factory)`` once per executor. ``factory(workers)`` returns an object
-        with ``map(fn, items, progress)`` that runs ``fn(item)`` for every item (possibly in parallel) and
-        returns the results in order.
+    :param register: call ``register(name, factory)`` once per executor (:class:`glamdring_core.contracts.
+        ExecutorFactory`). ``factory(workers)`` returns an object with ``map(fn, items)`` that runs ``fn(item)``
+        for every item (possibly in parallel, in other processes: ``fn`` and items are picklable) and returns the
+        results in item order.
 
     The return value of the hook is ignored; names must be unique across plugins.
     """

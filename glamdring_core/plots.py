@@ -18,7 +18,8 @@ import numpy as np
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the non-interactive Agg backend (figures are written to files)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -33,7 +34,7 @@ def plot_envelopes(path: Path, variants: Sequence[Mapping[str, Any]], actuators:
 
     :param selected_points: the selected design's points after refinement (plotted as stars instead of its
         pre-refinement points)."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
     for ax, joint in zip(axes, JOINT_TYPES, strict=True):
         act = actuators.get(joint)
@@ -74,7 +75,7 @@ def plot_envelopes(path: Path, variants: Sequence[Mapping[str, Any]], actuators:
 def plot_variants(path: Path, variants: Sequence[Mapping[str, Any]], v_min: float, v_max: float, p_max: float,
                   selected: int | None = None) -> Path:
     """Velocity and max per-actuator power per variant against the band and the budget."""
-    plt = _plt()
+    plt = pyplot()
     idx = np.array([v["index"] for v in variants])
     vel = np.array([v["metrics"]["velocity"] for v in variants])
     powr = np.array([v["metrics"]["max_actuator_power"] for v in variants])
@@ -108,10 +109,10 @@ def plot_variants(path: Path, variants: Sequence[Mapping[str, Any]], v_min: floa
 
 
 def plot_gait(path: Path, trace: Mapping[str, np.ndarray], seconds: float = 3.0, title: str = "") -> Path:
-    """Oscillator outputs x_i(t) of the selected design and its measured foot contacts (stance) per leg."""
-    plt = _plt()
+    """Each leg's cycle, cos θ_i(t) of the controller's leg phase, and the measured foot contacts (stance)."""
+    plt = pyplot()
     dt = float(trace["dt"])
-    ox = np.asarray(trace["osc_x"])[:, 0, :]
+    ox = np.cos(np.asarray(trace["leg_phases"])[:, 0, :])
     contacts = np.asarray(trace["contacts"])[int(trace.get("settle_steps", 0)):, 0, :]
     n = min(len(ox), len(contacts), int(seconds / dt))
     t = np.arange(n) * dt
@@ -119,7 +120,7 @@ def plot_gait(path: Path, trace: Mapping[str, np.ndarray], seconds: float = 3.0,
     for leg in range(4):
         a1.plot(t, ox[:n, leg], label=LEGS[leg])
         a2.fill_between(t, leg - 0.4, leg + 0.4, where=contacts[:n, leg], color="0.25", step="mid")
-    a1.set_ylabel("oscillator x_i")
+    a1.set_ylabel("cos θ_i (leg phase)")
     a1.legend(ncol=4, fontsize=8)
     a1.grid(alpha=0.3)
     a2.set_yticks(range(4), LEGS)

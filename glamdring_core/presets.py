@@ -86,6 +86,11 @@ class TrainingConfig:
     capped by a line falling from ``log_std_init`` to ``log_std_final`` at the end of training, so late training
     collects episodes nearer the deterministic gait that evaluation and selection judge. 1.0 turns it off (the
     paper's PPO)."""
+    lr_final_fraction: float = 1.0
+    """Learning-rate annealing (ours, with ``anneal_after``): from ``anneal_after`` of training the Adam rate falls
+    linearly from ``learning_rate`` to this fraction of it at the end, so the late policy stops drifting into the
+    speed-push-and-fall cycles measured in docs/results.md. 1.0 keeps the rate constant (SB3's default). Ignored
+    when ``desired_kl`` sets an adaptive rate."""
     log_std_final: float = -2.3
     """Cap on the log std at the end of training when ``anneal_after`` < 1 (−2.3: σ ≈ 0.1, half the CPU recipe's 0.2)."""
     torch_threads: int = 1
@@ -123,7 +128,3 @@ PRESETS: dict[str, TrainingConfig] = {
     ),
 }
 
-
-def preset_names() -> list[str]:
-    """Names of the built-in presets, cheapest first."""
-    return list(PRESETS)

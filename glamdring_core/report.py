@@ -5,61 +5,63 @@ from __future__ import annotations
 
 from typing import Any
 
+from glamdring_core.result_record import RunResult
+
 
 def _f(x: Any, fmt: str = ".3f") -> str:
     return "—" if x is None else format(x, fmt)
 
 
-def render_report(result: dict[str, Any]) -> str:
-    """Markdown report of a ``result.json`` dict."""
-    spec = result["spec"]
+def render_report(result: RunResult) -> str:
+    """Markdown report of a synthesis result."""
+    spec = result.spec
     t = spec["task"]
     lines = ["# glamdring synthesis report", ""]
-    lines += [f"**Status: {result['status'].upper()}** — {result['summary']}", ""]
+    lines += [f"**Status: {result.status.upper()}** — {result.summary}", ""]
     lines += ["## Specification", "",
               f"- velocity band: [{t['v_min']}, {t['v_max']}] m/s; payload {t['payload_mass']:.2f} kg; "
-              f"power budget {t['p_max']} W per actuator; objective **{result['objective']}**",
+              f"power budget {t['p_max']} W per actuator; objective **{result.objective}**",
               f"- catalogue `{spec['catalog']['name']}`, envelope margin {spec['catalog']['margin']:.0%}; "
               f"K = {spec['search']['K']} variants in groups of {spec['search']['group_size']}, seed {spec['search']['seed']}",
               f"- training preset `{spec['training']['preset']}` ({spec['training']['total_timesteps']:,} PPO steps per group); "
-              f"backend `{result['backend']}`; wall time {result['wall_seconds'] / 60:.1f} min",
+              f"backend `{result.backend}`; wall time {result.wall_seconds / 60:.1f} min",
               ("- admissible link box: upper [{:.3f}, {:.3f}] m, lower [{:.3f}, {:.3f}] m".format(
-                  *result["bounds"]["upper"], *result["bounds"]["lower"]) if result["bounds"]
+                  *result.bounds["upper"], *result.bounds["lower"]) if result.bounds
                else "- admissible link box: empty"), ""]
-    if result["status"] == "feasible":
-        d, m, g = result["design"], result["metrics"], result["gait"]
+    d, m, g = result.design, result.metrics, result.gait
+    if d is not None and m is not None and g is not None:
         lines += ["## Design", "",
                   "| | value |", "|---|---|",
-                  f"| upper leg (thigh) | {d['link_lengths']['upper']:.3f} m |",
-                  f"| lower leg (shank) | {d['link_lengths']['lower']:.3f} m |",
-                  f"| hip-roll motor | {d['actuators']['hip_roll']} |",
-                  f"| hip-pitch motor | {d['actuators']['hip_pitch']} |",
-                  f"| knee motor | {d['actuators']['knee']} |",
-                  f"| motor cost (12 units) | ${d['actuator_cost_usd']:.0f} |",
-                  f"| total mass | {m['total_mass']:.2f} kg |", "",
+                  f"| upper leg (thigh) | {d.link_lengths['upper']:.3f} m |",
+                  f"| lower leg (shank) | {d.link_lengths['lower']:.3f} m |",
+                  f"| hip-roll motor | {d.actuators['hip_roll']} |",
+                  f"| hip-pitch motor | {d.actuators['hip_pitch']} |",
+                  f"| knee motor | {d.actuators['knee']} |",
+                  f"| motor cost (12 units) | ${d.actuator_cost_usd:.0f} |",
+                  f"| total mass | {m.total_mass:.2f} kg |", "",
                   "## Performance (after refinement, in simulation)", "",
                   "| metric | value |", "|---|---|",
-                  f"| mean forward velocity | {m['velocity']:.3f} m/s |",
-                  f"| cost of transport | {_f(m['cot'])} |",
-                  f"| max per-actuator power | {m['max_actuator_power']:.1f} W (budget {t['p_max']} W) |",
-                  f"| total power | {m['total_power']:.1f} W |",
-                  f"| payload margin | {m['payload_margin']:.1f} kg |",
-                  f"| gait | nearest **{g['nearest']}**, distance {g['distance']:.3f} "
-                  f"(relative phases {[round(p, 3) for p in g['relative_phases']]}) |",
+                  f"| mean forward velocity | {m.velocity:.3f} m/s |",
+                  f"| cost of transport | {_f(m.cot)} |",
+                  f"| max per-actuator power | {m.max_actuator_power:.1f} W (budget {t['p_max']} W) |",
+                  f"| total power | {m.total_power:.1f} W |",
+                  f"| payload margin | {_f(m.payload_margin, '.1f')} kg |",
+                  f"| gait | nearest **{g.nearest}**, distance {g.distance:.3f} "
+                  f"(relative phases {[round(p, 3) for p in g.relative_phases]}) |",
                   "", "CPG parameters (time-averaged): " + ", ".join(
                       f"{k} = {[round(x, 3) for x in v] if isinstance(v, list) else round(v, 3)}"
-                      for k, v in d["cpg"].items() if k != "phi"), ""]
+                      for k, v in d.cpg.items() if k != "phi"), ""]
     else:
-        lines += ["## Why infeasible", ""] + [f"- {r}" for r in result["reasons"]] + [""]
-    if result.get("refinement"):
+        lines += ["## Why infeasible", ""] + [f"- {r}" for r in result.reasons] + [""]
+    if result.refinement:
         lines += ["## Refinement", ""]
-        for r in result["refinement"]:
+        for r in result.refinement:
             verdict = "feasible" if r["feasible"] else "infeasible: " + "; ".join(x["message"] for x in r["reasons"])
             how = "after warm-start fine-tuning" if r.get("fine_tuned") else "zero-shot (group policy kept)"
             lines.append(f"- variant {r['variant']} (rank {r['rank'] + 1}) with {r['actuators']}, {how}: v̄ = "
                          f"{r['metrics']['velocity']:.3f} m/s, max power {r['metrics']['max_actuator_power']:.1f} W → {verdict}")
         lines.append("")
-    if result.get("training"):
+    if result.training:
         lines += ["## Training", "",
                   "Each group's diagnostics averaged over the last 20 % of PPO updates (training episodes, with "
                   "exploration noise), and the checkpoint kept by selection (feasible variants, upright variants, "
@@ -67,18 +69,18 @@ def render_report(result: dict[str, Any]) -> str:
                   "| group | steps | wall (s) | falls | episode (s) | v (m/s) | P per actuator (W) | selected at "
                   "| feasible / upright at selection |",
                   "|---|---|---|---|---|---|---|---|---|"]
-        for g in result["training"]:
-            score = g.get("selected_score") or [None, None, None]
-            sel = "last" if g.get("selected_timesteps") is None else f"{g['selected_timesteps']:,}"
+        for tg in result.training:
+            score = tg.get("selected_score") or [None, None, None]
+            sel = "last" if tg.get("selected_timesteps") is None else f"{tg['selected_timesteps']:,}"
             fs = "—" if score[0] is None else f"{score[0]} / {score[1]}"
-            lines.append(f"| {g['group']} | {g['timesteps']:,} | {g['wall_seconds']:.0f} | {_f(g['fall_fraction_last20'], '.2f')} | "
-                         f"{_f(g['episode_seconds_last20'], '.1f')} | {_f(g['velocity_last20'], '.2f')} | "
-                         f"{_f(g['power_last20'], '.1f')} | {sel} | {fs} |")
+            lines.append(f"| {tg['group']} | {tg['timesteps']:,} | {tg['wall_seconds']:.0f} | "
+                         f"{_f(tg['fall_fraction_last20'], '.2f')} | {_f(tg['episode_seconds_last20'], '.1f')} | "
+                         f"{_f(tg['velocity_last20'], '.2f')} | {_f(tg['power_last20'], '.1f')} | {sel} | {fs} |")
         lines += ["", "![training](training.png)", ""]
     lines += ["## Variants", "",
               "| # | group | l_u (m) | l_l (m) | v̄ (m/s) | upright | max P (W) | CoT | motors (hr / hp / k) | feasible | reasons |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for v in result["variants"]:
+    for v in result.variants:
         mm = v["metrics"]
         a = v["actuators"]
         lines.append(f"| {v['index']} | {v['group']} | {v['link_lengths']['upper']:.3f} | {v['link_lengths']['lower']:.3f} | "
@@ -86,6 +88,6 @@ def render_report(result: dict[str, Any]) -> str:
                      f"{a['hip_roll'] or '—'} / {a['hip_pitch'] or '—'} / {a['knee'] or '—'} | {'✔' if v['feasible'] else '✘'} | "
                      f"{'; '.join(v['reasons'])} |")
     lines += ["", "## Plots", "", "![variants](variants.png)", "", "![envelopes](envelopes.png)", ""]
-    if result["status"] == "feasible":
+    if result.feasible:
         lines += ["![gait](gait.png)", ""]
     return "\n".join(lines)

@@ -1,6 +1,6 @@
 """The result bundle of a synthesis: ``result.json``, robot files, policy files, plots and ``report.md``.
 
-``result.json`` keys (the contract in ``DESIGN.md``): ``status`` (``feasible``|``infeasible``), ``spec`` (resolved),
+``result.json`` keys (docs/synthesis.md § result bundle): ``status`` (``feasible``|``infeasible``), ``spec`` (resolved),
 ``design`` {``link_lengths`` {``upper``, ``lower``}, ``actuators`` {``hip_roll``, ``hip_pitch``, ``knee``}, ``cpg``},
 ``metrics`` {``velocity``, ``cot``, ``max_actuator_power``, ``payload_margin``, ``total_mass``}, ``gait``
 {``phases``, ``nearest``, ``distance``}, ``variants`` (one entry per sampled variant), plus ``summary``, ``reasons``,
@@ -10,10 +10,20 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from glamdring_core.feasibility import Feasibility, payload_margin
 from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.morphology import LinkBounds
+from glamdring_core.ranking import objective_metrics
+from glamdring_core.result_record import RunResult
+from glamdring_core.rundir import read_json, write_json
+
+if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
+    from glamdring_core.evaluation import VariantMetrics
+    from glamdring_core.synthesis import Context, Refined, Variant
 
 BUNDLE_FILES = ("result.json", "robot.xml", "robot.urdf", "policy.zip", "policy.safetensors", "policy.json",
                 "policy.onnx", "envelopes.png", "variants.png", "gait.png", "training.png", "report.md")
@@ -21,13 +31,13 @@ BUNDLE_FILES = ("result.json", "robot.xml", "robot.urdf", "policy.zip", "policy.
 
 def group_training_logs(out: Path) -> dict[int, dict[str, Any]]:
     """Each group's ``training.json`` of a run directory, by group index (groups without one are left out)."""
-    import json
+    from glamdring_core.errors import BundleError
 
     logs = {}
     for path in sorted((Path(out) / "groups").glob("g*/training.json")):
         try:
-            logs[int(path.parent.name[1:])] = json.loads(path.read_text())
-        except (ValueError, OSError):
+            logs[int(path.parent.name[1:])] = read_json(path)
+        except (ValueError, BundleError):
             continue
     return logs
 
@@ -40,16 +50,17 @@ def _gait(phases: list[float]) -> dict[str, Any]:
             "relative_phases": [float(p) for p in match.relative_phases]}
 
 
-def build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary, wall) -> dict[str, Any]:
-    """Assemble ``result.json`` from the stage outputs."""
-    from glamdring_core.feasibility import payload_margin
-    from glamdring_core.synthesis import objective_metrics
+def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], metrics: Sequence[VariantMetrics],
+                 verdicts: Sequence[Feasibility], ranked: list[int], refine_log: list[dict[str, Any]],
+                 chosen: Refined | None, summary: str, wall: float) -> RunResult:
+    """Assemble ``result.json`` from the stage outputs (``chosen``: the refined design, None when infeasible)."""
     from glamdring_core.training_log import summarise as summarise_training
 
     objective_name = ctx.spec.task.objective
+    t = ctx.spec.task
     rows = []
     for v, m, f in zip(variants, metrics, verdicts, strict=True):
-        om = objective_metrics(ctx, m, f)
+        om = objective_metrics(m, f, ctx.catalog, ctx.margin, t.v_min, t.v_max)
         rows.append({
             "index": v.index, "group": v.group, "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
             "pd": {"kp": v.kp, "kd": v.kd}, "stance": v.stance,
@@ -75,9 +86,9 @@ def build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, c
         "wall_seconds": wall,
     }
     if chosen:
-        idx, job, m, acts, _ = chosen
+        idx, m, acts = chosen.variant, chosen.metrics, chosen.actuators
         v = variants[idx]
-        robot = job.robots[0]
+        robot = chosen.job.robots[0]
         result["design"] = {
             "variant": idx,
             "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
@@ -102,35 +113,35 @@ def build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, c
         if not ranked:
             reasons.append("no sampled variant passed every check (see variants[].reasons)")
         result["reasons"] = reasons
-    return result
+    return RunResult.from_dict(result, str(ctx.out / "result.json"))
 
 
-def summary_text(result: dict[str, Any]) -> str:
+def summary_text(result: RunResult) -> str:
     """A few lines for the terminal."""
-    if result["status"] != "feasible":
-        return "INFEASIBLE: " + " | ".join(result["reasons"])
-    d, m, g = result["design"], result["metrics"], result["gait"]
-    a = d["actuators"]
-    cot = f"{m['cot']:.3f}" if m["cot"] is not None else "n/a"
-    return (f"FEASIBLE design (variant {d['variant']}): l_upper = {d['link_lengths']['upper']:.3f} m, "
-            f"l_lower = {d['link_lengths']['lower']:.3f} m; motors hip_roll={a['hip_roll']}, hip_pitch={a['hip_pitch']}, "
-            f"knee={a['knee']}\n  v̄ = {m['velocity']:.3f} m/s, CoT = {cot}, max actuator power = "
-            f"{m['max_actuator_power']:.1f} W, payload margin = {m['payload_margin']:.1f} kg, mass = {m['total_mass']:.2f} kg; "
-            f"gait ≈ {g['nearest']} (distance {g['distance']:.3f})\n  {result['summary']}")
+    d, m, g = result.design, result.metrics, result.gait
+    if d is None or m is None or g is None:
+        return "INFEASIBLE: " + " | ".join(result.reasons)
+    a = d.actuators
+    cot = f"{m.cot:.3f}" if m.cot is not None else "n/a"
+    margin = f"{m.payload_margin:.1f}" if m.payload_margin is not None else "n/a"
+    return (f"FEASIBLE design (variant {d.variant}): l_upper = {d.link_lengths['upper']:.3f} m, "
+            f"l_lower = {d.link_lengths['lower']:.3f} m; motors hip_roll={a['hip_roll']}, hip_pitch={a['hip_pitch']}, "
+            f"knee={a['knee']}\n  v̄ = {m.velocity:.3f} m/s, CoT = {cot}, max actuator power = "
+            f"{m.max_actuator_power:.1f} W, payload margin = {margin} kg, mass = {m.total_mass:.2f} kg; "
+            f"gait ≈ {g.nearest} (distance {g.distance:.3f})\n  {result.summary}")
 
 
-def write_bundle(ctx, result: dict[str, Any], chosen) -> Path:
+def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Path:
     """Write robot files, policy files, plots, ``report.md`` and finally ``result.json`` into ``ctx.out``."""
     from glamdring_core import plots
-    from glamdring_core.synthesis import write_json
 
     out = ctx.out
     selected = None
     acts_for_plot: dict[str, Any] = {}
     if chosen:
-        idx, job, m, acts, policy_dir = chosen
+        idx, job, acts, policy_dir = chosen.variant, chosen.job, chosen.actuators, chosen.policy_dir
         selected = idx
-        acts_for_plot = acts
+        acts_for_plot = dict(acts)
         robot = job.robots[0]
         from glamdring_core.robot_model import to_mjcf, to_urdf
 
@@ -151,15 +162,16 @@ def write_bundle(ctx, result: dict[str, Any], chosen) -> Path:
                                        settle_seconds=job.cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
                                        seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
                                        action_mode=job.cfg.action_mode)
-        g = result["gait"]
-        plots.plot_gait(out / "gait.png", trace, title=f"Selected design: nearest gait {g['nearest']} (distance {g['distance']:.3f})")
+        g = result.gait
+        assert g is not None
+        plots.plot_gait(out / "gait.png", trace, title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})")
     else:
         strongest = ctx.catalog.strongest()
         acts_for_plot = {j: strongest for j in JOINT_TYPES}
-    refined = result["refinement"][-1]["metrics"]["operating_points"] if chosen else None
-    plots.plot_envelopes(out / "envelopes.png", result["variants"], acts_for_plot, ctx.margin, selected, refined)
+    refined = result.refinement[-1]["metrics"]["operating_points"] if chosen else None
+    plots.plot_envelopes(out / "envelopes.png", result.variants, acts_for_plot, ctx.margin, selected, refined)
     t = ctx.spec.task
-    plots.plot_variants(out / "variants.png", result["variants"], t.v_min, t.v_max, t.p_max, selected)
+    plots.plot_variants(out / "variants.png", result.variants, t.v_min, t.v_max, t.p_max, selected)
     logs = group_training_logs(out)
     if logs:
         from glamdring_core.training_log import plot_groups
@@ -168,5 +180,5 @@ def write_bundle(ctx, result: dict[str, Any], chosen) -> Path:
     from glamdring_core.report import render_report
 
     (out / "report.md").write_text(render_report(result))
-    write_json(out / "result.json", result)
+    write_json(out / "result.json", result.to_dict())
     return out / "result.json"

@@ -4,7 +4,7 @@
           − w_tilt·r_tilt − w_yaw·r_yaw
 
 The paper names the terms but gives no weights or exact shapes; every choice below is ours and documented in
-``docs/reward.md``. ``r_alive``, ``r_tilt``, ``r_yaw`` and ``r_lateral`` are our additions (the paper is silent):
+``docs/env.md`` § Reward. ``r_alive``, ``r_tilt``, ``r_yaw`` and ``r_lateral`` are our additions (the paper is silent):
 docs/calibration.md found that a band reward plus a tilt penalty is what made all bodies of a group stay upright.
 """
 

@@ -41,8 +41,8 @@ def score_checkpoint(metrics: Sequence[Any], v_min: float, v_max: float, p_max: 
                      margin: float, objective: str) -> SelectionScore:
     """The :class:`SelectionScore` of one evaluation (a list of ``VariantMetrics``) of a group's policy."""
     from glamdring_core import plugins
-    from glamdring_core.feasibility import check_variant, payload_margin
-    from glamdring_core.kinematics import JOINT_TYPES
+    from glamdring_core.feasibility import check_variant
+    from glamdring_core.ranking import objective_metrics
 
     obj = plugins.registry("objective").get(objective)
     sign = 1.0 if obj.direction == "max" else -1.0
@@ -52,9 +52,7 @@ def score_checkpoint(metrics: Sequence[Any], v_min: float, v_max: float, p_max: 
         if not verdict.feasible:
             continue
         feasible += 1
-        acts = {j: catalog.get(verdict.assignment.actuators[j]) for j in JOINT_TYPES}
-        s = obj.score({"velocity": m.velocity, "cot": m.cot, "upright": m.upright, "in_band": True,
-                       "payload_margin": payload_margin(m, acts, margin), "max_actuator_power": m.max_actuator_power})
+        s = obj.score(objective_metrics(m, verdict, catalog, margin, v_min, v_max))
         if s is not None:
             scores.append(sign * s)
     upright = [m for m in metrics if m.upright]

@@ -1,9 +1,11 @@
 """Synthesis specification: the TOML schema, its frozen attrs classes and a validating loader.
 
-A spec file has the tables ``[task]``, ``[catalog]``, ``[search]``, ``[body]`` and ``[training]`` (all optional;
-every field has a documented default). Every problem — bad TOML, unknown table or key (with a "did you mean"),
-wrong type, out-of-range value, inconsistent values — raises one :class:`SpecError` naming the file, the
-``table.key``, the value and what is allowed. Nothing is silently defaulted or coerced.
+A spec file has the tables ``[task]``, ``[catalog]``, ``[search]``, ``[body]``, ``[controller]`` and ``[training]``
+(all optional; every field has a documented default). Plugin names (``task.objective``, ``search.sampler``,
+``controller.name``) are checked against the registered plugins, listing the available ones. Every problem — bad
+TOML, unknown table or key (with a "did you mean"), wrong type, out-of-range value, inconsistent values, unknown
+plugin — raises one :class:`SpecError` naming the file, the ``table.key``, the value and what is allowed. Nothing is
+silently defaulted or coerced.
 
 Example::
 
@@ -12,7 +14,7 @@ Example::
     v_max = 2.0          # m/s
     payload = 0.0        # kg (or payload_fraction = 0.5 of body.nominal_mass)
     p_max = 100.0        # W per actuator
-    objective = "cot"    # speed | cot | payload
+    objective = "cot"    # speed | cot | payload | any registered objective (glamdring plugins)
 """
 
 from __future__ import annotations
@@ -29,8 +31,6 @@ import attrs
 
 from glamdring_core.errors import SpecError
 from glamdring_core.presets import PRESETS, TrainingConfig
-
-OBJECTIVES = ("speed", "cot", "payload")
 
 
 @attrs.frozen
@@ -50,8 +50,8 @@ class TaskSpec:
     that a walking gait of a ~20 kg quadruped meets (≈ 6–25 W per actuator in docs/calibration.md); 40 W is the paper's
     tight setting."""
     objective: str = "cot"
-    """Design objective ranking feasible designs: ``speed`` (max v̄), ``cot`` (min CoT, the paper's default) or
-    ``payload`` (max payload margin)."""
+    """Registered design objective ranking feasible designs; built in: ``speed`` (max v̄), ``cot`` (min CoT, the
+    paper's default) or ``payload`` (max payload margin)."""
     nominal_mass: float = 19.67
 
     @property
@@ -89,6 +89,14 @@ class SearchSpec:
 
 
 @attrs.frozen
+class ControllerSpec:
+    """Which registered controller family drives the joints."""
+
+    name: str = "hopf"
+    """Registered controller family (``hopf`` = the paper's Hopf CPG with the affine joint map)."""
+
+
+@attrs.frozen
 class BodySpec:
     """The trunk: the paper's Go2-proportioned 0.72 × 0.18 × 0.22 m, ≈ 7 kg box."""
 
@@ -120,6 +128,7 @@ class Spec:
     catalog: CatalogSpec = attrs.field(factory=CatalogSpec)
     search: SearchSpec = attrs.field(factory=SearchSpec)
     body: BodySpec = attrs.field(factory=BodySpec)
+    controller: ControllerSpec = attrs.field(factory=ControllerSpec)
     training: TrainingSpec = attrs.field(factory=TrainingSpec)
     source: str = "<spec>"
 
@@ -140,6 +149,7 @@ class Spec:
             "catalog": attrs.asdict(self.catalog),
             "search": {**attrs.asdict(self.search), "K": self.k},
             "body": attrs.asdict(self.body),
+            "controller": attrs.asdict(self.controller),
             "training": {"preset": self.training.preset, **attrs.asdict(self.training_config)},
         }
 
@@ -165,10 +175,6 @@ def _num(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> 
     return ok
 
 
-def _always(_: Any) -> bool:
-    return True
-
-
 _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
     "task": (
         TaskSpec,
@@ -178,7 +184,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("payload", "payload", "float", _num(0.0, 200.0), "a number in [0, 200] kg"),
             _Field("payload_fraction", "payload_fraction", "float", _num(0.0, 5.0), "a number in [0, 5] (fraction of body.nominal_mass)"),
             _Field("p_max", "p_max", "float", _num(0.0, 10000.0, lo_open=True), "a number in (0, 10000] W per actuator"),
-            _Field("objective", "objective", "str", lambda v: v in OBJECTIVES, "one of " + ", ".join(OBJECTIVES)),
+            _Field("objective", "objective", "str", lambda v: bool(v.strip()), "a registered objective name"),
         ],
     ),
     "catalog": (
@@ -205,6 +211,12 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("height", "height", "float", _num(0.02, 1.0), "a number in [0.02, 1] m"),
             _Field("mass", "mass", "float", _num(0.1, 500.0), "a number in [0.1, 500] kg"),
             _Field("nominal_mass", "nominal_mass", "float", _num(0.1, 1000.0), "a number in [0.1, 1000] kg"),
+        ],
+    ),
+    "controller": (
+        ControllerSpec,
+        [
+            _Field("name", "name", "str", lambda v: bool(v.strip()), "a registered controller name (e.g. hopf)"),
         ],
     ),
     "training": (
@@ -289,6 +301,7 @@ _FLOAT_RANGES = {
     "log_std_final": (-5.0, 1.0, "a number in [-5, 1]"),
     "select_after": (0.0, 1.0, "a fraction of training in [0, 1]"),
     "anneal_after": (0.0, 1.0, "a fraction of training in [0, 1]"),
+    "lr_final_fraction": (0.0, 1.0, "a fraction of learning_rate in (0, 1]"),
 }
 _ZERO_OK = {"ent_coef", "select_after", "anneal_after"}
 #: String training overrides and their allowed values.
@@ -339,11 +352,30 @@ def spec_from_dict(data: dict[str, Any], file: str = "<spec>") -> Spec:
         catalog=CatalogSpec(**tables.get("catalog", {})),
         search=SearchSpec(**tables.get("search", {})),
         body=body,
+        controller=ControllerSpec(**tables.get("controller", {})),
         training=TrainingSpec(**tables.get("training", {})),
         source=file,
     )
     _check_cross(spec)
+    _check_registered(spec)
     return spec
+
+
+#: Spec fields that name a plugin: field → plugin kind.
+PLUGIN_FIELDS = {"task.objective": "objective", "search.sampler": "sampler", "controller.name": "controller"}
+
+
+def _check_registered(spec: Spec) -> None:
+    """Every plugin name in the spec is registered (else :class:`SpecError` listing the available names)."""
+    from glamdring_core import plugins
+
+    values = {"task.objective": spec.task.objective, "search.sampler": spec.search.sampler,
+              "controller.name": spec.controller.name}
+    for field, kind in PLUGIN_FIELDS.items():
+        names = plugins.registry(kind).names()
+        if values[field] not in names:
+            raise SpecError(spec.source, field, values[field], "one of " + ", ".join(names),
+                            f"unknown {kind}" + _suggest(values[field], names))
 
 
 def _check_cross(spec: Spec) -> None:
@@ -420,6 +452,7 @@ def spec_to_toml_dict(spec: Spec) -> dict[str, Any]:
         "catalog": attrs.asdict(spec.catalog),
         "search": search,
         "body": attrs.asdict(spec.body),
+        "controller": attrs.asdict(spec.controller),
         "training": training,
     }
 

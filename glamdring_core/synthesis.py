@@ -12,9 +12,6 @@ uninterrupted run exactly.
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -23,10 +20,10 @@ from typing import Any
 import attrs
 
 from glamdring_core import plugins
-from glamdring_core.actuators import Catalog, load_catalog
-from glamdring_core.errors import BundleError, GlamdringError
+from glamdring_core.actuators import Actuator, Catalog, load_catalog
+from glamdring_core.env import EnvConfig
 from glamdring_core.evaluation import VariantMetrics
-from glamdring_core.feasibility import Feasibility, check_variant, check_with_actuators, payload_margin, summarise
+from glamdring_core.feasibility import Feasibility, check_variant, check_with_actuators, summarise
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import (
     DEFAULT_RULES,
@@ -38,35 +35,13 @@ from glamdring_core.morphology import (
     stance_pose,
 )
 from glamdring_core.pd import tune_pd
+from glamdring_core.ranking import rank_feasible
+from glamdring_core.result_record import RunResult
 from glamdring_core.reward import Band, RewardConfig
 from glamdring_core.robot_model import RobotDescription, build_robot, nominal_actuators
+from glamdring_core.rundir import check_run_dir, read_json, write_json
 from glamdring_core.spec import Spec
 from glamdring_core.training import GroupJob, evaluate_job, train_group
-
-# ------------------------------------------------------------------------------------------------------------------
-# run-directory I/O: atomic writes, clear errors on corrupt files
-# ------------------------------------------------------------------------------------------------------------------
-
-
-def write_json(path: Path, data: Any) -> None:
-    """Write JSON atomically (temp file + rename) so a kill never leaves a half-written result."""
-    from glamdring_core.cli.common import _clean
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_clean(data), indent=2))
-    os.replace(tmp, path)
-
-
-def read_json(path: Path) -> Any:
-    """Read a JSON file of a run directory; a corrupt or truncated file raises :class:`BundleError` naming it."""
-    try:
-        return json.loads(path.read_text())
-    except FileNotFoundError:
-        raise BundleError(f"{path}: missing") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BundleError(f"{path}: corrupt or truncated JSON ({exc}); delete it to recompute that stage") from None
-
 
 # ------------------------------------------------------------------------------------------------------------------
 # data
@@ -123,15 +98,22 @@ class Context:
     def margin(self) -> float:
         return self.spec.catalog.margin
 
+    @classmethod
+    def create(cls, spec: Spec, out: Path, backend: str = "mujoco", executor: str = "local", workers: int | None = 1,
+               progress: bool = False) -> Context:
+        """A context for ``spec`` in run directory ``out`` (created), with the spec's catalogue loaded."""
+        out.mkdir(parents=True, exist_ok=True)
+        return cls(spec, out, load_catalog(spec.catalog.name), backend, executor, workers, progress)
+
 
 @attrs.frozen
 class Outcome:
-    """What ``glamdring run`` reports: feasible or not, a one-paragraph summary, the result path."""
+    """What ``glamdring run`` reports: feasible or not, a one-paragraph summary, the result path and the result."""
 
     feasible: bool
     summary: str
     result_path: Path
-    result: dict[str, Any]
+    result: RunResult
 
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -195,10 +177,11 @@ def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBou
         reward=RewardConfig(), out_dir=str(group_dir(ctx, group)), seed=ctx.spec.search.seed * 1000 + group,
         backend=ctx.backend, bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=ctx.progress,
         catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
+        env=EnvConfig(controller=ctx.spec.controller.name),
     )
 
 
-def _train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
+def train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
     """Worker entry point (module level: picklable): train one group, then evaluate each of its variants."""
     out = Path(job.out_dir)
     eval_path = out / "evaluation.json"
@@ -214,12 +197,17 @@ def _train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
     return data
 
 
+def group_jobs(ctx: Context, variants: list[Variant], bounds: LinkBounds) -> list[GroupJob]:
+    """One training job per group of ``variants``, in group order."""
+    return [group_job(ctx, g, variants, bounds) for g in sorted({v.group for v in variants})]
+
+
 def stage_train_and_evaluate(ctx: Context, variants: list[Variant], bounds: LinkBounds) -> list[VariantMetrics]:
     """Algorithm 1 lines 5–16: one PPO run per group (through the executor), then post-training rollouts."""
     groups = sorted({v.group for v in variants})
-    jobs = [group_job(ctx, g, variants, bounds) for g in groups]
+    jobs = group_jobs(ctx, variants, bounds)
     executor = plugins.registry("executor").get(ctx.executor)(ctx.workers)
-    results = executor.map(_train_and_evaluate, jobs)
+    results = executor.map(train_and_evaluate, jobs)
     by_group = dict(zip(groups, results, strict=True))
     metrics: list[VariantMetrics] = []
     counters = {g: 0 for g in groups}
@@ -237,24 +225,10 @@ def stage_feasibility(ctx: Context, metrics: list[VariantMetrics]) -> list[Feasi
     return verdicts
 
 
-def objective_metrics(ctx: Context, m: VariantMetrics, verdict: Feasibility) -> dict[str, Any]:
-    """The metrics an objective scores: velocity, cot, upright, in_band, payload_margin (kg, with assignment)."""
+def stage_rank(ctx: Context, metrics: list[VariantMetrics], verdicts: list[Feasibility]) -> list[int]:
+    """Algorithm 1 lines 18–19: feasible variants ranked best first by the spec's objective plugin."""
     t = ctx.spec.task
-    pm = None
-    if verdict.assignment.ok:
-        acts = {j: ctx.catalog.get(n) for j, n in verdict.assignment.names().items()}
-        pm = payload_margin(m, acts, ctx.margin)
-    return {"velocity": m.velocity, "cot": m.cot, "upright": m.upright, "in_band": t.v_min <= m.velocity <= t.v_max,
-            "payload_margin": pm, "max_actuator_power": m.max_actuator_power}
-
-
-def stage_rank(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics],
-               verdicts: list[Feasibility]) -> list[int]:
-    """Algorithm 1 lines 18–19: feasible variants ranked best first by the objective plugin."""
-    objective = plugins.registry("objective").get(ctx.spec.task.objective)
-    scored = [(i, objective.score(objective_metrics(ctx, metrics[i], verdicts[i])))
-              for i in range(len(variants)) if verdicts[i].feasible]
-    return objective.rank(scored)
+    return rank_feasible(t.objective, metrics, verdicts, ctx.catalog, ctx.margin, t.v_min, t.v_max)
 
 
 def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds) -> GroupJob:
@@ -267,13 +241,19 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
                     reward=attrs.evolve(RewardConfig(), ramp_fraction=1e-9), out_dir=str(ctx.out / "refine" / f"c{candidate:02d}"),
                     seed=ctx.spec.search.seed * 1000 + 500 + candidate, backend=ctx.backend,
                     bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=ctx.progress,
-                    catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective)
+                    catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
+                    env=EnvConfig(controller=ctx.spec.controller.name))
 
 
 @attrs.frozen
 class Refined:
-    """Outcome of refining one candidate: its job, final metrics, where its policy lies, and the verdict."""
+    """Outcome of refining one candidate: the variant and its assigned motors, its job, final metrics, where its
+    policy lies, and the verdict."""
 
+    variant: int
+    """Index of the refined variant."""
+    actuators: Mapping[str, Actuator]
+    """Joint type → the assigned catalogue motor."""
     job: GroupJob
     metrics: VariantMetrics
     policy_dir: Path
@@ -308,38 +288,19 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
     m0 = VariantMetrics.from_dict(read_json(zs_path))
     ok0, r0 = check_with_actuators(m0, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
     if ok0:
-        return Refined(job, m0, source, False, True, tuple(r0), m0)
+        return Refined(variant.index, actuators, job, m0, source, False, True, tuple(r0), m0)
     eval_path = out / "evaluation.json"
     if not eval_path.exists():
         train_group(job, warm_start=source, timesteps=job.cfg.refine_timesteps)
         write_json(eval_path, _evaluate_job(job, out).to_dict())
     m = VariantMetrics.from_dict(read_json(eval_path))
     ok, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
-    return Refined(job, m, out, True, ok, tuple(r), m0)
+    return Refined(variant.index, actuators, job, m, out, True, ok, tuple(r), m0)
 
 
 # ------------------------------------------------------------------------------------------------------------------
 # the whole pipeline
 # ------------------------------------------------------------------------------------------------------------------
-
-
-def fingerprint(spec: Spec, backend: str) -> str:
-    """Hash of everything that determines the result (spec + backend), to refuse resuming a different run."""
-    blob = json.dumps({"spec": {k: v for k, v in spec.to_dict().items() if k != "source"}, "backend": backend},
-                      sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def _check_run_dir(ctx: Context) -> None:
-    path = ctx.out / "fingerprint.json"
-    fp = fingerprint(ctx.spec, ctx.backend)
-    if path.exists():
-        old = read_json(path).get("fingerprint")
-        if old != fp:
-            raise GlamdringError(f"{ctx.out}: this run directory holds a run of a different spec or backend "
-                                 f"(fingerprint {old} ≠ {fp}); use another --out or delete it")
-    else:
-        write_json(path, {"fingerprint": fp})
 
 
 def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str = "local", workers: int | None = None,
@@ -350,7 +311,7 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     say = log or (lambda s: None)
     out.mkdir(parents=True, exist_ok=True)
     ctx = Context(spec, out, load_catalog(spec.catalog.name), backend, executor, workers, progress)
-    _check_run_dir(ctx)
+    check_run_dir(ctx.out, ctx.spec, ctx.backend)
     t0 = time.time()
     try:
         bounds = stage_bounds(ctx)
@@ -366,9 +327,9 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     verdicts = stage_feasibility(ctx, metrics)
     summary = summarise(verdicts)
     say(summary)
-    ranked = stage_rank(ctx, variants, metrics, verdicts)
+    ranked = stage_rank(ctx, metrics, verdicts)
     refine_log: list[dict[str, Any]] = []
-    chosen = None
+    chosen: Refined | None = None
     for rank, idx in enumerate(ranked):
         names = verdicts[idx].assignment.names()
         acts = {j: ctx.catalog.get(names[j]) for j in JOINT_TYPES}
@@ -379,14 +340,14 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
                            "metrics": rf.metrics.to_dict(), "zero_shot_metrics": rf.zero_shot.to_dict()})
         write_json(out / "refine.json", refine_log)
         if rf.feasible:
-            chosen = (idx, rf.job, rf.metrics, acts, rf.policy_dir)
+            chosen = rf
             break
         say(f"variant {idx} is no longer feasible after refinement: {'; '.join(r.message for r in rf.reasons)}; "
             "trying the next")
     result = results.build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary,
                                   time.time() - t0)
     path = results.write_bundle(ctx, result, chosen)
-    return Outcome(result["status"] == "feasible", results.summary_text(result), path, result)
+    return Outcome(result.feasible, results.summary_text(result), path, result)
 
 
 def _infeasible_without_variants(ctx: Context, why: str, wall: float) -> Outcome:
@@ -394,10 +355,10 @@ def _infeasible_without_variants(ctx: Context, why: str, wall: float) -> Outcome
     from glamdring_core.report import render_report
     from glamdring_core.results import summary_text
 
-    result = {"status": "infeasible", "spec": ctx.spec.to_dict(), "objective": ctx.spec.task.objective,
-              "backend": ctx.backend, "bounds": None, "summary": "0 variants: the admissible link box is empty",
-              "design": None, "metrics": None, "gait": None, "refinement": [], "variants": [], "reasons": [why],
-              "wall_seconds": wall}
+    result = RunResult(status="infeasible", spec=ctx.spec.to_dict(), objective=ctx.spec.task.objective,
+                       backend=ctx.backend, bounds=None, summary="0 variants: the admissible link box is empty",
+                       design=None, metrics=None, gait=None, refinement=[], variants=[], training=[], reasons=[why],
+                       wall_seconds=wall)
     (ctx.out / "report.md").write_text(render_report(result))
-    write_json(ctx.out / "result.json", result)
+    write_json(ctx.out / "result.json", result.to_dict())
     return Outcome(False, summary_text(result), ctx.out / "result.json", result)

@@ -70,6 +70,25 @@ class AdaptiveLR:
             self.value = min(LR_BOUNDS[1], self.value * 1.5)
 
 
+class AnnealedLR:
+    """SB3 learning-rate schedule: ``initial`` until ``anneal_after`` of training, then linear to
+    ``initial · final_fraction`` at the end (``TrainingConfig.lr_final_fraction``)."""
+
+    def __init__(self, initial: float, anneal_after: float, final_fraction: float) -> None:
+        self.initial, self.anneal_after, self.final_fraction = initial, anneal_after, final_fraction
+
+    @property
+    def anneals(self) -> bool:
+        return self.anneal_after < 1.0 and self.final_fraction != 1.0
+
+    def __call__(self, progress_remaining: float) -> float:
+        progress = 1.0 - progress_remaining
+        if not self.anneals or progress <= self.anneal_after:
+            return self.initial
+        frac = min(1.0, (progress - self.anneal_after) / (1.0 - self.anneal_after))
+        return self.initial * (1.0 + frac * (self.final_fraction - 1.0))
+
+
 def _ppo_class():
     from stable_baselines3 import PPO
 
@@ -92,13 +111,14 @@ def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = 
 
     n_steps = cfg.n_steps
     adaptive = AdaptiveLR(cfg.learning_rate, cfg.desired_kl) if cfg.desired_kl else None
+    schedule = AnnealedLR(cfg.learning_rate, cfg.anneal_after, cfg.lr_final_fraction)
     model = _ppo_class()(
         "MlpPolicy",
         env,
         n_steps=n_steps,
         batch_size=cfg.batch_size,
         n_epochs=cfg.n_epochs,
-        learning_rate=adaptive if adaptive is not None else cfg.learning_rate,
+        learning_rate=adaptive if adaptive is not None else (schedule if schedule.anneals else cfg.learning_rate),
         gamma=cfg.gamma,
         gae_lambda=cfg.gae_lambda,
         clip_range=cfg.clip_range,
@@ -268,7 +288,7 @@ class Selector:
         return better
 
 
-def _callbacks(job: GroupJob, total: int, log, selector: Selector | None, progress: bool):
+def training_callbacks(job: GroupJob, total: int, log, selector: Selector | None, progress: bool):
     from stable_baselines3.common.callbacks import BaseCallback
 
     reward_cfg, ckpt_dir, cfg = job.reward, Path(job.out_dir), job.cfg
@@ -410,7 +430,8 @@ def evaluate_job(job: GroupJob, policy) -> list:
     cfg = job.cfg
     return evaluate_variants(list(job.robots), policy, job.band, eval_seconds=cfg.eval_seconds,
                              settle_seconds=cfg.settle_seconds, backend=job.backend, bounds=job.bounds, seed=job.seed,
-                             physics_dt=cfg.physics_dt, control_dt=cfg.control_dt, action_mode=cfg.action_mode)
+                             physics_dt=cfg.physics_dt, control_dt=cfg.control_dt, action_mode=cfg.action_mode,
+                             controller=job.env.controller)
 
 
 def _env_config():
@@ -480,7 +501,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
             if model.adaptive_lr is not None and "learning_rate" in meta:
                 model.adaptive_lr.value = float(meta["learning_rate"])
             if (out / TRAINING_LOG).exists():
-                from glamdring_core.synthesis import read_json
+                from glamdring_core.rundir import read_json
 
                 log = TrainingLog.from_dict(read_json(out / TRAINING_LOG), len(job.robots), model.num_timesteps)
     if not resumed:
@@ -490,7 +511,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     started = time.time()
     remaining = total - (model.num_timesteps if resumed else 0)
     if remaining > 0:
-        model.learn(total_timesteps=remaining, callback=_callbacks(job, total, log, selector, job.progress),
+        model.learn(total_timesteps=remaining, callback=training_callbacks(job, total, log, selector, job.progress),
                     reset_num_timesteps=not resumed, tb_log_name="ppo")
     wall = time.time() - started
     if selector is not None:
@@ -502,6 +523,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     plot_training(out / "training.png", log.to_dict(), title=f"group {job.group}")
     model.save(str(out / "policy.zip"))  # SB3 format for SB3 users; glamdring itself never loads it
     save_policy(model, out, extra={"wall_seconds": wall, "group": job.group, "total_timesteps": total,
-                                   "selected": log.selected, "action_mode": job.cfg.action_mode})
+                                   "selected": log.selected, "action_mode": job.cfg.action_mode,
+                                   "controller": job.env.controller})
     env.close()
     return out

@@ -120,9 +120,9 @@ class TrainingLog:
         try:
             text = json.dumps(self.to_dict(), allow_nan=False, separators=(",", ":"))
         except ValueError:  # a non-finite number somewhere: the generic cleaner writes it as null
-            from glamdring_core.cli.common import _clean
+            from glamdring_core.rundir import clean_json
 
-            text = json.dumps(_clean(self.to_dict()), separators=(",", ":"))
+            text = json.dumps(clean_json(self.to_dict()), separators=(",", ":"))
         tmp.write_text(text)
         os.replace(tmp, path)
         return path
@@ -130,9 +130,9 @@ class TrainingLog:
 
 def plot_training(path: Path, log: dict[str, Any], title: str = "") -> Path:
     """``training.png``: fall fraction, episode length, upright velocity and power per update, group and variants."""
-    from glamdring_core.plots import _plt
+    from glamdring_core.plots import pyplot
 
-    plt = _plt()
+    plt = pyplot()
     steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
     for ax, key in zip(axes, METRICS, strict=True):
@@ -176,9 +176,9 @@ def summarise(log: dict[str, Any], fraction: float = 0.2) -> dict[str, Any]:
 def plot_groups(path: Path, logs: dict[int, dict[str, Any]]) -> Path:
     """The bundle's ``training.png``: every group's learning curves (fall fraction, episode length, velocity,
     power) on shared axes, with each group's selected checkpoint marked."""
-    from glamdring_core.plots import _plt
+    from glamdring_core.plots import pyplot
 
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
     for gi, (group, log) in enumerate(sorted(logs.items())):
         steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6

@@ -129,7 +129,13 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
     from stable_baselines3.common.vec_env import VecNormalize
 
     from glamdring_core.presets import PRESETS
-    from glamdring_core.training import _callbacks, _restore_return_stats, _return_stats, make_ppo, wrap_for_training
+    from glamdring_core.training import (
+        _restore_return_stats,
+        _return_stats,
+        make_ppo,
+        training_callbacks,
+        wrap_for_training,
+    )
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3 would put its /tmp/SB3-<date> folders
     cfg = PRESETS["smoke"]
@@ -142,7 +148,7 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
     model = make_ppo(env, cfg, seed=0)
     job = GroupJob(0, tuple(robots[:2]), BAND, cfg, RewardConfig(), str(tmp_path / "g"), 0, progress=False)
     log = TrainingLog(2)
-    model.learn(4 * cfg.n_steps, callback=_callbacks(job, 4 * cfg.n_steps, log, None, False))
+    model.learn(4 * cfg.n_steps, callback=training_callbacks(job, 4 * cfg.n_steps, log, None, False))
     assert len(log.rows["fall_fraction"]) == len(log.rows["timesteps"]) >= 1
     assert env.unwrapped.lambda_v > 0.0  # the constraint ramp reached the inner env through the wrapper
     stats = _return_stats(env)["return_rms"]

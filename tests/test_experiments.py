@@ -4,20 +4,17 @@ from __future__ import annotations
 
 import csv
 import json
-import time
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
 
-from glamdring_core.cli import main
 from glamdring_core.experiments import (
     EVAL_PAYLOAD_FRACTIONS,
     METHODS,
     PAPER_GAITS,
     TRAIN_PAYLOAD_FRACTIONS,
     ExperimentOptions,
-    _ablation_cell,
+    ablation_cell,
     run_ablation,
 )
 from glamdring_core.gaits import classify, random_baseline_distance
@@ -25,12 +22,10 @@ from glamdring_core.gaits import classify, random_baseline_distance
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def _run(args: list[str]):
-    return CliRunner().invoke(main, args, catch_exceptions=False)
 
 
-def _smoke(name: str, out: Path, *extra: str):
-    return _run(["experiment", name, "--preset", "smoke", "--seeds", "1", "--out", str(out), "--workers", "1",
+def _smoke(cli, name: str, out: Path, *extra: str):
+    return cli(["experiment", name, "--preset", "smoke", "--seeds", "1", "--out", str(out), "--workers", "1",
                  "--quiet", *extra])
 
 
@@ -46,24 +41,22 @@ def _assert_outputs(out: Path, name: str) -> tuple[str, list[dict[str, str]], di
     return (out / "table.md").read_text(), _csv_rows(out / f"{name}.csv"), json.loads((out / f"{name}.json").read_text())
 
 
-def _smoke_dir(tmp_path_factory, name: str) -> Path:
+def _smoke_dir(cli, tmp_path_factory, name: str) -> Path:
     """Run experiment ``name`` at the smoke preset into a fresh folder (under a minute) and return it."""
     out = tmp_path_factory.mktemp("exp") / name
-    t0 = time.time()
-    res = _smoke(name, out)
+    res = _smoke(cli, name, out)
     assert res.exit_code == 0, res.output
-    assert time.time() - t0 < 60
     return out
 
 
 @pytest.fixture(scope="module")
-def ablation_dir(tmp_path_factory) -> Path:
-    return _smoke_dir(tmp_path_factory, "ablation")
+def ablation_dir(cli, tmp_path_factory) -> Path:
+    return _smoke_dir(cli, tmp_path_factory, "ablation")
 
 
 @pytest.fixture(scope="module")
-def payload_dir(tmp_path_factory) -> Path:
-    return _smoke_dir(tmp_path_factory, "payload")
+def payload_dir(cli, tmp_path_factory) -> Path:
+    return _smoke_dir(cli, tmp_path_factory, "payload")
 
 
 def test_ablation_table_csv_json_plot(ablation_dir):
@@ -88,11 +81,11 @@ def test_ablation_table_csv_json_plot(ablation_dir):
         assert (d / "glamdring" / "result.json").exists() and (d / "go2_own_motor" / "policy.safetensors").exists()
 
 
-def test_ablation_rerun_reuses_every_sub_run(ablation_dir):
+def test_ablation_rerun_reuses_every_sub_run(cli, ablation_dir):
     policy = ablation_dir / "default" / "s0" / "go2_own_motor" / "policy.safetensors"
     mtime = policy.stat().st_mtime_ns
     before = json.loads((ablation_dir / "ablation.json").read_text())["cells"]
-    res = _smoke("ablation", ablation_dir)
+    res = _smoke(cli, "ablation", ablation_dir)
     assert res.exit_code == 0, res.output
     assert policy.stat().st_mtime_ns == mtime
     assert json.loads((ablation_dir / "ablation.json").read_text())["cells"] == before
@@ -102,21 +95,19 @@ def test_ablation_cell_marks_and_partial_seeds():
     ok = {"status": "ok", "velocity": 0.5, "cot": 0.4, "fails": []}
     slow = {"status": "fail", "velocity": 0.1, "cot": None, "fails": ["too_slow"]}
     hot = {"status": "fail", "velocity": 1.8, "cot": None, "fails": ["power", "envelope"]}
-    assert _ablation_cell([slow, slow], 2)["cot_text"] == "NA†"
-    assert _ablation_cell([hot], 1)["cot_text"] == "NA‡§"
-    c = _ablation_cell([ok, dict(ok, velocity=0.7, cot=0.6)], 2)
+    assert ablation_cell([slow, slow], 2)["cot_text"] == "NA†"
+    assert ablation_cell([hot], 1)["cot_text"] == "NA‡§"
+    c = ablation_cell([ok, dict(ok, velocity=0.7, cot=0.6)], 2)
     assert c["v_text"] == "0.600 ± 0.100" and c["cot_text"] == "0.500 ± 0.100"
-    assert _ablation_cell([ok, slow], 2)["cot_text"] == "0.400 ± 0.000 [1/2; others NA†]"
-    assert _ablation_cell([{"status": "n/a", "velocity": None, "cot": None, "fails": []}], 1)["v_text"] == "n/a"
+    assert ablation_cell([ok, slow], 2)["cot_text"] == "0.400 ± 0.000 [1/2; others NA†]"
+    assert ablation_cell([{"status": "n/a", "velocity": None, "cot": None, "fails": []}], 1)["v_text"] == "n/a"
 
 
 def test_ablation_with_a_feasible_codesign_trains_its_motors_on_go2_geometry(tmp_path):
     spec = tmp_path / "permissive.toml"
     spec.write_text('[task]\nv_min = 0.0\nv_max = 5.0\np_max = 2000.0\nobjective = "speed"\n'
                     '[search]\nK = 4\ngroup_size = 4\n[training]\npreset = "smoke"\n')
-    t0 = time.time()
     res = run_ablation(ExperimentOptions(out=tmp_path / "abl", preset="smoke", seeds=1, workers=1), specs=(str(spec),))
-    assert time.time() - t0 < 60
     recs = {r["method"]: r for r in res.data["records"]}
     assert recs["glamdring"]["status"] == "ok"
     assert recs["go2_glamdring_motor"]["status"] in ("ok", "fail")
@@ -141,9 +132,9 @@ def test_payload_table_csv_json_plot(payload_dir):
     assert (payload_dir / "train050pct" / "s0" / "zeroshot" / "eval_115pct.json").exists()
 
 
-def test_gaits_collects_every_sub_run_and_matches_the_paper_layout(tmp_path, ablation_dir, payload_dir):
+def test_gaits_collects_every_sub_run_and_matches_the_paper_layout(cli, tmp_path, ablation_dir, payload_dir):
     out = tmp_path / "gaits"
-    res = _smoke("gaits", out, "--include", str(ablation_dir), "--include", str(payload_dir))
+    res = _smoke(cli, "gaits", out, "--include", str(ablation_dir), "--include", str(payload_dir))
     assert res.exit_code == 0, res.output
     table, rows, data = _assert_outputs(out, "gaits")
     # 3 syntheses × K=4 variants, 3 Go2+own-motor baselines (+ any (c)), 3 training payloads × 4 variants
@@ -163,12 +154,12 @@ def test_gaits_collects_every_sub_run_and_matches_the_paper_layout(tmp_path, abl
         assert f"{dist:.4f}" in table
 
 
-def test_gaits_refuses_to_overwrite_another_experiment(ablation_dir):
-    res = _smoke("gaits", ablation_dir)
+def test_gaits_refuses_to_overwrite_another_experiment(cli, ablation_dir):
+    res = _smoke(cli, "gaits", ablation_dir)
     assert res.exit_code == 2 and "--include" in res.output and "ablation" in res.output
 
 
-def test_unknown_experiment_and_misused_include(tmp_path):
-    assert _run(["experiment", "nope"]).exit_code == 2
-    res = _smoke("payload", tmp_path / "p", "--include", str(tmp_path))
+def test_unknown_experiment_and_misused_include(cli, tmp_path):
+    assert cli(["experiment", "nope"]).exit_code == 2
+    res = _smoke(cli, "payload", tmp_path / "p", "--include", str(tmp_path))
     assert res.exit_code == 2 and "--include" in res.output

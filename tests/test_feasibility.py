@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from glamdring_core import plugins
+from glamdring_core import plugins, ranking
 from glamdring_core.actuators import load_catalog
 from glamdring_core.evaluation import VariantMetrics, bin_operating_points
 from glamdring_core.feasibility import check_variant, check_with_actuators, payload_margin, summarise
@@ -86,7 +86,7 @@ def test_objectives_rank_feasible_variants():
             (3, {"velocity": 1.5, "cot": 0.1, "upright": False, "in_band": True, "payload_margin": 9.0})]
     def rank(name):
         obj = reg.get(name)
-        return obj.rank([(i, obj.score(m)) for i, m in rows])
+        return ranking.rank(obj, [(i, obj.score(m)) for i, m in rows])
     assert rank("speed")[0] == 3 and rank("speed")[:3] == [3, 1, 2]
     assert rank("cot") == [2, 0, 1]  # CoT only over upright, in-band variants
     assert rank("payload")[:2] == [3, 2]

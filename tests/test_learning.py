@@ -87,7 +87,7 @@ def test_group_training_writes_diagnostics_and_selects_a_checkpoint(tmp_path):
     from glamdring_core.training import BEST_WEIGHTS, read_policy_meta, train_group
 
     spec = api.resolve_spec(synthesis.Path(__file__).resolve().parents[1] / "specs" / "default.toml", preset="smoke")
-    ctx = api._context(spec, tmp_path, "mujoco", False)
+    ctx = synthesis.Context.create(spec, tmp_path)
     bounds = synthesis.stage_bounds(ctx)
     variants = synthesis.stage_variants(ctx, bounds)
     job = synthesis.group_job(ctx, 0, variants, bounds)

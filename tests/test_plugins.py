@@ -85,7 +85,9 @@ def test_misspelled_hookimpl_fails_fast():
 def test_disable_plugins_env(monkeypatch):
     monkeypatch.setenv(plugins.DISABLE_ENV, "objective_cot, builtin_executors")
     regs = plugins.registries(refresh=True)
-    assert regs["objective"].names() == [] and regs["executor"].names() == []
+    assert not {"speed", "cot", "payload"} & set(regs["objective"].names())  # installed third-party ones may remain
+    assert not {"local", "ray"} & set(regs["executor"].names())
+    assert "mujoco" in regs["simulator"]
     monkeypatch.delenv(plugins.DISABLE_ENV)
     assert "cot" in plugins.registries(refresh=True)["objective"]
 

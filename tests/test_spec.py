@@ -26,7 +26,7 @@ BAD_SPECS = [
     ("[task]\nv_min = \"fast\"\n", "task.v_min", "expected a number"),
     ("[task]\np_max = -5.0\n", "task.p_max", "(0, 10000]"),
     ("[task]\np_max = true\n", "task.p_max", "expected a number"),
-    ("[task]\nobjective = \"fastest\"\n", "task.objective", "speed, cot, payload"),
+    ("[task]\nobjective = \"fastest\"\n", "task.objective", "cot, payload, speed"),
     ("[task]\npayload = -1.0\n", "task.payload", "[0, 200]"),
     ("[task]\npayload = 5.0\npayload_fraction = 0.5\n", "task.payload_fraction", "not both"),
     ("[task]\nvmin = 0.3\n", "task.vmin", "did you mean 'v_min'"),

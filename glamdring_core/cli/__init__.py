@@ -14,7 +14,7 @@ from glamdring_core import __version__, api
 from glamdring_core.cli.common import echo_json, fail, handle_errors
 from glamdring_core.errors import GlamdringError
 from glamdring_core.presets import PRESETS
-from glamdring_core.spec import OBJECTIVES, dump_toml, spec_to_toml_dict
+from glamdring_core.spec import dump_toml, spec_to_toml_dict
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -62,7 +62,9 @@ def validate_cmd(spec_path: str, as_json: bool) -> None:
 @main.command("run")
 @click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
 @click.option("--backend", default="mujoco", show_default=True, help="Simulator backend plugin (mujoco|pybullet|...).")
-@click.option("--objective", type=click.Choice(OBJECTIVES), default=None, help="Design objective (overrides [task] objective).")
+@click.option("--objective", default=None,
+              help="Design objective: any registered one (glamdring plugins; built in: speed, cot, payload); "
+                   "overrides [task] objective.")
 @click.option("--preset", type=click.Choice(list(PRESETS)), default=None, help="Training budget (overrides [training] preset).")
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Run directory (default runs/<spec name>).")
 @click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=None, help="Seed (overrides [search] seed).")

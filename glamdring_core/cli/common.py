@@ -11,6 +11,7 @@ from typing import Any
 import click
 
 from glamdring_core.errors import GlamdringError
+from glamdring_core.rundir import clean_json
 
 EXIT_BAD_INPUT = 2
 EXIT_INFEASIBLE = 3
@@ -37,22 +38,4 @@ def handle_errors(fn: Callable) -> Callable:
 
 def echo_json(obj: Any) -> None:
     """Print one JSON document to stdout (NaN/inf written as null)."""
-    click.echo(json.dumps(_clean(obj), indent=2))
-
-
-def _clean(obj: Any) -> Any:
-    import math
-
-    import numpy as np
-
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _clean(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+    click.echo(json.dumps(clean_json(obj), indent=2))

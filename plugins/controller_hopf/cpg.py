@@ -262,6 +262,22 @@ class HopfCPG:
             x, y = euler_step(x, y, omega, mu, phi, self.config.alpha, self.config.coupling, self._h)
         self.x, self.y = x, y
 
+    def leg_phases(self) -> np.ndarray:
+        """Oscillator phases θ_i = atan2(y_i, x_i) (rad), shape (n, 4), legs FL, FR, RL, RR."""
+        return np.arctan2(self.y, self.x)
+
+    def set_initial_gait(self, stroke: float, heights: np.ndarray, omega: float | None = None) -> None:
+        """Morphology-aware start: joint-map scales s_hp = s_k = ``stroke`` / (r₀ · h) (hip roll 0), r₀ the locked
+        oscillator radius after reset and h each env's stance height (m), so every body starts with the same foot
+        excursion (m); ``omega`` (rad/s) the initial frequency when given. Both become what :meth:`reset` restores."""
+        radius = np.sqrt(np.mean(self.x**2 + self.y**2, axis=1))
+        s_leg = stroke / (radius * np.asarray(heights, dtype=float))
+        scales = np.stack([np.zeros_like(s_leg), s_leg, s_leg], axis=1)
+        if omega is not None:
+            self.set_params(s=scales, omega=omega, as_initial=True)
+        else:
+            self.set_params(s=scales, as_initial=True)
+
     def targets(self) -> np.ndarray:
         """Joint targets (n, 12) in rad of the current state and parameters (clipped to the joint limits if
         ``config.clip_targets``)."""

@@ -1,9 +1,10 @@
 """Built-in design objectives: ``speed``, ``cot`` and ``payload`` (the paper's three).
 
-An objective has a ``name``, a ``direction`` (``"max"`` or ``"min"``) and ``score(metrics)`` over a variant's
-evaluation metrics (a mapping with at least ``velocity`` (m/s), ``cot`` (dimensionless), ``upright`` (bool),
-``in_band`` (bool) and ``payload_margin`` (kg)). ``score`` returns ``None`` where the objective is undefined; such a
-variant is never selected by that objective.
+An objective (:class:`glamdring_core.contracts.Objective`) has a ``name``, a ``direction`` (``"max"`` or ``"min"``)
+and ``score(metrics)`` over a variant's :class:`glamdring_core.contracts.ObjectiveMetrics` (``velocity`` m/s, ``cot``,
+``upright``, ``in_band``, ``payload_margin`` kg, ``max_actuator_power`` W, ``motor_cost`` USD, ``total_mass`` kg).
+``score`` returns ``None`` where the objective is undefined; such a variant is never selected by that objective. The
+core ranks (:func:`glamdring_core.ranking.rank`).
 """
 
 from __future__ import annotations
@@ -35,14 +36,6 @@ class Objective:
             return None
         return float(value)
 
-    def better(self, a: float, b: float) -> bool:
-        """True when score ``a`` is strictly better than ``b``."""
-        return a > b if self.direction == "max" else a < b
-
-    def rank(self, scored: list[tuple[Any, float | None]]) -> list[Any]:
-        """Items sorted best first; items with an undefined score are dropped."""
-        valid = [(item, s) for item, s in scored if s is not None]
-        return [item for item, _ in sorted(valid, key=lambda p: -p[1] if self.direction == "max" else p[1])]
 
 
 SPEED = Objective("speed", "max", "maximise mean forward velocity v̄ (m/s)", "velocity")

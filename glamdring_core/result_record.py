@@ -1,0 +1,214 @@
+"""``result.json`` as typed objects: :class:`RunResult` and its :class:`DesignRecord`, :class:`DesignMetrics` and
+:class:`GaitRecord`.
+
+Synthesis builds a :class:`RunResult`; ``to_dict()`` is exactly the ``result.json`` document (keys and order), and
+:meth:`RunResult.from_dict` / :meth:`RunResult.load` read one back with every top-level key shape-checked, so
+``bundle``, ``report``, ``experiments`` and ``api`` all read the same typed object (a malformed file is a
+:class:`~glamdring_core.errors.BundleError` naming it, never a ``KeyError``). The resolved ``spec``, the per-variant
+rows, the refinement log and the training summaries stay plain JSON data (their layout is documented in
+docs/synthesis.md § result bundle).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import attrs
+
+from glamdring_core.errors import BundleError
+
+RESULT_FILE = "result.json"
+
+
+def _need(data: Any, key: str, kind: type | tuple[type, ...], source: str) -> Any:
+    if not isinstance(data, dict) or key not in data:
+        raise BundleError(f"{source}: missing key {key!r}")
+    value = data[key]
+    if not isinstance(value, kind):
+        names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+        raise BundleError(f"{source}: {key!r} must be {names}, got {type(value).__name__}")
+    return value
+
+
+def _number(data: Any, key: str, source: str, optional: bool = False) -> float | None:
+    value = data.get(key) if isinstance(data, dict) else None
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise BundleError(f"{source}: {key!r} must be a number, got {value!r}"[:300])
+    return float(value)
+
+
+@attrs.frozen
+class DesignRecord:
+    """The selected design: link lengths (m), motor per joint type, their cost (USD), PD gains, stance, controller
+    parameters (time-averaged)."""
+
+    variant: int
+    link_lengths: dict[str, float]
+    """``upper``, ``lower`` in m."""
+    actuators: dict[str, str]
+    """Joint type (``hip_roll``, ``hip_pitch``, ``knee``) → catalogue motor name."""
+    actuator_cost_usd: float
+    pd: dict[str, Any]
+    """``kp`` (N·m/rad) and ``kd`` (N·m·s/rad) per joint type."""
+    stance: dict[str, float]
+    """``hip_roll``, ``hip_pitch``, ``knee`` (rad) and ``height`` (m)."""
+    cpg: dict[str, Any]
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str) -> DesignRecord:
+        src = f"{source} design"
+        links = _need(d, "link_lengths", dict, src)
+        acts = _need(d, "actuators", dict, src)
+        record = cls(variant=int(_need(d, "variant", int, src)),
+                     link_lengths={"upper": _number(links, "upper", src) or 0.0,
+                                   "lower": _number(links, "lower", src) or 0.0},
+                     actuators={str(k): str(v) for k, v in acts.items()},
+                     actuator_cost_usd=_number(d, "actuator_cost_usd", src) or 0.0,
+                     pd=dict(_need(d, "pd", dict, src)), stance=dict(_need(d, "stance", dict, src)),
+                     cpg=dict(_need(d, "cpg", dict, src)))
+        for key in ("upper", "lower"):
+            if not record.link_lengths[key] > 0:
+                raise BundleError(f"{src}: link_lengths.{key} = {record.link_lengths[key]} must be > 0 m")
+        return record
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"variant": self.variant, "link_lengths": dict(self.link_lengths), "actuators": dict(self.actuators),
+                "actuator_cost_usd": self.actuator_cost_usd, "pd": self.pd, "stance": self.stance, "cpg": self.cpg}
+
+
+@attrs.frozen
+class DesignMetrics:
+    """The selected design's evaluation after refinement (SI units; CoT dimensionless)."""
+
+    velocity: float
+    cot: float | None
+    max_actuator_power: float
+    payload_margin: float | None
+    total_mass: float
+    total_power: float
+    upright: bool
+    power_by_joint_type: dict[str, float]
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str) -> DesignMetrics:
+        src = f"{source} metrics"
+        if not isinstance(d, dict):
+            raise BundleError(f"{src}: must be an object")
+        return cls(velocity=_number(d, "velocity", src) or 0.0, cot=_number(d, "cot", src, optional=True),
+                   max_actuator_power=_number(d, "max_actuator_power", src) or 0.0,
+                   payload_margin=_number(d, "payload_margin", src, optional=True),
+                   total_mass=_number(d, "total_mass", src) or 0.0, total_power=_number(d, "total_power", src) or 0.0,
+                   upright=bool(_need(d, "upright", bool, src)),
+                   power_by_joint_type=dict(d.get("power_by_joint_type") or {}))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"velocity": self.velocity, "cot": self.cot, "max_actuator_power": self.max_actuator_power,
+                "payload_margin": self.payload_margin, "total_mass": self.total_mass, "total_power": self.total_power,
+                "upright": self.upright, "power_by_joint_type": dict(self.power_by_joint_type)}
+
+
+@attrs.frozen
+class GaitRecord:
+    """The design's gait: its phase row φ_0j (rad), the nearest canonical gait, the distance and relative phases."""
+
+    phases: list[float]
+    nearest: str
+    distance: float
+    relative_phases: list[float]
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str) -> GaitRecord:
+        src = f"{source} gait"
+        return cls(phases=[float(x) for x in _need(d, "phases", list, src)], nearest=str(_need(d, "nearest", str, src)),
+                   distance=_number(d, "distance", src) or 0.0,
+                   relative_phases=[float(x) for x in _need(d, "relative_phases", list, src)])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"phases": list(self.phases), "nearest": self.nearest, "distance": self.distance,
+                "relative_phases": list(self.relative_phases)}
+
+
+@attrs.frozen
+class RunResult:
+    """One synthesis' ``result.json``. ``design``, ``metrics`` and ``gait`` are None when infeasible."""
+
+    status: str
+    """``feasible`` or ``infeasible``."""
+    spec: dict[str, Any]
+    """The resolved spec (:meth:`glamdring_core.spec.Spec.to_dict`)."""
+    objective: str
+    backend: str
+    bounds: dict[str, Any] | None
+    """The admissible link box ``{"upper": [lo, hi], "lower": [lo, hi]}`` (m); None when it is empty."""
+    summary: str
+    design: DesignRecord | None
+    metrics: DesignMetrics | None
+    gait: GaitRecord | None
+    refinement: list[dict[str, Any]]
+    variants: list[dict[str, Any]]
+    """One row per sampled variant: index, group, link lengths, PD, stance, metrics, envelope points, gait,
+    feasibility, reasons, motors, rank."""
+    training: list[dict[str, Any]]
+    """Per group: the learning diagnostics over the last 20 % of training and the selected checkpoint."""
+    reasons: list[str]
+    wall_seconds: float
+
+    @property
+    def feasible(self) -> bool:
+        return self.status == "feasible"
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``result.json`` document."""
+        return {
+            "status": self.status, "spec": self.spec, "objective": self.objective, "backend": self.backend,
+            "bounds": self.bounds, "summary": self.summary,
+            "design": None if self.design is None else self.design.to_dict(),
+            "metrics": None if self.metrics is None else self.metrics.to_dict(),
+            "gait": None if self.gait is None else self.gait.to_dict(),
+            "refinement": self.refinement, "variants": self.variants, "training": self.training,
+            "wall_seconds": self.wall_seconds, "reasons": self.reasons,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = RESULT_FILE) -> RunResult:
+        """Shape-check a parsed ``result.json`` (:class:`BundleError` naming ``source`` and the key)."""
+        if not isinstance(data, dict):
+            raise BundleError(f"{source}: must be a JSON object, got {type(data).__name__}")
+        status = _need(data, "status", str, source)
+        if status not in ("feasible", "infeasible"):
+            raise BundleError(f"{source}: status {status!r} must be 'feasible' or 'infeasible'"[:300])
+        spec = _need(data, "spec", dict, source)
+        for table in ("task", "catalog", "search", "body", "training"):
+            _need(spec, table, dict, f"{source} spec")
+        feasible = status == "feasible"
+        design = data.get("design")
+        if feasible and design is None:
+            raise BundleError(f"{source}: a feasible result without a design")
+        bounds = data.get("bounds")
+        if bounds is not None and not isinstance(bounds, dict):
+            raise BundleError(f"{source}: 'bounds' must be an object or null")
+        return cls(
+            status=status, spec=spec, objective=str(data.get("objective", spec["task"].get("objective", ""))),
+            backend=str(data.get("backend", "mujoco")), bounds=bounds, summary=str(data.get("summary", "")),
+            design=DesignRecord.from_dict(design, source) if feasible else None,
+            metrics=DesignMetrics.from_dict(data.get("metrics"), source) if feasible else None,
+            gait=GaitRecord.from_dict(data.get("gait"), source) if feasible else None,
+            refinement=list(_need(data, "refinement", list, source)),
+            variants=list(_need(data, "variants", list, source)),
+            training=list(data.get("training") or []),
+            reasons=[str(r) for r in data.get("reasons") or []],
+            wall_seconds=_number(data, "wall_seconds", source, optional=True) or 0.0,
+        )
+
+    @classmethod
+    def load(cls, directory: str | Path) -> RunResult:
+        """``DIR/result.json`` of a run directory (clear errors for a missing directory or a corrupt file)."""
+        from glamdring_core.rundir import read_json
+
+        d = Path(directory)
+        if not d.is_dir():
+            raise BundleError(f"{d}: not a run directory")
+        return cls.from_dict(read_json(d / RESULT_FILE), str(d / RESULT_FILE))
