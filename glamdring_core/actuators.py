@@ -25,13 +25,12 @@ import attrs
 import numpy as np
 
 from glamdring_core.errors import CatalogError, GlamdringError
+from glamdring_core.kinematics import JOINT_TYPES  # joint types that receive one actuator each
 
 #: The paper's safety margin on the logged operating points ("covers all logged operating points with a 15% safety
 #: margin").
 DEFAULT_MARGIN = 0.15
 
-#: Joint types that receive one actuator each (hip roll, hip pitch, knee).
-JOINT_TYPES: tuple[str, ...] = ("hip_roll", "hip_pitch", "knee")
 
 #: Tolerance of the consistency check "V/Kt_joint predicts the datasheet no-load speed" (docs/actuator_sources.md: ~15 %). Not a
 #: model parameter: it only flags catalogue entries whose figures disagree with each other.

@@ -44,8 +44,9 @@ ANG_VEL_SCALE = 0.25
 class EnvConfig:
     """Episode and initial-state settings of the training env."""
 
-    episode_seconds: float = 10.0
-    """Episode length (s) before a time-out (truncation)."""
+    episode_seconds: float = 20.0
+    """Episode length (s) before a time-out (truncation); training sets it from ``TrainingConfig.episode_seconds``
+    (the same 20 s default), evaluation to its settle + evaluation window."""
     init_joint_noise: float = 0.05
     """Uniform perturbation (rad) of the initial joint angles around the stance pose."""
     randomize_phases: bool = True

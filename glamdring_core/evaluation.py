@@ -15,9 +15,9 @@ import attrs
 import numpy as np
 
 from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.morphology import G
 from glamdring_core.reward import Band, RewardConfig
 
-G = 9.81
 SPEED_BIN = 0.5
 """Width (rad/s) of the joint-speed bins of the logged operating envelope: each bin keeps the max |τ| seen."""
 

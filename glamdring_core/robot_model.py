@@ -70,7 +70,6 @@ DEFAULT_JOINT_LIMITS: dict[str, tuple[float, float]] = {
 
 #: Ground sliding friction coefficient default (dimensionless); the backend's SimConfig overrides it.
 DEFAULT_FRICTION: float = 1.0
-G: float = 9.81
 
 
 def nominal_actuators(catalog: str = "default") -> dict[str, Any]:
