@@ -1,6 +1,6 @@
 """A single-robot gymnasium env, ``glamdring/CPGQuadruped-v0``, for RL libraries other than SB3.
 
-``import glamdring_core.gym_env`` registers it; then ``gymnasium.make("glamdring/CPGQuadruped-v0", l_upper=0.3,
+``import glamdring_core`` registers it; then ``gymnasium.make("glamdring/CPGQuadruped-v0", l_upper=0.3,
 l_lower=0.3)``. It is the same robot, CPG, observation and reward as the batched training env
 (:class:`glamdring_core.env.CPGVecEnv`) with one env; ``terminated`` on a fall, ``truncated`` at the episode length.
 
@@ -24,8 +24,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
-ENV_ID = "glamdring/CPGQuadruped-v0"
 
 
 class CPGQuadrupedEnv(gym.Env):
@@ -73,6 +71,3 @@ class CPGQuadrupedEnv(gym.Env):
     def close(self) -> None:
         self._venv.close()
 
-
-if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point="glamdring_core.gym_env:CPGQuadrupedEnv")

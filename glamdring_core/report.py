@@ -90,4 +90,10 @@ def render_report(result: RunResult) -> str:
     lines += ["", "## Plots", "", "![variants](variants.png)", "", "![envelopes](envelopes.png)", ""]
     if result.feasible:
         lines += ["![gait](gait.png)", ""]
+    if result.provenance:
+        pv = result.provenance
+        versions = ", ".join(f"{k} {v}" for k, v in (pv.get("versions") or {}).items() if v)
+        lines += ["## Provenance", "", f"- command: `{pv.get('command')}`", f"- revision: {pv.get('revision') or '—'}",
+                  f"- versions: {versions}",
+                  f"- Python {pv.get('python')} on {pv.get('platform')}, {pv.get('cpu_count')} CPUs", ""]
     return "\n".join(lines)

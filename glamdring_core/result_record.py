@@ -155,6 +155,9 @@ class RunResult:
     """Per group: the learning diagnostics over the last 20 % of training and the selected checkpoint."""
     reasons: list[str]
     wall_seconds: float
+    provenance: dict[str, Any] | None = None
+    """Versions (glamdring, mujoco, torch, stable_baselines3, numpy, …), command line, git revision, Python,
+    platform, CPU count and wall time (:func:`glamdring_core.provenance.provenance`)."""
 
     @property
     def feasible(self) -> bool:
@@ -169,7 +172,7 @@ class RunResult:
             "metrics": None if self.metrics is None else self.metrics.to_dict(),
             "gait": None if self.gait is None else self.gait.to_dict(),
             "refinement": self.refinement, "variants": self.variants, "training": self.training,
-            "wall_seconds": self.wall_seconds, "reasons": self.reasons,
+            "wall_seconds": self.wall_seconds, "reasons": self.reasons, "provenance": self.provenance,
         }
 
     @classmethod
@@ -201,6 +204,7 @@ class RunResult:
             training=list(data.get("training") or []),
             reasons=[str(r) for r in data.get("reasons") or []],
             wall_seconds=_number(data, "wall_seconds", source, optional=True) or 0.0,
+            provenance=data.get("provenance") if isinstance(data.get("provenance"), dict) else None,
         )
 
     @classmethod

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from glamdring_core.feasibility import Feasibility, payload_margin
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import LinkBounds
+from glamdring_core.provenance import provenance
 from glamdring_core.ranking import objective_metrics
 from glamdring_core.result_record import RunResult
 from glamdring_core.rundir import read_json, write_json
@@ -84,6 +85,7 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
         "variants": rows,
         "training": [{"group": g, **summarise_training(log)} for g, log in group_training_logs(ctx.out).items()],
         "wall_seconds": wall,
+        "provenance": provenance(wall),
     }
     if chosen:
         idx, m, acts = chosen.variant, chosen.metrics, chosen.actuators

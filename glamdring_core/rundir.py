@@ -63,21 +63,24 @@ def read_json(path: Path) -> Any:
 
 
 def fingerprint(spec: Spec, backend: str) -> str:
-    """Hash of everything that determines the result (spec + backend), to refuse resuming a different run."""
-    blob = json.dumps({"spec": {k: v for k, v in spec.to_dict().items() if k != "source"}, "backend": backend},
-                      sort_keys=True, default=str)
+    """Hash of everything that determines the result (resolved spec, backend and the code version, see
+    :func:`glamdring_core.provenance.code_version`), to refuse resuming a different run."""
+    from glamdring_core.provenance import code_version
+
+    blob = json.dumps({"spec": {k: v for k, v in spec.to_dict().items() if k != "source"}, "backend": backend,
+                       "code": code_version()}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
 def check_run_dir(out: Path, spec: Spec, backend: str) -> None:
-    """Refuse a run directory that holds a run of a different spec or backend (:class:`GlamdringError`); record
+    """Refuse a run directory that holds a run of a different spec, backend or code (:class:`GlamdringError`); record
     the fingerprint in a fresh one."""
     path = Path(out) / FINGERPRINT_FILE
     fp = fingerprint(spec, backend)
     if path.exists():
         old = read_json(path).get("fingerprint")
         if old != fp:
-            raise GlamdringError(f"{out}: this run directory holds a run of a different spec or backend "
-                                 f"(fingerprint {old} ≠ {fp}); use another --out or delete it")
+            raise GlamdringError(f"{out}: this run directory holds a run of a different spec, backend or code "
+                                 f"version (fingerprint {old} ≠ {fp}); use another --out or delete it")
     else:
         write_json(path, {"fingerprint": fp})

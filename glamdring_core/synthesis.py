@@ -35,6 +35,7 @@ from glamdring_core.morphology import (
     stance_pose,
 )
 from glamdring_core.pd import tune_pd
+from glamdring_core.provenance import provenance
 from glamdring_core.ranking import rank_feasible
 from glamdring_core.result_record import RunResult
 from glamdring_core.reward import Band, RewardConfig
@@ -358,7 +359,7 @@ def _infeasible_without_variants(ctx: Context, why: str, wall: float) -> Outcome
     result = RunResult(status="infeasible", spec=ctx.spec.to_dict(), objective=ctx.spec.task.objective,
                        backend=ctx.backend, bounds=None, summary="0 variants: the admissible link box is empty",
                        design=None, metrics=None, gait=None, refinement=[], variants=[], training=[], reasons=[why],
-                       wall_seconds=wall)
+                       wall_seconds=wall, provenance=provenance(wall))
     (ctx.out / "report.md").write_text(render_report(result))
     write_json(ctx.out / "result.json", result.to_dict())
     return Outcome(False, summary_text(result), ctx.out / "result.json", result)

@@ -112,8 +112,6 @@ def test_gymnasium_env_passes_both_checkers():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    import glamdring_core.gym_env  # noqa: F401  (registers the id)
-
     env = gym.make("glamdring/CPGQuadruped-v0", l_upper=0.3, l_lower=0.28)
     check_env(env.unwrapped)
     sb3_check_env(env.unwrapped)
@@ -157,3 +155,12 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
     _restore_return_stats(fresh, {"return_rms": stats})
     assert fresh.ret_rms.count == stats["count"] and float(fresh.ret_rms.var) == stats["var"]
     assert not list(tmp_path.glob("SB3-*"))
+
+
+def test_importing_glamdring_core_registers_the_gym_env_in_a_fresh_process():
+    import subprocess
+    import sys
+
+    code = "import glamdring_core, gymnasium as g; e = g.make('glamdring/CPGQuadruped-v0'); print(e.reset(seed=0)[0].shape)"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and "(77,)" in res.stdout, res.stderr

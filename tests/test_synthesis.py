@@ -41,9 +41,10 @@ def _spec(tmp_path: Path, k: int = 4, seed: int = 0) -> Path:
 
 
 def _stable(result: dict) -> dict:
-    """result.json without wall-clock fields (for equality across runs)."""
+    """result.json without wall-clock fields and provenance (for equality across runs)."""
     r = json.loads(json.dumps(result))
     r.pop("wall_seconds", None)
+    r.pop("provenance", None)
     r["spec"].pop("source", None)
     for group in r.get("training", []):
         group.pop("wall_seconds", None)
@@ -76,6 +77,14 @@ def test_default_spec_smoke_run_gives_a_complete_bundle(cli, tmp_path):
         assert res.exit_code == 3 and "INFEASIBLE" in res.output and result["reasons"]
     for name in ("variants.png", "envelopes.png", "report.md"):
         assert (out / name).stat().st_size > 0
+
+
+def test_result_records_provenance(feasible_bundle):
+    result = json.loads((feasible_bundle / "result.json").read_text())
+    pv = result["provenance"]
+    assert {"glamdring", "mujoco", "torch", "stable_baselines3", "numpy"} <= {k for k, v in pv["versions"].items() if v}
+    assert pv["cpu_count"] >= 1 and pv["wall_seconds"] == result["wall_seconds"] and pv["python"]
+    assert "## Provenance" in (feasible_bundle / "report.md").read_text()
 
 
 def test_feasible_bundle_files_and_keys(feasible_bundle):
