@@ -5,7 +5,8 @@ control step (10 ms, 100 Hz) is: policy action (bounded increments of the CPG pa
 affine joint map → backend PD/envelope substeps → observation, reward, termination. All of it is numpy over the
 whole batch; the only per-env Python work is inside the physics engine call.
 
-Observation (float32, documented in ``docs/env.md``), in order:
+Observation (float32, documented in ``docs/env.md``, built by :func:`glamdring_core.observation.fill_observation`),
+in order:
 
 ====================  ====  ==========================================================
 oscillator state        8   x_i, y_i of the four Hopf oscillators
@@ -26,7 +27,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import attrs
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
@@ -34,52 +34,14 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from glamdring_core import plugins
 from glamdring_core.backend import SimConfig
 from glamdring_core.controller import INITIAL_GAIT_HOOK
+from glamdring_core.observation import (  # noqa: F401  (EnvConfig, the scales and the normaliser are re-exported)
+    ANG_VEL_SCALE,
+    QD_SCALE,
+    EnvConfig,
+    fill_observation,
+    link_bounds_normaliser,
+)
 from glamdring_core.reward import Band, RewardConfig, compute_reward
-
-QD_SCALE = 0.1
-ANG_VEL_SCALE = 0.25
-
-
-@attrs.frozen
-class EnvConfig:
-    """Episode and initial-state settings of the training env."""
-
-    episode_seconds: float = 20.0
-    """Episode length (s) before a time-out (truncation); training sets it from ``TrainingConfig.episode_seconds``
-    (the same 20 s default), evaluation to its settle + evaluation window."""
-    init_joint_noise: float = 0.05
-    """Uniform perturbation (rad) of the initial joint angles around the stance pose."""
-    randomize_phases: bool = True
-    """Perturb the initial oscillator phases and radii at every reset (by the controller's own
-    ``init_phase_noise``/``init_radius_noise``); evaluations turn it off so they are deterministic."""
-    backend: str = "mujoco"
-    controller: str = "hopf"
-    action_mode: str = "increment"
-    """The controller's action mode (``TrainingConfig.action_mode``); passed to the controller when not the
-    paper's ``"increment"``."""
-    init_stroke: float = 0.06
-    """Initial foot stroke amplitude (m) of the zero-increment CPG: the initial joint-map scales are
-    ``s_hp = s_k = init_stroke / (r₀ · h)`` with h the variant's hip-to-foot stance height and r₀ ≈ √(μ + 3k/α) the
-    locked oscillator radius, so every body starts with the same foot excursion instead of the same joint angle.
-    Measured on six bodies from (0.13, 0.14) to (0.54, 0.50) m (docs/cpg.md): 0.06 m keeps all of them upright and
-    stepping forward at ω = 5 rad/s (0.05–0.10 m/s); 0.08 m topples the shortest and the two longest. The paper
-    gives no initial scales."""
-    init_omega: float | None = 10.0
-    """Initial CPG frequency ω (rad/s) in training; ``None`` keeps the controller's default (the paper's 5 rad/s).
-    A deviation from the paper's initial value, by measurement: at ω = 5 rad/s (a 0.8 Hz trot) the zero-increment
-    gait of every body walks at only 0.05–0.10 m/s, and no PPO run on our CPU budget got a group above 0.3 m/s
-    upright; from ω = 10 rad/s (docs/calibration.md's start too) the zero-increment gait walks at 0.15–0.33 m/s and
-    PPO kept three of four bodies upright at 0.26–0.41 m/s in 3M steps (docs/env.md)."""
-
-
-def link_bounds_normaliser(bounds: tuple[tuple[float, float], tuple[float, float]] | None):
-    """(l_u, l_l) m → [−1, 1]² over the link bounds (identity-ish default box [0.1, 0.6] when bounds are None)."""
-    (ulo, uhi), (llo, lhi) = bounds or ((0.1, 0.6), (0.1, 0.6))
-
-    def norm(lu: float, ll: float) -> tuple[float, float]:
-        return (2 * (lu - ulo) / max(uhi - ulo, 1e-9) - 1, 2 * (ll - llo) / max(lhi - llo, 1e-9) - 1)
-
-    return norm
 
 
 class CPGVecEnv(VecEnv):
@@ -170,18 +132,8 @@ class CPGVecEnv(VecEnv):
 
     def _observe(self) -> np.ndarray:
         s = self.state
-        o = self.obs
-        c = self.cpg.obs_dim
-        o[:, :c] = self.cpg.observation()
-        i = c
-        for block in (s.q - self.stance_q, s.qd * QD_SCALE, s.base_lin_vel, s.base_ang_vel * ANG_VEL_SCALE,
-                      s.projected_gravity, self.prev_action):
-            o[:, i:i + block.shape[1]] = block
-            i += block.shape[1]
-        o[:, i:i + 2] = self.links
-        np.nan_to_num(o, copy=False, nan=0.0, posinf=10.0, neginf=-10.0)
-        np.clip(o, -10.0, 10.0, out=o)
-        return o
+        return fill_observation(self.obs, self.cpg.observation(), s.q - self.stance_q, s.qd, s.base_lin_vel,
+                                s.base_ang_vel, s.projected_gravity, self.prev_action, self.links)
 
     # ---------------------------------------------------------------------------------------------- VecEnv API
     def reset(self) -> np.ndarray:

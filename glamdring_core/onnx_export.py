@@ -7,11 +7,15 @@ deterministic=True)`` returns for a Box action space in [−1, 1]. Input ``obs``
 
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 
-def export_actor(policy, path: Path) -> Path:
-    """Write ``policy``'s deterministic actor to ``path`` (ONNX opset 17)."""
+def export_actor(policy, path: Path, metadata: Mapping[str, Any] | None = None) -> Path:
+    """Write ``policy``'s deterministic actor to ``path`` (ONNX opset 17); ``metadata`` (JSON-able values) is stored
+    in the model's ``metadata_props`` as JSON strings, so the file says how to build its input."""
     import torch
 
     class Actor(torch.nn.Module):
@@ -31,6 +35,14 @@ def export_actor(policy, path: Path) -> Path:
     with torch.no_grad():
         torch.onnx.export(actor, (dummy,), str(path), input_names=["obs"], output_names=["action"],
                           dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}}, opset_version=17, dynamo=False)
+    if metadata:
+        import onnx
+
+        model = onnx.load(str(path))
+        for key, value in metadata.items():
+            entry = model.metadata_props.add()
+            entry.key, entry.value = str(key), json.dumps(value)
+        onnx.save(model, str(path))
     return path
 
 

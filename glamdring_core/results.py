@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from glamdring_core.backend import SimConfig
 from glamdring_core.feasibility import Feasibility, payload_margin
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import LinkBounds
@@ -98,7 +99,7 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
             "actuator_cost_usd": float(sum(4 * acts[j].cost for j in JOINT_TYPES)),
             "pd": {"kp": dict(robot.kp), "kd": dict(robot.kd)},
             "stance": {"hip_roll": robot.stance[0], "hip_pitch": robot.stance[1], "knee": robot.stance[2],
-                       "height": robot.stance_height},
+                       "height": robot.stance_height, "trunk_height": robot.standing_height},
             "cpg": m.cpg,
         }
         result["metrics"] = {
@@ -133,6 +134,24 @@ def summary_text(result: RunResult) -> str:
             f"gait ≈ {g.nearest} (distance {g.distance:.3f})\n  {result.summary}")
 
 
+def onnx_metadata(meta: dict[str, Any], job: Any) -> dict[str, Any]:
+    """What ``policy.onnx`` records about its input and output (``glamdring_*`` metadata keys)."""
+    from glamdring_core.observation import ANG_VEL_SCALE, OBS_CLIP, QD_SCALE, observation_layout
+
+    obs_dim, action_dim = int(meta["obs_dim"]), int(meta["action_dim"])
+    controller_dim = obs_dim - (12 + 12 + 3 + 3 + 3 + action_dim + 2)
+    return {
+        "glamdring_observation_layout": observation_layout(controller_dim, action_dim),
+        "glamdring_observation_scales": {"joint_velocities": QD_SCALE, "base_angular_velocity": ANG_VEL_SCALE,
+                                         "clip": OBS_CLIP, "link_lengths": "2 (l − lo)/(hi − lo) − 1 over bounds"},
+        "glamdring_action_bounds": [-1.0, 1.0],
+        "glamdring_action_mode": job.cfg.action_mode,
+        "glamdring_controller": job.env.controller,
+        "glamdring_control_dt": job.cfg.control_dt,
+        "glamdring_bounds": {"upper": list(job.bounds[0]), "lower": list(job.bounds[1])} if job.bounds else None,
+    }
+
+
 def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Path:
     """Write robot files, policy files, plots, ``report.md`` and finally ``result.json`` into ``ctx.out``."""
     from glamdring_core import plots
@@ -147,7 +166,8 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Pat
         robot = job.robots[0]
         from glamdring_core.robot_model import to_mjcf, to_urdf
 
-        (out / "robot.xml").write_text(to_mjcf(robot))
+        (out / "robot.xml").write_text(to_mjcf(robot, friction=SimConfig().friction, timestep=job.cfg.physics_dt,
+                                               standalone=True))
         (out / "robot.urdf").write_text(to_urdf(robot))
         src = Path(policy_dir)
         for name in ("policy.zip", "policy.safetensors", "policy.json"):
@@ -155,8 +175,8 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Pat
         from glamdring_core.onnx_export import export_actor
         from glamdring_core.training import load_policy
 
-        policy, _ = load_policy(out)
-        export_actor(policy, out / "policy.onnx")
+        policy, meta = load_policy(out)
+        export_actor(policy, out / "policy.onnx", onnx_metadata(meta, job))
         write_json(out / "design_robot.json", {"variant": idx, "actuators": {j: acts[j].name for j in JOINT_TYPES}})
         from glamdring_core.evaluation import evaluate_with_trace
 

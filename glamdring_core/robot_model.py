@@ -368,8 +368,21 @@ MJ_SOLREF = (0.02, 1.0)
 MJ_TORSION_ROLL = (0.005, 0.0001)
 
 
-def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep: float = 0.005) -> str:
+def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep: float = 0.005,
+            standalone: bool = False) -> str:
     """MJCF for MuJoCo (one robot on a ground plane).
+
+    ``standalone=False`` is the model glamdring's MuJoCo backend simulates (torque ``motor`` actuators that the
+    backend's clipped PD law drives). ``standalone=True`` is the bundle's ``robot.xml`` for use without glamdring:
+    the same bodies, joints, contacts and time step, plus
+
+    * ``position`` actuators with the tuned PD gains (``kp`` N·m/rad, ``kv`` N·m·s/rad), ``ctrlrange`` = the joint
+      range and ``forcerange`` = ± the assigned motor's peak torque (N·m); ``ctrl`` is a joint-angle target (rad).
+      (The speed-dependent envelope τ_max(|q̇|) below the peak is applied by :mod:`glamdring_core.deploy`, which
+      switches these actuators to direct torque for that.)
+    * a ``stance`` keyframe (qpos: trunk at the standing height, level, joints at the stance pose; ctrl: the stance
+      angles), so ``mj_resetDataKeyframe(model, data, 0)`` puts the robot standing on the floor;
+    * a light, a checker floor and a ``track`` camera that follows the trunk.
 
     * ``<compiler angle="radian" inertiafromgeom="false">``: ranges in rad, every body has an explicit
       ``<inertial>`` (the numbers of :meth:`RobotDescription.body_inertias`).
@@ -393,14 +406,32 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
         f'  <option timestep="{_f(timestep)}" gravity="0 0 -9.81" integrator="Euler"/>',
         f'  <default><geom contype="1" conaffinity="0" condim="3" friction="{fr}" solref="{_v(MJ_SOLREF)}"/>'
         f'<joint damping="0" armature="{_f(JOINT_ARMATURE)}" frictionloss="0"/></default>',
+    ]
+    floor_look = ""
+    if standalone:
+        lines += [
+            '  <visual><headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>'
+            '<global offwidth="1280" offheight="720"/></visual>',
+            '  <asset><texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.84 0.86" rgb2="0.62 0.65 0.68" '
+            'width="512" height="512"/><material name="grid" texture="grid" texrepeat="8 8" texuniform="true"/>'
+            "</asset>",
+        ]
+        floor_look = ' material="grid"'
+    lines += [
         "  <worldbody>",
-        f'    <geom name="floor" type="plane" size="0 0 0.05" contype="0" conaffinity="1" friction="{fr}"/>',
+        f'    <geom name="floor" type="plane" size="0 0 0.05" contype="0" conaffinity="1" friction="{fr}"{floor_look}/>',
+    ]
+    if standalone:
+        lines.append('    <light name="sun" pos="0 0 4" dir="0 0.3 -1" directional="true" diffuse="0.7 0.7 0.7"/>')
+    lines += [
         f'    <body name="trunk" pos="0 0 {_f(desc.standing_height)}">',
         "      <freejoint name=\"root\"/>",
         f'      <inertial pos="0 0 0" mass="{_f(masses["trunk"])}" diaginertia="{_v(inert["trunk"][1])}"/>',
         f'      <geom name="trunk" type="box" size="{_v(half)}"/>',
         f'      <site name="trunk_touch" type="box" size="{_v([h + 0.005 for h in half])}"/>',
     ]
+    if standalone:
+        lines.append('      <camera name="track" mode="trackcom" pos="0.6 -1.6 0.55" xyaxes="0.94 0.34 0 -0.1 0.28 0.95"/>')
     for leg, mount, off in zip(LEGS, desc.hip_mounts(), desc.hip_pitch_offsets(), strict=True):
         com_h, i_h = inert[f"{leg}_hip"]
         com_t, i_t = inert[f"{leg}_thigh"]
@@ -425,12 +456,22 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
             "      </body>",
         ]
     lines += ["    </body>", "  </worldbody>", "  <actuator>"]
-    for name in desc.joint_names():
-        lines.append(f'    <motor name="{name}" joint="{name}" gear="1" ctrllimited="false"/>')
+    for name, jt in zip(desc.joint_names(), JOINT_TYPES * len(LEGS), strict=True):
+        if standalone:
+            peak = float(getattr(desc.actuators[jt], "peak_torque", desc.actuators[jt].stall_torque))
+            lines.append(f'    <position name="{name}" joint="{name}" kp="{_f(desc.kp[jt])}" kv="{_f(desc.kd[jt])}" '
+                         f'ctrlrange="{_v(lim[jt])}" forcerange="{_f(-peak)} {_f(peak)}"/>')
+        else:
+            lines.append(f'    <motor name="{name}" joint="{name}" gear="1" ctrllimited="false"/>')
     lines += ["  </actuator>", "  <sensor>"]
     for leg in LEGS:
         lines.append(f'    <touch name="{leg}_foot_touch" site="{leg}_foot_touch"/>')
-    lines += ['    <touch name="trunk_touch" site="trunk_touch"/>', "  </sensor>", "</mujoco>"]
+    lines += ['    <touch name="trunk_touch" site="trunk_touch"/>', "  </sensor>"]
+    if standalone:
+        q = desc.q_stance()
+        qpos = [0.0, 0.0, desc.standing_height, 1.0, 0.0, 0.0, 0.0, *q]
+        lines += ["  <keyframe>", f'    <key name="stance" qpos="{_v(qpos)}" ctrl="{_v(q)}"/>', "  </keyframe>"]
+    lines.append("</mujoco>")
     return "\n".join(lines) + "\n"
 
 

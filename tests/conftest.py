@@ -5,12 +5,28 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 from importlib import metadata
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner, Result
 
 from glamdring_core import plugins
 from glamdring_core.cli import main
+
+#: A spec every body passes (wide band, loose power budget) at the smoke budget: a feasible bundle in seconds.
+PERMISSIVE = """
+[task]
+v_min = 0.0
+v_max = 5.0
+p_max = 2000.0
+objective = "speed"
+[search]
+K = {k}
+group_size = 4
+seed = {seed}
+[training]
+preset = "smoke"
+"""
 
 
 @pytest.fixture(scope="session")
@@ -52,3 +68,15 @@ def extra_entry_points(monkeypatch):
     for module in modules:
         sys.modules.pop(module, None)
     plugins.registries(refresh=True)
+
+
+@pytest.fixture(scope="session")
+def feasible_bundle(cli, tmp_path_factory) -> Path:
+    """A complete, FEASIBLE result bundle of a smoke synthesis (K = 4), shared by the tests that read bundles."""
+    tmp = tmp_path_factory.mktemp("bundle")
+    spec = tmp / "permissive_k4_s0.toml"
+    spec.write_text(PERMISSIVE.format(k=4, seed=0))
+    out = tmp / "run"
+    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
+    assert res.exit_code == 0, res.output
+    return out

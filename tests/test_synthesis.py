@@ -13,23 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import PERMISSIVE  # the feasible_bundle fixture's spec template (tests/conftest.py)
 
 from glamdring_core.results import BUNDLE_FILES
 from glamdring_core.spec import bundled_spec
-
-PERMISSIVE = """
-[task]
-v_min = 0.0
-v_max = 5.0
-p_max = 2000.0
-objective = "speed"
-[search]
-K = {k}
-group_size = 4
-seed = {seed}
-[training]
-preset = "smoke"
-"""
 
 
 def _spec(tmp_path: Path, k: int = 4, seed: int = 0) -> Path:
@@ -51,13 +38,6 @@ def _stable(result: dict) -> dict:
     return r
 
 
-@pytest.fixture(scope="module")
-def feasible_bundle(cli, tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("bundle")
-    out = tmp / "run"
-    res = cli(["run", str(_spec(tmp)), "--out", str(out), "--workers", "1", "--quiet"])
-    assert res.exit_code == 0, res.output
-    return out
 
 
 @pytest.mark.timeout(300)

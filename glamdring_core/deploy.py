@@ -1,0 +1,238 @@
+"""Run a synthesized robot's controller outside glamdring's trainer: ONNX policy → CPG → joint map → PD law → torques.
+
+Importable without torch or stable-baselines3 (it needs numpy, onnxruntime, mujoco for :meth:`Controller.rollout`,
+and glamdring's numpy-only modules). Everything comes from a result bundle: the design (``result.json``), the
+actor (``policy.onnx``, whose metadata carries the observation layout, scales and action bounds) and the policy's
+action mode (``policy.json``)::
+
+    from glamdring_core.deploy import Controller
+
+    ctrl = Controller.from_bundle("runs/default")
+    ctrl.rollout("runs/default/robot.xml", seconds=10.0)      # {"velocity": …, "upright": …, …}
+
+    # or inside your own loop, at the control period ctrl.control_dt (10 ms):
+    ctrl.reset()
+    obs = ctrl.observe(state)                  # state: a RobotState read from your simulator or robot
+    targets = ctrl.act(obs)                    # (12,) joint-angle targets (rad), FL, FR, RL, RR × [hr, hp, k]
+    tau = ctrl.torques(targets, q, qd)         # (12,) joint torques (N·m): PD + the motors' torque–speed envelope
+
+The loop is the one glamdring trains and evaluates with (:class:`glamdring_core.env.CPGVecEnv` with the MuJoCo
+backend), so :meth:`Controller.rollout` reproduces ``glamdring evaluate DIR`` (same settling, same velocity
+definition) in plain MuJoCo from the bundle's ``robot.xml``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import attrs
+import numpy as np
+
+from glamdring_core import plugins
+from glamdring_core.backend import ActuatorBank, SimConfig, quat_rotate, quat_rotate_inverse
+from glamdring_core.bundle import design_robot, load_result
+from glamdring_core.controller import INITIAL_GAIT_HOOK
+from glamdring_core.errors import BundleError
+from glamdring_core.kinematics import N_JOINTS
+from glamdring_core.observation import EnvConfig, fill_observation, link_bounds_normaliser
+
+#: ONNX metadata keys written by :func:`glamdring_core.onnx_export.export_actor` (values are JSON strings).
+ONNX_METADATA_KEYS = ("glamdring_observation_layout", "glamdring_observation_scales", "glamdring_action_bounds",
+                      "glamdring_action_mode", "glamdring_controller", "glamdring_control_dt")
+
+
+@attrs.frozen
+class RobotState:
+    """What the controller reads each control step (SI units; base velocities in the body frame)."""
+
+    q: np.ndarray
+    """(12,) joint angles (rad)."""
+    qd: np.ndarray
+    """(12,) joint speeds (rad/s)."""
+    base_lin_vel: np.ndarray
+    """(3,) trunk linear velocity in the trunk frame (m/s)."""
+    base_ang_vel: np.ndarray
+    """(3,) trunk angular velocity in the trunk frame (rad/s)."""
+    projected_gravity: np.ndarray
+    """(3,) unit gravity direction in the trunk frame."""
+
+
+def mujoco_state(data: Any) -> tuple[RobotState, np.ndarray, np.ndarray]:
+    """(state, base position (3,) m, base quaternion (4,) w x y z) of a MuJoCo ``MjData`` of ``robot.xml`` (free
+    joint first, then the 12 joints in order), computed exactly as glamdring's MuJoCo backend does."""
+    pos = np.array(data.qpos[0:3], dtype=np.float64)[None]
+    quat = np.array(data.qpos[3:7], dtype=np.float64)[None]
+    lin_w = np.array(data.qvel[0:3], dtype=np.float64)[None]
+    ang_w = quat_rotate(quat, np.array(data.qvel[3:6], dtype=np.float64)[None])  # free joint: body-frame ω
+    g = np.array([[0.0, 0.0, -1.0]])
+    state = RobotState(q=np.array(data.qpos[7:], dtype=np.float64), qd=np.array(data.qvel[6:], dtype=np.float64),
+                       base_lin_vel=quat_rotate_inverse(quat, lin_w)[0],
+                       base_ang_vel=quat_rotate_inverse(quat, ang_w)[0],
+                       projected_gravity=quat_rotate_inverse(quat, g)[0])
+    return state, pos[0], quat[0]
+
+
+class Controller:
+    """The synthesized gait controller of one robot: policy (ONNX), controller family (the CPG), joint map, PD law.
+
+    :param policy_path: ``policy.onnx`` (observation → action in [−1, 1]).
+    :param robot: the design's :class:`~glamdring_core.robot_model.RobotDescription` (gains, stance, motors).
+    :param bounds: the link box the policy's link-length observation is normalised over (``result.json["bounds"]``).
+    :param action_mode: how actions move the controller's parameters (``policy.json["action_mode"]``).
+    :param controller: registered controller family (``hopf``).
+    :param sim: physics and control periods (s) and the fall rules.
+    :param env: the initial gait (``init_stroke``, ``init_omega``) the policy was trained from.
+    """
+
+    def __init__(self, policy_path: str | Path, robot: Any, bounds: Any, action_mode: str = "increment",
+                 controller: str = "hopf", sim: SimConfig | None = None, env: EnvConfig | None = None) -> None:
+        import onnxruntime as ort
+
+        self.robot = robot
+        self.sim = sim or SimConfig()
+        self.env = env or EnvConfig()
+        self.action_mode = action_mode
+        self.control_dt = self.sim.control_dt
+        self.session = ort.InferenceSession(str(policy_path), providers=["CPUExecutionProvider"])
+        self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
+        stance = np.array([list(robot.stance)], dtype=np.float64)
+        low = np.array([[robot.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")]])
+        high = np.array([[robot.joint_limits[j][1] for j in ("hip_roll", "hip_pitch", "knee")]])
+        options = {} if action_mode == "increment" else {"action_mode": action_mode}
+        self.cpg = plugins.registry("controller").get(controller)(1, stance, low, high, **options)
+        set_initial_gait = getattr(self.cpg, INITIAL_GAIT_HOOK, None)
+        if set_initial_gait is not None:
+            set_initial_gait(self.env.init_stroke, np.array([robot.stance_height]), self.env.init_omega)
+        self.stance_q = np.tile(stance, (1, 4))
+        self.kp = robot.kp_vector()[None]
+        self.kd = robot.kd_vector()[None]
+        self.bank = ActuatorBank([robot.joint_actuators()])
+        norm = link_bounds_normaliser(bounds)
+        self.links = np.array([norm(robot.l_upper, robot.l_lower)], dtype=np.float32)
+        self.action_dim = int(self.cpg.action_dim)
+        self.obs_dim = int(self.cpg.obs_dim) + 12 + 12 + 3 + 3 + 3 + self.action_dim + 2
+        expected = self.session.get_inputs()[0].shape[-1]
+        if isinstance(expected, int) and expected != self.obs_dim:
+            raise BundleError(f"{policy_path}: the policy takes {expected} observations, the controller gives "
+                              f"{self.obs_dim}")
+        self._obs = np.zeros((1, self.obs_dim), np.float32)
+        self.prev_action = np.zeros((1, self.action_dim))
+        self.reset()
+
+    @classmethod
+    def from_bundle(cls, directory: str | Path) -> Controller:
+        """The controller of a result bundle (``result.json``, ``policy.onnx``, ``policy.json``)."""
+        d = Path(directory)
+        result = load_result(d)
+        robot = design_robot(result, source=str(d / "result.json"))
+        try:
+            meta = json.loads((d / "policy.json").read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise BundleError(f"{d / 'policy.json'}: unreadable ({exc})") from None
+        if result.bounds is None:
+            raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
+        tr = result.spec["training"]
+        sim = SimConfig(physics_dt=float(tr.get("physics_dt", 0.005)), control_dt=float(tr.get("control_dt", 0.01)))
+        bounds = (tuple(result.bounds["upper"]), tuple(result.bounds["lower"]))
+        return cls(d / "policy.onnx", robot, bounds, action_mode=str(meta.get("action_mode", "increment")),
+                   controller=str(result.spec.get("controller", {}).get("name", meta.get("controller", "hopf"))),
+                   sim=sim)
+
+    # ----- the control law -----
+    def reset(self) -> None:
+        """Back to the initial gait (deterministic) and a zero previous action."""
+        self.cpg.reset(None, None)
+        self.prev_action[:] = 0.0
+
+    def observe(self, state: RobotState) -> np.ndarray:
+        """The policy's observation (obs_dim,) float32 for ``state`` (layout: :mod:`glamdring_core.observation`)."""
+        fill_observation(self._obs, self.cpg.observation(), state.q[None] - self.stance_q, state.qd[None],
+                         state.base_lin_vel[None], state.base_ang_vel[None], state.projected_gravity[None],
+                         self.prev_action, self.links)
+        return self._obs[0].copy()
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Run the policy on ``obs``, step the controller by one control period and return the (12,) joint targets
+        (rad)."""
+        action = self.session.run(["action"], {"obs": np.asarray(obs, dtype=np.float32).reshape(1, -1)})[0]
+        action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        targets = self.cpg.step(action)
+        self.prev_action = action
+        return np.asarray(targets, dtype=np.float64)[0]
+
+    def torques(self, targets: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The PD law τ = kp (q* − q) − kd q̇ clipped to each motor's envelope τ_max(|q̇|) (N·m), shape (12,)."""
+        tau = self.kp * (np.asarray(targets, dtype=np.float64)[None] - q[None]) - self.kd * qd[None]
+        lim = self.bank.max_torque(qd[None])
+        tau = np.clip(tau, -lim, lim)
+        return np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0)[0]
+
+    # ----- a complete rollout in plain MuJoCo -----
+    def rollout(self, xml_path: str | Path, seconds: float = 10.0, settle_seconds: float = 1.0) -> dict[str, Any]:
+        """Drive ``robot.xml`` in plain MuJoCo from its ``stance`` keyframe for ``settle_seconds + seconds`` and
+        return ``velocity`` (m/s: forward distance while upright over the upright time after settling, as
+        ``glamdring evaluate``), ``upright`` (no fall), ``first_fall_time`` (s or None) and ``mean_power`` (W,
+        mechanical, Σ max(τ·q̇, 0) averaged over the window).
+
+        The file's ``position`` actuators are switched to direct torque (gain 1, no bias, no ctrl range) so the
+        controller's clipped PD torque is applied exactly, as glamdring's backend does.
+        """
+        import mujoco
+
+        model = mujoco.MjModel.from_xml_path(str(xml_path))
+        if model.nu != N_JOINTS:
+            raise BundleError(f"{xml_path}: {model.nu} actuators, expected {N_JOINTS}")
+        model.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
+        model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_NONE
+        model.actuator_gainprm[:] = 0.0
+        model.actuator_gainprm[:, 0] = 1.0
+        model.actuator_biasprm[:] = 0.0
+        model.actuator_ctrllimited[:] = 0
+        data = mujoco.MjData(model)
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "stance")
+        if key >= 0:
+            mujoco.mj_resetDataKeyframe(model, data, key)
+        data.ctrl[:] = 0.0
+        mujoco.mj_forward(model, data)
+        trunk_touch = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "trunk_touch")
+        touch_adr = int(model.sensor_adr[trunk_touch]) if trunk_touch >= 0 else None
+        self.reset()
+        cfg = self.sim
+        substeps = cfg.substeps
+        steps = int(round((settle_seconds + seconds) / cfg.control_dt))
+        settle = int(round(settle_seconds / cfg.control_dt))
+        cos_tilt = np.cos(cfg.fall_tilt)
+        standing = float(self.robot.standing_height)
+        state, pos, _ = mujoco_state(data)
+        obs = self.observe(state)
+        x0 = x_last = float(pos[0])
+        fall_step, up_steps, power = -1, 0, 0.0
+        for t in range(steps):
+            targets = self.act(obs)
+            for _ in range(substeps):
+                q = np.array(data.qpos[7:], dtype=np.float64)
+                qd = np.array(data.qvel[6:], dtype=np.float64)
+                tau = self.torques(targets, q, qd)
+                data.ctrl[:] = tau
+                if t >= settle:
+                    power += float(np.maximum(tau * qd, 0.0).sum()) / substeps
+                mujoco.mj_step(model, data)
+            state, pos, _ = mujoco_state(data)
+            trunk_contact = touch_adr is not None and data.sensordata[touch_adr] > 0.0
+            fallen = (-state.projected_gravity[2] < cos_tilt or pos[2] < cfg.fall_height_fraction * standing
+                      or bool(trunk_contact) or not np.all(np.isfinite(data.qpos)))
+            if fallen:
+                fall_step = t
+                break
+            if t == settle - 1:
+                x0 = float(pos[0])
+            x_last = float(pos[0])
+            if t >= settle:
+                up_steps += 1
+            obs = self.observe(state)
+        up_t = up_steps * cfg.control_dt
+        return {"velocity": (x_last - x0) / up_t if up_t > 0 else 0.0, "upright": fall_step < 0,
+                "first_fall_time": None if fall_step < 0 else (fall_step + 1) * cfg.control_dt,
+                "mean_power": power / max(up_steps, 1), "seconds": float(seconds)}
