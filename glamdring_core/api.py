@@ -1,5 +1,10 @@
 """Python API mirroring the CLI. The CLI is a thin layer over these functions; they take and return attrs objects
-and raise :class:`glamdring_core.errors.GlamdringError` subclasses for bad input."""
+and raise :class:`glamdring_core.errors.GlamdringError` subclasses for bad input.
+
+A notebook session (docs/api.md): ``spec = load_spec(...)``; ``bounds(spec)``; ``sample(spec)``;
+``model(spec, 0.3, 0.3)``; ``run_synthesis(...)``; ``result = load_result(DIR)``; ``evaluate(DIR)``;
+``figures(DIR)`` — matplotlib ``Figure`` objects that display inline; nothing here chooses a matplotlib backend.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +17,8 @@ from glamdring_core import plugins
 from glamdring_core.spec import Spec, load_spec, override
 
 __all__ = ["load_spec", "resolve_spec", "list_plugins", "resolve_run", "RunOptions", "run_synthesis",
-           "train_one_group", "regenerate_report"]
+           "train_one_group", "regenerate_report", "bounds", "sample", "model", "evaluate", "load_result", "figures",
+           "controller"]
 
 
 @attrs.frozen
@@ -155,6 +161,111 @@ def regenerate_report(directory: Path) -> list[Path]:
     logs = group_training_logs(directory)
     if logs:
         written.append(plot_groups(directory / "training.png", logs))
-    (directory / "report.md").write_text(render_report(result))
+    if result.gait is not None and (directory / "policy.safetensors").exists():
+        from glamdring_core.bundle import gait_trace
+
+        _, trace = gait_trace(directory)
+        g = result.gait
+        written.append(plots.plot_gait(directory / "gait.png", trace,
+                                       title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})"))
+    media = tuple(name for name in ("gait.gif", "gait.mp4") if (directory / name).is_file())
+    (directory / "report.md").write_text(render_report(result, media))
     written.append(directory / "report.md")
     return written
+
+
+def bounds(spec: Spec) -> Any:
+    """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_core.morphology.LinkBounds`, m)."""
+    from glamdring_core.actuators import load_catalog
+    from glamdring_core.morphology import Body, compute_link_bounds
+
+    b = spec.body
+    return compute_link_bounds(Body(length=b.length, width=b.width, height=b.height, mass=b.mass),
+                               load_catalog(spec.catalog.name), spec.task.payload_mass)
+
+
+def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[Any]:
+    """The spec's variants as synthesis samples them: :class:`~glamdring_core.synthesis.Variant` (link lengths m,
+    group, PD gains with the nominal motors, stance pose), without writing anything."""
+    import tempfile
+
+    from glamdring_core.spec import override as _override
+    from glamdring_core.synthesis import Context, stage_bounds, stage_variants
+
+    s = _override(spec, seed=seed, k=k) if (k is not None or seed is not None) else spec
+    with tempfile.TemporaryDirectory() as tmp:
+        ctx = Context.create(s, Path(tmp))
+        return stage_variants(ctx, stage_bounds(ctx))
+
+
+def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | None = None) -> Any:
+    """The :class:`~glamdring_core.robot_model.RobotDescription` of one body of ``spec`` (link lengths in m),
+    with the spec's trunk and payload, PD gains tuned for the motors (catalogue names per joint type; default the
+    nominal, strongest ones). ``robot_model.to_mjcf(desc, standalone=True)`` / ``to_urdf(desc)`` write it."""
+    import tempfile
+
+    from glamdring_core.actuators import load_catalog
+    from glamdring_core.morphology import Morphology
+    from glamdring_core.robot_model import nominal_actuators
+    from glamdring_core.synthesis import Context, robot_for, tuned_variant
+
+    acts: Any = nominal_actuators(spec.catalog.name)
+    if actuators:
+        cat = load_catalog(spec.catalog.name)
+        acts = {j: cat.get(n) for j, n in actuators.items()}
+    with tempfile.TemporaryDirectory() as tmp:
+        ctx = Context.create(spec, Path(tmp))
+        v = tuned_variant(ctx, 0, Morphology(upper, lower), 0, acts, ctx.payload)
+        return robot_for(ctx, v, actuators=acts)
+
+
+def load_result(directory: str | Path) -> Any:
+    """A run directory's ``result.json`` as a typed :class:`~glamdring_core.result_record.RunResult`."""
+    from glamdring_core.bundle import load_result as _load
+
+    return _load(directory)
+
+
+def evaluate(directory: str | Path, backend: str = "mujoco", payload: float | None = None,
+             seconds: float | None = None) -> dict[str, Any]:
+    """Re-evaluate a saved design in any engine (``glamdring evaluate``): the ``result.json`` metrics keys."""
+    from glamdring_core.bundle import evaluate_bundle
+
+    plugins.registry("simulator").get(backend)
+    return evaluate_bundle(directory, backend, payload, seconds)
+
+
+def controller(directory: str | Path) -> Any:
+    """The bundle's deployable :class:`~glamdring_core.deploy.Controller` (no torch needed)."""
+    from glamdring_core.deploy import Controller
+
+    return Controller.from_bundle(directory)
+
+
+def figures(directory: str | Path) -> dict[str, Any]:
+    """A run directory's figures as matplotlib ``Figure`` objects (variants, envelopes, training; no backend is
+    chosen, nothing is written): ``figures(DIR)["variants"]`` shows inline in a notebook."""
+    from glamdring_core import plots
+    from glamdring_core.actuators import load_catalog
+    from glamdring_core.kinematics import JOINT_TYPES
+    from glamdring_core.results import group_training_logs
+    from glamdring_core.training_log import plot_groups
+
+    d = Path(directory)
+    result = load_result(d)
+    spec, design, t = result.spec, result.design, result.spec["task"]
+    catalog = load_catalog(spec["catalog"]["name"])
+    if design:
+        acts = {j: catalog.get(design.actuators[j]) for j in JOINT_TYPES}
+    else:
+        acts = {j: catalog.strongest() for j in JOINT_TYPES}
+    selected = design.variant if design else None
+    out = {
+        "variants": plots.plot_variants(None, result.variants, t["v_min"], t["v_max"], t["p_max"], selected),
+        "envelopes": plots.plot_envelopes(None, result.variants, acts, spec["catalog"]["margin"], selected,
+                                          result.refinement[-1]["metrics"]["operating_points"] if design else None),
+    }
+    logs = group_training_logs(d)
+    if logs:
+        out["training"] = plot_groups(None, logs)
+    return out

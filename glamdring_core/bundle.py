@@ -46,12 +46,43 @@ def design_robot(result: RunResult, payload: float | None = None, source: str = 
         raise BundleError(f"{source}: malformed design ({exc!r})") from None
 
 
+def _evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend: str,
+                        seconds: float | None) -> dict[str, Any]:
+    """The evaluation settings a bundle was evaluated with (spec training fields, policy action mode, controller)."""
+    from glamdring_core.presets import PRESETS
+
+    tr = result.spec["training"]
+    if result.bounds is None:
+        raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
+    return {"eval_seconds": seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds),
+            "settle_seconds": tr.get("settle_seconds", 1.0), "backend": backend,
+            "bounds": (tuple(result.bounds["upper"]), tuple(result.bounds["lower"])), "seed": 0,
+            "physics_dt": tr.get("physics_dt", 0.005), "control_dt": tr.get("control_dt", 0.01),
+            "action_mode": meta.get("action_mode", "increment"),
+            "controller": result.spec.get("controller", {}).get("name", "hopf")}
+
+
+def gait_trace(directory: str | Path, seconds: float = 3.0) -> tuple[Any, dict[str, Any]]:
+    """(metrics, trace) of a short traced evaluation of the saved design, for ``gait.png``."""
+    from glamdring_core.evaluation import evaluate_with_trace
+    from glamdring_core.reward import Band
+    from glamdring_core.training import load_policy
+
+    d = Path(directory)
+    result = load_result(d)
+    robot = design_robot(result, None, str(d / "result.json"))
+    policy, meta = load_policy(d)
+    t = result.spec["task"]
+    options = _evaluation_options(d, result, meta, "mujoco", seconds)
+    metrics, trace = evaluate_with_trace([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]), **options)
+    return metrics[0], trace
+
+
 def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: float | None = None,
                     seconds: float | None = None) -> dict[str, Any]:
     """Re-evaluate a saved design in any backend; returns the same ``metrics`` keys as ``result.json``."""
     from glamdring_core.evaluation import evaluate_variants
     from glamdring_core.feasibility import payload_margin
-    from glamdring_core.presets import PRESETS
     from glamdring_core.reward import Band
     from glamdring_core.training import load_policy
 
@@ -60,16 +91,9 @@ def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: flo
     robot = design_robot(result, payload, str(d / "result.json"))
     policy, meta = load_policy(d)
     spec = result.spec
-    t, tr = spec["task"], spec["training"]
-    if result.bounds is None:
-        raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
-    bounds = (tuple(result.bounds["upper"]), tuple(result.bounds["lower"]))
+    t = spec["task"]
     m = evaluate_variants([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]),
-                          eval_seconds=seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds),
-                          settle_seconds=tr.get("settle_seconds", 1.0), backend=backend, bounds=bounds, seed=0,
-                          physics_dt=tr.get("physics_dt", 0.005), control_dt=tr.get("control_dt", 0.01),
-                          action_mode=meta.get("action_mode", "increment"),
-                          controller=spec.get("controller", {}).get("name", "hopf"))[0]
+                          **_evaluation_options(d, result, meta, backend, seconds))[0]
     return {
         "backend": backend,
         "payload_mass": robot.payload_mass,

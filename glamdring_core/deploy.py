@@ -170,7 +170,8 @@ class Controller:
         return np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0)[0]
 
     # ----- a complete rollout in plain MuJoCo -----
-    def rollout(self, xml_path: str | Path, seconds: float = 10.0, settle_seconds: float = 1.0) -> dict[str, Any]:
+    def rollout(self, xml_path: str | Path, seconds: float = 10.0, settle_seconds: float = 1.0,
+                record_every: int | None = None, stop_on_fall: bool = True) -> dict[str, Any]:
         """Drive ``robot.xml`` in plain MuJoCo from its ``stance`` keyframe for ``settle_seconds + seconds`` and
         return ``velocity`` (m/s: forward distance while upright over the upright time after settling, as
         ``glamdring evaluate``), ``upright`` (no fall), ``first_fall_time`` (s or None) and ``mean_power`` (W,
@@ -178,6 +179,11 @@ class Controller:
 
         The file's ``position`` actuators are switched to direct torque (gain 1, no bias, no ctrl range) so the
         controller's clipped PD torque is applied exactly, as glamdring's backend does.
+
+        :param record_every: also return ``qpos`` (a list of (19,) arrays: the state every this many control steps,
+            from the start) for replay or rendering.
+        :param stop_on_fall: end at the first fall (the metrics never count past it); False keeps simulating (to
+            show the fall in a video).
         """
         import mujoco
 
@@ -209,6 +215,7 @@ class Controller:
         obs = self.observe(state)
         x0 = x_last = float(pos[0])
         fall_step, up_steps, power = -1, 0, 0.0
+        frames: list[np.ndarray] = [data.qpos.copy()] if record_every else []
         for t in range(steps):
             targets = self.act(obs)
             for _ in range(substeps):
@@ -216,23 +223,31 @@ class Controller:
                 qd = np.array(data.qvel[6:], dtype=np.float64)
                 tau = self.torques(targets, q, qd)
                 data.ctrl[:] = tau
-                if t >= settle:
+                if t >= settle and fall_step < 0:
                     power += float(np.maximum(tau * qd, 0.0).sum()) / substeps
                 mujoco.mj_step(model, data)
             state, pos, _ = mujoco_state(data)
             trunk_contact = touch_adr is not None and data.sensordata[touch_adr] > 0.0
             fallen = (-state.projected_gravity[2] < cos_tilt or pos[2] < cfg.fall_height_fraction * standing
                       or bool(trunk_contact) or not np.all(np.isfinite(data.qpos)))
-            if fallen:
+            if record_every and (t + 1) % record_every == 0:
+                frames.append(data.qpos.copy())
+            if fallen and fall_step < 0:
                 fall_step = t
-                break
-            if t == settle - 1:
-                x0 = float(pos[0])
-            x_last = float(pos[0])
-            if t >= settle:
-                up_steps += 1
+                if stop_on_fall or not np.all(np.isfinite(data.qpos)):
+                    break
+            if fall_step < 0:
+                if t == settle - 1:
+                    x0 = float(pos[0])
+                x_last = float(pos[0])
+                if t >= settle:
+                    up_steps += 1
             obs = self.observe(state)
         up_t = up_steps * cfg.control_dt
-        return {"velocity": (x_last - x0) / up_t if up_t > 0 else 0.0, "upright": fall_step < 0,
-                "first_fall_time": None if fall_step < 0 else (fall_step + 1) * cfg.control_dt,
-                "mean_power": power / max(up_steps, 1), "seconds": float(seconds)}
+        out: dict[str, Any] = {"velocity": (x_last - x0) / up_t if up_t > 0 else 0.0, "upright": fall_step < 0,
+                               "first_fall_time": None if fall_step < 0 else (fall_step + 1) * cfg.control_dt,
+                               "mean_power": power / max(up_steps, 1), "seconds": float(seconds)}
+        if record_every:
+            out["qpos"] = frames
+            out["frame_dt"] = record_every * cfg.control_dt
+        return out

@@ -15,6 +15,7 @@ Constructor kwargs:
 ``p_max``       100.0    per-actuator power budget (W)
 ``backend``     mujoco   simulator plugin
 ``episode_s``   10.0     episode length (s)
+``render_mode`` None     or ``"rgb_array"``
 ==============  =======  =====================================================
 """
 
@@ -27,25 +28,128 @@ import numpy as np
 
 
 class CPGQuadrupedEnv(gym.Env):
-    """One CPG-driven quadruped; observation and action spaces as :class:`glamdring_core.env.CPGVecEnv`."""
+    """One CPG-driven quadruped; observation and action spaces as :class:`glamdring_core.env.CPGVecEnv`.
 
-    metadata = {"render_modes": []}
+    Build it for the default body (the kwargs above), or for any body and motor set with :meth:`from_spec`
+    (a spec's trunk, payload, catalogue, band and training action mode) or :meth:`from_bundle` (a synthesis'
+    selected design with its motors, gains, link box and action mode, so its ``policy.onnx`` drives it).
+    ``render_mode="rgb_array"``: :meth:`render` returns an (H, W, 3) frame from a camera following the trunk
+    (MuJoCo backend; headless machines need ``MUJOCO_GL=egl`` or ``osmesa`` set before MuJoCo is imported).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, l_upper: float = 0.3, l_lower: float = 0.3, payload: float = 0.0, v_min: float = 0.3,
-                 v_max: float = 2.0, p_max: float = 100.0, backend: str = "mujoco", episode_s: float = 10.0) -> None:
+                 v_max: float = 2.0, p_max: float = 100.0, backend: str = "mujoco", episode_s: float = 10.0,
+                 render_mode: str | None = None, *, robot: Any = None, bounds: Any = None,
+                 action_mode: str = "increment", controller: str = "hopf") -> None:
         from glamdring_core.env import CPGVecEnv, EnvConfig
         from glamdring_core.morphology import Body, Morphology, stance_pose
         from glamdring_core.pd import tune_pd
         from glamdring_core.reward import Band
         from glamdring_core.robot_model import build_robot, nominal_actuators
 
-        morph = Morphology(l_upper, l_lower)
-        acts = nominal_actuators()
-        gains = tune_pd(morph, payload, Body(), {j: a.mass for j, a in acts.items()})
-        robot = build_robot(morph, Body(), acts, payload, pd=gains, stance=stance_pose(morph).as_tuple())
-        self._venv = CPGVecEnv([robot], 1, Band(v_min, v_max, p_max), env=EnvConfig(episode_seconds=episode_s, backend=backend))
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r}: allowed None or 'rgb_array'")
+        self.render_mode = render_mode
+        if robot is None:
+            morph = Morphology(l_upper, l_lower)
+            acts = nominal_actuators()
+            gains = tune_pd(morph, payload, Body(), {j: a.mass for j, a in acts.items()})
+            robot = build_robot(morph, Body(), acts, payload, pd=gains, stance=stance_pose(morph).as_tuple())
+        self.robot = robot
+        self._venv = CPGVecEnv([robot], 1, Band(v_min, v_max, p_max), bounds=bounds,
+                               env=EnvConfig(episode_seconds=episode_s, backend=backend, action_mode=action_mode,
+                                             controller=controller))
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, self._venv.observation_space.shape, np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, self._venv.action_space.shape, np.float32)
+        self._renderer: Any = None
+
+    @classmethod
+    def from_spec(cls, spec: Any, upper: float, lower: float, **kwargs: Any) -> CPGQuadrupedEnv:
+        """The env of one variant (``upper``, ``lower`` in m) of a spec (a path or a :class:`~glamdring_core.spec.
+        Spec`): its trunk, payload, nominal motors of its catalogue, tuned PD, velocity band, power budget, link box
+        and training action mode."""
+        from glamdring_core.morphology import Morphology
+        from glamdring_core.robot_model import nominal_actuators
+        from glamdring_core.spec import Spec, load_spec
+        from glamdring_core.synthesis import Context, robot_for, stage_bounds, tuned_variant
+
+        s = spec if isinstance(spec, Spec) else load_spec(spec)
+        import tempfile
+        from pathlib import Path
+
+        with tempfile.TemporaryDirectory() as tmp:
+            ctx = Context.create(s, Path(tmp))
+            bounds = stage_bounds(ctx)
+            variant = tuned_variant(ctx, 0, Morphology(upper, lower), 0, nominal_actuators(s.catalog.name),
+                                    ctx.payload)
+            robot = robot_for(ctx, variant)
+        t = s.task
+        return cls(v_min=t.v_min, v_max=t.v_max, p_max=t.p_max, robot=robot,
+                   bounds=(tuple(bounds.upper), tuple(bounds.lower)),
+                   action_mode=s.training_config.action_mode, controller=s.controller.name, **kwargs)
+
+    @classmethod
+    def from_bundle(cls, directory: Any, **kwargs: Any) -> CPGQuadrupedEnv:
+        """The env of a result bundle's selected design (its motors, gains and stance; the policy's link box and
+        action mode), e.g. to run the bundle's ``policy.onnx`` in a gymnasium loop."""
+        import json
+        from pathlib import Path
+
+        from glamdring_core.bundle import design_robot, load_result
+        from glamdring_core.errors import BundleError
+
+        d = Path(directory)
+        result = load_result(d)
+        robot = design_robot(result, source=str(d / "result.json"))
+        meta = json.loads((d / "policy.json").read_text()) if (d / "policy.json").exists() else {}
+        if result.bounds is None:
+            raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
+        t = result.spec["task"]
+        return cls(v_min=t["v_min"], v_max=t["v_max"], p_max=t["p_max"], robot=robot,
+                   bounds=(tuple(result.bounds["upper"]), tuple(result.bounds["lower"])),
+                   action_mode=str(meta.get("action_mode", "increment")),
+                   controller=str(result.spec.get("controller", {}).get("name", "hopf")), **kwargs)
+
+    def render(self) -> np.ndarray | None:
+        """An (H, W, 3) uint8 frame (``render_mode="rgb_array"``), camera following the trunk; None otherwise."""
+        if self.render_mode != "rgb_array":
+            return None
+        import mujoco
+
+        sim = self._venv.sim
+        if not hasattr(sim, "datas"):
+            raise RuntimeError("render needs the MuJoCo backend (route 'loop')")
+        model, data = sim.models[0], sim.datas[0]
+        if self._renderer is None:
+            import os
+
+            # MuJoCo's default OpenGL (GLFW) needs a display; trying it without one leaves GLFW in a state that can
+            # abort the process later, so headless machines without MUJOCO_GL=egl/osmesa go straight to PyBullet.
+            headless_gl = os.environ.get("MUJOCO_GL", "").lower() in ("egl", "osmesa")
+            try:
+                if not (headless_gl or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                    raise RuntimeError("no display and no headless OpenGL selected")
+                self._renderer = mujoco.Renderer(model, 360, 640)
+                self._camera = mujoco.MjvCamera()
+                self._camera.distance, self._camera.elevation, self._camera.azimuth = 1.8, -18.0, 120.0
+            except Exception:  # no OpenGL context here: PyBullet's software renderer
+                import tempfile
+                from pathlib import Path
+
+                from glamdring_core.render import PyBulletPainter
+                from glamdring_core.robot_model import to_urdf
+
+                self._urdf_dir = tempfile.TemporaryDirectory()
+                urdf = Path(self._urdf_dir.name) / "robot.urdf"
+                urdf.write_text(to_urdf(self.robot))
+                self._renderer = PyBulletPainter(urdf, 640, 360)
+        if isinstance(self._renderer, mujoco.Renderer):
+            self._camera.lookat[:] = data.qpos[0:3]
+            self._renderer.update_scene(data, camera=self._camera)
+            return self._renderer.render().copy()
+        return self._renderer.draw(np.asarray(data.qpos))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
@@ -69,5 +173,8 @@ class CPGQuadrupedEnv(gym.Env):
         return obs_out.astype(np.float32), float(reward[0]), terminated, truncated, info
 
     def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
         self._venv.close()
 

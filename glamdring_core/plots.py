@@ -1,4 +1,5 @@
-"""Plots of a synthesis written as PNG next to ``result.json`` (matplotlib, Agg backend).
+"""Plots of a synthesis, written next to ``result.json`` (PNG; PDF or SVG for a path with that suffix) or returned as
+matplotlib ``Figure`` objects (``path=None``). No matplotlib backend is chosen anywhere in glamdring.
 
 * ``envelopes.png`` — per joint type, every variant's logged operating points (|q̇|, max|τ|) over the torque–speed
   envelopes of the chosen motors (solid) and the same envelopes shrunk by the margin (dashed).
@@ -18,24 +19,33 @@ import numpy as np
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
 
 
-def pyplot():
-    """matplotlib.pyplot on the non-interactive Agg backend (figures are written to files)."""
-    import matplotlib
+def finish(fig: Any, path: Path | None, dpi: float = 110) -> Any:
+    """Write ``fig`` to ``path`` (the format from its suffix: .png, .pdf, .svg) and return the path; with
+    ``path=None`` return the figure itself (for a notebook)."""
+    if path is None:
+        return fig
+    fig.savefig(path, dpi=dpi)
+    return path
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    return plt
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (6.4, 4.8), dpi: float = 100,
+             constrained_layout: bool = False, **subplot_kw: Any) -> tuple[Any, Any]:
+    """``(figure, axes)`` like ``pyplot.subplots``, but a bare :class:`matplotlib.figure.Figure` that pyplot does not
+    track: no backend is chosen (``savefig`` picks the writer from the file type: PNG, PDF, SVG) and a notebook's
+    inline plotting is left alone. Returned figures display in Jupyter as they are."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained" if constrained_layout else None)
+    return fig, fig.subplots(nrows, ncols, **subplot_kw)
 
 
-def plot_envelopes(path: Path, variants: Sequence[Mapping[str, Any]], actuators: Mapping[str, Any], margin: float,
-                   selected: int | None = None, selected_points: Mapping[str, Any] | None = None) -> Path:
+def plot_envelopes(path: Path | None, variants: Sequence[Mapping[str, Any]], actuators: Mapping[str, Any], margin: float,
+                   selected: int | None = None, selected_points: Mapping[str, Any] | None = None) -> Any:
     """Operating points of every variant over the chosen (or best available) motors' envelopes.
 
     :param selected_points: the selected design's points after refinement (plotted as stars instead of its
         pre-refinement points)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
+    fig, axes = subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
     for ax, joint in zip(axes, JOINT_TYPES, strict=True):
         act = actuators.get(joint)
         top = 1.0
@@ -67,22 +77,19 @@ def plot_envelopes(path: Path, variants: Sequence[Mapping[str, Any]], actuators:
             ax.scatter([], [], color="crimson", marker="*", s=40, label="selected design (refined)")
         ax.legend(fontsize=7, loc="upper right")
     fig.suptitle("Operating points over actuator torque–speed envelopes")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish(fig, path, dpi=110)
 
 
-def plot_variants(path: Path, variants: Sequence[Mapping[str, Any]], v_min: float, v_max: float, p_max: float,
-                  selected: int | None = None) -> Path:
+def plot_variants(path: Path | None, variants: Sequence[Mapping[str, Any]], v_min: float, v_max: float, p_max: float,
+                  selected: int | None = None) -> Any:
     """Velocity and max per-actuator power per variant against the band and the budget."""
-    plt = pyplot()
     idx = np.array([v["index"] for v in variants])
     vel = np.array([v["metrics"]["velocity"] for v in variants])
     powr = np.array([v["metrics"]["max_actuator_power"] for v in variants])
     feas = np.array([v["feasible"] for v in variants])
     up = np.array([v["metrics"]["upright"] for v in variants])
     colors = np.where(feas, "tab:green", np.where(up, "tab:orange", "tab:red"))
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(max(6, 0.35 * len(idx) + 3), 6.5), sharex=True, constrained_layout=True)
+    fig, (a1, a2) = subplots(2, 1, figsize=(max(6, 0.35 * len(idx) + 3), 6.5), sharex=True, constrained_layout=True)
     a1.axhspan(v_min, v_max, color="tab:green", alpha=0.1, label=f"band [{v_min:g}, {v_max:g}] m/s")
     a1.bar(idx, vel, color=colors)
     a1.set_ylabel("mean forward velocity (m/s)")
@@ -103,20 +110,17 @@ def plot_variants(path: Path, variants: Sequence[Mapping[str, Any]], v_min: floa
     a1.legend(handles=handles + a1.get_legend_handles_labels()[0], fontsize=8, loc="upper right")
     a2.legend(fontsize=8, loc="upper right")
     fig.suptitle("Variants: velocity band and power budget")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish(fig, path, dpi=110)
 
 
-def plot_gait(path: Path, trace: Mapping[str, np.ndarray], seconds: float = 3.0, title: str = "") -> Path:
+def plot_gait(path: Path | None, trace: Mapping[str, np.ndarray], seconds: float = 3.0, title: str = "") -> Any:
     """Each leg's cycle, cos θ_i(t) of the controller's leg phase, and the measured foot contacts (stance)."""
-    plt = pyplot()
     dt = float(trace["dt"])
     ox = np.cos(np.asarray(trace["leg_phases"])[:, 0, :])
     contacts = np.asarray(trace["contacts"])[int(trace.get("settle_steps", 0)):, 0, :]
     n = min(len(ox), len(contacts), int(seconds / dt))
     t = np.arange(n) * dt
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, constrained_layout=True)
+    fig, (a1, a2) = subplots(2, 1, figsize=(9, 5.5), sharex=True, constrained_layout=True)
     for leg in range(4):
         a1.plot(t, ox[:n, leg], label=LEGS[leg])
         a2.fill_between(t, leg - 0.4, leg + 0.4, where=contacts[:n, leg], color="0.25", step="mid")
@@ -127,6 +131,4 @@ def plot_gait(path: Path, trace: Mapping[str, np.ndarray], seconds: float = 3.0,
     a2.set_xlabel("time (s)")
     a2.set_ylabel("foot contact (dark)")
     fig.suptitle(title or "Gait of the selected design")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish(fig, path, dpi=110)

@@ -12,8 +12,9 @@ def _f(x: Any, fmt: str = ".3f") -> str:
     return "—" if x is None else format(x, fmt)
 
 
-def render_report(result: RunResult) -> str:
-    """Markdown report of a synthesis result."""
+def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
+    """Markdown report of a synthesis result; ``media`` names gait videos next to it (``gait.gif`` is embedded,
+    an ``.mp4`` linked)."""
     spec = result.spec
     t = spec["task"]
     lines = ["# glamdring synthesis report", ""]
@@ -90,6 +91,10 @@ def render_report(result: RunResult) -> str:
     lines += ["", "## Plots", "", "![variants](variants.png)", "", "![envelopes](envelopes.png)", ""]
     if result.feasible:
         lines += ["![gait](gait.png)", ""]
+    if media:
+        lines += ["## Gait video", ""]
+        lines += [f"![gait video]({m})" if m.endswith(".gif") else f"[{m}]({m}) — the design walking "
+                  "(`glamdring render`)" for m in media] + [""]
     if result.provenance:
         pv = result.provenance
         versions = ", ".join(f"{k} {v}" for k, v in (pv.get("versions") or {}).items() if v)

@@ -407,14 +407,16 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
         f'  <default><geom contype="1" conaffinity="0" condim="3" friction="{fr}" solref="{_v(MJ_SOLREF)}"/>'
         f'<joint damping="0" armature="{_f(JOINT_ARMATURE)}" frictionloss="0"/></default>',
     ]
-    floor_look = ""
+    floor_look = trunk_look = leg_look = ""
     if standalone:
+        trunk_look, leg_look = ' rgba="0.22 0.3 0.42 1"', ' rgba="0.9 0.5 0.15 1"'
         lines += [
             '  <visual><headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>'
             '<global offwidth="1280" offheight="720"/></visual>',
             '  <asset><texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.84 0.86" rgb2="0.62 0.65 0.68" '
             'width="512" height="512"/><material name="grid" texture="grid" texrepeat="8 8" texuniform="true"/>'
-            "</asset>",
+            '<texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.7 0.88" rgb2="0.95 0.97 1" width="256" '
+            'height="256"/></asset>',
         ]
         floor_look = ' material="grid"'
     lines += [
@@ -427,7 +429,7 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
         f'    <body name="trunk" pos="0 0 {_f(desc.standing_height)}">',
         "      <freejoint name=\"root\"/>",
         f'      <inertial pos="0 0 0" mass="{_f(masses["trunk"])}" diaginertia="{_v(inert["trunk"][1])}"/>',
-        f'      <geom name="trunk" type="box" size="{_v(half)}"/>',
+        f'      <geom name="trunk" type="box" size="{_v(half)}"{trunk_look}/>',
         f'      <site name="trunk_touch" type="box" size="{_v([h + 0.005 for h in half])}"/>',
     ]
     if standalone:
@@ -443,12 +445,13 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
             f'        <body name="{leg}_thigh" pos="{_v(off)}">',
             f'          <joint name="{leg}_hip_pitch" type="hinge" axis="0 1 0" range="{_v(lim["hip_pitch"])}"/>',
             f'          <inertial pos="{_v(com_t)}" mass="{_f(masses[leg + "_thigh"])}" diaginertia="{_v(i_t)}"/>',
-            f'          <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_upper)}" size="{_f(desc.link_radius)}" contype="0" group="1"/>',
+            f'          <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_upper)}" size="{_f(desc.link_radius)}" contype="0" '
+            f'group="1"{leg_look}/>',
             f'          <body name="{leg}_shank" pos="0 0 {_f(-desc.l_upper)}">',
             f'            <joint name="{leg}_knee" type="hinge" axis="0 1 0" range="{_v(lim["knee"])}"/>',
             f'            <inertial pos="{_v(com_s)}" mass="{_f(masses[leg + "_shank"])}" diaginertia="{_v(i_s)}"/>',
             f'            <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_lower)}" size="{_f(desc.link_radius * 0.8)}"'
-            ' contype="0" group="1"/>',
+            f' contype="0" group="1"{leg_look}/>',
             f'            <geom name="{leg}_foot" type="sphere" pos="0 0 {_f(-desc.l_lower)}" size="{_f(desc.foot_radius)}"/>',
             f'            <site name="{leg}_foot_touch" type="sphere" pos="0 0 {_f(-desc.l_lower)}" size="{_f(desc.foot_radius * 1.25)}"/>',
             "          </body>",

@@ -128,13 +128,13 @@ class TrainingLog:
         return path
 
 
-def plot_training(path: Path, log: dict[str, Any], title: str = "") -> Path:
+def plot_training(path: Path | None, log: dict[str, Any], title: str = "") -> Any:
     """``training.png``: fall fraction, episode length, upright velocity and power per update, group and variants."""
-    from glamdring_core.plots import pyplot
 
-    plt = pyplot()
+    from glamdring_core.plots import finish, subplots
+
     steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
-    fig, axes = plt.subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
+    fig, axes = subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
     for ax, key in zip(axes, METRICS, strict=True):
         for v, pv in enumerate(log.get("per_variant", [])):
             y = np.array([np.nan if x is None else x for x in pv.get(key, [])], dtype=float)
@@ -156,9 +156,7 @@ def plot_training(path: Path, log: dict[str, Any], title: str = "") -> Path:
     axes[0].legend(fontsize=7, loc="upper right")
     if title:
         fig.suptitle(title + " (green dashed: selected checkpoint)")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return finish(fig, None if path is None else Path(path), dpi=130)
 
 
 def summarise(log: dict[str, Any], fraction: float = 0.2) -> dict[str, Any]:
@@ -173,13 +171,12 @@ def summarise(log: dict[str, Any], fraction: float = 0.2) -> dict[str, Any]:
             "selected_velocity": sel.get("velocity"), "selected_upright": sel.get("upright")}
 
 
-def plot_groups(path: Path, logs: dict[int, dict[str, Any]]) -> Path:
+def plot_groups(path: Path | None, logs: dict[int, dict[str, Any]]) -> Any:
     """The bundle's ``training.png``: every group's learning curves (fall fraction, episode length, velocity,
     power) on shared axes, with each group's selected checkpoint marked."""
-    from glamdring_core.plots import pyplot
+    from glamdring_core.plots import finish, subplots
 
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
+    fig, axes = subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
     for gi, (group, log) in enumerate(sorted(logs.items())):
         steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
         color = f"C{gi % 10}"
@@ -196,6 +193,4 @@ def plot_groups(path: Path, logs: dict[int, dict[str, Any]]) -> Path:
     axes[0].set_ylim(-0.02, 1.02)
     axes[0].legend(fontsize=8)
     fig.suptitle("Training of each group (rolling window of finished episodes; dashed: selected checkpoint)")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return finish(fig, None if path is None else Path(path), dpi=130)

@@ -62,3 +62,41 @@ def test_deploy_controller_without_torch_matches_glamdring_evaluate(feasible_bun
     rolled = json.loads(out.stdout.strip().splitlines()[-1])
     assert rolled["upright"] == evaluated["upright"]
     assert abs(rolled["velocity"] - evaluated["velocity"]) <= 0.02 * abs(evaluated["velocity"]) + 1e-6
+
+
+def test_render_writes_a_playable_video_and_a_gif_without_a_display(feasible_bundle, cli, tmp_path):
+    import imageio.v2 as imageio
+
+    for name, engine in (("gait.mp4", "auto"), ("gait.gif", "pybullet")):
+        out = tmp_path / name
+        res = cli(["render", str(feasible_bundle), "--out", str(out), "--seconds", "5", "--engine", engine, "--json"])
+        assert res.exit_code == 0, res.output
+        info = json.loads(res.output)
+        assert out.stat().st_size > 10_000 and info["seconds"] >= 5.0
+        reader = imageio.get_reader(out)
+        frame = reader.get_data(10)
+        assert frame.shape[0] > 100 and frame.std() > 5  # a picture, not a blank frame
+        reader.close()
+
+
+def test_render_rejects_an_unknown_video_format(feasible_bundle, cli, tmp_path):
+    res = cli(["render", str(feasible_bundle), "--out", str(tmp_path / "x.avi")])
+    assert res.exit_code == 2 and ".mp4 or .gif" in res.output
+
+
+def test_gym_env_from_bundle_renders_and_walks_under_the_bundle_policy(feasible_bundle):
+    import onnxruntime as ort
+
+    from glamdring_core.gym_env import CPGQuadrupedEnv
+
+    env = CPGQuadrupedEnv.from_bundle(feasible_bundle, render_mode="rgb_array")
+    obs, _ = env.reset(seed=0)
+    sess = ort.InferenceSession(str(feasible_bundle / "policy.onnx"))
+    x0 = env._venv.state.base_pos[0, 0]
+    for _ in range(200):
+        obs, _, terminated, _, _ = env.step(sess.run(["action"], {"obs": obs[None]})[0][0])
+        assert not terminated
+    assert env._venv.state.base_pos[0, 0] - x0 > 0.1
+    frame = env.render()
+    assert frame.shape == (360, 640, 3) and frame.dtype == np.uint8
+    env.close()

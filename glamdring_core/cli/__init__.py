@@ -105,7 +105,7 @@ _SUBCOMMANDS: list[tuple[str, tuple[str, ...]]] = [
     ("model", ("model", "crosscheck_cmd")),
     ("cpg", ("cpg",)),
     ("gait", ("gait",)),
-    ("synthesis", ("train", "evaluate", "report")),
+    ("synthesis", ("train", "evaluate", "report", "render")),
     ("experiment", ("experiment",)),
 ]
 

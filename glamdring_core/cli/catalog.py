@@ -108,34 +108,33 @@ def envelope_cmd(name: str, speeds: str, catalog_name: str, as_json: bool) -> No
 
 
 def plot_catalog(cat: act.Catalog, out: Path) -> Path:
-    """Draw every envelope of ``cat`` on one torque–speed chart (log torque axis) and save it as PNG ``out``."""
+    """Draw every envelope of ``cat`` on one torque–speed chart (linear axes, so the speed droop reads as the line
+    it is) and save it as ``out`` (PNG, or PDF/SVG by suffix)."""
     import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from glamdring_core.plots import subplots
 
-    fig, ax = plt.subplots(figsize=(11, 6.5), dpi=120)
-    colors = [plt.get_cmap("tab10")(i) for i in range(10)] + ["black"]
+    fig, ax = subplots(figsize=(7.0, 3.6), dpi=200)
+    colors = [matplotlib.colormaps["tab10"](i) for i in range(10)] + ["black"]
     for k, a in enumerate(sorted(cat, key=lambda x: -x.stall_torque)):
         w = np.linspace(0.0, a.no_load_speed_model, 400)[:-1]
         style = "-" if a.family == "qdd" else "--"
         color = colors[k % len(colors)]
-        ax.plot(w, a.max_torque(w), style, color=color, lw=2.0,
-                label=f"{a.name} ({a.vendor}): {a.stall_torque:.1f} N·m, ω₀ {a.no_load_speed_model:.1f} rad/s")
-    ax.set_yscale("log")
-    ax.set_ylim(1.0, 200.0)
+        ax.plot(w, a.max_torque(w), style, color=color, lw=1.3,
+                label=f"{a.name}: {a.stall_torque:.1f} N·m, {a.no_load_speed_model:.1f} rad/s")
+    ax.set_ylim(0.0, max(a.stall_torque for a in cat) * 1.05)
     ax.set_xlim(0.0, max(a.no_load_speed_model for a in cat) * 1.02)
-    ax.set_xlabel("joint speed |q̇| [rad/s]")
-    ax.set_ylabel("max joint torque [N·m] (log scale)")
-    ax.set_title(f"Peak torque–speed envelopes of catalogue '{cat.name}' (solid: QDD BLDC, dashed: brushed DC)",
-                 fontsize=11)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
-    fig.tight_layout()
+    ax.set_xlabel("joint speed |q̇| (rad/s)", fontsize=8)
+    ax.set_ylabel("max joint torque (N·m)", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.set_title(f"Torque–speed envelopes of catalogue '{cat.name}'", fontsize=8)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=6, frameon=False, title_fontsize=6,
+              title="stall torque, no-load speed\n(solid: QDD BLDC, dashed: brushed DC)")
+    fig.set_layout_engine("constrained")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
-    plt.close(fig)
     return out
 
 

@@ -41,15 +41,12 @@ def trace_payload(trace, every: int) -> dict:
 
 def plot_trace(trace, path: str) -> None:
     """Write a PNG of the oscillator states and the joint targets of one trace."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from glamdring_core.plots import subplots
 
     legs = ("FL", "FR", "RL", "RR")
     # distinct widths/dashes so legs that move together (e.g. FL and RR in a trot) stay visible
     styles = (("-", 3.0), ("-", 3.0), ("--", 1.4), (":", 1.8))
-    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    fig, axes = subplots(4, 1, figsize=(9, 10), sharex=True)
     titles = ("oscillator state x (drives hip pitch and knee)", "hip-roll target (rad), from y",
               "hip-pitch target (rad)", "knee target (rad)")
     for i, leg in enumerate(legs):
@@ -68,7 +65,6 @@ def plot_trace(trace, path: str) -> None:
                  fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 @click.group("cpg")

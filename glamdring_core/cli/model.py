@@ -37,13 +37,16 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
 @click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names (default: nominal = strongest).")
 @click.option("--format", "fmt", type=click.Choice(["mjcf", "urdf"]), default="mjcf", show_default=True)
 @click.option("--out", type=click.Path(dir_okay=False, writable=True), default=None, help="Output file (default stdout).")
-def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str, out: str | None) -> None:
+@click.option("--standalone", is_flag=True,
+              help="MJCF for use without glamdring: position actuators with the PD gains, a stance keyframe, light, camera.")
+def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str, out: str | None,
+          standalone: bool) -> None:
     """Write the MJCF or URDF of one variant of SPEC."""
     from glamdring_core.robot_model import to_mjcf, to_urdf
 
     try:
         desc = _description(spec, upper, lower, actuators)
-        text = to_mjcf(desc) if fmt == "mjcf" else to_urdf(desc)
+        text = to_mjcf(desc, standalone=standalone) if fmt == "mjcf" else to_urdf(desc)
     except GlamdringError as exc:
         fail(exc)
         return

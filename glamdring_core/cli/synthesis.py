@@ -1,4 +1,5 @@
-"""``glamdring train``, ``evaluate`` and ``report``: one group's training, re-evaluating a bundle, regenerating reports."""
+"""``glamdring train``, ``evaluate``, ``report`` and ``render``: one group's training, re-evaluating a bundle,
+regenerating its report, a video of its gait."""
 
 from __future__ import annotations
 
@@ -62,10 +63,44 @@ def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float |
 
 @click.command("report")
 @click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False))
+@click.option("--format", "formats", type=click.Choice(["pdf", "svg"]), multiple=True,
+              help="Also write every figure in this vector format (repeatable); PNG is always written.")
 @handle_errors
-def report(run_dir: str) -> None:
-    """Regenerate report.md and the plots of a run directory from its result.json."""
-    from glamdring_core.api import regenerate_report
+def report(run_dir: str, formats: tuple[str, ...]) -> None:
+    """Regenerate report.md and every plot it links from the run directory's result.json."""
+    from glamdring_core.api import figures, regenerate_report
 
     for p in regenerate_report(Path(run_dir)):
         click.echo(str(p))
+    for fmt in formats:
+        for name, fig in figures(Path(run_dir)).items():
+            path = Path(run_dir) / f"{name}.{fmt}"
+            fig.savefig(path)
+            click.echo(str(path))
+
+
+@click.command("render")
+@click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False))
+@click.option("--out", "out", type=click.Path(dir_okay=False), default=None,
+              help="Video file, .mp4 or .gif (default DIR/gait.mp4).")
+@click.option("--seconds", type=float, default=10.0, show_default=True, help="Length of the replay (s).")
+@click.option("--engine", type=click.Choice(["auto", "mujoco", "pybullet"]), default="auto", show_default=True,
+              help="auto: MuJoCo offscreen (EGL/OSMesa) where available, else PyBullet's software renderer.")
+@click.option("--json", "as_json", is_flag=True)
+@handle_errors
+def render(run_dir: str, out: str | None, seconds: float, engine: str, as_json: bool) -> None:
+    """Replay the selected design under its policy and write a video from a tracking camera (no display or GPU
+    needed). A video inside DIR is embedded in DIR/report.md."""
+    from glamdring_core.api import regenerate_report
+    from glamdring_core.render import render_bundle
+
+    d = Path(run_dir)
+    path = Path(out) if out else d / "gait.mp4"
+    res = render_bundle(d, path, seconds=seconds, engine=engine)
+    if path.resolve().parent == d.resolve():
+        regenerate_report(d)
+    if as_json:
+        echo_json(res)
+        return
+    click.echo(f"wrote {res['video']}: {res['seconds']:.1f} s at {res['fps']:.0f} fps, {res['size'][0]}×{res['size'][1]} "
+               f"px, renderer {res['renderer']}")

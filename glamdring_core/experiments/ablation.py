@@ -42,7 +42,7 @@ from glamdring_core.experiments.paper import (
 from glamdring_core.feasibility import check_with_actuators
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import Morphology
-from glamdring_core.plots import pyplot
+from glamdring_core.plots import subplots
 from glamdring_core.reward import RewardConfig
 from glamdring_core.rundir import fingerprint, read_json, write_json
 from glamdring_core.spec import Spec
@@ -239,35 +239,36 @@ def _write_ablation(opts: ExperimentOptions, specs: Sequence[str], records: list
 
 
 def _plot_ablation(path: Path, specs: Sequence[str], cells: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> Path:
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    """Two panels on linear axes: mean velocity and CoT per spec and method; bars = ours (mean ± std over seeds),
+    black diamonds = the paper's values; a method without a feasible design gets an "n/a" label instead of a bar."""
+    fig, axes = subplots(1, 2, figsize=(7.0, 2.9), constrained_layout=True)
     x = np.arange(len(specs))
     w = 0.26
     colors = ("tab:green", "tab:blue", "tab:orange")
-    for ax, key, label, pi in ((axes[0], "v", "mean forward velocity v (m/s)", 0), (axes[1], "cot", "CoT", 2)):
+    for ax, key, label, pi in ((axes[0], "v", "mean forward velocity (m/s)", 0),
+                               (axes[1], "cot", "cost of transport (–)", 2)):
         for k, (m, col) in enumerate(zip(METHODS, colors, strict=True)):
             means = [cells[s][m][f"{key}_mean"] for s in specs]
             stds = [cells[s][m][f"{key}_std"] for s in specs]
             xs = x + (k - 1) * w
-            ax.bar(xs, [np.nan if v is None else v for v in means], w, yerr=[0 if v is None else v for v in stds],
-                   color=col, alpha=0.85, capsize=3, label=f"{METHOD_LABELS[m]} (ours)")
+            ax.bar(xs, [np.nan if v is None else v for v in means], w * 0.95,
+                   yerr=[0 if v is None else v for v in stds], color=col, alpha=0.85, capsize=2, lw=0,
+                   error_kw={"lw": 0.8}, label=METHOD_LABELS[m] if key == "v" else None)
             paper = [PAPER_ABLATION.get(s, {}).get(m, (None,) * 5)[pi] for s in specs]
-            ax.scatter(xs, [np.nan if v is None else v for v in paper], marker="D", color="k", s=18, zorder=3,
-                       label="paper" if k == 0 else None)
-            for xi, mean, s in zip(xs, means, specs, strict=True):
+            ax.scatter(xs, [np.nan if v is None else v for v in paper], marker="D", color="k", s=10, zorder=3,
+                       label="paper" if (k == 0 and key == "v") else None)
+            for xi, mean in zip(xs, means, strict=True):
                 if mean is None:
-                    text = cells[s][m]["cot_text" if key == "cot" else "v_text"]
-                    text = "infeasible" if text == "no feasible design" else text
-                    ax.text(xi, 0.02, text, rotation=90, ha="center", va="bottom", fontsize=7,
+                    ax.text(xi, 0.01, "n/a", rotation=90, ha="center", va="bottom", fontsize=6,
                             transform=ax.get_xaxis_transform())
-        ax.set_xticks(x, [SPEC_LABELS.get(s, s) for s in specs])
-        ax.set_ylabel(label)
+        ax.set_xticks(x, [SPEC_LABELS.get(s, s) for s in specs], fontsize=7)
+        ax.set_ylabel(label, fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3, axis="y")
-    axes[1].set_yscale("log")
-    axes[0].legend(fontsize=8)
-    fig.suptitle("Ablation: co-design vs. fixed Go2 geometry (bars: ours, mean ± std over seeds; ◆ paper)")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.legend(loc="outside lower center", ncol=4, fontsize=7, frameon=False)
+    fig.suptitle("Ablation: bars = ours (mean ± std over seeds), ◆ = paper; n/a = no feasible design", fontsize=8)
+    fig.savefig(path, dpi=200)
     return path
 
 

@@ -28,7 +28,7 @@ from glamdring_core.experiments.paper import (
     PAYLOAD_SPEC,
     RANDOM_BASELINE_SAMPLES,
 )
-from glamdring_core.plots import pyplot
+from glamdring_core.plots import subplots
 from glamdring_core.result_record import RunResult
 from glamdring_core.rundir import read_json, write_json
 
@@ -206,8 +206,7 @@ def _write_gaits(opts: ExperimentOptions, designs: list[dict[str, Any]], feasibl
 def _plot_gaits(path: Path, designs: Sequence[Mapping[str, Any]], baseline: float) -> Path:
     from glamdring_core.gaits import GAIT_NAMES
 
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(8, 4.8), constrained_layout=True)
+    fig, ax = subplots(figsize=(8, 4.8), constrained_layout=True)
     for g, col in zip(GAIT_NAMES, ("tab:blue", "tab:orange", "tab:green", "tab:red"), strict=True):
         f = [d for d in designs if d["gait"] == g and d["feasible"]]
         n = [d for d in designs if d["gait"] == g and not d["feasible"]]
@@ -223,5 +222,4 @@ def _plot_gaits(path: Path, designs: Sequence[Mapping[str, Any]], baseline: floa
     ax.legend(fontsize=7, ncol=2)
     fig.suptitle("Nearest canonical gait of every evaluated design")
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path

@@ -31,7 +31,7 @@ from glamdring_core.experiments.paper import (
     VELOCITY_POWER_CHECKS,
 )
 from glamdring_core.feasibility import check_variant
-from glamdring_core.plots import pyplot
+from glamdring_core.plots import subplots
 from glamdring_core.rundir import check_run_dir, read_json, write_json
 from glamdring_core.spec import Spec
 from glamdring_core.synthesis import (
@@ -220,28 +220,28 @@ def _write_payload(opts: ExperimentOptions, train_fractions: Sequence[float], ev
 
 def _plot_payload(path: Path, train_fractions: Sequence[float], eval_fractions: Sequence[float],
                   cell: Mapping[tuple[int, int], Mapping[str, Any]]) -> Path:
-    plt = pyplot()
-    fig, left = plt.subplots(figsize=(8, 4.8), constrained_layout=True)
-    right = left.twinx()
+    """Two panels on one velocity scale: mean velocity of the variants passing velocity + power (left) and of those
+    whose motors also cover the envelope (right), against the evaluation payload; one line per training payload;
+    numbers = passing variants / all."""
+    fig, axes = subplots(1, 2, figsize=(7.0, 2.9), constrained_layout=True, sharey=True)
     x = [100 * e for e in eval_fractions]
-    for f, col in zip(train_fractions, ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"), strict=False):
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+    for f, col in zip(train_fractions, colors, strict=False):
         cs = [cell[(pct(f), pct(e))] for e in eval_fractions]
-        env = [np.nan if c["v_envelope"] is None else c["v_envelope"] for c in cs]
-        vp = [np.nan if c["v_velocity_power"] is None else c["v_velocity_power"] for c in cs]
-        left.plot(x, env, "-o", color=col, label=f"trained {pct(f)} %: + envelope (left)")
-        right.plot(x, vp, ":s", color=col, label=f"trained {pct(f)} %: velocity+power (right)")
-        for xi, c, y in zip(x, cs, env, strict=True):
-            if np.isfinite(y):
-                left.annotate(f"{c['n_envelope']}/{c['n']}", (xi, y), fontsize=7, textcoords="offset points", xytext=(3, 4))
-    left.set_xlabel("evaluation payload (% of nominal mass)")
-    left.set_ylabel("mean velocity, actuator-feasible (m/s)")
-    right.set_ylabel("mean velocity, velocity+power only (m/s)")
-    left.set_xticks(x)
-    left.grid(alpha=0.3)
-    h1, l1 = left.get_legend_handles_labels()
-    h2, l2 = right.get_legend_handles_labels()
-    left.legend(h1 + h2, l1 + l2, fontsize=7, loc="best")
-    fig.suptitle("Payload robustness with and without actuator-envelope filtering")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        for ax, vkey, nkey in ((axes[0], "v_velocity_power", "n_velocity_power"), (axes[1], "v_envelope", "n_envelope")):
+            ys = [np.nan if c[vkey] is None else c[vkey] for c in cs]
+            ax.plot(x, ys, "-o", color=col, ms=3, lw=1.2, label=f"trained at {pct(f)} %" if ax is axes[0] else None)
+            for xi, c, y in zip(x, cs, ys, strict=True):
+                if np.isfinite(y) and nkey in c:
+                    ax.annotate(f"{c[nkey]}/{c['n']}", (xi, y), fontsize=5, textcoords="offset points", xytext=(2, 3))
+    for ax, title in ((axes[0], "velocity + power checks"), (axes[1], "… and motor envelopes (feasible)")):
+        ax.set_title(title, fontsize=8)
+        ax.set_xlabel("evaluation payload (% of nominal mass)", fontsize=8)
+        ax.set_xticks(x, [f"{v:g}" for v in x], fontsize=7)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("mean velocity of passing variants (m/s)", fontsize=8)
+    axes[0].set_ylim(bottom=0)
+    fig.legend(loc="outside lower center", ncol=len(train_fractions), fontsize=7, frameon=False)
+    fig.savefig(path, dpi=200)
     return path

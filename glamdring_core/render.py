@@ -1,0 +1,204 @@
+"""``glamdring render``: a video of the selected design walking under its policy, on a machine without a display.
+
+1. The gait is replayed in plain MuJoCo by :class:`glamdring_core.deploy.Controller` from the bundle (the same
+   control loop as evaluation), recording the robot's pose at the video frame rate.
+2. The poses are drawn from a camera that follows the trunk:
+
+   * ``mujoco`` — MuJoCo's offscreen renderer with a headless OpenGL (``MUJOCO_GL=egl``, then ``osmesa``), in a
+     child process because MuJoCo picks its OpenGL platform when it is imported; the ``track`` camera of the
+     bundle's ``robot.xml``;
+   * ``pybullet`` — the fallback that needs only pip packages: PyBullet's built-in software renderer
+     (``ER_TINY_RENDERER``) drawing the bundle's ``robot.urdf`` in the same poses.
+
+3. Frames are encoded with imageio: MP4 (H.264 through the ``imageio-ffmpeg`` wheel's ffmpeg) or GIF (Pillow).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from glamdring_core.errors import GlamdringError
+
+#: Default video size (px) and frame rate (frames/s).
+WIDTH, HEIGHT, FPS = 640, 360, 30
+#: GIFs are drawn smaller and slower (file size).
+GIF_WIDTH, GIF_HEIGHT, GIF_FPS = 400, 225, 20
+#: Headless OpenGL platforms tried for MuJoCo, in order.
+MUJOCO_GL_PLATFORMS = ("egl", "osmesa")
+
+
+def trajectory(directory: str | Path, seconds: float, fps: int) -> tuple[np.ndarray, float, dict[str, Any]]:
+    """(poses (F, 19) — free-joint qpos then the 12 joints —, frame period in s, rollout metrics) of the bundle's
+    design walking for ``seconds`` (it keeps simulating after a fall, so the video shows it)."""
+    from glamdring_core.deploy import Controller
+
+    d = Path(directory)
+    ctrl = Controller.from_bundle(d)
+    every = max(1, int(round(1.0 / (fps * ctrl.control_dt))))
+    res = ctrl.rollout(d / "robot.xml", seconds=seconds, settle_seconds=0.0, record_every=every, stop_on_fall=False)
+    return np.asarray(res.pop("qpos")), float(res.pop("frame_dt")), res
+
+
+def _write_video(frames: list[np.ndarray], path: Path, fps: float) -> Path:
+    """MP4 (H.264, yuv420p, through imageio's ffmpeg plugin and the imageio-ffmpeg binary) or GIF (Pillow)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        from PIL import Image
+
+        images = [Image.fromarray(f) for f in frames]
+        images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000.0 / fps)), loop=0,
+                       optimize=True)
+        return path
+    import imageio.v2 as imageio
+
+    writer: Any = imageio.get_writer(path, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=7,
+                                     pixelformat="yuv420p", macro_block_size=8)
+    with writer:
+        for f in frames:
+            writer.append_data(f)
+    return path
+
+
+def render_mujoco(xml: Path, poses: np.ndarray, path: Path, fps: float, width: int, height: int) -> Path:
+    """Draw ``poses`` with MuJoCo's offscreen renderer (in this process: MUJOCO_GL must already be headless)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    model.vis.global_.offwidth, model.vis.global_.offheight = max(width, 640), max(height, 480)
+    data = mujoco.MjData(model)
+    renderer = mujoco.Renderer(model, height, width)
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "track")
+    frames = []
+    for qpos in poses:
+        data.qpos[:] = qpos
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera=cam if cam >= 0 else -1)
+        frames.append(renderer.render().copy())
+    renderer.close()
+    return _write_video(frames, path, fps)
+
+
+class PyBulletPainter:
+    """Draws the robot of a URDF in given poses with PyBullet's software renderer (no OpenGL needed), from a camera
+    following the trunk, over a checker floor."""
+
+    def __init__(self, urdf: Path, width: int = WIDTH, height: int = HEIGHT) -> None:
+        from glamdring_sim_pybullet.backend import pb
+
+        self.pb, self.width, self.height = pb, width, height
+        self.client = pb.connect(pb.DIRECT)
+        c = self.client
+        self.robot = pb.loadURDF(str(urdf), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        joints = {pb.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
+                  for j in range(pb.getNumJoints(self.robot, physicsClientId=c))}
+        self.joint_ids = sorted(j for name, j in joints.items() if not name.startswith("root"))
+        tile = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[0.25, 0.25, 0.001], rgbaColor=[0.62, 0.65, 0.68, 1],
+                                    physicsClientId=c)
+        for i in range(-4, 40):
+            for k in range(-6, 7):
+                if (i + k) % 2:
+                    pb.createMultiBody(0, baseVisualShapeIndex=tile, basePosition=[0.5 * i, 0.5 * k, -0.001],
+                                       physicsClientId=c)
+
+    def draw(self, qpos: np.ndarray) -> np.ndarray:
+        """(H, W, 3) uint8 frame of the robot in pose ``qpos`` (free joint x y z, w x y z, then the 12 joints)."""
+        pb, c = self.pb, self.client
+        w, x, y, z = qpos[3:7]
+        pb.resetBasePositionAndOrientation(self.robot, list(map(float, qpos[0:3])), [x, y, z, w], physicsClientId=c)
+        for j, q in zip(self.joint_ids, qpos[7:], strict=False):
+            pb.resetJointState(self.robot, j, float(q), physicsClientId=c)
+        target = [float(qpos[0]), float(qpos[1]), 0.25]
+        view = pb.computeViewMatrixFromYawPitchRoll(target, 1.6, 30.0, -18.0, 0.0, 2, physicsClientId=c)
+        proj = pb.computeProjectionMatrixFOV(45.0, self.width / self.height, 0.05, 30.0, physicsClientId=c)
+        _, _, rgba, _, _ = pb.getCameraImage(self.width, self.height, view, proj, renderer=pb.ER_TINY_RENDERER,
+                                             lightDirection=[0.4, -0.6, 1.0], physicsClientId=c)
+        return np.reshape(np.asarray(rgba, dtype=np.uint8), (self.height, self.width, 4))[:, :, :3].copy()
+
+    def close(self) -> None:
+        self.pb.disconnect(self.client)
+
+
+def render_pybullet(urdf: Path, poses: np.ndarray, path: Path, fps: float, width: int, height: int) -> Path:
+    """Draw ``poses`` with PyBullet's software renderer (no OpenGL needed) and encode them."""
+    painter = PyBulletPainter(urdf, width, height)
+    try:
+        frames = [painter.draw(q) for q in poses]
+    finally:
+        painter.close()
+    return _write_video(frames, path, fps)
+
+
+def _mujoco_in_child(xml: Path, poses_file: Path, path: Path, fps: float, width: int, height: int,
+                     platform: str) -> tuple[bool, str]:
+    env = {**os.environ, "MUJOCO_GL": platform, "PYOPENGL_PLATFORM": platform}
+    args = [sys.executable, "-m", "glamdring_core.render", "--worker", str(xml), str(poses_file), str(path),
+            json.dumps({"fps": fps, "width": width, "height": height})]
+    try:
+        res = subprocess.run(args, env=env, capture_output=True, text=True, timeout=900)
+    except (OSError, subprocess.SubprocessError) as exc:
+        return False, str(exc)
+    return res.returncode == 0 and path.exists(), (res.stderr.strip().splitlines() or [""])[-1]
+
+
+def render_bundle(directory: str | Path, out: str | Path, seconds: float = 10.0, engine: str = "auto",
+                  width: int | None = None, height: int | None = None) -> dict[str, Any]:
+    """Write a video (``.mp4`` or ``.gif``) of the bundle's design walking; returns what was written and how.
+
+    :param engine: ``auto`` (MuJoCo offscreen where a headless OpenGL works, else PyBullet's software renderer),
+        ``mujoco`` or ``pybullet``.
+    """
+    d, path = Path(directory), Path(out)
+    if path.suffix.lower() not in (".mp4", ".gif"):
+        raise GlamdringError(f"--out {path}: the video must be a .mp4 or .gif file")
+    if not math.isfinite(seconds) or not 0.5 <= seconds <= 120.0:
+        raise GlamdringError(f"--seconds {seconds}: allowed 0.5 to 120 s")
+    if engine not in ("auto", "mujoco", "pybullet"):
+        raise GlamdringError(f"--engine {engine}: allowed auto, mujoco or pybullet")
+    gif = path.suffix.lower() == ".gif"
+    fps = GIF_FPS if gif else FPS
+    width = width or (GIF_WIDTH if gif else WIDTH)
+    height = height or (GIF_HEIGHT if gif else HEIGHT)
+    poses, frame_dt, metrics = trajectory(d, seconds, fps)
+    fps_real = 1.0 / frame_dt
+    tried: list[str] = []
+    used = None
+    if engine in ("auto", "mujoco"):
+        with tempfile.TemporaryDirectory(dir=path.parent if path.parent.exists() else None) as tmp:
+            poses_file = Path(tmp) / "poses.npy"
+            np.save(poses_file, poses)
+            for platform in MUJOCO_GL_PLATFORMS:
+                ok, why = _mujoco_in_child(d / "robot.xml", poses_file, path, fps_real, width, height, platform)
+                if ok:
+                    used = f"mujoco ({platform})"
+                    break
+                tried.append(f"mujoco/{platform}: {why[:160]}")
+    if used is None and engine in ("auto", "pybullet"):
+        render_pybullet(d / "robot.urdf", poses, path, fps_real, width, height)
+        used = "pybullet (tiny renderer)"
+    if used is None:
+        raise GlamdringError("no renderer worked: " + "; ".join(tried))
+    return {"video": str(path), "renderer": used, "frames": int(len(poses)), "fps": fps_real,
+            "seconds": float(len(poses) * frame_dt), "size": [width, height], "tried": tried,
+            "upright": metrics["upright"], "first_fall_time": metrics["first_fall_time"]}
+
+
+def _worker(argv: list[str]) -> int:
+    xml, poses_file, out, opts = argv
+    o = json.loads(opts)
+    render_mujoco(Path(xml), np.load(poses_file), Path(out), o["fps"], o["width"], o["height"])
+    return 0
+
+
+if __name__ == "__main__":  # the MuJoCo rendering child (see _mujoco_in_child)
+    if len(sys.argv) == 6 and sys.argv[1] == "--worker":
+        raise SystemExit(_worker(sys.argv[2:]))
+    raise SystemExit("usage: python -m glamdring_core.render --worker XML POSES.npy OUT OPTIONS_JSON")
