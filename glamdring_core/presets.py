@@ -97,12 +97,15 @@ class TrainingConfig:
     """torch intra-op threads per training worker (1 measured best on 2 cores)."""
 
 
-CPU_RECIPE: dict[str, Any] = {"action_mode": "target", "log_std_init": -1.6}
+CPU_RECIPE: dict[str, Any] = {"action_mode": "target", "log_std_init": -1.6, "anneal_after": 0.6,
+                               "log_std_final": -2.3}
 """What the CPU presets (smoke, quick, standard) change from the paper-faithful :class:`TrainingConfig` defaults,
 chosen by measurement on 3 groups × 2 seeds at the quick budget (docs/results.md): with the paper's incremental
 actions (and every other fix) 12 of 24 variants were feasible, 15 upright, and 67–100 % of late training episodes
-fell; with actions that name a target the bounded increment moves toward, and σ = exp(−1.6) ≈ 0.2, 23 of 24 were
-feasible, all 24 upright, at 0.37–1.04 m/s, with 22–58 % of late training episodes falling."""
+fell (A2); with actions that name a target the bounded increment moves toward, and σ = exp(−1.6) ≈ 0.2, 23 of 24
+were feasible, all 24 upright, with 22–58 % (mean 31 %) of late training episodes falling (C); annealing σ from 0.2
+to 0.1 over the last 40 % of training (F) kept 22 of 24 feasible and all upright at 0.77–0.99 m/s (fastest per
+group) and lowered the late falls to 6–40 % (mean 21 %)."""
 
 PRESETS: dict[str, TrainingConfig] = {
     # Tests: the whole pipeline in well under a minute; numbers are not meaningful.
