@@ -83,17 +83,24 @@ def prepare_run_dir(spec: Spec, options: RunOptions) -> Path:
 
 
 def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
-    """Run Algorithm 1 for ``spec``; returns an outcome with ``feasible`` and ``summary``."""
+    """Run Algorithm 1 for ``spec``; returns an outcome with ``feasible`` and ``summary``.
+
+    The run directory is locked for the run (a second run on it fails at once, :class:`~glamdring_core.rundir.
+    RunLock`) and its fingerprint is checked before anything is written into it."""
+    from glamdring_core.rundir import RunLock, check_run_dir
     from glamdring_core.synthesis import synthesize
 
-    out = prepare_run_dir(spec, options)
-    log = None
-    if progress:
-        import click
+    out = Path(options.out)
+    with RunLock(out):
+        check_run_dir(out, spec, options.backend)
+        prepare_run_dir(spec, options)
+        log = None
+        if progress:
+            import click
 
-        log = lambda msg: click.echo(msg, err=True)  # noqa: E731
-    return synthesize(spec, out, backend=options.backend, executor=options.executor, workers=options.workers,
-                      progress=progress, log=log)
+            log = lambda msg: click.echo(msg, err=True)  # noqa: E731
+        return synthesize(spec, out, backend=options.backend, executor=options.executor, workers=options.workers,
+                          progress=progress, log=log)
 
 
 
@@ -227,12 +234,13 @@ def load_result(directory: str | Path) -> Any:
 
 
 def evaluate(directory: str | Path, backend: str = "mujoco", payload: float | None = None,
-             seconds: float | None = None) -> dict[str, Any]:
-    """Re-evaluate a saved design in any engine (``glamdring evaluate``): the ``result.json`` metrics keys."""
+             seconds: float | None = None, policy_format: str = "onnx") -> dict[str, Any]:
+    """Re-evaluate a saved design in any engine (``glamdring evaluate``): the ``result.json`` metrics keys;
+    ``policy_format`` ``onnx`` (the shipped actor) or ``torch``."""
     from glamdring_core.bundle import evaluate_bundle
 
     plugins.registry("simulator").get(backend)
-    return evaluate_bundle(directory, backend, payload, seconds)
+    return evaluate_bundle(directory, backend, payload, seconds, policy_format)
 
 
 def controller(directory: str | Path) -> Any:

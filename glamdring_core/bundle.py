@@ -46,6 +46,26 @@ def design_robot(result: RunResult, payload: float | None = None, source: str = 
         raise BundleError(f"{source}: malformed design ({exc!r})") from None
 
 
+def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[str, Any]]:
+    """(actor with ``predict``, ``policy.json``) of a bundle: ``policy.onnx`` through onnxruntime, or the safetensors
+    weights in torch."""
+    import json
+
+    if policy_format == "torch" or not (d / "policy.onnx").exists():
+        from glamdring_core.training import load_policy
+
+        return load_policy(d)
+    if policy_format != "onnx":
+        raise BundleError(f"--policy {policy_format}: allowed onnx or torch")
+    from glamdring_core.onnx_export import OnnxActor
+
+    try:
+        meta = json.loads((d / "policy.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise BundleError(f"{d / 'policy.json'}: unreadable ({exc})") from None
+    return OnnxActor(d / "policy.onnx"), meta
+
+
 def _evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend: str,
                         seconds: float | None) -> dict[str, Any]:
     """The evaluation settings a bundle was evaluated with (spec training fields, policy action mode, controller)."""
@@ -79,23 +99,29 @@ def gait_trace(directory: str | Path, seconds: float = 3.0) -> tuple[Any, dict[s
 
 
 def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: float | None = None,
-                    seconds: float | None = None) -> dict[str, Any]:
-    """Re-evaluate a saved design in any backend; returns the same ``metrics`` keys as ``result.json``."""
+                    seconds: float | None = None, policy_format: str = "onnx") -> dict[str, Any]:
+    """Re-evaluate a saved design in any backend; returns the same ``metrics`` keys as ``result.json``.
+
+    :param policy_format: ``onnx`` (default) evaluates the shipped ``policy.onnx`` — the very actor
+        :class:`glamdring_core.deploy.Controller` runs, so its rollout reproduces this evaluation —, ``torch``
+        the safetensors weights in torch, as synthesis evaluated them (float32 differences of ~1e-7 between the
+        two make long rollouts drift apart by a few per cent; docs/deploy.md).
+    """
     from glamdring_core.evaluation import evaluate_variants
     from glamdring_core.feasibility import payload_margin
     from glamdring_core.reward import Band
-    from glamdring_core.training import load_policy
 
     d = Path(directory)
     result = load_result(d)
     robot = design_robot(result, payload, str(d / "result.json"))
-    policy, meta = load_policy(d)
+    policy, meta = load_bundle_policy(d, policy_format)
     spec = result.spec
     t = spec["task"]
     m = evaluate_variants([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]),
                           **_evaluation_options(d, result, meta, backend, seconds))[0]
     return {
         "backend": backend,
+        "policy": "torch" if not hasattr(policy, "session") else "onnx",
         "payload_mass": robot.payload_mass,
         "metrics": {"velocity": m.velocity, "cot": m.cot, "max_actuator_power": m.max_actuator_power,
                     "payload_margin": payload_margin(m, robot.actuators, spec["catalog"]["margin"]),

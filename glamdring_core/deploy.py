@@ -37,6 +37,7 @@ from glamdring_core.controller import INITIAL_GAIT_HOOK
 from glamdring_core.errors import BundleError
 from glamdring_core.kinematics import N_JOINTS
 from glamdring_core.observation import EnvConfig, fill_observation, link_bounds_normaliser
+from glamdring_core.onnx_export import OnnxActor
 
 #: ONNX metadata keys written by :func:`glamdring_core.onnx_export.export_actor` (values are JSON strings).
 ONNX_METADATA_KEYS = ("glamdring_observation_layout", "glamdring_observation_scales", "glamdring_action_bounds",
@@ -88,14 +89,13 @@ class Controller:
 
     def __init__(self, policy_path: str | Path, robot: Any, bounds: Any, action_mode: str = "increment",
                  controller: str = "hopf", sim: SimConfig | None = None, env: EnvConfig | None = None) -> None:
-        import onnxruntime as ort
-
         self.robot = robot
         self.sim = sim or SimConfig()
         self.env = env or EnvConfig()
         self.action_mode = action_mode
         self.control_dt = self.sim.control_dt
-        self.session = ort.InferenceSession(str(policy_path), providers=["CPUExecutionProvider"])
+        self.actor = OnnxActor(policy_path)
+        self.session = self.actor.session
         self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
         stance = np.array([list(robot.stance)], dtype=np.float64)
         low = np.array([[robot.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")]])
@@ -156,8 +156,7 @@ class Controller:
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Run the policy on ``obs``, step the controller by one control period and return the (12,) joint targets
         (rad)."""
-        action = self.session.run(["action"], {"obs": np.asarray(obs, dtype=np.float32).reshape(1, -1)})[0]
-        action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        action, _ = self.actor.predict(np.asarray(obs, dtype=np.float32).reshape(1, -1))
         targets = self.cpg.step(action)
         self.prev_action = action
         return np.asarray(targets, dtype=np.float64)[0]

@@ -62,13 +62,26 @@ def read_json(path: Path) -> Any:
         raise BundleError(f"{path}: corrupt or truncated JSON ({exc}); delete it to recompute that stage") from None
 
 
+def catalog_digest(name_or_path: str) -> str:
+    """Hash of a catalogue's *content* (every actuator's every field), so editing a catalogue file referenced by
+    path changes the fingerprint although its name did not."""
+    import attrs
+
+    from glamdring_core.actuators import load_catalog
+
+    cat = load_catalog(name_or_path)
+    blob = json.dumps([attrs.asdict(a) for a in cat], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
 def fingerprint(spec: Spec, backend: str) -> str:
-    """Hash of everything that determines the result (resolved spec, backend and the code version, see
-    :func:`glamdring_core.provenance.code_version`), to refuse resuming a different run."""
+    """Hash of everything that determines the result (resolved spec, backend, the catalogue's content and the code
+    version, see :func:`glamdring_core.provenance.code_version`), to refuse resuming a different run."""
     from glamdring_core.provenance import code_version
 
     blob = json.dumps({"spec": {k: v for k, v in spec.to_dict().items() if k != "source"}, "backend": backend,
-                       "code": code_version()}, sort_keys=True, default=str)
+                       "catalog": catalog_digest(spec.catalog.name), "code": code_version()},
+                      sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -80,7 +93,53 @@ def check_run_dir(out: Path, spec: Spec, backend: str) -> None:
     if path.exists():
         old = read_json(path).get("fingerprint")
         if old != fp:
-            raise GlamdringError(f"{out}: this run directory holds a run of a different spec, backend or code "
-                                 f"version (fingerprint {old} ≠ {fp}); use another --out or delete it")
+            raise GlamdringError(f"{out}: this run directory holds a run of a different spec, backend, catalogue "
+                                 f"content ({spec.catalog.name}) or code version (fingerprint {old} ≠ {fp}); use "
+                                 "another --out or delete it")
     else:
         write_json(path, {"fingerprint": fp})
+
+
+#: Name of the lock file that marks a run directory as in use.
+LOCK_FILE = ".lock"
+
+
+class RunLock:
+    """An exclusive lock on a run directory for the life of a run (``with RunLock(out): …``).
+
+    ``fcntl.flock`` on ``DIR/.lock``, which holds the owner's pid: a second run on the same directory fails at once
+    with a :class:`GlamdringError` naming the lock and its owner; the kernel drops the lock when the owner exits or
+    is killed, so a stale lock file never blocks a rerun.
+    """
+
+    def __init__(self, out: Path) -> None:
+        self.path = Path(out) / LOCK_FILE
+        self._fh: Any = None
+
+    def __enter__(self) -> RunLock:
+        import fcntl
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fh = open(self.path, "a+")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            owner = fh.read().strip() or "unknown"
+            fh.close()
+            raise GlamdringError(f"{self.path}: this run directory is in use by another run (pid {owner}); wait for "
+                                 "it to finish or use another --out") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(str(os.getpid()))
+        fh.flush()
+        self._fh = fh
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import fcntl
+
+        if self._fh is not None:
+            fcntl.flock(self._fh.fileno(), fcntl.LOCK_UN)
+            self._fh.close()
+            self._fh = None

@@ -50,8 +50,13 @@ def plugins_cmd(as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print the resolved spec as JSON.")
 @handle_errors
 def validate_cmd(spec_path: str, as_json: bool) -> None:
-    """Check a spec file; print the resolved spec (exit 2 with a clear message when invalid)."""
+    """Check a spec file as ``run`` would before training: every field, every plugin name, the catalogue (it must
+    load, with valid motors); print the resolved spec (exit 2 with a clear message when invalid)."""
+    from glamdring_core.actuators import load_catalog
+
     spec = api.load_spec(spec_path)
+    load_catalog(spec.catalog.name)
+    api.resolve_run(spec, api.RunOptions())
     if as_json:
         echo_json(spec.to_dict())
     else:

@@ -43,15 +43,18 @@ def train(spec_path: str, group: int, preset: str | None, backend: str, out: str
 @click.option("--backend", default="mujoco", show_default=True, help="Simulator backend (mujoco|pybullet|...).")
 @click.option("--payload", type=click.FloatRange(0, 200), default=None, help="Payload (kg) instead of the spec's.")
 @click.option("--seconds", type=click.FloatRange(0.5, 600), default=None, help="Evaluation length (s).")
+@click.option("--policy", "policy_format", type=click.Choice(["onnx", "torch"]), default="onnx", show_default=True,
+              help="onnx: the shipped policy.onnx (what glamdring_core.deploy runs); torch: the weights as synthesis ran them.")
 @click.option("--json", "as_json", is_flag=True)
 @handle_errors
-def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float | None, as_json: bool) -> None:
+def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float | None, policy_format: str,
+             as_json: bool) -> None:
     """Re-evaluate a saved design in any engine; prints the same metrics as result.json."""
     from glamdring_core import plugins
     from glamdring_core.bundle import evaluate_bundle
 
     plugins.registry("simulator").get(backend)
-    res = evaluate_bundle(run_dir, backend, payload, seconds)
+    res = evaluate_bundle(run_dir, backend, payload, seconds, policy_format)
     if as_json:
         echo_json(res)
         return
