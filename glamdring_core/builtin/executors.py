@@ -16,6 +16,32 @@ from glamdring_core.errors import GlamdringError
 from glamdring_core.hookspecs import hookimpl
 
 
+def die_with_parent(parent_pid: int, poll_seconds: float = 1.0) -> None:
+    """Pool-worker initializer: the worker ends when the process that started it dies, even by SIGKILL, so no
+    training keeps running (and writing) orphaned. Linux: ``PR_SET_PDEATHSIG`` = SIGKILL through ``prctl``;
+    everywhere: a daemon thread that exits the worker once its parent pid is gone."""
+    import ctypes
+    import signal
+    import threading
+    import time
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent_pid:  # the parent died before the prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_seconds)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="glamdring-parent-watch", daemon=True).start()
+
+
 def default_workers() -> int:
     """Default worker count: the machine's cores."""
     return max(1, os.cpu_count() or 1)
@@ -34,7 +60,8 @@ class LocalExecutor:
         if self.workers <= 1 or len(items) <= 1:
             return [fn(item) for item in items]
         ctx = mp.get_context("spawn")  # fork + torch threads is unsafe; spawn gives clean workers
-        with ctx.Pool(processes=min(self.workers, len(items))) as pool:
+        with ctx.Pool(processes=min(self.workers, len(items)), initializer=die_with_parent,
+                      initargs=(os.getpid(),)) as pool:
             return pool.map(fn, items, chunksize=1)
 
 
