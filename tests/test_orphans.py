@@ -11,8 +11,6 @@ from pathlib import Path
 
 import pytest
 
-from glamdring_core.spec import bundled_spec
-
 
 def _children(pid: int) -> set[int]:
     """Every descendant pid of ``pid`` (from /proc)."""
