@@ -49,7 +49,6 @@ def design_robot(result: RunResult, payload: float | None = None, source: str = 
 def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[str, Any]]:
     """(actor with ``predict``, ``policy.json``) of a bundle: ``policy.onnx`` through onnxruntime, or the safetensors
     weights in torch."""
-    import json
 
     if policy_format == "torch" or not (d / "policy.onnx").exists():
         from glamdring_core.training import load_policy
@@ -58,12 +57,9 @@ def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[
     if policy_format != "onnx":
         raise BundleError(f"--policy {policy_format}: allowed onnx or torch")
     from glamdring_core.onnx_export import OnnxActor
+    from glamdring_core.training import read_policy_meta
 
-    try:
-        meta = json.loads((d / "policy.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise BundleError(f"{d / 'policy.json'}: unreadable ({exc})") from None
-    return OnnxActor(d / "policy.onnx"), meta
+    return OnnxActor(d / "policy.onnx"), read_policy_meta(d)
 
 
 def _evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend: str,

@@ -23,7 +23,6 @@ definition) in plain MuJoCo from the bundle's ``robot.xml``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +35,9 @@ from glamdring_core.bundle import design_robot, load_result
 from glamdring_core.controller import INITIAL_GAIT_HOOK
 from glamdring_core.errors import BundleError
 from glamdring_core.kinematics import N_JOINTS
-from glamdring_core.observation import EnvConfig, fill_observation, link_bounds_normaliser
+from glamdring_core.observation import EnvConfig, fill_observation, link_bounds_normaliser, observation_dim
 from glamdring_core.onnx_export import OnnxActor
+from glamdring_core.training import read_policy_meta
 
 #: ONNX metadata keys written by :func:`glamdring_core.onnx_export.export_actor` (values are JSON strings).
 ONNX_METADATA_KEYS = ("glamdring_observation_layout", "glamdring_observation_scales", "glamdring_action_bounds",
@@ -112,7 +112,7 @@ class Controller:
         norm = link_bounds_normaliser(bounds)
         self.links = np.array([norm(robot.l_upper, robot.l_lower)], dtype=np.float32)
         self.action_dim = int(self.cpg.action_dim)
-        self.obs_dim = int(self.cpg.obs_dim) + 12 + 12 + 3 + 3 + 3 + self.action_dim + 2
+        self.obs_dim = observation_dim(int(self.cpg.obs_dim), self.action_dim)
         expected = self.session.get_inputs()[0].shape[-1]
         if isinstance(expected, int) and expected != self.obs_dim:
             raise BundleError(f"{policy_path}: the policy takes {expected} observations, the controller gives "
@@ -127,10 +127,7 @@ class Controller:
         d = Path(directory)
         result = load_result(d)
         robot = design_robot(result, source=str(d / "result.json"))
-        try:
-            meta = json.loads((d / "policy.json").read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise BundleError(f"{d / 'policy.json'}: unreadable ({exc})") from None
+        meta = read_policy_meta(d)
         if result.bounds is None:
             raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
         tr = result.spec["training"]

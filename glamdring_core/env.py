@@ -5,21 +5,8 @@ control step (10 ms, 100 Hz) is: policy action (bounded increments of the CPG pa
 affine joint map → backend PD/envelope substeps → observation, reward, termination. All of it is numpy over the
 whole batch; the only per-env Python work is inside the physics engine call.
 
-Observation (float32, documented in ``docs/env.md``, built by :func:`glamdring_core.observation.fill_observation`),
-in order:
-
-====================  ====  ==========================================================
-oscillator state        8   x_i, y_i of the four Hopf oscillators
-CPG phases             12   cos φ, sin φ of the 6 free phase offsets
-CPG parameters          8   ω, μ, s (3), b (3) relative to their start, in units of 50 full-action increments
-joint positions        12   q − stance pose (rad)
-joint velocities       12   q̇ · 0.1 (rad/s scaled)
-base linear velocity    3   body frame (m/s)
-base angular velocity   3   body frame (rad/s) · 0.25
-projected gravity       3   gravity direction in the body frame
-previous action        14   last policy action in [−1, 1]
-link lengths            2   (l_upper, l_lower) normalised to [−1, 1] over the link bounds
-====================  ====  ==========================================================
+The observation (float32; its layout table is in :mod:`glamdring_core.observation` and ``docs/env.md``) is built by
+:func:`glamdring_core.observation.fill_observation`, which the torch-free deploy controller uses too.
 """
 
 from __future__ import annotations
@@ -40,6 +27,7 @@ from glamdring_core.observation import (  # noqa: F401  (EnvConfig, the scales a
     EnvConfig,
     fill_observation,
     link_bounds_normaliser,
+    observation_dim,
 )
 from glamdring_core.reward import Band, RewardConfig, compute_reward
 
@@ -81,7 +69,7 @@ class CPGVecEnv(VecEnv):
         self.links = np.array([norm(r.l_upper, r.l_lower) for r in self.robots], dtype=np.float32)
 
         a = self.cpg.action_dim
-        self.obs_dim = self.cpg.obs_dim + 12 + 12 + 3 + 3 + 3 + a + 2
+        self.obs_dim = observation_dim(self.cpg.obs_dim, a)
         observation_space = spaces.Box(-np.inf, np.inf, (self.obs_dim,), np.float32)
         action_space = spaces.Box(-1.0, 1.0, (a,), np.float32)
         self.render_mode = None

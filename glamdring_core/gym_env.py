@@ -94,16 +94,16 @@ class CPGQuadrupedEnv(gym.Env):
     def from_bundle(cls, directory: Any, **kwargs: Any) -> CPGQuadrupedEnv:
         """The env of a result bundle's selected design (its motors, gains and stance; the policy's link box and
         action mode), e.g. to run the bundle's ``policy.onnx`` in a gymnasium loop."""
-        import json
         from pathlib import Path
 
         from glamdring_core.bundle import design_robot, load_result
         from glamdring_core.errors import BundleError
+        from glamdring_core.training import read_policy_meta
 
         d = Path(directory)
         result = load_result(d)
         robot = design_robot(result, source=str(d / "result.json"))
-        meta = json.loads((d / "policy.json").read_text()) if (d / "policy.json").exists() else {}
+        meta = read_policy_meta(d)
         if result.bounds is None:
             raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
         t = result.spec["task"]

@@ -82,6 +82,12 @@ def link_bounds_normaliser(bounds: tuple[tuple[float, float], tuple[float, float
     return norm
 
 
+def observation_dim(controller_obs_dim: int, action_dim: int) -> int:
+    """Entries of one env's observation: the controller's own state plus the blocks of :data:`OBS_BLOCKS`."""
+    last = observation_layout(controller_obs_dim, action_dim)[-1]
+    return int(last["start"] + last["size"])
+
+
 def observation_layout(controller_obs_dim: int, action_dim: int) -> list[dict[str, Any]]:
     """The observation blocks with their ``start`` index and ``size`` (what ``policy.onnx``'s metadata records)."""
     layout, start = [], 0

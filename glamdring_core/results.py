@@ -136,10 +136,10 @@ def summary_text(result: RunResult) -> str:
 
 def onnx_metadata(meta: dict[str, Any], job: Any) -> dict[str, Any]:
     """What ``policy.onnx`` records about its input and output (``glamdring_*`` metadata keys)."""
-    from glamdring_core.observation import ANG_VEL_SCALE, OBS_CLIP, QD_SCALE, observation_layout
+    from glamdring_core.observation import ANG_VEL_SCALE, OBS_CLIP, QD_SCALE, observation_dim, observation_layout
 
     obs_dim, action_dim = int(meta["obs_dim"]), int(meta["action_dim"])
-    controller_dim = obs_dim - (12 + 12 + 3 + 3 + 3 + action_dim + 2)
+    controller_dim = obs_dim - observation_dim(0, action_dim)
     return {
         "glamdring_observation_layout": observation_layout(controller_dim, action_dim),
         "glamdring_observation_scales": {"joint_velocities": QD_SCALE, "base_angular_velocity": ANG_VEL_SCALE,

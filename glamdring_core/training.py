@@ -82,11 +82,8 @@ class AnnealedLR:
         return self.anneal_after < 1.0 and self.final_fraction != 1.0
 
     def __call__(self, progress_remaining: float) -> float:
-        progress = 1.0 - progress_remaining
-        if not self.anneals or progress <= self.anneal_after:
-            return self.initial
-        frac = min(1.0, (progress - self.anneal_after) / (1.0 - self.anneal_after))
-        return self.initial * (1.0 + frac * (self.final_fraction - 1.0))
+        frac = anneal_fraction(self.anneal_after, 1.0 - progress_remaining) if self.anneals else None
+        return self.initial if frac is None else self.initial * (1.0 + frac * (self.final_fraction - 1.0))
 
 
 def _ppo_class():
@@ -384,10 +381,16 @@ def training_callbacks(job: GroupJob, total: int, log, selector: Selector | None
 
 def exploration_cap(cfg: TrainingConfig, progress: float) -> float | None:
     """The log-std cap at ``progress`` ∈ [0, 1] of training, or None before ``cfg.anneal_after`` (no cap)."""
-    if cfg.anneal_after >= 1.0 or progress < cfg.anneal_after:
+    frac = anneal_fraction(cfg.anneal_after, progress)
+    return None if frac is None else cfg.log_std_init + frac * (cfg.log_std_final - cfg.log_std_init)
+
+
+def anneal_fraction(anneal_after: float, progress: float) -> float | None:
+    """How far (0 → 1) the annealing has run at ``progress`` ∈ [0, 1] of training; None before ``anneal_after``
+    or when annealing is off (``anneal_after`` ≥ 1)."""
+    if anneal_after >= 1.0 or progress < anneal_after:
         return None
-    frac = min(1.0, (progress - cfg.anneal_after) / (1.0 - cfg.anneal_after))
-    return cfg.log_std_init + frac * (cfg.log_std_final - cfg.log_std_init)
+    return min(1.0, (progress - anneal_after) / (1.0 - anneal_after))
 
 
 # ------------------------------------------------------------------------------------------------------------------
