@@ -72,22 +72,24 @@ def _num(lo: float, hi: float, unit: str, lo_open: bool = True) -> _FieldRule:
     return _FieldRule("float", f"a number in {left}{lo:g}, {hi:g}] {unit}".rstrip(), lo=lo, hi=hi, lo_open=lo_open)
 
 
+#: Every numeric field lies between a physical floor and a ceiling: a 10 g, 1 mN·m, 0.1 mΩ actuator is below any
+#: real one, and a value such as ``mass = 1e-300`` would otherwise pass "positive" and break the dynamics.
 _RULES: dict[str, _FieldRule] = {
     "name": _FieldRule("str", "a non-empty string, unique in the catalogue"),
     "vendor": _FieldRule("str", "a non-empty string"),
     "family": _FieldRule("choice", "one of qdd, brushed_dc", choices=FAMILIES),
-    "gear_ratio": _num(0.0, 1000.0, "(output/motor)"),
-    "kt": _num(0.0, 100.0, "N·m/A"),
+    "gear_ratio": _num(0.1, 1000.0, "(output/motor)", lo_open=False),
+    "kt": _num(1e-4, 100.0, "N·m/A", lo_open=False),
     "kt_side": _FieldRule("choice", "one of motor, joint", choices=KT_SIDES),
-    "resistance": _num(0.0, 1000.0, "Ω"),
+    "resistance": _num(1e-4, 1000.0, "Ω", lo_open=False),
     "resistance_convention": _FieldRule("choice", "one of phase, line_to_line", choices=RESISTANCE_CONVENTIONS),
-    "voltage": _num(0.0, 1000.0, "V"),
+    "voltage": _num(1.0, 1000.0, "V", lo_open=False),
     "efficiency": _num(0.0, 1.0, "(gearbox efficiency)"),
-    "i_max": _num(0.0, 1000.0, "A"),
-    "peak_torque": _num(0.0, 10000.0, "N·m"),
-    "rated_torque": _num(0.0, 10000.0, "N·m"),
-    "no_load_speed": _num(0.0, 10000.0, "rad/s"),
-    "mass": _num(0.0, 100.0, "kg"),
+    "i_max": _num(0.01, 1000.0, "A", lo_open=False),
+    "peak_torque": _num(1e-3, 10000.0, "N·m", lo_open=False),
+    "rated_torque": _num(1e-3, 10000.0, "N·m", lo_open=False),
+    "no_load_speed": _num(0.1, 10000.0, "rad/s", lo_open=False),
+    "mass": _num(0.01, 100.0, "kg", lo_open=False),
     "cost": _num(0.0, 1.0e6, "USD", lo_open=False),
     "sources": _FieldRule("sources", "a non-empty list of source ids (from [sources]) or URLs"),
     "derived": _FieldRule("derived", "a table field = \"formula\" naming actuator fields", required=False),
@@ -396,12 +398,17 @@ def _read_text(path: Any) -> tuple[str, str]:
     display = str(path)
     try:
         if isinstance(path, (str, os.PathLike)):
-            return display, Path(path).read_text(encoding="utf-8")
+            from glamdring_core.rundir import read_limited
+
+            return display, read_limited(path).decode("utf-8")
         return display, path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise CatalogError(display, "<file>", display, "an existing catalogue TOML file", "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CatalogError(display, "<file>", display, "a readable UTF-8 TOML file", f"cannot read: {exc}") from None
+    except OSError as exc:
+        raise CatalogError(display, "<file>", display, "a readable UTF-8 TOML file",
+                           f"cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise CatalogError(display, "<file>", "<binary>", "a readable UTF-8 TOML file", "not UTF-8 text") from None
 
 
 def catalog_from_dict(data: Mapping[str, Any], file: str = "<catalog>", name: str | None = None) -> Catalog:
@@ -488,6 +495,8 @@ def load_catalog_file(path: Any, name: str | None = None) -> Catalog:
         line = _toml_line(exc)
         where = f"line {line}" if line else "<toml>"
         raise CatalogError(display, where, None, "valid TOML", f"TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise CatalogError(display, "<toml>", "<nested>", "valid TOML of a few levels", "nested too deeply") from None
     return catalog_from_dict(data, file=display, name=name)
 
 

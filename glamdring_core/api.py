@@ -14,6 +14,7 @@ from typing import Any
 import attrs
 
 from glamdring_core import plugins
+from glamdring_core.rundir import write_json, write_text
 from glamdring_core.spec import Spec, load_spec, override
 
 __all__ = ["load_spec", "resolve_spec", "list_plugins", "resolve_run", "RunOptions", "run_synthesis",
@@ -71,14 +72,12 @@ def resolve_run(spec: Spec, options: RunOptions) -> dict[str, Any]:
 
 def prepare_run_dir(spec: Spec, options: RunOptions) -> Path:
     """Create the run directory and write the resolved spec (``spec.resolved.toml``) and run options into it."""
-    import json
-
     from glamdring_core.spec import dump_toml, spec_to_toml_dict
 
     out = Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "spec.resolved.toml").write_text(dump_toml(spec_to_toml_dict(spec)))
-    (out / "run_options.json").write_text(json.dumps(attrs.asdict(options), indent=2))
+    write_text(out / "spec.resolved.toml", dump_toml(spec_to_toml_dict(spec)))
+    write_json(out / "run_options.json", attrs.asdict(options))
     return out
 
 
@@ -87,10 +86,10 @@ def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
 
     The run directory is locked for the run (a second run on it fails at once, :class:`~glamdring_core.rundir.
     RunLock`) and its fingerprint is checked before anything is written into it."""
-    from glamdring_core.rundir import RunLock, check_run_dir
+    from glamdring_core.rundir import RunLock, check_out_path, check_run_dir
     from glamdring_core.synthesis import synthesize
 
-    out = Path(options.out)
+    out = check_out_path(options.out)
     with RunLock(out):
         check_run_dir(out, spec, options.backend)
         prepare_run_dir(spec, options)
@@ -110,11 +109,12 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     import time
 
     from glamdring_core.errors import GlamdringError
-    from glamdring_core.rundir import check_run_dir, write_json
+    from glamdring_core.rundir import check_out_path, check_run_dir, write_json
     from glamdring_core.synthesis import Context, group_job, stage_bounds, stage_variants
     from glamdring_core.training import evaluate_job, load_policy, train_group
 
     plugins.registry("simulator").get(backend)
+    check_out_path(out)
     ctx = Context.create(spec, out, backend, progress=progress)
     check_run_dir(ctx.out, ctx.spec, ctx.backend)
     bounds = stage_bounds(ctx)
@@ -176,7 +176,7 @@ def regenerate_report(directory: Path) -> list[Path]:
         written.append(plots.plot_gait(directory / "gait.png", trace,
                                        title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})"))
     media = tuple(name for name in ("gait.gif", "gait.mp4") if (directory / name).is_file())
-    (directory / "report.md").write_text(render_report(result, media))
+    write_text(directory / "report.md", render_report(result, media))
     written.append(directory / "report.md")
     return written
 

@@ -29,7 +29,13 @@ class FieldError(GlamdringError):
         self.value = value
         self.allowed = allowed
         self.problem = problem
-        super().__init__(f"{self.file}: {field} = {value!r}: {problem}; allowed: {allowed}")
+        super().__init__(f"{_cut(self.file, 240)}: {_cut(field)} = {_cut(repr(value))}: {problem}; allowed: {_cut(allowed)}")
+
+
+def _cut(text: str, limit: int = 120) -> str:
+    """One field of an error message, at most ``limit`` characters (a 20k-key table stays one short line)."""
+    text = str(text).replace("\n", " ")
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 class SpecError(FieldError):

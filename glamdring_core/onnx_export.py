@@ -33,18 +33,19 @@ def export_actor(policy, path: Path, metadata: Mapping[str, Any] | None = None) 
     actor = Actor(policy).eval()
     obs_dim = int(policy.observation_space.shape[0])
     dummy = torch.zeros(1, obs_dim, dtype=torch.float32)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with torch.no_grad():
-        torch.onnx.export(actor, (dummy,), str(path), input_names=["obs"], output_names=["action"],
-                          dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}}, opset_version=17, dynamo=False)
-    if metadata:
-        import onnx
+    from glamdring_core.rundir import atomic_path
 
-        model = onnx.load(str(path))
-        for key, value in metadata.items():
-            entry = model.metadata_props.add()
-            entry.key, entry.value = str(key), json.dumps(value)
-        onnx.save(model, str(path))
+    with atomic_path(path) as tmp, torch.no_grad():
+        torch.onnx.export(actor, (dummy,), str(tmp), input_names=["obs"], output_names=["action"],
+                          dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}}, opset_version=17, dynamo=False)
+        if metadata:
+            import onnx
+
+            model = onnx.load(str(tmp))
+            for key, value in metadata.items():
+                entry = model.metadata_props.add()
+                entry.key, entry.value = str(key), json.dumps(value)
+            onnx.save(model, str(tmp))
     return path
 
 

@@ -24,7 +24,10 @@ def finish(fig: Any, path: Path | None, dpi: float = 110) -> Any:
     ``path=None`` return the figure itself (for a notebook)."""
     if path is None:
         return fig
-    fig.savefig(path, dpi=dpi)
+    from glamdring_core.rundir import atomic_path
+
+    with atomic_path(Path(path)) as tmp:
+        fig.savefig(tmp, dpi=dpi)
     return path
 
 

@@ -50,21 +50,23 @@ def trajectory(directory: str | Path, seconds: float, fps: int) -> tuple[np.ndar
 
 def _write_video(frames: list[np.ndarray], path: Path, fps: float) -> Path:
     """MP4 (H.264, yuv420p, through imageio's ffmpeg plugin and the imageio-ffmpeg binary) or GIF (Pillow)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if path.suffix.lower() == ".gif":
-        from PIL import Image
+    from glamdring_core.rundir import atomic_path
 
-        images = [Image.fromarray(f) for f in frames]
-        images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000.0 / fps)), loop=0,
-                       optimize=True)
-        return path
-    import imageio.v2 as imageio
+    with atomic_path(path) as tmp:
+        if path.suffix.lower() == ".gif":
+            from PIL import Image
 
-    writer: Any = imageio.get_writer(path, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=7,
-                                     pixelformat="yuv420p", macro_block_size=8)
-    with writer:
-        for f in frames:
-            writer.append_data(f)
+            images = [Image.fromarray(f) for f in frames]
+            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                           duration=int(round(1000.0 / fps)), loop=0, optimize=True)
+        else:
+            import imageio.v2 as imageio
+
+            writer: Any = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=7,
+                                             pixelformat="yuv420p", macro_block_size=8)
+            with writer:
+                for f in frames:
+                    writer.append_data(f)
     return path
 
 

@@ -40,6 +40,18 @@ def _number(data: Any, key: str, source: str, optional: bool = False) -> float |
     return float(value)
 
 
+def _check_design_in_bounds(design: Any, bounds: Any, source: str) -> None:
+    """A feasible design's link lengths lie in the link box the result records (1 µm slack)."""
+    if not design or not bounds:
+        return
+    for key in ("upper", "lower"):
+        lo, hi = bounds[key]
+        value = design["link_lengths"][key]
+        if not lo - 1e-6 <= value <= hi + 1e-6:
+            raise BundleError(f"{source}: design.link_lengths.{key} = {value} m lies outside the recorded bounds "
+                              f"[{lo}, {hi}] m")
+
+
 @attrs.frozen
 class DesignRecord:
     """The selected design: link lengths (m), motor per joint type, their cost (USD), PD gains, stance, controller
@@ -180,6 +192,16 @@ class RunResult:
         """Shape-check a parsed ``result.json`` (:class:`BundleError` naming ``source`` and the key)."""
         if not isinstance(data, dict):
             raise BundleError(f"{source}: must be a JSON object, got {type(data).__name__}")
+        from glamdring_core.errors import SpecError
+        from glamdring_core.schemas import RESULT, check
+        from glamdring_core.spec import spec_from_resolved
+
+        check(data, RESULT, source)
+        try:
+            spec_from_resolved(data["spec"], source)
+        except SpecError as exc:
+            raise BundleError(f"{source}: the spec it holds is invalid: {exc.field.removeprefix('training.overrides.')}"
+                              f" = {exc.value!r}: {exc.problem}; allowed: {exc.allowed}"[:400]) from None
         status = _need(data, "status", str, source)
         if status not in ("feasible", "infeasible"):
             raise BundleError(f"{source}: status {status!r} must be 'feasible' or 'infeasible'"[:300])
@@ -193,6 +215,7 @@ class RunResult:
         bounds = data.get("bounds")
         if bounds is not None and not isinstance(bounds, dict):
             raise BundleError(f"{source}: 'bounds' must be an object or null")
+        _check_design_in_bounds(design if feasible else None, bounds, source)
         return cls(
             status=status, spec=spec, objective=str(data.get("objective", spec["task"].get("objective", ""))),
             backend=str(data.get("backend", "mujoco")), bounds=bounds, summary=str(data.get("summary", "")),
@@ -210,9 +233,10 @@ class RunResult:
     @classmethod
     def load(cls, directory: str | Path) -> RunResult:
         """``DIR/result.json`` of a run directory (clear errors for a missing directory or a corrupt file)."""
-        from glamdring_core.rundir import read_json
+        from glamdring_core.rundir import read_json, refuse_symlinks
 
         d = Path(directory)
         if not d.is_dir():
             raise BundleError(f"{d}: not a run directory")
+        refuse_symlinks(d)
         return cls.from_dict(read_json(d / RESULT_FILE), str(d / RESULT_FILE))

@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -21,7 +20,8 @@ from glamdring_core.morphology import LinkBounds
 from glamdring_core.provenance import provenance
 from glamdring_core.ranking import objective_metrics
 from glamdring_core.result_record import RunResult
-from glamdring_core.rundir import read_json, write_json
+from glamdring_core.rundir import clean_json, read_json, read_limited, write_bytes, write_json, write_text
+from glamdring_core.schemas import TRAINING_LOG
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
     from glamdring_core.evaluation import VariantMetrics
@@ -38,7 +38,7 @@ def group_training_logs(out: Path) -> dict[int, dict[str, Any]]:
     logs = {}
     for path in sorted((Path(out) / "groups").glob("g*/training.json")):
         try:
-            logs[int(path.parent.name[1:])] = read_json(path)
+            logs[int(path.parent.name[1:])] = read_json(path, TRAINING_LOG)
         except (ValueError, BundleError):
             continue
     return logs
@@ -116,7 +116,7 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
         if not ranked:
             reasons.append("no sampled variant passed every check (see variants[].reasons)")
         result["reasons"] = reasons
-    return RunResult.from_dict(result, str(ctx.out / "result.json"))
+    return RunResult.from_dict(clean_json(result), str(ctx.out / "result.json"))
 
 
 def summary_text(result: RunResult) -> str:
@@ -166,16 +166,18 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Pat
         robot = job.robots[0]
         from glamdring_core.robot_model import to_mjcf, to_urdf
 
-        (out / "robot.xml").write_text(to_mjcf(robot, friction=SimConfig().friction, timestep=job.cfg.physics_dt,
-                                               standalone=True))
-        (out / "robot.urdf").write_text(to_urdf(robot))
-        src = Path(policy_dir)
-        for name in ("policy.zip", "policy.safetensors", "policy.json"):
-            shutil.copyfile(src / name, out / name)
+        write_text(out / "robot.xml", to_mjcf(robot, friction=SimConfig().friction, timestep=job.cfg.physics_dt,
+                                              standalone=True))
+        write_text(out / "robot.urdf", to_urdf(robot))
         from glamdring_core.onnx_export import export_actor
-        from glamdring_core.training import load_policy
+        from glamdring_core.training import MAX_WEIGHTS_BYTES, POLICY_META, POLICY_WEIGHTS, load_policy, write_sb3_zip
 
+        src = Path(policy_dir)
+        load_policy(src)  # verify the cached weights and metadata before publishing them
+        for name in (POLICY_WEIGHTS, POLICY_META):
+            write_bytes(out / name, read_limited(src / name, MAX_WEIGHTS_BYTES))
         policy, meta = load_policy(out)
+        write_sb3_zip(policy, job.cfg, out / "policy.zip")
         export_actor(policy, out / "policy.onnx", onnx_metadata(meta, job))
         write_json(out / "design_robot.json", {"variant": idx, "actuators": {j: acts[j].name for j in JOINT_TYPES}})
         from glamdring_core.evaluation import evaluate_with_trace
@@ -188,6 +190,7 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Pat
         assert g is not None
         plots.plot_gait(out / "gait.png", trace, title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})")
     else:
+        remove_design_files(out)
         strongest = ctx.catalog.strongest()
         acts_for_plot = {j: strongest for j in JOINT_TYPES}
     refined = result.refinement[-1]["metrics"]["operating_points"] if chosen else None
@@ -201,6 +204,23 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Pat
         plot_groups(out / "training.png", logs)
     from glamdring_core.report import render_report
 
-    (out / "report.md").write_text(render_report(result))
+    write_text(out / "report.md", render_report(result))
     write_json(out / "result.json", result.to_dict())
     return out / "result.json"
+
+
+#: Files that describe a selected design; a rerun that ends infeasible removes them, so no stale robot or policy
+#: sits beside an infeasible ``result.json``.
+DESIGN_FILES = ("robot.xml", "robot.urdf", "policy.zip", "policy.safetensors", "policy.json", "policy.onnx",
+                "design_robot.json", "gait.png", "gait.pdf", "gait.svg", "gait.mp4", "gait.gif")
+
+
+def remove_design_files(out: Path) -> list[str]:
+    """Delete the design files (:data:`DESIGN_FILES`) of ``out``; returns the names removed."""
+    removed = []
+    for name in DESIGN_FILES:
+        p = Path(out) / name
+        if p.is_file() or p.is_symlink():
+            p.unlink()
+            removed.append(name)
+    return removed

@@ -7,10 +7,13 @@ the CLI's ``--json`` output uses the same :func:`clean_json`.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
 import os
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -41,25 +44,135 @@ def clean_json(obj: Any) -> Any:
     return obj
 
 
-def write_json(path: Path, data: Any) -> None:
-    """Write JSON atomically (temp file in the same directory + rename) so a kill never leaves a half-written file."""
+def _refuse_link(path: Path) -> None:
+    """A write target or its folder that is a symlink would send the write elsewhere: refuse it."""
+    for p in (path, path.parent):
+        if p.is_symlink():
+            raise BundleError(f"{p}: is a symbolic link; glamdring never writes through links (remove it)")
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """``with atomic_path(p) as tmp: write(tmp)``: the writer fills a fresh temp file in ``p``'s folder (created
+    with O_EXCL, so a planted link cannot redirect it), which is renamed onto ``p`` only when the block succeeds. A
+    kill never leaves a half-written ``p``, and ``p`` being a symlink (or inside a symlinked folder) is refused
+    (:class:`BundleError`), so no write escapes through a link. The temp name keeps ``p``'s suffix, so writers that
+    pick a format from it (matplotlib, imageio) still work."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(clean_json(data), indent=2))
-    os.replace(tmp, path)
-
-
-def read_json(path: Path) -> Any:
-    """Read a JSON file of a run directory; a missing, corrupt or truncated file raises :class:`BundleError`
-    naming it."""
-    path = Path(path)
+    _refuse_link(path)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix or ".tmp")
+    os.close(fd)
+    tmp = Path(name)
     try:
-        return json.loads(path.read_text())
+        yield tmp
+        _refuse_link(path)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically, never through a link (see :func:`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write UTF-8 ``text`` to ``path`` atomically, never through a link (see :func:`atomic_path`)."""
+    write_bytes(path, text.encode("utf-8"))
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write JSON atomically (temp file in the same directory + rename) so a kill never leaves a half-written file;
+    never through a link."""
+    write_text(path, json.dumps(clean_json(data), indent=2))
+
+
+def refuse_symlinks(root: Path) -> None:
+    """Refuse a run directory that contains a symbolic link anywhere inside it (:class:`BundleError` naming it):
+    reads and writes through a link would leave the directory."""
+    root = Path(root)
+    if root.is_symlink():
+        raise BundleError(f"{root}: the run directory is a symbolic link; use the real path")
+    if not root.is_dir():
+        return
+    for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
+        for name in dirnames + filenames:
+            p = Path(dirpath) / name
+            if p.is_symlink():
+                raise BundleError(f"{p}: symbolic link inside the run directory; glamdring never reads or writes "
+                                  "through links (remove it)")
+
+
+#: Largest JSON file a run directory may hold (bytes): a policy's metadata or a K = 1024 result is far below it;
+#: anything larger (or a device such as /dev/zero behind a name) is refused before it is read.
+MAX_JSON_BYTES = 256 * 1024 * 1024
+
+
+def read_json(path: Path, schema: dict[str, Any] | None = None) -> Any:
+    """Read a JSON file of a run directory, shape-checked against ``schema`` (a JSON Schema, see
+    :mod:`glamdring_core.schemas`) when given. A missing, linked, non-regular, oversized, corrupt, truncated,
+    too deeply nested or wrongly shaped file raises :class:`BundleError` naming it."""
+    path = Path(path)
+    if path.is_symlink():
+        raise BundleError(f"{path}: is a symbolic link; glamdring never reads through links (remove it)")
+    try:
+        st = path.stat()
     except FileNotFoundError:
         raise BundleError(f"{path}: missing") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BundleError(f"{path}: corrupt or truncated JSON ({exc}); delete it to recompute that stage") from None
+    except OSError as exc:
+        raise BundleError(f"{path}: cannot read ({exc.strerror})") from None
+    import stat
+
+    if not stat.S_ISREG(st.st_mode):
+        raise BundleError(f"{path}: not a regular file")
+    if st.st_size > MAX_JSON_BYTES:
+        raise BundleError(f"{path}: {st.st_size} bytes, larger than any glamdring file ({MAX_JSON_BYTES} bytes)")
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"), parse_constant=_no_constant)
+    except OSError as exc:
+        raise BundleError(f"{path}: cannot read ({exc.strerror})") from None
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, NaN/Infinity
+        why = "nested too deeply" if isinstance(exc, RecursionError) else short(str(exc), 120)
+        raise BundleError(f"{path}: corrupt or truncated JSON ({why}); delete it to recompute that stage") from None
+    if schema is not None:
+        from glamdring_core.schemas import check
+
+        check(data, schema, path)
+    return data
+
+
+#: Largest input file (spec, catalogue, actuator table) glamdring reads (bytes); real ones are a few kB.
+MAX_INPUT_BYTES = 16 * 1024 * 1024
+
+
+def read_limited(path: str | os.PathLike, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes; a directory, a device (``/dev/zero``), a FIFO or a
+    larger file raises :class:`OSError` (``strerror`` says which) before anything is read."""
+    import errno
+    import stat
+
+    st = os.stat(path)
+    if stat.S_ISDIR(st.st_mode):
+        raise IsADirectoryError(errno.EISDIR, "is a directory", str(path))
+    if not stat.S_ISREG(st.st_mode):
+        raise OSError(errno.EINVAL, "not a regular file", str(path))
+    if st.st_size > limit:
+        raise OSError(errno.EFBIG, f"larger than {limit} bytes", str(path))
+    with open(path, "rb") as fh:
+        return fh.read(limit + 1)[:limit]
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number (glamdring writes null for undefined values)")
+
+
+def short(text: str, limit: int = 300) -> str:
+    """``text`` cut to ``limit`` characters (with "…"), for one-line error messages."""
+    text = str(text)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def catalog_digest(name_or_path: str) -> str:
@@ -85,13 +198,27 @@ def fingerprint(spec: Spec, backend: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def check_out_path(out: str | Path) -> Path:
+    """A usable ``--out``: not empty, not a file, not a symbolic link, and with no link inside it
+    (:class:`BundleError` otherwise)."""
+    if not str(out).strip():
+        raise BundleError("--out '': must name a run directory")
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise BundleError(f"{p}: --out must be a directory, not a file")
+    refuse_symlinks(p)
+    return p
+
+
 def check_run_dir(out: Path, spec: Spec, backend: str) -> None:
     """Refuse a run directory that holds a run of a different spec, backend or code (:class:`GlamdringError`); record
     the fingerprint in a fresh one."""
     path = Path(out) / FINGERPRINT_FILE
     fp = fingerprint(spec, backend)
     if path.exists():
-        old = read_json(path).get("fingerprint")
+        from glamdring_core.schemas import FINGERPRINT
+
+        old = read_json(path, FINGERPRINT)["fingerprint"]
         if old != fp:
             raise GlamdringError(f"{out}: this run directory holds a run of a different spec, backend, catalogue "
                                  f"content ({spec.catalog.name}) or code version (fingerprint {old} ≠ {fp}); use "
@@ -120,7 +247,11 @@ class RunLock:
         import fcntl
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(self.path, "a+")
+        try:  # O_NOFOLLOW: a planted link named .lock cannot make the pid land outside the run directory
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as exc:
+            raise BundleError(f"{self.path}: cannot open the run lock ({exc.strerror}; a link or not a file?)") from None
+        fh = os.fdopen(fd, "r+")
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

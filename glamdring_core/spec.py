@@ -31,6 +31,7 @@ import attrs
 
 from glamdring_core.errors import SpecError
 from glamdring_core.presets import PRESETS, TrainingConfig
+from glamdring_core.rundir import read_limited, short
 
 
 @attrs.frozen
@@ -197,7 +198,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
     "search": (
         SearchSpec,
         [
-            _Field("K", "k", "int", lambda v: 1 <= v <= 4096, "an integer in [1, 4096]"),
+            _Field("K", "k", "int", lambda v: 1 <= v <= 1024, "an integer in [1, 1024]"),
             _Field("group_size", "group_size", "int", lambda v: 1 <= v <= 64, "an integer in [1, 64]"),
             _Field("seed", "seed", "int", lambda v: 0 <= v < 2**32, "an integer in [0, 2^32)"),
             _Field("sampler", "sampler", "str", lambda v: bool(v.strip()), "a registered sampler name (e.g. lhs)"),
@@ -262,10 +263,10 @@ def _training_override(file: str, key: str, value: Any) -> Any:
     f = _TRAINING_FIELDS[key]
     default = f.default if f.default is not attrs.NOTHING else PRESETS["quick"].__getattribute__(key)
     if isinstance(default, tuple):
-        sizes_ok = isinstance(value, list) and bool(value) and all(
-            isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 4096 for v in value)
+        sizes_ok = isinstance(value, list) and 1 <= len(value) <= MAX_LAYERS and all(
+            isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_LAYER_SIZE for v in value)
         if not sizes_ok:
-            raise SpecError(file, field, value, "a non-empty list of integers in [1, 4096]", "expected a list of layer sizes")
+            raise SpecError(file, field, value, NET_ARCH_ALLOWED, "expected a list of layer sizes")
         return tuple(value)
     if isinstance(default, bool):
         if not isinstance(value, bool):
@@ -278,27 +279,52 @@ def _training_override(file: str, key: str, value: Any) -> Any:
             raise SpecError(file, field, value, allowed, "unknown choice")
         return v
     if isinstance(default, int):
-        lo_int = _INT_MIN.get(key, 1)
-        text = "a positive integer" if lo_int == 1 else f"an integer ≥ {lo_int}"
+        lo_int, hi_int = INT_RANGES[key]
+        text = f"an integer in [{lo_int}, {hi_int}]"
         v = _typed(file, field, value, "int", text)
-        if v < lo_int:
+        if not lo_int <= v <= hi_int:
             raise SpecError(file, field, value, text, "out of range")
         return v
-    lo, hi, text = _FLOAT_RANGES.get(key, (0.0, math.inf, "a positive finite number"))
+    lo, hi, text = FLOAT_RANGES[key]
     v = _typed(file, field, value, "float", text)
     if not (math.isfinite(v) and lo <= v <= hi) or (lo == 0.0 and key not in _ZERO_OK and v == 0.0):
         raise SpecError(file, field, value, text, "out of range")
     return v
 
 
-#: Ranges of float training overrides other than "positive": (lo, hi, allowed text).
-_FLOAT_RANGES = {
+#: Largest policy MLP a spec (or a bundle's policy.json) may ask for: layers per network and units per layer. Four
+#: layers of 1024 are ≈ 3M weights per network (built in < 1 s); the presets use two layers of 128.
+MAX_LAYERS = 4
+MAX_LAYER_SIZE = 1024
+NET_ARCH_ALLOWED = f"a list of 1 to {MAX_LAYERS} integers in [1, {MAX_LAYER_SIZE}]"
+
+#: Allowed range of every integer training override (inclusive). The upper ends bound one run's memory and time:
+#: ≤ 256 envs per group (the presets use 8–64), ≤ 1e9 env-steps (the paper preset's 20M × 50), ≤ 1024 variants
+#: (the sampler's limit, :data:`glamdring_core.builtin.samplers.MAX_K`).
+INT_RANGES: dict[str, tuple[int, int]] = {
+    "total_timesteps": (1, 10**9), "n_envs": (1, 256), "n_steps": (1, 8192), "batch_size": (1, 2**21),
+    "n_epochs": (1, 100), "k": (1, 1024), "refine_timesteps": (1, 10**9), "select_every": (0, 100_000),
+    "torch_threads": (1, 64),
+}
+#: Allowed range of every float training override: (lo, hi, allowed text). ``lo = 0`` is exclusive unless the key is
+#: in ``_ZERO_OK``. Time spans are capped at 600 s (an episode, an evaluation) and 60 s (settling); the physics step
+#: lies in [0.1, 50] ms and the control period in [0.1, 100] ms, so no override can make one rollout step count
+#: explode (``eval_seconds = 1e300`` or ``physics_dt = 1e-300`` would run forever).
+FLOAT_RANGES: dict[str, tuple[float, float, str]] = {
+    "learning_rate": (0.0, 1.0, "a number in (0, 1]"),
     "gamma": (0.0, 1.0, "a number in (0, 1]"),
     "gae_lambda": (0.0, 1.0, "a number in (0, 1]"),
     "clip_range": (0.0, 1.0, "a number in (0, 1]"),
     "ent_coef": (0.0, 1.0, "a number in [0, 1]"),
     "log_std_init": (-5.0, 1.0, "a number in [-5, 1]"),
     "log_std_final": (-5.0, 1.0, "a number in [-5, 1]"),
+    "episode_seconds": (0.0, 600.0, "a number in (0, 600] s"),
+    "eval_seconds": (0.0, 600.0, "a number in (0, 600] s"),
+    "settle_seconds": (0.0, 60.0, "a number in (0, 60] s"),
+    "physics_dt": (1e-4, 0.05, "a number in [0.0001, 0.05] s"),
+    "control_dt": (1e-4, 0.1, "a number in [0.0001, 0.1] s"),
+    "max_grad_norm": (0.0, 100.0, "a number in (0, 100]"),
+    "desired_kl": (0.0, 1.0, "a number in (0, 1]"),
     "select_after": (0.0, 1.0, "a fraction of training in [0, 1]"),
     "anneal_after": (0.0, 1.0, "a fraction of training in [0, 1]"),
     "lr_final_fraction": (0.0, 1.0, "a fraction of learning_rate in (0, 1]"),
@@ -306,12 +332,20 @@ _FLOAT_RANGES = {
 _ZERO_OK = {"ent_coef", "select_after", "anneal_after"}
 #: String training overrides and their allowed values.
 _CHOICES = {"action_mode": ("increment", "target")}
-#: Integer training overrides whose smallest value is not 1 (``select_every = 0`` turns selection off).
-_INT_MIN = {"select_every": 0}
 
 
-def spec_from_dict(data: dict[str, Any], file: str = "<spec>") -> Spec:
-    """Validate a parsed TOML document and build a :class:`Spec`; raise :class:`SpecError` on the first problem."""
+#: Most physics steps per control step (control_dt / physics_dt); the presets use 2.
+MAX_SUBSTEPS = 100
+
+#: Training fields that set a run's *budget*: a ``--preset`` given on the command line replaces the spec's
+#: overrides of these (so ``--preset smoke`` is always a smoke-sized run); every other override is kept.
+BUDGET_FIELDS = ("total_timesteps", "refine_timesteps", "n_envs", "n_steps", "batch_size", "n_epochs", "k",
+                 "episode_seconds", "eval_seconds", "settle_seconds")
+
+
+def spec_from_dict(data: dict[str, Any], file: str = "<spec>", check_plugins: bool = True) -> Spec:
+    """Validate a parsed TOML document and build a :class:`Spec`; raise :class:`SpecError` on the first problem.
+    ``check_plugins=False`` skips looking the plugin names up in the registries."""
     if not isinstance(data, dict):
         raise SpecError(file, "<root>", data, "a TOML table", "expected a table")
     tables: dict[str, Any] = {}
@@ -357,7 +391,8 @@ def spec_from_dict(data: dict[str, Any], file: str = "<spec>") -> Spec:
         source=file,
     )
     _check_cross(spec)
-    _check_registered(spec)
+    if check_plugins:
+        _check_registered(spec)
     return spec
 
 
@@ -398,10 +433,10 @@ def _check_cross(spec: Spec) -> None:
         raise SpecError(file, "training.overrides.batch_size", tc.batch_size,
                         f"an integer ≤ n_envs·n_steps = {tc.n_envs * tc.n_steps}", "minibatch larger than rollout")
     ratio = tc.control_dt / tc.physics_dt
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+    if abs(ratio - round(ratio)) > 1e-9 or not 1 <= round(ratio) <= MAX_SUBSTEPS:
         raise SpecError(file, "training.overrides.control_dt", tc.control_dt,
-                        f"an integer multiple of physics_dt = {tc.physics_dt} s",
-                        "control period not a multiple of the physics step")
+                        f"an integer multiple (1 to {MAX_SUBSTEPS}) of physics_dt = {tc.physics_dt} s",
+                        "control period not a small multiple of the physics step")
 
 
 def load_spec(path: str | Path) -> Spec:
@@ -409,7 +444,7 @@ def load_spec(path: str | Path) -> Spec:
     p = Path(path)
     file = str(path)
     try:
-        raw = p.read_bytes()
+        raw = read_limited(p)
     except FileNotFoundError:
         raise SpecError(file, "<file>", file, "an existing spec TOML file", "file not found") from None
     except OSError as exc:
@@ -421,23 +456,61 @@ def load_spec(path: str | Path) -> Spec:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(file, "<toml>", str(exc), "valid TOML", "TOML syntax error") from None
+        raise SpecError(file, "<toml>", short(str(exc), 120), "valid TOML", "TOML syntax error") from None
+    except RecursionError:
+        raise SpecError(file, "<toml>", "<nested>", "valid TOML of a few levels", "nested too deeply") from None
     return spec_from_dict(data, file)
 
 
 def override(spec: Spec, *, objective: str | None = None, preset: str | None = None, seed: int | None = None,
              k: int | None = None) -> Spec:
-    """Apply command-line overrides (CLI beats spec), re-validated with the field named ``--option``."""
+    """Apply command-line overrides (CLI beats spec), re-validated. ``preset`` also drops the spec's overrides of
+    :data:`BUDGET_FIELDS` (see :func:`dropped_budget_overrides`), so a command-line preset fixes the budget."""
     data = spec_to_toml_dict(spec)
     if objective is not None:
         data.setdefault("task", {})["objective"] = objective
     if preset is not None:
         data.setdefault("training", {})["preset"] = preset
+        kept = {k: v for k, v in data["training"].get("overrides", {}).items() if k not in BUDGET_FIELDS}
+        if kept:
+            data["training"]["overrides"] = kept
+        else:
+            data["training"].pop("overrides", None)
     if seed is not None:
         data.setdefault("search", {})["seed"] = seed
     if k is not None:
         data.setdefault("search", {})["K"] = k
     return spec_from_dict(data, spec.source)
+
+
+def dropped_budget_overrides(spec: Spec, preset: str | None) -> list[str]:
+    """The spec's budget overrides that ``--preset`` replaces (for a note on the terminal)."""
+    if preset is None:
+        return []
+    return sorted(k for k in spec.training.overrides if k in BUDGET_FIELDS)
+
+
+def spec_from_resolved(data: Any, file: str) -> Spec:
+    """Re-validate a resolved spec as :meth:`Spec.to_dict` wrote it (the ``spec`` of a ``result.json``) with the
+    spec file's own ranges; plugin names are not looked up (a bundle made with a plugin not installed here still
+    loads; using the plugin is what needs it). Raises :class:`SpecError` naming ``file``."""
+    if not isinstance(data, dict):
+        raise SpecError(file, "spec", data, "a resolved spec table", "expected a table")
+    doc: dict[str, Any] = {}
+    for table in _SCHEMA:
+        content = data.get(table, {})
+        if not isinstance(content, dict):
+            raise SpecError(file, f"spec.{table}", content, "a table", "expected a table")
+        doc[table] = dict(content)
+    doc["task"] = {k: v for k, v in doc["task"].items() if k not in ("payload_mass", "nominal_mass") and v is not None}
+    doc["search"] = {("K" if k == "k" else k): v for k, v in doc["search"].items() if v is not None and k != "K"} | (
+        {"K": doc["search"]["K"]} if "K" in doc["search"] else {})
+    training = {k: v for k, v in doc["training"].items() if v is not None}  # None = the field's "off" default
+    preset = training.pop("preset", "quick")
+    doc["training"] = {"preset": preset}
+    if training:
+        doc["training"]["overrides"] = training
+    return spec_from_dict(doc, file, check_plugins=False)
 
 
 def spec_to_toml_dict(spec: Spec) -> dict[str, Any]:

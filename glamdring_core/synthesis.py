@@ -5,7 +5,7 @@
 
 Every stage is a plain function over attrs objects and writes its output into the run directory as soon as it
 exists (``bounds.json``, ``variants.json``, ``groups/gNN/``, ``evaluations.json``, ``feasibility.json``,
-``refine/cNN/``, ``result.json``). A rerun with the same ``--out`` reuses every finished stage and group; a group
+``refine/vNNN-<motors>/``, ``result.json``). A rerun with the same ``--out`` reuses every finished stage and group; a group
 that was interrupted restarts from scratch, which (training being deterministic for a seed) reproduces an
 uninterrupted run exactly.
 """
@@ -19,9 +19,10 @@ from typing import Any
 
 import attrs
 
-from glamdring_core import plugins
+from glamdring_core import plugins, schemas
 from glamdring_core.actuators import Actuator, Catalog, load_catalog
 from glamdring_core.env import EnvConfig
+from glamdring_core.errors import BundleError
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.feasibility import Feasibility, check_variant, check_with_actuators, summarise
 from glamdring_core.kinematics import JOINT_TYPES
@@ -40,7 +41,7 @@ from glamdring_core.ranking import rank_feasible
 from glamdring_core.result_record import RunResult
 from glamdring_core.reward import Band, RewardConfig
 from glamdring_core.robot_model import RobotDescription, build_robot, nominal_actuators
-from glamdring_core.rundir import check_run_dir, read_json, write_json
+from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
 from glamdring_core.spec import Spec
 from glamdring_core.training import GroupJob, evaluate_job, train_group
 
@@ -126,7 +127,9 @@ def stage_bounds(ctx: Context) -> LinkBounds:
     """Algorithm 1 line 2: the admissible link-length box."""
     path = ctx.out / "bounds.json"
     if path.exists():
-        d = read_json(path)
+        d = read_json(path, schemas.BOUNDS)
+        if d["upper"][0] > d["upper"][1] or d["lower"][0] > d["lower"][1]:
+            raise BundleError(f"{path}: each [lo, hi] must have lo ≤ hi; delete it to recompute the bounds")
         return LinkBounds(tuple(d["upper"]), tuple(d["lower"]))
     bounds = compute_link_bounds(ctx.body, ctx.catalog, ctx.payload)
     write_json(path, bounds.to_dict())
@@ -156,7 +159,12 @@ def stage_variants(ctx: Context, bounds: LinkBounds) -> list[Variant]:
     """Algorithm 1 lines 3–5: K Latin-hypercube variants, PD-tuned, partitioned into groups of g_s."""
     path = ctx.out / "variants.json"
     if path.exists():
-        return [Variant.from_dict(d) for d in read_json(path)]
+        cached = [Variant.from_dict(d) for d in read_json(path, schemas.VARIANTS)]
+        g = ctx.spec.search.group_size
+        if [(v.index, v.group) for v in cached] != [(i, i // g) for i in range(ctx.spec.k)]:
+            raise BundleError(f"{path}: holds {len(cached)} variants, not the spec's K = {ctx.spec.k} in groups of "
+                              f"{g} (indices 0…K−1 in order); delete it to resample")
+        return cached
     sampler = plugins.registry("sampler").get(ctx.spec.search.sampler)
     morphs = sampler(bounds, ctx.spec.k, ctx.spec.search.seed, DEFAULT_RULES)
     acts = nominal_actuators(ctx.spec.catalog.name)
@@ -239,11 +247,39 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
     robot = robot_for(ctx, refined, actuators=actuators)
     return GroupJob(group=variant.group, robots=(robot,), band=ctx.band,
                     cfg=attrs.evolve(cfg, n_envs=min(cfg.n_envs, 16), batch_size=min(cfg.batch_size, min(cfg.n_envs, 16) * cfg.n_steps)),
-                    reward=attrs.evolve(RewardConfig(), ramp_fraction=1e-9), out_dir=str(ctx.out / "refine" / f"c{candidate:02d}"),
+                    reward=attrs.evolve(RewardConfig(), ramp_fraction=1e-9), out_dir=str(refine_dir(ctx, variant.index, actuators)),
                     seed=ctx.spec.search.seed * 1000 + 500 + candidate, backend=ctx.backend,
                     bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=ctx.progress,
                     catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
                     env=EnvConfig(controller=ctx.spec.controller.name))
+
+
+def refine_key(variant: int, actuators: Mapping[str, Actuator]) -> dict[str, Any]:
+    """What a refine directory holds: the variant index and the motor name per joint type."""
+    return {"variant": int(variant), "actuators": {j: actuators[j].name for j in JOINT_TYPES}}
+
+
+def refine_dir(ctx: Context, variant: int, actuators: Mapping[str, Actuator]) -> Path:
+    """``refine/vNNN-<digest of the motor names>``: keyed by variant *and* motors, so a resumed run whose
+    assignment changed never reuses another motor set's refinement."""
+    import hashlib
+    import json
+
+    key = refine_key(variant, actuators)
+    digest = hashlib.sha256(json.dumps(key["actuators"], sort_keys=True).encode()).hexdigest()[:10]
+    return ctx.out / "refine" / f"v{variant:03d}-{digest}"
+
+
+def _check_candidate(out: Path, key: dict[str, Any]) -> None:
+    """Record (or, on resume, verify) ``candidate.json``: the variant and motors of a refine directory."""
+    path = out / "candidate.json"
+    if path.exists():
+        held = read_json(path, schemas.CANDIDATE)
+        if held != key:
+            raise BundleError(f"{path}: holds variant {held['variant']} with {held['actuators']}, not variant "
+                              f"{key['variant']} with {key['actuators']}; delete {out} to refine again")
+    else:
+        write_json(path, key)
 
 
 @attrs.frozen
@@ -282,11 +318,12 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
     job = _refine_job(ctx, rank, variant, actuators, bounds)
     out = Path(job.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    _check_candidate(out, refine_key(variant.index, actuators))
     source = group_dir(ctx, variant.group)
     zs_path = out / "zero_shot_evaluation.json"
     if not zs_path.exists():
         write_json(zs_path, _evaluate_job(job, source).to_dict())
-    m0 = VariantMetrics.from_dict(read_json(zs_path))
+    m0 = VariantMetrics.from_dict(read_json(zs_path, schemas.METRICS))
     ok0, r0 = check_with_actuators(m0, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
     if ok0:
         return Refined(variant.index, actuators, job, m0, source, False, True, tuple(r0), m0)
@@ -294,7 +331,7 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
     if not eval_path.exists():
         train_group(job, warm_start=source, timesteps=job.cfg.refine_timesteps)
         write_json(eval_path, _evaluate_job(job, out).to_dict())
-    m = VariantMetrics.from_dict(read_json(eval_path))
+    m = VariantMetrics.from_dict(read_json(eval_path, schemas.METRICS))
     ok, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
     return Refined(variant.index, actuators, job, m, out, True, ok, tuple(r), m0)
 
@@ -360,6 +397,6 @@ def _infeasible_without_variants(ctx: Context, why: str, wall: float) -> Outcome
                        backend=ctx.backend, bounds=None, summary="0 variants: the admissible link box is empty",
                        design=None, metrics=None, gait=None, refinement=[], variants=[], training=[], reasons=[why],
                        wall_seconds=wall, provenance=provenance(wall))
-    (ctx.out / "report.md").write_text(render_report(result))
+    write_text(ctx.out / "report.md", render_report(result))
     write_json(ctx.out / "result.json", result.to_dict())
     return Outcome(False, summary_text(result), ctx.out / "result.json", result)

@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -158,43 +157,60 @@ def save_policy(model, directory: Path, weights: str = POLICY_WEIGHTS, meta_name
         "num_timesteps": int(model.num_timesteps),
         **(extra or {}),
     }
-    tmp_w = directory / (weights + ".tmp")
-    save_file(state, str(tmp_w))
-    os.replace(tmp_w, directory / weights)
-    tmp_m = directory / (meta_name + ".tmp")
-    tmp_m.write_text(json.dumps(meta, indent=2))
-    os.replace(tmp_m, directory / meta_name)
+    from glamdring_core.rundir import atomic_path, write_json
+
+    with atomic_path(directory / weights) as tmp_w:
+        save_file(state, str(tmp_w))
+    write_json(directory / meta_name, meta)
 
 
 def read_policy_meta(directory: Path, meta_name: str = POLICY_META) -> dict[str, Any]:
-    """Read policy metadata JSON, raising :class:`BundleError` naming the file when missing or corrupt."""
+    """Read policy metadata JSON, shape- and size-checked (:func:`glamdring_core.schemas.policy_meta_schema`) before
+    any network is built; :class:`BundleError` naming the file when missing, corrupt or out of range."""
+    from glamdring_core.rundir import read_json
+    from glamdring_core.schemas import policy_meta_schema
+
     path = directory / meta_name
-    try:
-        meta = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise BundleError(f"{path}: missing policy metadata") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BundleError(f"{path}: corrupt policy metadata ({exc})") from None
-    for key in ("obs_dim", "action_dim", "net_arch"):
-        if key not in meta:
-            raise BundleError(f"{path}: policy metadata lacks {key!r}")
-    return meta
+    if not path.exists() and not path.is_symlink():
+        raise BundleError(f"{path}: missing policy metadata")
+    return read_json(path, policy_meta_schema())
+
+
+#: Largest policy weights file read (bytes): the largest allowed MLP (4 × 1024, actor and critic) is ≈ 70 MB.
+MAX_WEIGHTS_BYTES = 256 * 1024 * 1024
 
 
 def load_state_dict(path: Path) -> dict:
     """Load tensors from a safetensors file without unpickling; anything else is refused with a clear message."""
+    import stat
+
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
+    if path.is_symlink():
+        raise BundleError(f"{path}: is a symbolic link; glamdring never reads through links (remove it)")
     if not path.exists():
         raise BundleError(f"{path}: missing policy weights")
-    head = path.read_bytes()[:2]
+    st = path.stat()
+    if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_WEIGHTS_BYTES:
+        raise BundleError(f"{path}: not a regular safetensors file of at most {MAX_WEIGHTS_BYTES} bytes")
+    with open(path, "rb") as fh:
+        head = fh.read(2)
     if head[:1] == b"\x80" or head == b"PK":
         raise BundleError(f"{path}: refusing to load a pickle/zip file as policy weights (only safetensors is accepted)")
     try:
         return load_file(str(path))
     except (SafetensorError, OSError, ValueError, RuntimeError) as exc:
-        raise BundleError(f"{path}: corrupt policy weights ({exc})") from None
+        raise BundleError(f"{path}: corrupt policy weights ({str(exc)[:160]})") from None
+
+
+def load_weights_into(policy: Any, path: Path) -> None:
+    """Load the safetensors weights at ``path`` into ``policy`` (:class:`BundleError` when they do not fit it)."""
+    state = load_state_dict(path)
+    try:
+        policy.load_state_dict(state)
+    except (RuntimeError, KeyError) as exc:
+        raise BundleError(f"{path}: weights do not match the policy's architecture ({str(exc)[:160]})") from None
 
 
 def build_policy(meta: dict[str, Any]):
@@ -214,11 +230,7 @@ def load_policy(directory: Path, weights: str = POLICY_WEIGHTS, meta_name: str =
     """Rebuild a policy from safetensors + JSON in ``directory`` (never unpickles)."""
     meta = read_policy_meta(directory, meta_name)
     policy = build_policy(meta)
-    state = load_state_dict(directory / weights)
-    try:
-        policy.load_state_dict(state)
-    except RuntimeError as exc:
-        raise BundleError(f"{directory / weights}: weights do not match {meta_name} ({exc})") from None
+    load_weights_into(policy, directory / weights)
     policy.set_training_mode(False)
     return policy, meta
 
@@ -437,6 +449,19 @@ def evaluate_job(job: GroupJob, policy) -> list:
                              controller=job.env.controller)
 
 
+def read_training_log(path: Path, n_variants: int, up_to_timesteps: int) -> Any:
+    """A group's ``training.json`` restored for a resumed training (:class:`BundleError` when malformed)."""
+    from glamdring_core.rundir import read_json
+    from glamdring_core.schemas import TRAINING_LOG
+    from glamdring_core.training_log import TrainingLog
+
+    data = read_json(path, TRAINING_LOG)
+    try:
+        return TrainingLog.from_dict(data, n_variants, up_to_timesteps)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise BundleError(f"{path}: malformed training log ({str(exc)[:120]}); delete the group to retrain") from None
+
+
 def _env_config():
     from glamdring_core.env import EnvConfig
 
@@ -497,16 +522,14 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     if start_from is not None:
         d, w, m = start_from
         meta = read_policy_meta(d, m)
-        model.policy.load_state_dict(load_state_dict(d / w))
+        load_weights_into(model.policy, d / w)
         if resumed:
             model.num_timesteps = int(meta.get("num_timesteps", 0))
             _restore_return_stats(env, meta)
             if model.adaptive_lr is not None and "learning_rate" in meta:
                 model.adaptive_lr.value = float(meta["learning_rate"])
             if (out / TRAINING_LOG).exists():
-                from glamdring_core.rundir import read_json
-
-                log = TrainingLog.from_dict(read_json(out / TRAINING_LOG), len(job.robots), model.num_timesteps)
+                log = read_training_log(out / TRAINING_LOG, len(job.robots), model.num_timesteps)
     if not resumed:
         for stale in (BEST_WEIGHTS, BEST_META):  # a restarted training must not inherit an old best
             (out / stale).unlink(missing_ok=True)
@@ -521,12 +544,49 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
         if not log.selection or log.selection[-1]["timesteps"] != model.num_timesteps:
             selector.evaluate(model, len(log.rows["timesteps"]))  # the last policy competes too
         if not log.selection[-1]["best"] and (out / BEST_WEIGHTS).exists():
-            model.policy.load_state_dict(load_state_dict(out / BEST_WEIGHTS))
+            load_weights_into(model.policy, out / BEST_WEIGHTS)
     log.write(out)
     plot_training(out / "training.png", log.to_dict(), title=f"group {job.group}")
-    model.save(str(out / "policy.zip"))  # SB3 format for SB3 users; glamdring itself never loads it
+    from glamdring_core.rundir import atomic_path
+
+    with atomic_path(out / "policy.zip") as tmp:  # SB3 format for SB3 users; glamdring itself never loads it
+        model.save(str(tmp))
     save_policy(model, out, extra={"wall_seconds": wall, "group": job.group, "total_timesteps": total,
                                    "selected": log.selected, "action_mode": job.cfg.action_mode,
                                    "controller": job.env.controller})
     env.close()
     return out
+
+
+def write_sb3_zip(policy: Any, cfg: TrainingConfig, path: Path) -> Path:
+    """Write ``policy`` (weights already verified, e.g. from :func:`load_policy`) as SB3's ``policy.zip`` at ``path``
+    (atomically, never through a link): a plain ``stable_baselines3.PPO`` with the run's PPO settings as constants,
+    so SB3 users can ``PPO.load`` it without glamdring installed. The bundle's zip is always rebuilt this way from
+    the safetensors weights, never copied from a cache, so what SB3 users load is exactly what glamdring verified."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from glamdring_core.rundir import atomic_path
+
+    class _Spaces(gym.Env):
+        observation_space = policy.observation_space
+        action_space = policy.action_space
+
+        def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+            return self.observation_space.sample() * 0, {}
+
+        def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+            return self.observation_space.sample() * 0, 0.0, True, False, {}
+
+    arch = list(policy.net_arch["pi"]) if isinstance(policy.net_arch, dict) else list(policy.net_arch)
+    model = PPO("MlpPolicy", DummyVecEnv([_Spaces]), n_steps=max(2, cfg.n_steps), batch_size=max(2, min(cfg.batch_size, cfg.n_steps)),
+                n_epochs=cfg.n_epochs, learning_rate=cfg.learning_rate, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
+                clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, max_grad_norm=cfg.max_grad_norm, device="cpu",
+                policy_kwargs={"net_arch": dict(pi=arch, vf=arch), "log_std_init": cfg.log_std_init,
+                               "activation_fn": torch.nn.ELU}, verbose=0)
+    model.policy.load_state_dict(policy.state_dict())
+    with atomic_path(path) as tmp:
+        model.save(str(tmp))
+    return path

@@ -113,18 +113,17 @@ class TrainingLog:
         """Write ``training.json`` atomically, compact (it is rewritten after every update: ≈ 10 ms at 700
         updates, where indented JSON through the generic cleaner took 0.12 s)."""
         import json
-        import os
+
+        from glamdring_core.rundir import write_text
 
         path = Path(directory) / TRAINING_LOG
-        tmp = path.with_name(path.name + ".tmp")
         try:
             text = json.dumps(self.to_dict(), allow_nan=False, separators=(",", ":"))
         except ValueError:  # a non-finite number somewhere: the generic cleaner writes it as null
             from glamdring_core.rundir import clean_json
 
             text = json.dumps(clean_json(self.to_dict()), separators=(",", ":"))
-        tmp.write_text(text)
-        os.replace(tmp, path)
+        write_text(path, text)
         return path
 
 

@@ -34,7 +34,7 @@ BAD_SPECS = [
     ("[catalog]\nmargin = 1.5\n", "catalog.margin", "[0, 1)"),
     ("[search]\nK = 30\ngroup_size = 4\n", "search.K", "multiple of search.group_size"),
     ("[search]\nk = 32\n", "search.k", "did you mean 'K'"),
-    ("[search]\nK = 0\n", "search.K", "[1, 4096]"),
+    ("[search]\nK = 0\n", "search.K", "[1, 1024]"),
     ("[search]\nK = 8.5\n", "search.K", "expected an integer"),
     ("[search]\nK = 4\ngroup_size = 8\n", "search.group_size", "≤ K"),
     ("[search]\nseed = -3\n", "search.seed", "[0, 2^32)"),
@@ -43,7 +43,7 @@ BAD_SPECS = [
     ("[body]\nmass = \"seven\"\n", "body.mass", "expected a number"),
     ("[training]\npreset = \"huge\"\n", "training.preset", "smoke, quick, standard, paper"),
     ("[training.overrides]\ntotal_timestep = 1000\n", "training.overrides.total_timestep", "did you mean 'total_timesteps'"),
-    ("[training.overrides]\nn_envs = 0\n", "training.overrides.n_envs", "positive integer"),
+    ("[training.overrides]\nn_envs = 0\n", "training.overrides.n_envs", "an integer in [1, 256]"),
     ("[training.overrides]\ngamma = 1.5\n", "training.overrides.gamma", "(0, 1]"),
     ("[training.overrides]\nnormalize_reward = 1\n", "training.overrides.normalize_reward", "true or false"),
     ("[training.overrides]\nbatch_size = 100000\n", "training.overrides.batch_size", "n_envs·n_steps"),
@@ -147,7 +147,7 @@ def test_fuzz_raw_text_only_spec_or_spec_error(tmp_path_factory, text):
     ('action_mode = "foo"', "training.overrides.action_mode = 'foo': unknown choice; allowed: 'increment' or 'target'"),
     ("action_mode = 3", "training.overrides.action_mode = 3: expected a string"),
     ("select_after = 5.0", "training.overrides.select_after = 5.0: out of range; allowed: a fraction of training in [0, 1]"),
-    ("select_every = -3", "training.overrides.select_every = -3: out of range; allowed: an integer ≥ 0"),
+    ("select_every = -3", "training.overrides.select_every = -3: out of range; allowed: an integer in [0, 100000]"),
 ])
 def test_learning_overrides_are_validated(tmp_path, line, message):
     from glamdring_core.errors import SpecError

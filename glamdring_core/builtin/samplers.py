@@ -8,7 +8,8 @@ that stratification wherever the rules allow:
 1. **Same cell first.** A Latin hypercube pairs u-stratum ``i`` with l-stratum ``j``; an inadmissible point is
    redrawn uniformly inside the same cell ``(i, j)`` (up to :data:`MAX_REDRAWS` tries, then one of the cell's
    admissible probe points).
-2. **Swap strata when the cell is entirely inadmissible.** Cells are probed on a :data:`PROBE`² grid; the pairing
+2. **Swap strata when the cell is entirely inadmissible.** Cells are probed on a :data:`PROBE`² grid (coarser for
+   K > 32, :func:`probes_per_side`); the pairing
    of u-strata to l-strata is then repaired with a minimum-change assignment (``linear_sum_assignment``): keep
    every original pairing whose cell is admissible, re-pair the others (seeded random tie-breaks) so that every
    row and every column is still used exactly once. A re-paired sample keeps its own u-coordinate and takes over
@@ -38,11 +39,23 @@ PROBE: int = 16
 """Probe grid per cell side (PROBE² points per cell) used to decide whether a cell holds any admissible geometry.
 A cell whose admissible part is smaller than about 1/PROBE of its side in both directions may be judged empty;
 then step 2 simply moves that stratum to another partner."""
+PROBE_CHUNK: int = 1 << 21
+"""Probe points evaluated at once (≈ 2M: tens of MB), so the sampler's memory stays bounded for any K (it grows as
+K² cells × PROBE² probes otherwise: 64 GiB at K = 4096)."""
+MAX_K: int = 1024
+"""Largest K the sampler accepts: its work grows as K² cells (≈ 2 s at K = 1024 on one core); the paper uses 32."""
 _BIG = 1e6
 
 
-def _probe_offsets() -> np.ndarray:
-    return (np.arange(PROBE) + 0.5) / PROBE
+def probes_per_side(k: int) -> int:
+    """Probe points per cell side for ``k`` strata: :data:`PROBE` up to K = 32, then fewer (never under 4) so the
+    probe grid keeps about the same resolution over the whole box (PROBE·32 = 512 points per side) instead of
+    growing as K²."""
+    return int(min(PROBE, max(4, -(-PROBE * 32 // k))))
+
+
+def _probe_offsets(p: int) -> np.ndarray:
+    return (np.arange(p) + 0.5) / p
 
 
 def _to_metres(unit: np.ndarray, lo: np.ndarray, span: np.ndarray) -> np.ndarray:
@@ -61,8 +74,8 @@ def latin_hypercube(
     :returns: ``k`` :class:`Morphology` (each also unpacks as ``(l_upper, l_lower)``).
     :raises GlamdringError: when no admissible geometry exists in the box.
     """
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise FieldError("<sampler>", "search.K", k, "an integer ≥ 1")
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= MAX_K:
+        raise FieldError("<sampler>", "search.K", k, f"an integer in [1, {MAX_K}]")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise FieldError("<sampler>", "search.seed", seed, "an integer ≥ 0")
     rules = DEFAULT_RULES if rules is None else rules
@@ -85,15 +98,24 @@ def latin_hypercube(
         m = _to_metres(pts, lo, span)
         return np.asarray(admissible_mask(m[..., 0], m[..., 1], rules), dtype=bool)
 
-    # --- which cells hold admissible geometry (probe grid) -----------------------------------------------
-    off = _probe_offsets()
+    # --- which cells hold admissible geometry (probe grid, a few rows of cells at a time) ----------------
+    n_probe = probes_per_side(k)
+    off = _probe_offsets(n_probe)
     ou, ol = np.meshgrid(off, off, indexing="ij")  # (P, P)
     ci = np.arange(k)
-    pu = (ci[:, None, None, None] + ou[None, None]) / k  # (k, 1, P, P) u-coordinate of probes of row r
-    pl = (ci[None, :, None, None] + ol[None, None]) / k  # (1, k, P, P)
-    pu, pl = np.broadcast_arrays(pu, pl)
-    probe_ok = admissible_unit(np.stack([pu, pl], axis=-1))  # (k, k, P, P)
-    cell_ok = np.asarray(probe_ok.any(axis=(2, 3)), dtype=bool)
+
+    def cell_probes(r: int, c: int) -> np.ndarray:
+        """(P, P) admissibility of the probe points of cell (r, c)."""
+        return admissible_unit(np.stack([(r + ou) / k, (c + ol) / k], axis=-1))
+
+    cell_ok = np.zeros((k, k), dtype=bool)
+    rows_per_chunk = max(1, PROBE_CHUNK // (k * n_probe * n_probe))
+    for r0 in range(0, k, rows_per_chunk):
+        rows_c = ci[r0:r0 + rows_per_chunk]
+        pu = (rows_c[:, None, None, None] + ou[None, None]) / k  # (c, 1, P, P) u-coordinate of probes of row r
+        pl = (ci[None, :, None, None] + ol[None, None]) / k  # (1, k, P, P)
+        pu, pl = np.broadcast_arrays(pu, pl)
+        cell_ok[rows_c] = admissible_unit(np.stack([pu, pl], axis=-1)).any(axis=(2, 3))
     if not cell_ok.any():
         raise GlamdringError(f"no admissible link geometry in the box {bounds.to_dict()} under {rules}")
 
@@ -111,7 +133,7 @@ def latin_hypercube(
             p = (np.array([r, c]) + rng.random(2)) / k
             if admissible_unit(p[None])[0]:
                 return p
-        a, b = np.nonzero(probe_ok[r, c])
+        a, b = np.nonzero(cell_probes(r, c))
         j = rng.integers(len(a))
         return np.array([(r + off[a[j]]) / k, (c + off[b[j]]) / k])
 

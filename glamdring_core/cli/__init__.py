@@ -7,20 +7,24 @@ Exit codes: 0 success (feasible design), 2 bad input (the message names file, fi
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import click
 
 from glamdring_core import __version__, api
-from glamdring_core.cli.common import echo_json, fail, handle_errors
+from glamdring_core.cli.common import GlamdringGroup, debugging, echo_json, fail, handle_errors, one_line
 from glamdring_core.errors import GlamdringError
 from glamdring_core.presets import PRESETS
-from glamdring_core.spec import dump_toml, spec_to_toml_dict
+from glamdring_core.spec import dropped_budget_overrides, dump_toml, spec_to_toml_dict
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=GlamdringGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="glamdring")
-def main() -> None:
+@click.option("--debug", is_flag=True, help="Show the traceback of an unexpected error (also GLAMDRING_DEBUG=1).")
+@click.pass_context
+def main(ctx: click.Context, debug: bool) -> None:
     """glamdring: synthesize a quadruped body, its motors and a CPG gait for a task specification."""
+    ctx.obj = {"debug": debug}
 
 
 @main.command("plugins")
@@ -46,22 +50,44 @@ def plugins_cmd(as_json: bool) -> None:
 
 
 @main.command("validate")
-@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
-@click.option("--json", "as_json", is_flag=True, help="Print the resolved spec as JSON.")
-@handle_errors
-def validate_cmd(spec_path: str, as_json: bool) -> None:
-    """Check a spec file as ``run`` would before training: every field, every plugin name, the catalogue (it must
-    load, with valid motors); print the resolved spec (exit 2 with a clear message when invalid)."""
+@click.argument("spec_paths", metavar="SPEC...", nargs=-1, required=True, type=click.Path())
+@click.option("--json", "as_json", is_flag=True, help="Print the resolved spec(s) as JSON.")
+def validate_cmd(spec_paths: tuple[str, ...], as_json: bool) -> None:
+    """Check spec files as ``run`` would before training: every field and training override against its range,
+    every plugin name, the catalogue (it must load, with valid motors); print the resolved spec. Several files:
+    each is checked and reported; exit 2 when any is invalid (one line per bad file)."""
+    results: dict[str, Any] = {}
+    bad = 0
+    for path in spec_paths:
+        try:
+            results[path] = _validated(path).to_dict()
+        except GlamdringError as exc:
+            if debugging():
+                raise
+            bad += 1
+            click.echo(f"error: {one_line(exc)}", err=True)
+            results[path] = {"error": one_line(exc)}
+    if as_json:
+        echo_json(results[spec_paths[0]] if len(spec_paths) == 1 else results)
+    else:
+        for path, data in results.items():
+            if "error" in data:
+                continue
+            click.echo(f"{path}: ok")
+            if len(spec_paths) == 1:
+                click.echo(dump_toml(spec_to_toml_dict(api.load_spec(path))))
+    if bad:
+        raise SystemExit(2)
+
+
+def _validated(path: str) -> Any:
+    """The spec at ``path`` after every check ``run`` makes before training."""
     from glamdring_core.actuators import load_catalog
 
-    spec = api.load_spec(spec_path)
+    spec = api.load_spec(path)
     load_catalog(spec.catalog.name)
     api.resolve_run(spec, api.RunOptions())
-    if as_json:
-        echo_json(spec.to_dict())
-    else:
-        click.echo(f"{spec_path}: ok")
-        click.echo(dump_toml(spec_to_toml_dict(spec)))
+    return spec
 
 
 @main.command("run")
@@ -75,13 +101,16 @@ def validate_cmd(spec_path: str, as_json: bool) -> None:
 @click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=None, help="Seed (overrides [search] seed).")
 @click.option("--executor", default="local", show_default=True, help="Executor plugin for group trainings (local|ray).")
 @click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel group trainings (default: CPU cores).")
-@click.option("--k", "k", type=click.IntRange(1, 4096), default=None, help="Number of variants K (overrides [search] K).")
+@click.option("--k", "k", type=click.IntRange(1, 1024), default=None, help="Number of variants K (overrides [search] K).")
 @click.option("--quiet", is_flag=True, help="No progress display.")
 def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | None, out: str | None, seed: int | None,
             executor: str, workers: int | None, k: int | None, quiet: bool) -> None:
     """Synthesize a robot for SPEC: writes OUT/result.json; exit 0 feasible, 3 infeasible, 2 bad input."""
     try:
         spec = api.resolve_spec(spec_path, objective=objective, preset=preset, seed=seed, k=k)
+        dropped = dropped_budget_overrides(api.load_spec(spec_path), preset)
+        if dropped:
+            click.echo(f"note: --preset {preset} replaces the spec's budget overrides {', '.join(dropped)}", err=True)
         options = api.RunOptions(backend=backend, executor=executor, workers=workers,
                                  out=out or str(Path("runs") / Path(spec_path).stem))
         api.resolve_run(spec, options)

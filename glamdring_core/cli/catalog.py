@@ -12,6 +12,7 @@ import numpy as np
 from glamdring_core import actuators as act
 from glamdring_core.cli.common import echo_json, handle_errors
 from glamdring_core.errors import GlamdringError
+from glamdring_core.plots import finish
 
 _CATALOG_OPTION = click.option(
     "--catalog", "catalog_name", default="default", show_default=True, metavar="NAME|PATH",
@@ -134,7 +135,7 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
     fig.set_layout_engine("constrained")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    finish(fig, out, dpi=fig.dpi)
     return out
 
 
@@ -150,12 +151,16 @@ def plot_cmd(catalog_name: str, out_path: str) -> None:
 
 
 def _load_points(path: str) -> dict[str, np.ndarray]:
+    from glamdring_core.rundir import read_limited, short
+
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        data = json.loads(read_limited(path).decode("utf-8"))
     except FileNotFoundError:
         raise GlamdringError(f"{path}: file not found") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise GlamdringError(f"{path}: not a readable JSON file ({exc})") from None
+    except OSError as exc:
+        raise GlamdringError(f"{path}: cannot read ({exc.strerror})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+        raise GlamdringError(f"{path}: not a valid UTF-8 JSON file ({short(str(exc), 120)})") from None
     if not isinstance(data, dict):
         raise GlamdringError(f"{path}: expected an object {{\"hip_roll\": [[qd, tau], ...], \"hip_pitch\": ..., \"knee\": ...}}")
     try:

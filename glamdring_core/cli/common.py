@@ -15,12 +15,70 @@ from glamdring_core.rundir import clean_json
 
 EXIT_BAD_INPUT = 2
 EXIT_INFEASIBLE = 3
+#: Longest error line printed (characters); the full text is one ``--debug`` away.
+MAX_ERROR_CHARS = 400
+#: Environment variable that, like ``glamdring --debug``, shows the traceback of an unexpected error.
+DEBUG_ENV = "GLAMDRING_DEBUG"
+
+
+def one_line(exc: BaseException) -> str:
+    """``exc`` as one short line: newlines folded, long values cut to :data:`MAX_ERROR_CHARS`."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= MAX_ERROR_CHARS else text[: MAX_ERROR_CHARS - 1] + "…"
 
 
 def fail(exc: BaseException, code: int = EXIT_BAD_INPUT) -> None:
     """Print ``exc`` as one line on stderr and exit with ``code`` (2 = bad input)."""
-    click.echo(f"error: {exc}", err=True)
+    click.echo(f"error: {one_line(exc)}", err=True)
     sys.exit(code)
+
+
+def describe_os_error(exc: BaseException) -> str:
+    """A one-line message for an error from outside glamdring's own checks (file system, memory, recursion,
+    undecodable or malformed input)."""
+    import json
+
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return f"{where}{exc.strerror or exc}"
+    if isinstance(exc, RecursionError):
+        return "input nested too deeply"
+    if isinstance(exc, MemoryError):
+        return "out of memory (an input asks for more than this machine has)"
+    if isinstance(exc, UnicodeDecodeError):
+        return f"input is not UTF-8 text ({exc.reason} at byte {exc.start})"
+    if isinstance(exc, json.JSONDecodeError):
+        return f"malformed JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
+    return str(exc)
+
+
+class GlamdringGroup(click.Group):
+    """The ``glamdring`` command group: the one error path of every command. A :class:`GlamdringError`, and any
+    file-system, memory, recursion, decoding or malformed-JSON error that reaches the CLI, is printed as one short
+    line with exit 2 — no traceback unless ``glamdring --debug`` (or ``GLAMDRING_DEBUG=1``)."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        import json
+
+        try:
+            return super().invoke(ctx)
+        except GlamdringError as exc:
+            if debugging():
+                raise
+            fail(exc)
+        except (OSError, RecursionError, MemoryError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            if debugging():
+                raise
+            fail(GlamdringError(describe_os_error(exc)))
+
+
+def debugging() -> bool:
+    """Whether ``glamdring --debug`` (or ``GLAMDRING_DEBUG=1``) asked for tracebacks."""
+    import os
+
+    ctx = click.get_current_context(silent=True)
+    root = ctx.find_root() if ctx else None
+    return bool((root and root.obj and root.obj.get("debug")) or os.environ.get(DEBUG_ENV))
 
 
 def handle_errors(fn: Callable) -> Callable:
@@ -31,6 +89,8 @@ def handle_errors(fn: Callable) -> Callable:
         try:
             return fn(*args, **kwargs)
         except GlamdringError as exc:
+            if debugging():
+                raise
             fail(exc)
 
     return wrapper

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import click
 import numpy as np
@@ -10,6 +11,7 @@ import numpy as np
 from glamdring_core.cli.common import fail
 from glamdring_core.errors import FieldError, GlamdringError
 from glamdring_core.gaits import GAIT_NAMES, classify
+from glamdring_core.plots import finish
 
 
 def _round(a, nd: int = 6):
@@ -64,7 +66,7 @@ def plot_trace(trace, path: str) -> None:
                  f"s = {np.round(trace.s, 3).tolist()} rad/unit",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    finish(fig, Path(path), dpi=110)
 
 
 @click.group("cpg")

@@ -75,7 +75,7 @@ def bounds(spec_path: str, as_json: bool) -> None:
 
 @click.command("sample")
 @click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
-@click.option("--k", "k", type=click.IntRange(1, 4096), default=None, help="Number of variants (default: the spec's K).")
+@click.option("--k", "k", type=click.IntRange(1, 1024), default=None, help="Number of variants (default: the spec's K).")
 @click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=None, help="Sampler seed (default: the spec's).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON array.")
 @handle_errors

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import click
 
@@ -52,8 +53,9 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
         return
     if out:
         try:
-            with open(out, "w") as fh:
-                fh.write(text)
+            from glamdring_core.rundir import write_text
+
+            write_text(Path(out), text)
         except OSError as exc:
             fail(GlamdringError(f"{out}: cannot write the model ({exc.strerror or exc})"))
         click.echo(f"wrote {out} ({fmt}, total mass {desc.total_mass:.3f} kg, standing height {desc.standing_height:.3f} m)")

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from glamdring_core.cli.common import echo_json, handle_errors
+from glamdring_core.plots import finish
 from glamdring_core.presets import PRESETS
 
 
@@ -78,7 +79,7 @@ def report(run_dir: str, formats: tuple[str, ...]) -> None:
     for fmt in formats:
         for name, fig in figures(Path(run_dir)).items():
             path = Path(run_dir) / f"{name}.{fmt}"
-            fig.savefig(path)
+            finish(fig, path, dpi=fig.dpi)
             click.echo(str(path))
 
 

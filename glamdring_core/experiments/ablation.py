@@ -42,9 +42,9 @@ from glamdring_core.experiments.paper import (
 from glamdring_core.feasibility import check_with_actuators
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import Morphology
-from glamdring_core.plots import subplots
+from glamdring_core.plots import finish, subplots
 from glamdring_core.reward import RewardConfig
-from glamdring_core.rundir import fingerprint, read_json, write_json
+from glamdring_core.rundir import fingerprint, read_json, write_json, write_text
 from glamdring_core.spec import Spec
 from glamdring_core.synthesis import (
     Context,
@@ -224,7 +224,7 @@ def _write_ablation(opts: ExperimentOptions, specs: Sequence[str], records: list
         motors = ", ".join(r["actuators"][j] for j in JOINT_TYPES) if r.get("actuators") else "—"
         lines.append(f"| {SPEC_LABELS.get(r['spec'], r['spec'])} | {r['seed']} | {METHOD_LABELS[r['method']]} | {v} | {c} | "
                      f"{p} | {verdict} | {motors} |")
-    (out / "table.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "table.md", "\n".join(lines) + "\n")
     fields = ["spec", "seed", "method", "status", "velocity", "cot", "raw_cot", "max_actuator_power", "upright", "fails",
               "l_upper", "l_lower", "actuators", "dir"]
     write_csv(out / "ablation.csv", records, fields)
@@ -268,7 +268,7 @@ def _plot_ablation(path: Path, specs: Sequence[str], cells: Mapping[str, Mapping
         ax.grid(alpha=0.3, axis="y")
     fig.legend(loc="outside lower center", ncol=4, fontsize=7, frameon=False)
     fig.suptitle("Ablation: bars = ours (mean ± std over seeds), ◆ = paper; n/a = no feasible design", fontsize=8)
-    fig.savefig(path, dpi=200)
+    finish(fig, path, dpi=200)
     return path
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from glamdring_core import plugins
 from glamdring_core.errors import FieldError, GlamdringError
 from glamdring_core.experiments.paper import ABLATION_SPECS, FAIL_MARKS
-from glamdring_core.rundir import read_json, write_json
+from glamdring_core.rundir import read_json, write_json, write_text
 from glamdring_core.spec import Spec, bundled_spec, load_spec, spec_from_dict, spec_to_toml_dict
 from glamdring_core.synthesis import (
     Outcome,
@@ -129,11 +129,14 @@ def marks(checks: Iterable[str]) -> str:
 
 
 def write_csv(path: Path, rows: Sequence[Mapping[str, Any]], fields: Sequence[str]) -> Path:
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(fields), extrasaction="ignore")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _csv_value(r.get(k)) for k in fields})
+    import io
+
+    fh = io.StringIO(newline="")
+    w = csv.DictWriter(fh, fieldnames=list(fields), extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: _csv_value(r.get(k)) for k in fields})
+    write_text(path, fh.getvalue())
     return path
 
 

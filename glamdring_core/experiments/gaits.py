@@ -28,9 +28,9 @@ from glamdring_core.experiments.paper import (
     PAYLOAD_SPEC,
     RANDOM_BASELINE_SAMPLES,
 )
-from glamdring_core.plots import subplots
+from glamdring_core.plots import finish, subplots
 from glamdring_core.result_record import RunResult
-from glamdring_core.rundir import read_json, write_json
+from glamdring_core.rundir import read_json, write_json, write_text
 
 
 def _gait_fields(phases: Sequence[float]) -> dict[str, Any]:
@@ -186,7 +186,7 @@ def _write_gaits(opts: ExperimentOptions, designs: list[dict[str, Any]], feasibl
     lines += ["", f"{below}/{len(feasible)} feasible designs lie closer to a canonical gait than the random baseline.",
               "", "## All evaluated designs (pre-filter)", ""]
     lines += _gait_table(bw_all, with_paper=False)
-    (out / "table.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "table.md", "\n".join(lines) + "\n")
     fields = ["source", "spec", "seed", "index", "l_upper", "l_lower", "velocity", "upright", "feasible", "selected",
               "gait", "distance", "phases", "relative_phases", "distances", "run"]
     write_csv(out / "gaits.csv", designs, fields)
@@ -221,5 +221,5 @@ def _plot_gaits(path: Path, designs: Sequence[Mapping[str, Any]], baseline: floa
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     fig.suptitle("Nearest canonical gait of every evaluated design")
-    fig.savefig(path, dpi=110)
+    finish(fig, path, dpi=110)
     return path

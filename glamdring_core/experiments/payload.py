@@ -31,8 +31,8 @@ from glamdring_core.experiments.paper import (
     VELOCITY_POWER_CHECKS,
 )
 from glamdring_core.feasibility import check_variant
-from glamdring_core.plots import subplots
-from glamdring_core.rundir import check_run_dir, read_json, write_json
+from glamdring_core.plots import finish, subplots
+from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
 from glamdring_core.spec import Spec
 from glamdring_core.synthesis import (
     Context,
@@ -201,7 +201,7 @@ def _write_payload(opts: ExperimentOptions, train_fractions: Sequence[float], ev
         lines.append(f"\nPaper: {PAPER_PAYLOAD_115[0]}/{PAPER_PAYLOAD_115[1]} zero-payload-trained variants stay "
                      f"actuator-feasible at 115 %; ours: {c['n_envelope']}/{c['n']} (velocity+power: "
                      f"{c['n_velocity_power']}/{c['n']}).")
-    (out / "table.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "table.md", "\n".join(lines) + "\n")
     fields = ["train_fraction", "train_payload", "seed", "eval_fraction", "eval_payload", "index", "group", "l_upper",
               "l_lower", "velocity", "upright", "cot", "max_actuator_power", "total_mass", "velocity_power_ok",
               "envelope_ok", "reasons", "actuators"]
@@ -243,5 +243,5 @@ def _plot_payload(path: Path, train_fractions: Sequence[float], eval_fractions: 
     axes[0].set_ylabel("mean velocity of passing variants (m/s)", fontsize=8)
     axes[0].set_ylim(bottom=0)
     fig.legend(loc="outside lower center", ncol=len(train_fractions), fontsize=7, frameon=False)
-    fig.savefig(path, dpi=200)
+    finish(fig, path, dpi=200)
     return path

@@ -1,0 +1,202 @@
+"""JSON Schemas of the files in a run directory, checked on every read (:func:`glamdring_core.rundir.read_json`).
+
+A run directory is data a user may have copied, edited or received from someone else, so nothing read back from
+it is trusted: each file has a schema here (types, required keys, sizes and physical ranges), and a file that does
+not match is a :class:`~glamdring_core.errors.BundleError` naming the file, the JSON path and the problem — never a
+``KeyError`` or a traceback deep in the pipeline. Ranges are generous physical limits (legs up to 5 m, a policy up
+to :data:`glamdring_core.spec.MAX_LAYERS` × :data:`glamdring_core.spec.MAX_LAYER_SIZE` units), not the ranges a
+particular spec allows; the spec a bundle carries is re-validated with the spec file's own ranges
+(:meth:`glamdring_core.result_record.RunResult.from_dict`).
+
+Validation uses ``jsonschema`` (Draft 2020-12).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from glamdring_core.errors import BundleError
+
+#: Longest link a bundle may describe (m): far above any admissible box (≈ 0.1–0.6 m).
+MAX_LINK = 5.0
+
+_NUM: dict[str, Any] = {"type": "number"}
+_NUM_OR_NULL: dict[str, Any] = {"type": ["number", "null"]}
+_NONNEG: dict[str, Any] = {"type": "number", "minimum": 0}
+_LINK: dict[str, Any] = {"type": "number", "exclusiveMinimum": 0, "maximum": MAX_LINK}
+_INDEX: dict[str, Any] = {"type": "integer", "minimum": 0, "maximum": 1_000_000}
+_JOINT_TABLE: dict[str, Any] = {
+    "type": "object", "required": ["hip_roll", "hip_pitch", "knee"],
+    "properties": {j: {"type": "number", "minimum": 0, "maximum": 1e6} for j in ("hip_roll", "hip_pitch", "knee")},
+}
+
+BOUNDS: dict[str, Any] = {
+    "type": "object", "required": ["upper", "lower"],
+    "properties": {k: {"type": "array", "items": _LINK, "minItems": 2, "maxItems": 2} for k in ("upper", "lower")},
+}
+"""``bounds.json``: the admissible link box ``{"upper": [lo, hi], "lower": [lo, hi]}`` (m)."""
+
+STANCE: dict[str, Any] = {
+    "type": "object", "required": ["hip_roll", "hip_pitch", "knee", "height"],
+    "properties": {"hip_roll": {"type": "number", "minimum": -3.2, "maximum": 3.2},
+                   "hip_pitch": {"type": "number", "minimum": -3.2, "maximum": 3.2},
+                   "knee": {"type": "number", "minimum": -3.2, "maximum": 3.2},
+                   "height": {"type": "number", "exclusiveMinimum": 0, "maximum": 2 * MAX_LINK}},
+}
+
+VARIANT: dict[str, Any] = {
+    "type": "object", "required": ["index", "l_upper", "l_lower", "group", "kp", "kd", "stance"],
+    "properties": {"index": _INDEX, "group": _INDEX, "l_upper": _LINK, "l_lower": _LINK, "kp": _JOINT_TABLE,
+                   "kd": _JOINT_TABLE, "stance": STANCE},
+}
+VARIANTS: dict[str, Any] = {"type": "array", "items": VARIANT, "minItems": 1, "maxItems": 1024}
+"""``variants.json``: one entry per sampled variant (at least one; K ≤ 1024)."""
+
+_POINTS: dict[str, Any] = {"type": "array", "maxItems": 100_000,
+                           "items": {"type": "array", "items": _NONNEG, "minItems": 2, "maxItems": 2}}
+
+METRICS: dict[str, Any] = {
+    "type": "object",
+    "required": ["velocity", "upright", "upright_fraction", "first_fall_time", "actuator_power", "max_actuator_power",
+                 "total_power", "cot", "total_mass", "operating_points", "cpg", "phases", "seconds"],
+    "additionalProperties": False,
+    "properties": {
+        "velocity": {"type": "number", "minimum": -100, "maximum": 100},
+        "upright": {"type": "boolean"},
+        "upright_fraction": {"type": "number", "minimum": 0, "maximum": 1},
+        "first_fall_time": _NUM_OR_NULL,
+        "actuator_power": {"type": "array", "items": _NONNEG, "minItems": 12, "maxItems": 12},
+        "max_actuator_power": _NONNEG,
+        "total_power": _NONNEG,
+        "cot": _NUM_OR_NULL,
+        "total_mass": {"type": "number", "exclusiveMinimum": 0, "maximum": 1e4},
+        "operating_points": {"type": "object", "additionalProperties": _POINTS},
+        "cpg": {"type": "object"},
+        "phases": {"type": "array", "items": _NUM, "maxItems": 64},
+        "seconds": _NONNEG,
+    },
+}
+"""One variant's evaluation (:class:`glamdring_core.evaluation.VariantMetrics`)."""
+EVALUATION: dict[str, Any] = {"type": "array", "items": METRICS, "minItems": 1, "maxItems": 1024}
+"""``groups/gNN/evaluation.json`` and ``evaluations.json``: one :data:`METRICS` per variant."""
+
+FINGERPRINT: dict[str, Any] = {"type": "object", "required": ["fingerprint"],
+                               "properties": {"fingerprint": {"type": "string", "maxLength": 64}}}
+
+
+def policy_meta_schema() -> dict[str, Any]:
+    """``policy.json`` (and ``best.json``, ``checkpoint.json``): sizes checked before any network is built."""
+    from glamdring_core.spec import MAX_LAYER_SIZE, MAX_LAYERS
+
+    return {
+        "type": "object", "required": ["obs_dim", "action_dim", "net_arch"],
+        "properties": {
+            "obs_dim": {"type": "integer", "minimum": 1, "maximum": 4096},
+            "action_dim": {"type": "integer", "minimum": 1, "maximum": 256},
+            "net_arch": {"type": "array", "minItems": 1, "maxItems": MAX_LAYERS,
+                         "items": {"type": "integer", "minimum": 1, "maximum": MAX_LAYER_SIZE}},
+            "log_std_init": {"type": "number", "minimum": -20, "maximum": 5},
+            "action_mode": {"enum": ["increment", "target"]},
+            "num_timesteps": {"type": "integer", "minimum": 0},
+        },
+    }
+
+
+DESIGN_ROBOT: dict[str, Any] = {"type": "object", "required": ["variant", "actuators"],
+                                "properties": {"variant": _INDEX, "actuators": {"type": "object"}}}
+
+CANDIDATE: dict[str, Any] = {"type": "object", "required": ["variant", "actuators"],
+                             "properties": {"variant": _INDEX,
+                                            "actuators": {"type": "object",
+                                                          "additionalProperties": {"type": "string"}}}}
+"""``refine/<key>/candidate.json``: which variant and motors a refine directory holds."""
+
+TRAINING_LOG: dict[str, Any] = {"type": "object", "properties": {"timesteps": {"type": "array", "items": _NUM},
+                                                                 "per_variant": {"type": "array"}}}
+"""``groups/gNN/training.json``: the learning diagnostics (rows of numbers per PPO update)."""
+
+RESULT_DESIGN: dict[str, Any] = {
+    "type": "object",
+    "required": ["variant", "link_lengths", "actuators", "pd", "stance", "cpg"],
+    "properties": {
+        "variant": _INDEX,
+        "link_lengths": {"type": "object", "required": ["upper", "lower"],
+                         "properties": {"upper": _LINK, "lower": _LINK}},
+        "actuators": {"type": "object", "required": ["hip_roll", "hip_pitch", "knee"],
+                      "additionalProperties": {"type": "string", "maxLength": 200}},
+        "actuator_cost_usd": _NONNEG,
+        "pd": {"type": "object", "required": ["kp", "kd"], "properties": {"kp": _JOINT_TABLE, "kd": _JOINT_TABLE}},
+        "stance": STANCE,
+        "cpg": {"type": "object"},
+    },
+}
+"""``result.json`` ``design`` (when feasible)."""
+
+VARIANT_ROW: dict[str, Any] = {
+    "type": "object",
+    "required": ["index", "group", "link_lengths", "metrics", "envelope_points", "gait", "feasible", "reasons",
+                 "actuators"],
+    "properties": {
+        "index": _INDEX, "group": _INDEX,
+        "link_lengths": {"type": "object", "required": ["upper", "lower"],
+                         "properties": {"upper": _LINK, "lower": _LINK}},
+        "metrics": {"type": "object", "required": ["velocity", "upright", "max_actuator_power"],
+                    "properties": {"velocity": {"type": "number", "minimum": -100, "maximum": 100},
+                                   "upright": {"type": "boolean"}, "max_actuator_power": _NONNEG,
+                                   "cot": _NUM_OR_NULL, "total_mass": {"type": "number", "exclusiveMinimum": 0}}},
+        "envelope_points": {"type": "object", "additionalProperties": _POINTS},
+        "gait": {"type": "object", "required": ["phases"],
+                 "properties": {"phases": {"type": "array", "items": _NUM, "maxItems": 64}}},
+        "feasible": {"type": "boolean"},
+        "reasons": {"type": "array", "items": {"type": "string"}},
+        "actuators": {"type": "object", "additionalProperties": {"type": ["string", "null"]}},
+        "rank": {"type": ["integer", "null"], "minimum": 0},
+    },
+}
+"""One row of ``result.json`` ``variants``."""
+
+REFINE_ENTRY: dict[str, Any] = {
+    "type": "object",
+    "required": ["variant", "actuators", "feasible", "reasons", "metrics"],
+    "properties": {"variant": _INDEX, "rank": _INDEX, "feasible": {"type": "boolean"},
+                   "fine_tuned": {"type": "boolean"},
+                   "actuators": {"type": "object", "additionalProperties": {"type": "string"}},
+                   "reasons": {"type": "array", "items": {"type": "object", "required": ["message"]}},
+                   "metrics": METRICS, "zero_shot_metrics": METRICS},
+}
+"""One entry of ``result.json`` ``refinement`` (and ``refine.json``)."""
+
+RESULT: dict[str, Any] = {
+    "type": "object",
+    "required": ["status", "spec", "refinement", "variants"],
+    "properties": {
+        "status": {"enum": ["feasible", "infeasible"]},
+        "spec": {"type": "object", "required": ["task", "catalog", "search", "body", "training"]},
+        "bounds": {"oneOf": [{"type": "null"}, BOUNDS]},
+        "design": {"oneOf": [{"type": "null"}, RESULT_DESIGN]},
+        "refinement": {"type": "array", "items": REFINE_ENTRY, "maxItems": 1024},
+        "variants": {"type": "array", "items": VARIANT_ROW, "maxItems": 1024},
+        "training": {"type": ["array", "null"]},
+        "reasons": {"type": ["array", "null"], "items": {"type": "string"}},
+        "wall_seconds": _NUM_OR_NULL,
+    },
+}
+"""``result.json``: the parts every reader needs (the typed :class:`~glamdring_core.result_record.RunResult`
+checks the rest)."""
+
+
+def check(data: Any, schema: dict[str, Any], path: str | Path) -> None:
+    """Raise :class:`BundleError` naming ``path`` and the first mismatch when ``data`` does not match ``schema``."""
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(schema)
+    try:
+        error = jsonschema.exceptions.best_match(validator.iter_errors(data))
+    except RecursionError:
+        raise BundleError(f"{path}: nested too deeply") from None
+    if error is None:
+        return
+    where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error.absolute_path) or "<root>"
+    message = error.message if len(error.message) <= 160 else error.message[:159] + "…"
+    raise BundleError(f"{path}: {where.lstrip('.')}: {message}")
