@@ -398,7 +398,7 @@ def _read_text(path: Any) -> tuple[str, str]:
     display = str(path)
     try:
         if isinstance(path, (str, os.PathLike)):
-            from glamdring_core.rundir import read_limited
+            from glamdring_core.inputs import read_limited
 
             return display, read_limited(path).decode("utf-8")
         return display, path.read_text(encoding="utf-8")

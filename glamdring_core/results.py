@@ -15,12 +15,13 @@ from typing import TYPE_CHECKING, Any
 
 from glamdring_core.backend import SimConfig
 from glamdring_core.feasibility import Feasibility, payload_margin
+from glamdring_core.inputs import read_limited
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import LinkBounds
 from glamdring_core.provenance import provenance
 from glamdring_core.ranking import objective_metrics
 from glamdring_core.result_record import RunResult
-from glamdring_core.rundir import clean_json, read_json, read_limited, write_bytes, write_json, write_text
+from glamdring_core.rundir import clean_json, read_json, write_bytes, write_json, write_text
 from glamdring_core.schemas import TRAINING_LOG
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time

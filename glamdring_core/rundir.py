@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from glamdring_core.errors import BundleError, GlamdringError
+from glamdring_core.inputs import short
 
 if TYPE_CHECKING:
     from glamdring_core.spec import Spec
@@ -106,6 +107,10 @@ def refuse_symlinks(root: Path) -> None:
                                   "through links (remove it)")
 
 
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number (glamdring writes null for undefined values)")
+
+
 #: Largest JSON file a run directory may hold (bytes): a policy's metadata or a K = 1024 result is far below it;
 #: anything larger (or a device such as /dev/zero behind a name) is refused before it is read.
 MAX_JSON_BYTES = 256 * 1024 * 1024
@@ -142,37 +147,6 @@ def read_json(path: Path, schema: dict[str, Any] | None = None) -> Any:
 
         check(data, schema, path)
     return data
-
-
-#: Largest input file (spec, catalogue, actuator table) glamdring reads (bytes); real ones are a few kB.
-MAX_INPUT_BYTES = 16 * 1024 * 1024
-
-
-def read_limited(path: str | os.PathLike, limit: int = MAX_INPUT_BYTES) -> bytes:
-    """The bytes of a regular file of at most ``limit`` bytes; a directory, a device (``/dev/zero``), a FIFO or a
-    larger file raises :class:`OSError` (``strerror`` says which) before anything is read."""
-    import errno
-    import stat
-
-    st = os.stat(path)
-    if stat.S_ISDIR(st.st_mode):
-        raise IsADirectoryError(errno.EISDIR, "is a directory", str(path))
-    if not stat.S_ISREG(st.st_mode):
-        raise OSError(errno.EINVAL, "not a regular file", str(path))
-    if st.st_size > limit:
-        raise OSError(errno.EFBIG, f"larger than {limit} bytes", str(path))
-    with open(path, "rb") as fh:
-        return fh.read(limit + 1)[:limit]
-
-
-def _no_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not a JSON number (glamdring writes null for undefined values)")
-
-
-def short(text: str, limit: int = 300) -> str:
-    """``text`` cut to ``limit`` characters (with "…"), for one-line error messages."""
-    text = str(text)
-    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def catalog_digest(name_or_path: str) -> str:

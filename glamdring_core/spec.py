@@ -30,8 +30,8 @@ from typing import Any
 import attrs
 
 from glamdring_core.errors import SpecError
-from glamdring_core.presets import PRESETS, TrainingConfig
-from glamdring_core.rundir import read_limited, short
+from glamdring_core.inputs import read_limited, short
+from glamdring_core.presets import MAX_LAYER_SIZE, MAX_LAYERS, PRESETS, TrainingConfig
 
 
 @attrs.frozen
@@ -292,10 +292,6 @@ def _training_override(file: str, key: str, value: Any) -> Any:
     return v
 
 
-#: Largest policy MLP a spec (or a bundle's policy.json) may ask for: layers per network and units per layer. Four
-#: layers of 1024 are ≈ 3M weights per network (built in < 1 s); the presets use two layers of 128.
-MAX_LAYERS = 4
-MAX_LAYER_SIZE = 1024
 NET_ARCH_ALLOWED = f"a list of 1 to {MAX_LAYERS} integers in [1, {MAX_LAYER_SIZE}]"
 
 #: Allowed range of every integer training override (inclusive). The upper ends bound one run's memory and time:

@@ -12,7 +12,7 @@ from typing import Any
 import click
 
 from glamdring_core import __version__, api
-from glamdring_core.cli.common import GlamdringGroup, debugging, echo_json, fail, handle_errors, one_line
+from glamdring_core.cli.common import GlamdringGroup, debugging, echo_json, fail, handle_errors, nonempty_path, one_line
 from glamdring_core.errors import GlamdringError
 from glamdring_core.presets import PRESETS
 from glamdring_core.spec import dropped_budget_overrides, dump_toml, spec_to_toml_dict
@@ -97,7 +97,8 @@ def _validated(path: str) -> Any:
               help="Design objective: any registered one (glamdring plugins; built in: speed, cot, payload); "
                    "overrides [task] objective.")
 @click.option("--preset", type=click.Choice(list(PRESETS)), default=None, help="Training budget (overrides [training] preset).")
-@click.option("--out", type=click.Path(file_okay=False), default=None, help="Run directory (default runs/<spec name>).")
+@click.option("--out", type=click.Path(file_okay=False), default=None, callback=nonempty_path,
+              help="Run directory (default runs/<spec name>).")
 @click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=None, help="Seed (overrides [search] seed).")
 @click.option("--executor", default="local", show_default=True, help="Executor plugin for group trainings (local|ray).")
 @click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel group trainings (default: CPU cores).")
@@ -112,7 +113,7 @@ def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | N
         if dropped:
             click.echo(f"note: --preset {preset} replaces the spec's budget overrides {', '.join(dropped)}", err=True)
         options = api.RunOptions(backend=backend, executor=executor, workers=workers,
-                                 out=out or str(Path("runs") / Path(spec_path).stem))
+                                 out=str(Path("runs") / Path(spec_path).stem) if out is None else out)
         api.resolve_run(spec, options)
         click.echo(f"glamdring {__version__}: spec {spec_path} resolved (backend {backend}, objective "
                    f"{spec.task.objective}, preset {spec.training.preset}, K={spec.k}, out {options.out})", err=True)

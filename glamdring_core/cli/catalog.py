@@ -151,7 +151,7 @@ def plot_cmd(catalog_name: str, out_path: str) -> None:
 
 
 def _load_points(path: str) -> dict[str, np.ndarray]:
-    from glamdring_core.rundir import read_limited, short
+    from glamdring_core.inputs import read_limited, short
 
     try:
         data = json.loads(read_limited(path).decode("utf-8"))

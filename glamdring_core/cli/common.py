@@ -96,6 +96,13 @@ def handle_errors(fn: Callable) -> Callable:
     return wrapper
 
 
+def nonempty_path(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    """Click callback for path options: ``--out ""`` would mean the current directory; refuse it (exit 2)."""
+    if value is not None and not value.strip():
+        raise click.BadParameter("must name a file or directory, not ''")
+    return value
+
+
 def echo_json(obj: Any) -> None:
     """Print one JSON document to stdout (NaN/inf written as null)."""
     click.echo(json.dumps(clean_json(obj), indent=2))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from glamdring_core.cli.common import fail
+from glamdring_core.cli.common import fail, nonempty_path
 from glamdring_core.errors import GlamdringError, SpecError
 
 
@@ -37,7 +37,8 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
 @click.option("--lower", type=float, required=True, help="Shank length l_lower (m).")
 @click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names (default: nominal = strongest).")
 @click.option("--format", "fmt", type=click.Choice(["mjcf", "urdf"]), default="mjcf", show_default=True)
-@click.option("--out", type=click.Path(dir_okay=False, writable=True), default=None, help="Output file (default stdout).")
+@click.option("--out", type=click.Path(dir_okay=False, writable=True), default=None, callback=nonempty_path,
+              help="Output file (default stdout).")
 @click.option("--standalone", is_flag=True,
               help="MJCF for use without glamdring: position actuators with the PD gains, a stance keyframe, light, camera.")
 def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str, out: str | None,

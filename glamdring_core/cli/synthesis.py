@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from glamdring_core.cli.common import echo_json, handle_errors
+from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
 from glamdring_core.plots import finish
 from glamdring_core.presets import PRESETS
 
@@ -17,7 +17,8 @@ from glamdring_core.presets import PRESETS
 @click.option("--group", type=click.IntRange(0, None), default=0, show_default=True, help="Group index to train.")
 @click.option("--preset", type=click.Choice(list(PRESETS)), default=None, help="Training budget.")
 @click.option("--backend", default="mujoco", show_default=True)
-@click.option("--out", type=click.Path(file_okay=False), default=None, help="Run directory (default runs/<spec>).")
+@click.option("--out", type=click.Path(file_okay=False), default=None, callback=nonempty_path,
+              help="Run directory (default runs/<spec>).")
 @click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=None)
 @click.option("--json", "as_json", is_flag=True, help="Print the group's evaluation as JSON.")
 @handle_errors

@@ -1,0 +1,35 @@
+"""Reading input files defensively: size- and type-checked before a byte is read, and short error texts.
+
+Used for every file a user hands glamdring (spec, catalogue, operating points) and every file read back from a run
+directory; it depends on nothing else in glamdring, so any module may use it.
+"""
+
+from __future__ import annotations
+
+import os
+
+#: Largest input file (spec, catalogue, actuator table) glamdring reads (bytes); real ones are a few kB.
+MAX_INPUT_BYTES = 16 * 1024 * 1024
+
+
+def read_limited(path: str | os.PathLike, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes; a directory, a device (``/dev/zero``), a FIFO or a
+    larger file raises :class:`OSError` (``strerror`` says which) before anything is read."""
+    import errno
+    import stat
+
+    st = os.stat(path)
+    if stat.S_ISDIR(st.st_mode):
+        raise IsADirectoryError(errno.EISDIR, "is a directory", str(path))
+    if not stat.S_ISREG(st.st_mode):
+        raise OSError(errno.EINVAL, "not a regular file", str(path))
+    if st.st_size > limit:
+        raise OSError(errno.EFBIG, f"larger than {limit} bytes", str(path))
+    with open(path, "rb") as fh:
+        return fh.read(limit + 1)[:limit]
+
+
+def short(text: str, limit: int = 300) -> str:
+    """``text`` cut to ``limit`` characters (with "…"), for one-line error messages."""
+    text = str(text)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
