@@ -2,7 +2,7 @@
 a write outside the run directory, never a hang.
 
 Examples are bounded and derandomised (the same cases every CI run; ``HYPOTHESIS_PROFILE=deep`` draws more and new
-ones locally).
+ones locally; ``FUZZ_BUNDLE_EXAMPLES`` / ``FUZZ_CACHE_EXAMPLES`` raise the bundle and resume-cache counts).
 """
 
 from __future__ import annotations
@@ -151,7 +151,7 @@ JSON_VALUES = st.one_of(st.none(), st.booleans(), st.integers(min_value=-(10**12
 
 
 @pytest.mark.timeout(900)
-@settings(max_examples=25)
+@settings(max_examples=int(os.environ.get("FUZZ_BUNDLE_EXAMPLES", "25")))
 @given(data=st.data())
 def test_tampered_bundle_files_fail_cleanly_and_never_write_outside(feasible_bundle, tmp_path_factory, data):
     root = tmp_path_factory.mktemp("fuzz")
@@ -171,7 +171,7 @@ def test_tampered_bundle_files_fail_cleanly_and_never_write_outside(feasible_bun
 
 
 @pytest.mark.timeout(900)
-@settings(max_examples=10)
+@settings(max_examples=int(os.environ.get("FUZZ_CACHE_EXAMPLES", "10")))
 @given(data=st.data())
 def test_tampered_resume_caches_fail_cleanly(feasible_bundle, tmp_path_factory, data):
     from tests.conftest import PERMISSIVE

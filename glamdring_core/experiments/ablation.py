@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from glamdring_core import schemas
 from glamdring_core.actuators import load_catalog
 from glamdring_core.errors import GlamdringError
 from glamdring_core.evaluation import VariantMetrics
@@ -72,7 +73,7 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
     fp = _baseline_fingerprint(spec, opts.backend, names)
     meta_path = out / "baseline.json"
     if meta_path.exists():
-        old = read_json(meta_path).get("fingerprint")
+        old = read_json(meta_path, schemas.FINGERPRINT)["fingerprint"]
         if old != fp:
             raise GlamdringError(f"{out}: this directory holds a baseline of a different spec, backend or motors "
                                  f"(fingerprint {old} ≠ {fp}); use another --out or delete it")
@@ -109,7 +110,7 @@ def _codesign_record(spec_name: str, seed: int, outcome: Outcome, run_dir: Path,
 def _baseline_record(spec_name: str, seed: int, method: str, spec: Spec, job: GroupJob, actuators: Mapping[str, Any],
                      root: Path) -> dict[str, Any]:
     out = Path(job.out_dir)
-    m = VariantMetrics.from_dict(read_json(out / "evaluation.json")[0])
+    m = VariantMetrics.from_dict(read_json(out / "evaluation.json", schemas.EVALUATION)[0])
     t = spec.task
     ok, reasons = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, spec.catalog.margin)
     write_json(out / "verdict.json", {"feasible": ok, "reasons": [r.to_dict() for r in reasons]})

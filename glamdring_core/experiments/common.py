@@ -92,9 +92,12 @@ def executor_for(opts: ExperimentOptions):
 
 def claim_dir(out: Path, name: str) -> None:
     """Mark ``out`` as holding experiment ``name``; refuse a directory that holds another experiment's tables."""
+    from glamdring_core.rundir import check_out_path
+
+    check_out_path(out)
     path = out / "experiment.json"
     if path.exists():
-        other = read_json(path).get("experiment")
+        other = read_json(path, {"type": "object", "required": ["experiment"]})["experiment"]
         if other != name:
             hint = f"; collect its designs with --include {out}" if name == "gaits" else ""
             raise GlamdringError(f"{out}: this directory holds the {other} experiment; write {name} into another "

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from glamdring_core import schemas
 from glamdring_core.errors import BundleError, FieldError
 from glamdring_core.experiments.common import (
     ExperimentOptions,
@@ -73,7 +74,7 @@ def collect_designs(roots: Sequence[Path]) -> list[dict[str, Any]]:
             if p.resolve() in seen or not (d / "evaluation.json").exists() or not (d / "verdict.json").exists():
                 continue
             seen.add(p.resolve())
-            meta, m = read_json(p), read_json(d / "evaluation.json")[0]
+            meta, m = read_json(p), read_json(d / "evaluation.json", schemas.EVALUATION)[0]
             designs.append({"source": d.name, "run": str(d), "spec": Path(str(meta["spec"].get("source", ""))).stem,
                             "seed": meta["spec"]["search"]["seed"], "index": 0, "l_upper": GO2_LINK_LENGTH,
                             "l_lower": GO2_LINK_LENGTH, "velocity": m["velocity"], "upright": m["upright"],

@@ -9,6 +9,7 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core import schemas
 from glamdring_core.actuators import load_catalog
 from glamdring_core.evaluation import VariantMetrics, evaluate_variants
 from glamdring_core.experiments.common import (
@@ -136,7 +137,7 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
             own_rows = []
             for g in sorted({v.group for v in variants}):
                 members = [v for v in variants if v.group == g]
-                evals = read_json(group_dir(ctx, g) / "evaluation.json")
+                evals = read_json(group_dir(ctx, g) / "evaluation.json", schemas.EVALUATION)
                 own_rows += [_verdict_row(ctx, v, VariantMetrics.from_dict(m))
                              for v, m in zip(members, evals, strict=True)]
             write_json(own, {"train_fraction": f, "eval_fraction": f, "payload": ctx.payload, "seed": seed,
