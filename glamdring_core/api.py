@@ -33,9 +33,9 @@ class RunOptions:
 
 
 def resolve_spec(path: str | Path, *, objective: str | None = None, preset: str | None = None,
-                 seed: int | None = None, k: int | None = None) -> Spec:
+                 seed: int | None = None, k: int | None = None, init: str | None = None) -> Spec:
     """Load a spec file and apply CLI overrides (CLI beats spec)."""
-    return override(load_spec(path), objective=objective, preset=preset, seed=seed, k=k)
+    return override(load_spec(path), objective=objective, preset=preset, seed=seed, k=k, init=init)
 
 
 def list_plugins() -> dict[str, Any]:

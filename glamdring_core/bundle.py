@@ -46,6 +46,24 @@ def design_robot(result: RunResult, payload: float | None = None, source: str = 
         raise BundleError(f"{source}: malformed design ({exc!r})") from None
 
 
+def observation_bounds(result: RunResult, meta: dict[str, Any], source: str | Path) -> tuple:
+    """The link box a bundle's policy normalises its link-length observation over (m): ``policy.json``'s
+    ``observation_bounds`` (the prior's box when the run started from a prior), else the run's admissible box."""
+    obs = meta.get("observation_bounds")
+    if obs is not None:
+        try:
+            (a, b), (c, d) = obs
+            box = ((float(a), float(b)), (float(c), float(d)))
+        except (TypeError, ValueError) as exc:
+            raise BundleError(f"{source}: policy.json observation_bounds malformed ({exc})") from None
+        if not all(0 < lo < hi <= 5.0 for lo, hi in box):
+            raise BundleError(f"{source}: policy.json observation_bounds {obs} must be [lo, hi] with 0 < lo < hi ≤ 5 m")
+        return box
+    if result.bounds is None:
+        raise BundleError(f"{source}: no link bounds recorded")
+    return (tuple(result.bounds["upper"]), tuple(result.bounds["lower"]))
+
+
 def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[str, Any]]:
     """(actor with ``predict``, ``policy.json``) of a bundle: ``policy.onnx`` through onnxruntime, or the safetensors
     weights in torch."""
@@ -68,11 +86,9 @@ def _evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backen
     from glamdring_core.presets import PRESETS
 
     tr = result.spec["training"]
-    if result.bounds is None:
-        raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
     return {"eval_seconds": seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds),
             "settle_seconds": tr.get("settle_seconds", 1.0), "backend": backend,
-            "bounds": (tuple(result.bounds["upper"]), tuple(result.bounds["lower"])), "seed": 0,
+            "bounds": observation_bounds(result, meta, d), "seed": 0,
             "physics_dt": tr.get("physics_dt", 0.005), "control_dt": tr.get("control_dt", 0.01),
             "action_mode": meta.get("action_mode", "increment"),
             "controller": result.spec.get("controller", {}).get("name", "hopf")}

@@ -31,7 +31,7 @@ import numpy as np
 
 from glamdring_core import plugins
 from glamdring_core.backend import ActuatorBank, SimConfig, quat_rotate, quat_rotate_inverse
-from glamdring_core.bundle import design_robot, load_result
+from glamdring_core.bundle import design_robot, load_result, observation_bounds
 from glamdring_core.controller import INITIAL_GAIT_HOOK
 from glamdring_core.errors import BundleError
 from glamdring_core.kinematics import N_JOINTS
@@ -80,7 +80,8 @@ class Controller:
 
     :param policy_path: ``policy.onnx`` (observation → action in [−1, 1]).
     :param robot: the design's :class:`~glamdring_core.robot_model.RobotDescription` (gains, stance, motors).
-    :param bounds: the link box the policy's link-length observation is normalised over (``result.json["bounds"]``).
+    :param bounds: the link box the policy's link-length observation is normalised over (``policy.json``'s
+        ``observation_bounds``, else ``result.json["bounds"]``; :func:`glamdring_core.bundle.observation_bounds`).
     :param action_mode: how actions move the controller's parameters (``policy.json["action_mode"]``).
     :param controller: registered controller family (``hopf``).
     :param sim: physics and control periods (s) and the fall rules.
@@ -128,11 +129,9 @@ class Controller:
         result = load_result(d)
         robot = design_robot(result, source=str(d / "result.json"))
         meta = read_policy_meta(d)
-        if result.bounds is None:
-            raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
         tr = result.spec["training"]
         sim = SimConfig(physics_dt=float(tr.get("physics_dt", 0.005)), control_dt=float(tr.get("control_dt", 0.01)))
-        bounds = (tuple(result.bounds["upper"]), tuple(result.bounds["lower"]))
+        bounds = observation_bounds(result, meta, d)
         return cls(d / "policy.onnx", robot, bounds, action_mode=str(meta.get("action_mode", "increment")),
                    controller=str(result.spec.get("controller", {}).get("name", meta.get("controller", "hopf"))),
                    sim=sim)

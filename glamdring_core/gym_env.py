@@ -96,19 +96,16 @@ class CPGQuadrupedEnv(gym.Env):
         action mode), e.g. to run the bundle's ``policy.onnx`` in a gymnasium loop."""
         from pathlib import Path
 
-        from glamdring_core.bundle import design_robot, load_result
-        from glamdring_core.errors import BundleError
+        from glamdring_core.bundle import design_robot, load_result, observation_bounds
         from glamdring_core.training import read_policy_meta
 
         d = Path(directory)
         result = load_result(d)
         robot = design_robot(result, source=str(d / "result.json"))
         meta = read_policy_meta(d)
-        if result.bounds is None:
-            raise BundleError(f"{d / 'result.json'}: no link bounds recorded")
         t = result.spec["task"]
         return cls(v_min=t["v_min"], v_max=t["v_max"], p_max=t["p_max"], robot=robot,
-                   bounds=(tuple(result.bounds["upper"]), tuple(result.bounds["lower"])),
+                   bounds=observation_bounds(result, meta, d),
                    action_mode=str(meta.get("action_mode", "increment")),
                    controller=str(result.spec.get("controller", {}).get("name", "hopf")), **kwargs)
 

@@ -26,6 +26,8 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
               f"K = {spec['search']['K']} variants in groups of {spec['search']['group_size']}, seed {spec['search']['seed']}",
               f"- training preset `{spec['training']['preset']}` ({spec['training']['total_timesteps']:,} PPO steps per group); "
               f"backend `{result.backend}`; wall time {result.wall_seconds / 60:.1f} min",
+              f"- initial policy: **{(result.init or {}).get('mode', 'scratch')}** — "
+              f"{(result.init or {}).get('note', 'trained from scratch')}",
               ("- admissible link box: upper [{:.3f}, {:.3f}] m, lower [{:.3f}, {:.3f}] m".format(
                   *result.bounds["upper"], *result.bounds["lower"]) if result.bounds
                else "- admissible link box: empty"), ""]

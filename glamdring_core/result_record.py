@@ -170,6 +170,9 @@ class RunResult:
     provenance: dict[str, Any] | None = None
     """Versions (glamdring, mujoco, torch, stable_baselines3, numpy, …), command line, git revision, Python,
     platform, CPU count and wall time (:func:`glamdring_core.provenance.provenance`)."""
+    init: dict[str, Any] | None = None
+    """How the group policies started: ``mode`` (``prior`` | ``scratch``), ``source`` (the prior's directory),
+    ``steps`` (its pretraining steps) and ``note`` (why)."""
 
     @property
     def feasible(self) -> bool:
@@ -185,6 +188,7 @@ class RunResult:
             "gait": None if self.gait is None else self.gait.to_dict(),
             "refinement": self.refinement, "variants": self.variants, "training": self.training,
             "wall_seconds": self.wall_seconds, "reasons": self.reasons, "provenance": self.provenance,
+            "init": self.init,
         }
 
     @classmethod
@@ -228,6 +232,7 @@ class RunResult:
             reasons=[str(r) for r in data.get("reasons") or []],
             wall_seconds=_number(data, "wall_seconds", source, optional=True) or 0.0,
             provenance=data.get("provenance") if isinstance(data.get("provenance"), dict) else None,
+            init=data.get("init") if isinstance(data.get("init"), dict) else None,
         )
 
     @classmethod

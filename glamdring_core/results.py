@@ -88,6 +88,7 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
         "training": [{"group": g, **summarise_training(log)} for g, log in group_training_logs(ctx.out).items()],
         "wall_seconds": wall,
         "provenance": provenance(wall),
+        "init": None if ctx.init is None else ctx.init.to_dict(),
     }
     if chosen:
         idx, m, acts = chosen.variant, chosen.metrics, chosen.actuators

@@ -115,6 +115,10 @@ class TrainingSpec:
 
     preset: str = "quick"
     overrides: dict = attrs.field(factory=dict)
+    init: str = "prior"
+    """Where each group's policy starts: ``prior`` (the shipped morphology-conditioned prior, used when the spec lies
+    inside its trained ranges, else scratch with a note; :mod:`glamdring_core.prior`), ``scratch`` (the paper's
+    from-scratch training) or a path to a ``glamdring pretrain`` output directory."""
 
     def resolve(self) -> TrainingConfig:
         """The preset's :class:`TrainingConfig` with the overrides applied."""
@@ -151,7 +155,8 @@ class Spec:
             "search": {**attrs.asdict(self.search), "K": self.k},
             "body": attrs.asdict(self.body),
             "controller": attrs.asdict(self.controller),
-            "training": {"preset": self.training.preset, **attrs.asdict(self.training_config)},
+            "training": {"preset": self.training.preset, "init": self.training.init,
+                         **attrs.asdict(self.training_config)},
         }
 
 
@@ -224,6 +229,8 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
         TrainingSpec,
         [
             _Field("preset", "preset", "str", lambda v: v in PRESETS, "one of " + ", ".join(PRESETS)),
+            _Field("init", "init", "str", lambda v: bool(v.strip()),
+                   '"prior", "scratch" or a path to a glamdring pretrain output'),
         ],
     ),
 }
@@ -459,7 +466,7 @@ def load_spec(path: str | Path) -> Spec:
 
 
 def override(spec: Spec, *, objective: str | None = None, preset: str | None = None, seed: int | None = None,
-             k: int | None = None) -> Spec:
+             k: int | None = None, init: str | None = None) -> Spec:
     """Apply command-line overrides (CLI beats spec), re-validated. ``preset`` also drops the spec's overrides of
     :data:`BUDGET_FIELDS` (see :func:`dropped_budget_overrides`), so a command-line preset fixes the budget."""
     data = spec_to_toml_dict(spec)
@@ -472,6 +479,8 @@ def override(spec: Spec, *, objective: str | None = None, preset: str | None = N
             data["training"]["overrides"] = kept
         else:
             data["training"].pop("overrides", None)
+    if init is not None:
+        data.setdefault("training", {})["init"] = init
     if seed is not None:
         data.setdefault("search", {})["seed"] = seed
     if k is not None:
@@ -503,7 +512,7 @@ def spec_from_resolved(data: Any, file: str) -> Spec:
         {"K": doc["search"]["K"]} if "K" in doc["search"] else {})
     training = {k: v for k, v in doc["training"].items() if v is not None}  # None = the field's "off" default
     preset = training.pop("preset", "quick")
-    doc["training"] = {"preset": preset}
+    doc["training"] = {"preset": preset, **({"init": training.pop("init")} if "init" in training else {})}
     if training:
         doc["training"]["overrides"] = training
     return spec_from_dict(doc, file, check_plugins=False)
@@ -513,7 +522,7 @@ def spec_to_toml_dict(spec: Spec) -> dict[str, Any]:
     """The spec as a TOML-shaped dict (only explicitly set optional fields), the inverse of :func:`spec_from_dict`."""
     task = {k: v for k, v in attrs.asdict(spec.task).items() if v is not None and k != "nominal_mass"}
     search = {("K" if k == "k" else k): v for k, v in attrs.asdict(spec.search).items() if v is not None}
-    training: dict[str, Any] = {"preset": spec.training.preset}
+    training: dict[str, Any] = {"preset": spec.training.preset, "init": spec.training.init}
     if spec.training.overrides:
         training["overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in spec.training.overrides.items()}
     return {

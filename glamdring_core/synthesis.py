@@ -36,6 +36,7 @@ from glamdring_core.morphology import (
     stance_pose,
 )
 from glamdring_core.pd import tune_pd
+from glamdring_core.prior import InitChoice, Prior, resolve_init
 from glamdring_core.provenance import provenance
 from glamdring_core.ranking import rank_feasible
 from glamdring_core.result_record import RunResult
@@ -81,6 +82,21 @@ class Context:
     executor: str
     workers: int | None
     progress: bool
+    init: InitChoice | None = None
+    """Where the group policies start (a prior or scratch, :func:`glamdring_core.prior.resolve_init`); None =
+    scratch."""
+
+    @property
+    def prior(self) -> Prior | None:
+        """The prior the group trainings fine-tune from, if any."""
+        return None if self.init is None else self.init.prior
+
+    def observation_bounds(self, bounds: LinkBounds) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The link box the policies' link-length observation is normalised over: the prior's when starting from
+        one (so the prior sees the bodies as it was trained), else the spec's admissible box."""
+        if self.prior is not None:
+            return self.prior.observation_bounds
+        return ((float(bounds.upper[0]), float(bounds.upper[1])), (float(bounds.lower[0]), float(bounds.lower[1])))
 
     @property
     def body(self) -> Body:
@@ -184,9 +200,10 @@ def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBou
     return GroupJob(
         group=group, robots=tuple(robot_for(ctx, v) for v in members), band=ctx.band, cfg=ctx.spec.training_config,
         reward=RewardConfig(), out_dir=str(group_dir(ctx, group)), seed=ctx.spec.search.seed * 1000 + group,
-        backend=ctx.backend, bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=ctx.progress,
+        backend=ctx.backend, bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
         catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
         env=EnvConfig(controller=ctx.spec.controller.name),
+        init_dir=None if ctx.prior is None else str(ctx.prior.directory),
     )
 
 
@@ -212,11 +229,20 @@ def group_jobs(ctx: Context, variants: list[Variant], bounds: LinkBounds) -> lis
 
 
 def stage_train_and_evaluate(ctx: Context, variants: list[Variant], bounds: LinkBounds) -> list[VariantMetrics]:
-    """Algorithm 1 lines 5–16: one PPO run per group (through the executor), then post-training rollouts."""
+    """Algorithm 1 lines 5–16: one PPO run per group (through the executor), then post-training rollouts.
+
+    An executor whose tasks may run on other machines (``ships_results``, e.g. Ray) trains each group in a private
+    directory on its worker and ships the files back; they are written into ``groups/gNN/`` here
+    (:mod:`glamdring_core.remote`)."""
     groups = sorted({v.group for v in variants})
     jobs = group_jobs(ctx, variants, bounds)
     executor = plugins.registry("executor").get(ctx.executor)(ctx.workers)
-    results = executor.map(train_and_evaluate, jobs)
+    if getattr(executor, "ships_results", False):
+        from glamdring_core.remote import run_shipped
+
+        results = run_shipped(executor, train_and_evaluate, jobs, ctx.progress)
+    else:
+        results = executor.map(train_and_evaluate, jobs)
     by_group = dict(zip(groups, results, strict=True))
     metrics: list[VariantMetrics] = []
     counters = {g: 0 for g in groups}
@@ -249,7 +275,7 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
                     cfg=attrs.evolve(cfg, n_envs=min(cfg.n_envs, 16), batch_size=min(cfg.batch_size, min(cfg.n_envs, 16) * cfg.n_steps)),
                     reward=attrs.evolve(RewardConfig(), ramp_fraction=1e-9), out_dir=str(refine_dir(ctx, variant.index, actuators)),
                     seed=ctx.spec.search.seed * 1000 + 500 + candidate, backend=ctx.backend,
-                    bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=ctx.progress,
+                    bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
                     catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
                     env=EnvConfig(controller=ctx.spec.controller.name))
 
@@ -356,6 +382,9 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     except EmptyDesignSpaceError as exc:  # no admissible geometry at all: an infeasible answer, not bad input
         return _infeasible_without_variants(ctx, str(exc), time.time() - t0)
     say(f"link bounds: upper {bounds.upper[0]:.3f}–{bounds.upper[1]:.3f} m, lower {bounds.lower[0]:.3f}–{bounds.lower[1]:.3f} m")
+    init = resolve_init(spec, bounds)
+    ctx = attrs.evolve(ctx, init=init)
+    say(f"init: {init.note}")
     variants = stage_variants(ctx, bounds)
     n_groups = len({v.group for v in variants})
     say(f"{len(variants)} variants in {n_groups} groups of {spec.search.group_size}; training "

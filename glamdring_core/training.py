@@ -431,6 +431,9 @@ class GroupJob:
     """Torque–speed envelope margin of the coverage check."""
     objective: str = "speed"
     """Design objective that breaks ties in checkpoint selection (:mod:`glamdring_core.selection`)."""
+    init_dir: str | None = None
+    """A directory with ``policy.safetensors``/``policy.json`` to start from (a prior, :mod:`glamdring_core.prior`);
+    None: random initialisation (the paper's from-scratch training)."""
     resume_checkpoint: bool = False
     """Continue from ``checkpoint.safetensors`` when present (``glamdring train``); otherwise an unfinished group
     restarts from scratch so a resumed synthesis reproduces an uninterrupted one exactly."""
@@ -517,6 +520,8 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
         start_from = (warm_start, POLICY_WEIGHTS, POLICY_META)
     elif job.resume_checkpoint and (out / CHECKPOINT_WEIGHTS).exists():
         start_from = (out, CHECKPOINT_WEIGHTS, CHECKPOINT_META)
+    elif job.init_dir is not None:
+        start_from = (Path(job.init_dir), POLICY_WEIGHTS, POLICY_META)
     resumed = start_from is not None and start_from[0] == out
     log = TrainingLog(len(job.robots))
     if start_from is not None:
@@ -553,7 +558,8 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
         model.save(str(tmp))
     save_policy(model, out, extra={"wall_seconds": wall, "group": job.group, "total_timesteps": total,
                                    "selected": log.selected, "action_mode": job.cfg.action_mode,
-                                   "controller": job.env.controller})
+                                   "controller": job.env.controller, "init": job.init_dir,
+                                   "observation_bounds": None if job.bounds is None else [list(b) for b in job.bounds]})
     env.close()
     return out
 

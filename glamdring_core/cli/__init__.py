@@ -103,12 +103,15 @@ def _validated(path: str) -> Any:
 @click.option("--executor", default="local", show_default=True, help="Executor plugin for group trainings (local|ray).")
 @click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel group trainings (default: CPU cores).")
 @click.option("--k", "k", type=click.IntRange(1, 1024), default=None, help="Number of variants K (overrides [search] K).")
+@click.option("--init", "init", default=None, callback=nonempty_path,
+              help="Initial policy: prior (default: the shipped prior when the spec lies inside its ranges), scratch "
+                   "(the paper's from-scratch mode) or a glamdring pretrain output directory.")
 @click.option("--quiet", is_flag=True, help="No progress display.")
 def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | None, out: str | None, seed: int | None,
-            executor: str, workers: int | None, k: int | None, quiet: bool) -> None:
+            executor: str, workers: int | None, k: int | None, init: str | None, quiet: bool) -> None:
     """Synthesize a robot for SPEC: writes OUT/result.json; exit 0 feasible, 3 infeasible, 2 bad input."""
     try:
-        spec = api.resolve_spec(spec_path, objective=objective, preset=preset, seed=seed, k=k)
+        spec = api.resolve_spec(spec_path, objective=objective, preset=preset, seed=seed, k=k, init=init)
         dropped = dropped_budget_overrides(api.load_spec(spec_path), preset)
         if dropped:
             click.echo(f"note: --preset {preset} replaces the spec's budget overrides {', '.join(dropped)}", err=True)
@@ -142,6 +145,7 @@ _SUBCOMMANDS: list[tuple[str, tuple[str, ...]]] = [
     ("gait", ("gait",)),
     ("synthesis", ("train", "evaluate", "report", "render")),
     ("experiment", ("experiment",)),
+    ("prior", ("pretrain", "map_cmd")),
 ]
 
 _add_subcommands()

@@ -1,0 +1,63 @@
+"""``glamdring pretrain`` (the morphology-conditioned prior) and ``glamdring map`` (the design-space map)."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+import click
+
+from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
+
+
+@click.command("pretrain")
+@click.option("--out", required=True, type=click.Path(file_okay=False), callback=nonempty_path,
+              help="Output directory (policy files, prior.json, training diagnostics); a rerun resumes.")
+@click.option("--steps", type=click.IntRange(1, 10**9), default=6_000_000, show_default=True,
+              help="PPO env-steps over the whole design box.")
+@click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=0, show_default=True)
+@click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True,
+              help="Worker processes (one prior trains in one process; more are reserved for region specialists).")
+@click.option("--quiet", is_flag=True, help="No progress display.")
+@click.option("--json", "as_json", is_flag=True, help="Print prior.json.")
+@handle_errors
+def pretrain(out: str, steps: int, seed: int, workers: int, quiet: bool, as_json: bool) -> None:
+    """Train one morphology-conditioned CPG policy over the whole admissible link box (a new body set every few
+    updates, payload 0–50 % of the nominal mass): a prior that synthesis fine-tunes from (``--init``)."""
+    from glamdring_core.prior import pretrain as run_pretrain
+
+    record = run_pretrain(out, steps, seed, progress=not quiet, command=shlex.join(["glamdring", *sys.argv[1:]]))
+    if as_json:
+        echo_json(record)
+    else:
+        click.echo(f"prior in {out}: {record['steps']:,} steps in {record['wall_seconds'] / 60:.1f} min; "
+                   f"late-training fall fraction {record.get('final_fall_fraction')}")
+
+
+@click.command("map")
+@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
+@click.option("--grid", type=click.IntRange(2, 64), default=12, show_default=True, help="Grid side N (N×N cells).")
+@click.option("--policy", default="prior", show_default=True,
+              help="prior (the shipped prior), a glamdring pretrain output, or a run directory (its policy, and "
+                   "its variants and design overlaid).")
+@click.option("--out", required=True, type=click.Path(file_okay=False), callback=nonempty_path,
+              help="Output directory: map.json, map_info.json, map.png.")
+@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel evaluation processes.")
+@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="Print the map as JSON.")
+@handle_errors
+def map_cmd(spec_path: str, grid: int, policy: str, out: str, workers: int | None, backend: str,
+            as_json: bool) -> None:
+    """Zero-shot evaluation of a policy over an N×N grid of (l_upper, l_lower) in SPEC's admissible box: where the
+    task can be met, and which check fails elsewhere."""
+    from glamdring_core import api, plugins
+    from glamdring_core.design_map import map_design_space
+
+    spec = api.load_spec(spec_path)
+    plugins.registry("simulator").get(backend)
+    res = map_design_space(spec, out, grid=grid, policy=policy, workers=workers, backend=backend)
+    if as_json:
+        echo_json(res)
+    else:
+        click.echo(f"map of {spec_path} under {res['policy']}: {res['feasible_cells']}/{res['admissible_cells']} "
+                   f"admissible cells feasible ({res['wall_seconds']:.0f} s) → {res['map']}, {res['plot']}")
