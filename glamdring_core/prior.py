@@ -231,7 +231,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     from glamdring_core.morphology import compute_link_bounds
     from glamdring_core.provenance import provenance
     from glamdring_core.reward import Band, RewardConfig
-    from glamdring_core.rundir import RunLock, catalog_digest, check_out_path, read_json, write_json
+    from glamdring_core.rundir import RunLock, catalog_digest, check_out_path, clean_json, read_json, write_json
     from glamdring_core.synthesis import Context
     from glamdring_core.training import (
         CHECKPOINT_META,
@@ -257,7 +257,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     cfg = attrs.evolve(spec.training_config, total_timesteps=int(steps), select_every=0)
     with RunLock(out):
         fp_path = out / "pretrain.json"
-        settings = {"steps": int(steps), "seed": int(seed), "spec": spec.to_dict()["training"]}
+        settings = clean_json({"steps": int(steps), "seed": int(seed), "spec": spec.to_dict()["training"]})
         if fp_path.exists() and read_json(fp_path, {"type": "object"}) != settings:
             raise GlamdringError(f"{out}: holds a pretrain with other settings; use another --out or delete it")
         write_json(fp_path, settings)

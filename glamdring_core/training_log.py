@@ -127,6 +127,11 @@ class TrainingLog:
         return path
 
 
+#: Most per-variant curves drawn in ``training.png`` (a synthesis group has 4; a pretraining's 32 env slots are not
+#: variants and are left out).
+MAX_PLOTTED_VARIANTS = 8
+
+
 def plot_training(path: Path | None, log: dict[str, Any], title: str = "") -> Any:
     """``training.png``: fall fraction, episode length, upright velocity and power per update, group and variants."""
 
@@ -134,8 +139,11 @@ def plot_training(path: Path | None, log: dict[str, Any], title: str = "") -> An
 
     steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
     fig, axes = subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
+    per_variant = log.get("per_variant", [])
+    if len(per_variant) > MAX_PLOTTED_VARIANTS:  # a pretraining's env slots change body every round: group only
+        per_variant = []
     for ax, key in zip(axes, METRICS, strict=True):
-        for v, pv in enumerate(log.get("per_variant", [])):
+        for v, pv in enumerate(per_variant):
             y = np.array([np.nan if x is None else x for x in pv.get(key, [])], dtype=float)
             if len(y) == len(steps):
                 ax.plot(steps, y, lw=0.8, alpha=0.6, label=f"variant {v}")
@@ -154,7 +162,7 @@ def plot_training(path: Path | None, log: dict[str, Any], title: str = "") -> An
             ax.set_ylim(-0.02, 1.02)
     axes[0].legend(fontsize=7, loc="upper right")
     if title:
-        fig.suptitle(title + " (green dashed: selected checkpoint)")
+        fig.suptitle(title + (" (green dashed: selected checkpoint)" if log.get("selected") else ""))
     return finish(fig, None if path is None else Path(path), dpi=130)
 
 
