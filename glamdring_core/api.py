@@ -27,9 +27,47 @@ class RunOptions:
     """Command-line choices of a synthesis run that are not part of the spec."""
 
     backend: str = "mujoco"
-    executor: str = "local"
+    executor: str | None = None
+    """Executor plugin of the group trainings; None → the spec's ``[search] executor``, else ``ray`` when a Ray
+    address is given (here or in the spec), else ``local``."""
     workers: int | None = None
     out: str = "runs/default"
+    ray_address: str | None = None
+    """Ray cluster to join (``auto``, ``HOST:PORT``, ``ray://HOST:PORT``; ``local`` = a Ray started here); None →
+    the spec's ``[search] ray_address``, else ``$RAY_ADDRESS``, else a Ray started here (docs/distributed.md)."""
+    ray_cpus_per_task: float | None = None
+    """CPUs per group training on Ray; None → the spec's ``[search] ray_cpus_per_task``, else 1."""
+    ray_resources: tuple[str, ...] = ()
+    """Custom Ray resources every group task needs, each ``NAME`` or ``NAME=AMOUNT``."""
+    ray_max_retries: int | None = None
+    """Re-runs of a group task whose worker or node died; None → 3."""
+
+    def executor_name(self, spec: Spec) -> str:
+        """The executor of the run: this option, else the spec's, else ``ray`` when a Ray address is given, else
+        ``local``. A Ray address on the command line with another executor raises :class:`GlamdringError`."""
+        from glamdring_core.errors import GlamdringError
+
+        name = self.executor or spec.search.executor
+        if name is None:
+            name = "ray" if self.ray_address or spec.search.ray_address else "local"
+        if self.ray_address is not None and name != "ray":
+            raise GlamdringError(f"--ray-address {self.ray_address} needs --executor ray (the executor is {name!r})")
+        return name
+
+    def ray_settings(self, spec: Spec) -> Any:
+        """The :class:`~glamdring_core.builtin.executors.RaySettings` of the run: options beat the spec, which
+        beats Ray's own ``RAY_ADDRESS`` (read when the executor connects). Malformed values raise
+        :class:`GlamdringError` naming the option or spec field."""
+        from glamdring_core.builtin.executors import RaySettings, parse_ray_address, parse_resource
+
+        s = spec.search
+        if self.ray_address is not None:
+            address = parse_ray_address(self.ray_address, "--ray-address")
+        else:
+            address = parse_ray_address(s.ray_address, f"{spec.source or '<spec>'}: search.ray_address")
+        return RaySettings(address=address, cpus_per_task=self.ray_cpus_per_task or s.ray_cpus_per_task or 1.0,
+                           resources=tuple(parse_resource(r) for r in self.ray_resources),
+                           max_retries=3 if self.ray_max_retries is None else self.ray_max_retries)
 
 
 def resolve_spec(path: str | Path, *, objective: str | None = None, preset: str | None = None,
@@ -62,11 +100,13 @@ def resolve_run(spec: Spec, options: RunOptions) -> dict[str, Any]:
     resolved = {
         "simulator": regs["simulator"].entry(options.backend),
         "objective": regs["objective"].entry(spec.task.objective),
-        "executor": regs["executor"].entry(options.executor),
+        "executor": regs["executor"].entry(options.executor_name(spec)),
         "sampler": regs["sampler"].entry(spec.search.sampler),
     }
     if not spec.catalog.name.endswith(".toml"):
         resolved["catalog"] = regs["catalog"].entry(spec.catalog.name)
+    if options.executor_name(spec) == "ray":
+        resolved["ray"] = options.ray_settings(spec)  # the form of address and resources, before any work
     return resolved
 
 
@@ -98,8 +138,15 @@ def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
             import click
 
             log = lambda msg: click.echo(msg, err=True)  # noqa: E731
-        return synthesize(spec, out, backend=options.backend, executor=options.executor, workers=options.workers,
-                          progress=progress, log=log)
+        import contextlib
+
+        from glamdring_core.builtin.executors import ray_settings
+
+        executor = options.executor_name(spec)
+        # the settings every RayExecutor the synthesis makes uses (its factory takes only ``workers``)
+        with ray_settings(options.ray_settings(spec)) if executor == "ray" else contextlib.nullcontext():
+            return synthesize(spec, out, backend=options.backend, executor=executor, workers=options.workers,
+                              progress=progress, log=log)
 
 
 

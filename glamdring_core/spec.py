@@ -87,6 +87,16 @@ class SearchSpec:
     """Seed of the sampler and of training."""
     sampler: str = "lhs"
     """Registered morphology sampler (``lhs`` = the paper's Latin hypercube)."""
+    executor: str | None = None
+    """Executor plugin of the group trainings (``local``, ``ray`` or a plugin's); None → ``ray`` when
+    ``ray_address`` is set, else ``local``. ``glamdring run --executor`` overrides it."""
+    ray_address: str | None = None
+    """Ray cluster the ``ray`` executor joins: ``auto``, ``HOST:PORT`` (the head's GCS port) or ``ray://HOST:PORT``
+    (docs/distributed.md); None → ``$RAY_ADDRESS``, else a Ray started on this machine for the run.
+    ``--ray-address`` overrides it. Part of the spec (and so of the run's fingerprint): prefer the command line or
+    ``RAY_ADDRESS`` for a cluster whose address changes between runs."""
+    ray_cpus_per_task: float | None = None
+    """CPUs Ray reserves for one group training (torch gets as many threads, at least 1); None → 1."""
 
 
 @attrs.frozen
@@ -207,6 +217,11 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("group_size", "group_size", "int", lambda v: 1 <= v <= 64, "an integer in [1, 64]"),
             _Field("seed", "seed", "int", lambda v: 0 <= v < 2**32, "an integer in [0, 2^32)"),
             _Field("sampler", "sampler", "str", lambda v: bool(v.strip()), "a registered sampler name (e.g. lhs)"),
+            _Field("executor", "executor", "str", lambda v: bool(v.strip()), "a registered executor name (local, ray)"),
+            _Field("ray_address", "ray_address", "str", lambda v: bool(v.strip()),
+                   "auto, HOST:PORT or ray://HOST:PORT (the form is checked when the run is resolved)"),
+            _Field("ray_cpus_per_task", "ray_cpus_per_task", "float", _num(0.0, 1024.0, lo_open=True),
+                   "a number in (0, 1024] CPUs"),
         ],
     ),
     "body": (

@@ -100,15 +100,30 @@ def _validated(path: str) -> Any:
 @click.option("--out", type=click.Path(file_okay=False), default=None, callback=nonempty_path,
               help="Run directory (default runs/<spec name>).")
 @click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=None, help="Seed (overrides [search] seed).")
-@click.option("--executor", default="local", show_default=True, help="Executor plugin for group trainings (local|ray).")
-@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel group trainings (default: CPU cores).")
+@click.option("--executor", default=None,
+              help="Executor plugin for group trainings: local | ray (default: [search] executor, else ray with a "
+                   "Ray address, else local).")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Parallel group trainings (default: CPU cores; on a Ray cluster: most tasks in flight, default all).")
+@click.option("--ray-address", default=None,
+              help="Ray cluster to train on: auto | HOST:PORT | ray://HOST:PORT | local (default: [search] "
+                   "ray_address, else $RAY_ADDRESS, else a Ray started here). Implies --executor ray.")
+@click.option("--ray-cpus-per-task", type=click.FloatRange(0, 1024, min_open=True), default=None,
+              help="CPUs Ray reserves per group training; torch uses as many threads (default: [search] "
+                   "ray_cpus_per_task, else 1).")
+@click.option("--ray-resource", "ray_resources", multiple=True, metavar="NAME[=AMOUNT]",
+              help="Custom Ray resource every group task needs (repeatable).")
+@click.option("--ray-retries", type=click.IntRange(0, 100), default=None,
+              help="Re-runs of a group task whose worker or node died (default 3).")
 @click.option("--k", "k", type=click.IntRange(1, 1024), default=None, help="Number of variants K (overrides [search] K).")
 @click.option("--init", "init", default=None, callback=nonempty_path,
               help="Initial policy: prior (default: the shipped prior when the spec lies inside its ranges), scratch "
                    "(the paper's from-scratch mode) or a glamdring pretrain output directory.")
 @click.option("--quiet", is_flag=True, help="No progress display.")
 def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | None, out: str | None, seed: int | None,
-            executor: str, workers: int | None, k: int | None, init: str | None, quiet: bool) -> None:
+            executor: str | None, workers: int | None, ray_address: str | None, ray_cpus_per_task: float | None,
+            ray_resources: tuple[str, ...], ray_retries: int | None, k: int | None, init: str | None,
+            quiet: bool) -> None:
     """Synthesize a robot for SPEC: writes OUT/result.json; exit 0 feasible, 3 infeasible, 2 bad input."""
     try:
         spec = api.resolve_spec(spec_path, objective=objective, preset=preset, seed=seed, k=k, init=init)
@@ -116,7 +131,9 @@ def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | N
         if dropped:
             click.echo(f"note: --preset {preset} replaces the spec's budget overrides {', '.join(dropped)}", err=True)
         options = api.RunOptions(backend=backend, executor=executor, workers=workers,
-                                 out=str(Path("runs") / Path(spec_path).stem) if out is None else out)
+                                 out=str(Path("runs") / Path(spec_path).stem) if out is None else out,
+                                 ray_address=ray_address, ray_cpus_per_task=ray_cpus_per_task,
+                                 ray_resources=ray_resources, ray_max_retries=ray_retries)
         api.resolve_run(spec, options)
         click.echo(f"glamdring {__version__}: spec {spec_path} resolved (backend {backend}, objective "
                    f"{spec.task.objective}, preset {spec.training.preset}, K={spec.k}, out {options.out})", err=True)
