@@ -39,6 +39,12 @@ class VariantMetrics:
     cpg: dict[str, Any]
     phases: list[float]
     seconds: float
+    mechanical_power: float = 0.0
+    """Time-averaged positive mechanical joint power Σ_j max(τ_j·q̇_j, 0) (W, all 12 joints, sampled at the control
+    rate while upright): what the paper's CoT counts; ``total_power`` is electrical (with copper loss)."""
+    cot_mechanical: float | None = None
+    """Mechanical cost of transport ``mechanical_power / (m g v̄)`` (comparable with the paper's 0.17–0.40);
+    ``cot`` is the electrical one, which feasibility and the objectives use."""
 
     def to_dict(self) -> dict[str, Any]:
         return attrs.asdict(self)
@@ -117,6 +123,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
     x_last = env.state.base_pos[:, 0].copy()
     up_steps = np.zeros(n)
     power_sum = np.zeros((n, 12))
+    mech_sum = np.zeros(n)
     qd_hist, tau_hist, phase_hist, xs, targets_hist, contacts = [], [], [], [], [], []
     param_hist: dict[str, list[np.ndarray]] = {}
     for t in range(steps):
@@ -134,6 +141,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
         if t >= settle:
             up_steps += alive
             power_sum += np.where(alive[:, None], s.power, 0.0)
+            mech_sum += np.where(alive, np.clip(s.tau * s.qd, 0.0, None).sum(axis=1), 0.0)
             qd_hist.append(np.where(alive[:, None], np.abs(s.qd), np.nan))
             tau_hist.append(np.where(alive[:, None], np.abs(s.tau), np.nan))
             phase_hist.append(np.asarray(env.cpg.leg_phases(), dtype=np.float64).copy())
@@ -153,6 +161,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
         v = float((x_last[i] - x0[i]) / up_t) if up_t > 0 else 0.0
         p = power_sum[i] / max(up_steps[i], 1)
         total_p = float(p.sum())
+        mech_p = float(mech_sum[i] / max(up_steps[i], 1))
         mass = float(robot.total_mass)
         upright = bool(fall_step[i] < 0)
         points = {}
@@ -172,6 +181,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
             max_actuator_power=float(p.max()), total_power=total_p,
             cot=float(total_p / (mass * G * v)) if v > 1e-6 else None, total_mass=mass, operating_points=points,
             cpg=cpg, phases=[float(x) for x in np.asarray(phi)[0]], seconds=float(eval_seconds),
+            mechanical_power=mech_p, cot_mechanical=float(mech_p / (mass * G * v)) if v > 1e-6 else None,
         ))
     if trace:
         return results, {"x": np.stack(xs), "contacts": np.stack(contacts), "settle_steps": settle,

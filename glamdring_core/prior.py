@@ -5,7 +5,8 @@ policy over the whole admissible link box first and fine-tuning it per group (am
 Peters 2026; Belmonte-Baeza et al. 2022). ``glamdring pretrain`` (:func:`pretrain`) trains the same controller,
 observation and action as synthesis over bodies drawn across the box of the default spec:
 
-* **Bodies.** Training runs in rounds of :data:`UPDATES_PER_ROUND` PPO updates; each round draws a fresh set of
+* **Bodies.** Training runs in rounds of :data:`UPDATES_PER_ROUND` PPO updates (a little over one training episode
+  per env); each round draws a fresh set of
   ``n_envs`` bodies (a Latin hypercube over the link box, seeded by the round, admissibility rules as synthesis) with
   a payload drawn uniformly in [0, :data:`PAYLOAD_FRACTION_MAX`] × the nominal mass (unobserved: the policy must
   be robust to it), each with its own TunePD gains and stance. One env per body.
@@ -39,9 +40,11 @@ from glamdring_core.errors import BundleError, GlamdringError
 PRIOR_FILE = "prior.json"
 #: Fraction of the nominal robot mass up to which pretraining draws the payload (the paper's +50 % experiment).
 PAYLOAD_FRACTION_MAX = 0.5
-#: PPO updates per round of bodies: 8 × 32 envs × 128 steps ≈ 33k env-steps (≈ 4 s of training per new body set;
-#: rebuilding 32 MuJoCo models and their PD gains costs ≈ 0.3 s).
-UPDATES_PER_ROUND = 8
+#: PPO updates per round of bodies: 16 × 128 control steps = 20.48 s per env, just over one 20 s training episode,
+#: so an env that does not fall reaches its time-out on every body (with 8 updates, 10.24 s, no episode could end
+#: but by a fall); 16 × 32 envs × 128 steps ≈ 65k env-steps per body set (rebuilding 32 MuJoCo models and their PD
+#: gains costs ≈ 0.3 s).
+UPDATES_PER_ROUND = 16
 #: Seed-stream offset of the body draws (independent of the PPO seed).
 BODY_SEED_OFFSET = 7919
 

@@ -103,6 +103,11 @@ class DesignMetrics:
     total_power: float
     upright: bool
     power_by_joint_type: dict[str, float]
+    cot_mechanical: float | None = None
+    """Mechanical CoT (positive joint power Σ max(τ·q̇, 0) / (m g v̄)), comparable with the paper's; ``cot`` is
+    electrical (with copper loss), the one feasibility and the objectives use."""
+    mechanical_power: float | None = None
+    """Time-averaged positive mechanical joint power (W, all joints)."""
 
     @classmethod
     def from_dict(cls, d: Any, source: str) -> DesignMetrics:
@@ -114,10 +119,13 @@ class DesignMetrics:
                    payload_margin=_number(d, "payload_margin", src, optional=True),
                    total_mass=_number(d, "total_mass", src) or 0.0, total_power=_number(d, "total_power", src) or 0.0,
                    upright=bool(_need(d, "upright", bool, src)),
-                   power_by_joint_type=dict(d.get("power_by_joint_type") or {}))
+                   power_by_joint_type=dict(d.get("power_by_joint_type") or {}),
+                   cot_mechanical=_number(d, "cot_mechanical", src, optional=True),
+                   mechanical_power=_number(d, "mechanical_power", src, optional=True))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"velocity": self.velocity, "cot": self.cot, "max_actuator_power": self.max_actuator_power,
+        return {"velocity": self.velocity, "cot": self.cot, "cot_mechanical": self.cot_mechanical,
+                "mechanical_power": self.mechanical_power, "max_actuator_power": self.max_actuator_power,
                 "payload_margin": self.payload_margin, "total_mass": self.total_mass, "total_power": self.total_power,
                 "upright": self.upright, "power_by_joint_type": dict(self.power_by_joint_type)}
 

@@ -75,6 +75,8 @@ METRICS: dict[str, Any] = {
         "cpg": {"type": "object"},
         "phases": {"type": "array", "items": _NUM, "maxItems": 64},
         "seconds": _NONNEG,
+        "mechanical_power": _NONNEG,
+        "cot_mechanical": _NUM_OR_NULL,
     },
 }
 """One variant's evaluation (:class:`glamdring_core.evaluation.VariantMetrics`)."""
