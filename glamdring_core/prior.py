@@ -205,22 +205,29 @@ def prior_spec() -> Any:
     return load_spec(bundled_spec("default"))
 
 
-def round_bodies(ctx: Any, bounds: Any, n: int, seed: int, round_index: int) -> tuple[tuple, list[float]]:
-    """The ``n`` robots (and their payloads, kg) of one pretraining round: a Latin hypercube over ``bounds``."""
+def round_bodies(spec: Any, bounds: Any, n: int, seed: int, round_index: int) -> tuple[tuple, list[float]]:
+    """The ``n`` robots (and their payloads, kg) of one pretraining round: a Latin hypercube over ``bounds``, each
+    body built as synthesis builds a variant (nominal motors, TunePD gains, stance pose)."""
     from glamdring_core import plugins
-    from glamdring_core.morphology import DEFAULT_RULES, Morphology
-    from glamdring_core.robot_model import nominal_actuators
-    from glamdring_core.synthesis import robot_for, tuned_variant
+    from glamdring_core.kinematics import JOINT_TYPES
+    from glamdring_core.morphology import DEFAULT_RULES, Body, Morphology, stance_pose
+    from glamdring_core.pd import tune_pd
+    from glamdring_core.robot_model import build_robot, nominal_actuators
 
     body_seed = int(seed) * 1000 + BODY_SEED_OFFSET + int(round_index)
     morphs = plugins.registry("sampler").get("lhs")(bounds, n, body_seed, DEFAULT_RULES)
     rng = np.random.default_rng([int(seed), int(round_index), BODY_SEED_OFFSET])
-    payloads = rng.uniform(0.0, PAYLOAD_FRACTION_MAX * ctx.spec.body.nominal_mass, size=n)
-    acts = nominal_actuators(ctx.spec.catalog.name)
+    payloads = rng.uniform(0.0, PAYLOAD_FRACTION_MAX * spec.body.nominal_mass, size=n)
+    acts = nominal_actuators(spec.catalog.name)
+    b = spec.body
+    trunk = Body(length=b.length, width=b.width, height=b.height, mass=b.mass)
     robots = []
-    for i, (m, p) in enumerate(zip(morphs, payloads, strict=True)):
-        v = tuned_variant(ctx, i, Morphology(m.l_upper, m.l_lower), 0, acts, float(p))
-        robots.append(robot_for(ctx, v, payload=float(p)))
+    for m, p in zip(morphs, payloads, strict=True):
+        morph = Morphology(float(m.l_upper), float(m.l_lower))
+        pose = stance_pose(morph)
+        gains = tune_pd(morph, float(p), trunk, {j: float(acts[j].mass) for j in JOINT_TYPES})
+        robots.append(build_robot(morph, trunk, acts, float(p), pd=gains,
+                                  stance=(pose.hip_roll, pose.hip_pitch, pose.knee, pose.height)))
     return tuple(robots), [float(p) for p in payloads]
 
 
@@ -230,22 +237,22 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     ``prior.json`` record."""
     from stable_baselines3.common.utils import set_random_seed
 
+    from glamdring_core.actuators import load_catalog
     from glamdring_core.env import EnvConfig
-    from glamdring_core.morphology import compute_link_bounds
+    from glamdring_core.morphology import Body, compute_link_bounds
     from glamdring_core.provenance import provenance
     from glamdring_core.reward import Band, RewardConfig
     from glamdring_core.rundir import RunLock, catalog_digest, check_out_path, clean_json, read_json, write_json
-    from glamdring_core.synthesis import Context
     from glamdring_core.training import (
         CHECKPOINT_META,
         CHECKPOINT_WEIGHTS,
         GroupJob,
-        _restore_return_stats,
         load_weights_into,
         make_env,
         make_ppo,
         read_policy_meta,
         read_training_log,
+        restore_return_stats,
         save_policy,
         set_torch_threads,
         training_callbacks,
@@ -264,8 +271,9 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
         if fp_path.exists() and read_json(fp_path, {"type": "object"}) != settings:
             raise GlamdringError(f"{out}: holds a pretrain with other settings; use another --out or delete it")
         write_json(fp_path, settings)
-        ctx = Context.create(spec, out, progress=progress)
-        box = compute_link_bounds(ctx.body, ctx.catalog, 0.0)
+        b = spec.body
+        box = compute_link_bounds(Body(length=b.length, width=b.width, height=b.height, mass=b.mass),
+                                  load_catalog(spec.catalog.name), 0.0)
         bounds = ((float(box.upper[0]), float(box.upper[1])), (float(box.lower[0]), float(box.lower[1])))
         t = spec.task
         ranges = PriorRanges(upper=bounds[0], lower=bounds[1],
@@ -282,7 +290,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
         rounds = math.ceil(steps / round_steps)
 
         def job_for(r: int) -> GroupJob:
-            robots, _ = round_bodies(ctx, box, cfg.n_envs, seed, r)
+            robots, _ = round_bodies(spec, box, cfg.n_envs, seed, r)
             return GroupJob(group=0, robots=robots, band=Band(t.v_min, t.v_max, t.p_max), cfg=cfg,
                             reward=RewardConfig(), out_dir=str(out), seed=int(seed) * 1000 + r, bounds=bounds,
                             env=EnvConfig(controller=spec.controller.name), progress=progress,
@@ -304,7 +312,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
                 if resumed:
                     load_weights_into(model.policy, out / CHECKPOINT_WEIGHTS)
                     model.num_timesteps = int(meta.get("num_timesteps", 0))
-                    _restore_return_stats(new_env, meta)
+                    restore_return_stats(new_env, meta)
                     if (out / TRAINING_LOG).exists():
                         log = read_training_log(out / TRAINING_LOG, cfg.n_envs, model.num_timesteps)
                         wall0 = log.rows["wall_seconds"][-1] if log.rows["wall_seconds"] else 0.0

@@ -1,6 +1,7 @@
 """Group trainings whose files travel back to the driver, for executors whose tasks may run on other machines
 (``ships_results = True``: the Ray executor, locally or on a cluster; docs/distributed.md).
 
+* To the worker travel the job and the bytes of the policy it starts from (a prior, :class:`Parcel`).
 * On the worker, :class:`ShippedTask` runs the training in a private temporary directory of its own — never the
   run directory, which need not exist on the worker's machine — and returns a :class:`Shipped`: what the training
   returned plus the bytes of every file it wrote (``policy.safetensors``, ``policy.json``, ``policy.zip``,
@@ -33,7 +34,7 @@ from glamdring_core import __version__
 from glamdring_core.builtin.executors import TaskFailed, report_progress
 from glamdring_core.errors import BundleError, GlamdringError
 from glamdring_core.rundir import read_json, write_bytes
-from glamdring_core.training import BEST_META, BEST_WEIGHTS, GroupJob
+from glamdring_core.training import BEST_META, BEST_WEIGHTS, POLICY_META, POLICY_WEIGHTS, GroupJob
 
 #: The file whose presence marks a finished group (written last when landing).
 DONE_FILE = "evaluation.json"
@@ -98,9 +99,43 @@ def _watch(directory: Path, job: GroupJob, stop: threading.Event, every: float) 
             return
 
 
+#: The files of a policy directory a training starts from (``GroupJob.init_dir``: a prior).
+INIT_FILES = (POLICY_WEIGHTS, POLICY_META)
+
+
+@attrs.frozen
+class Parcel:
+    """What travels to the worker: the job, and the bytes of the policy it starts from (``job.init_dir``'s
+    :data:`INIT_FILES`; empty without one), so a prior need not lie at the same path on the worker."""
+
+    job: GroupJob
+    init_files: dict[str, bytes] = attrs.field(factory=dict)
+
+    @classmethod
+    def of(cls, job: GroupJob) -> Parcel:
+        if job.init_dir is None:
+            return cls(job)
+        return cls(job, {name: (Path(job.init_dir) / name).read_bytes() for name in INIT_FILES})
+
+
+def _init_here(parcel: Parcel, private: Path) -> str | None:
+    """The ``init_dir`` to train from on this worker: the job's own when it holds the same files here (a shared
+    filesystem, or this machine), else a private copy of the shipped files."""
+    init = parcel.job.init_dir
+    if init is None:
+        return None
+    same = all((Path(init) / n).is_file() and (Path(init) / n).read_bytes() == b for n, b in parcel.init_files.items())
+    if same:
+        return init
+    for name, data in parcel.init_files.items():
+        write_bytes(private / name, data)
+    return str(private)
+
+
 @attrs.frozen
 class ShippedTask:
-    """``ShippedTask(fn)(job)``: run ``fn`` on ``job`` redirected to a private temporary directory and ship its files.
+    """``ShippedTask(fn)(parcel)``: run ``fn`` on ``parcel.job`` redirected to a private temporary directory (and to
+    the shipped initial policy, if any) and ship back the files it wrote.
 
     :param fn: the group training (module level, picklable), e.g. ``synthesis.train_and_evaluate``.
     :param torch_threads: torch intra-op threads for the training (from the executor's CPUs per task); None keeps
@@ -112,16 +147,21 @@ class ShippedTask:
     torch_threads: int | None = None
     report_seconds: float = 1.0
 
-    def __call__(self, job: GroupJob) -> Shipped:
+    def __call__(self, parcel: Parcel) -> Shipped:
+        job = parcel.job
         cfg = job.cfg if self.torch_threads is None else attrs.evolve(job.cfg, torch_threads=self.torch_threads)
         with tempfile.TemporaryDirectory(prefix=f"glamdring-g{job.group:02d}-") as tmp:
-            private = Path(tmp)
+            private = Path(tmp) / "group"
+            private.mkdir()
+            local = attrs.evolve(job, out_dir=str(private), progress=False, cfg=cfg)
+            if parcel.init_files:
+                local = attrs.evolve(local, init_dir=_init_here(parcel, Path(tmp) / "init"))
             stop = threading.Event()
             watcher = threading.Thread(target=_watch, args=(private, job, stop, self.report_seconds),
                                        name="glamdring-progress", daemon=True)
             watcher.start()
             try:
-                value = self.fn(attrs.evolve(job, out_dir=str(private), progress=False, cfg=cfg))
+                value = self.fn(local)
             finally:
                 stop.set()
                 watcher.join()
@@ -202,7 +242,7 @@ def run_shipped(executor: Any, fn: Callable[[GroupJob], Any], jobs: Sequence[Gro
 
     task = ShippedTask(fn, torch_threads=getattr(executor, "threads_per_task", None))
     try:
-        shipped = executor.map(task, [jobs[i] for i in todo], on_result=landed,
+        shipped = executor.map(task, [Parcel.of(jobs[i]) for i in todo], on_result=landed,
                                on_progress=None if bars is None else bars.update)
     except TaskFailed as exc:
         job = jobs[todo[exc.index]]

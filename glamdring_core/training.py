@@ -248,7 +248,8 @@ def _return_stats(env) -> dict[str, Any]:
     return {"return_rms": {"mean": float(np.asarray(rms.mean)), "var": float(np.asarray(rms.var)), "count": float(rms.count)}}
 
 
-def _restore_return_stats(env, meta: dict[str, Any]) -> None:
+def restore_return_stats(env, meta: dict[str, Any]) -> None:
+    """Put a checkpoint's return statistics back into a reward-normalising ``VecNormalize``."""
     rms, saved = getattr(env, "ret_rms", None), meta.get("return_rms")
     if rms is not None and saved:
         rms.mean, rms.var, rms.count = np.float64(saved["mean"]), np.float64(saved["var"]), float(saved["count"])
@@ -530,7 +531,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
         load_weights_into(model.policy, d / w)
         if resumed:
             model.num_timesteps = int(meta.get("num_timesteps", 0))
-            _restore_return_stats(env, meta)
+            restore_return_stats(env, meta)
             if model.adaptive_lr is not None and "learning_rate" in meta:
                 model.adaptive_lr.value = float(meta["learning_rate"])
             if (out / TRAINING_LOG).exists():

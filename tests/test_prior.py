@@ -43,15 +43,24 @@ def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli):
 
 
 def test_each_round_draws_new_bodies_and_payloads(tmp_path):
-    from glamdring_core.morphology import compute_link_bounds
-    from glamdring_core.synthesis import Context
+    from glamdring_core.morphology import Morphology
+    from glamdring_core.synthesis import Context, robot_for, tuned_variant
 
-    ctx = Context.create(load_spec(bundled_spec("default")), tmp_path)
+    spec = load_spec(bundled_spec("default"))
+    ctx = Context.create(spec, tmp_path)
+    from glamdring_core.morphology import compute_link_bounds
+    from glamdring_core.robot_model import nominal_actuators
+
     box = compute_link_bounds(ctx.body, ctx.catalog, 0.0)
-    (a, pa), (b, pb) = round_bodies(ctx, box, 8, 0, 0), round_bodies(ctx, box, 8, 0, 1)
+    (a, pa), (b, pb) = round_bodies(spec, box, 8, 0, 0), round_bodies(spec, box, 8, 0, 1)
     assert [r.l_upper for r in a] != [r.l_upper for r in b] and pa != pb
     assert all(0.0 <= p <= 0.5 * 19.67 for p in pa + pb)
-    assert round_bodies(ctx, box, 8, 0, 1)[1] == pb  # deterministic per (seed, round)
+    assert round_bodies(spec, box, 8, 0, 1)[1] == pb  # deterministic per (seed, round)
+    # each body is exactly the robot synthesis would build for that variant and payload
+    r0, p0 = b[0], pb[0]
+    v = tuned_variant(ctx, 0, Morphology(r0.l_upper, r0.l_lower), 0, nominal_actuators("default"), p0)
+    same = robot_for(ctx, v, payload=p0)
+    assert same.kp == r0.kp and same.stance == r0.stance and same.total_mass == r0.total_mass
 
 
 def test_init_resolves_prior_scratch_and_incompatible_specs(tiny_prior):
