@@ -227,6 +227,8 @@ class RunResult:
         bounds = data.get("bounds")
         if bounds is not None and not isinstance(bounds, dict):
             raise BundleError(f"{source}: 'bounds' must be an object or null")
+        if feasible and bounds is None:
+            raise BundleError(f"{source}: a feasible result without the link bounds its design was drawn from")
         _check_design_in_bounds(design if feasible else None, bounds, source)
         return cls(
             status=status, spec=spec, objective=str(data.get("objective", spec["task"].get("objective", ""))),

@@ -128,9 +128,9 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
 
     from glamdring_core.presets import PRESETS
     from glamdring_core.training import (
-        _restore_return_stats,
         _return_stats,
         make_ppo,
+        restore_return_stats,
         training_callbacks,
         wrap_for_training,
     )
@@ -152,7 +152,7 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
     stats = _return_stats(env)["return_rms"]
     assert stats["count"] > 1 and stats["var"] > 0
     fresh = wrap_for_training(CPGVecEnv(robots[:2], 4, BAND), cfg)
-    _restore_return_stats(fresh, {"return_rms": stats})
+    restore_return_stats(fresh, {"return_rms": stats})
     assert fresh.ret_rms.count == stats["count"] and float(fresh.ret_rms.var) == stats["var"]
     assert not list(tmp_path.glob("SB3-*"))
 
