@@ -21,7 +21,8 @@ def tiny_prior(tmp_path_factory) -> Path:
     from glamdring_core.cli import main
 
     out = tmp_path_factory.mktemp("prior") / "P"
-    res = CliRunner().invoke(main, ["pretrain", "--out", str(out), "--steps", "8192", "--quiet", "--json"],
+    res = CliRunner().invoke(main, ["pretrain", "--out", str(out), "--steps", "8192", "--quiet", "--json",
+                                    "--coverage-grid", "3", "--workers", "1"],
                              catch_exceptions=False)
     assert res.exit_code == 0, res.output
     return out
@@ -35,6 +36,7 @@ def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli):
     assert r.upper[0] < r.upper[1] and r.payload == (0.0, pytest.approx(0.5 * 19.67))
     meta = json.loads((tiny_prior / "policy.json").read_text())
     assert meta["observation_bounds"] == [list(r.upper), list(r.lower)] and meta["num_timesteps"] == 8192
+    assert len(json.loads((tiny_prior / "coverage" / "map.json").read_text())) == 9  # the coverage map, 3 × 3
     # a rerun into the same --out resumes (here: finds it finished) instead of training again
     res = cli(["pretrain", "--out", str(tiny_prior), "--steps", "8192", "--quiet", "--json"])
     assert res.exit_code == 0 and json.loads(res.stdout)["wall_seconds"] == record["wall_seconds"]

@@ -16,17 +16,30 @@ from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
 @click.option("--steps", type=click.IntRange(1, 10**9), default=6_000_000, show_default=True,
               help="PPO env-steps over the whole design box.")
 @click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=0, show_default=True)
-@click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True,
-              help="Worker processes (one prior trains in one process; more are reserved for region specialists).")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Processes for the coverage map drawn after training (default: CPU cores); the training itself is "
+                   "one PPO process.")
+@click.option("--coverage-grid", type=click.IntRange(0, 64), default=8, show_default=True,
+              help="Grid side of the coverage map (DIR/coverage: the prior zero-shot over the default spec's box); 0 "
+                   "skips it.")
 @click.option("--quiet", is_flag=True, help="No progress display.")
 @click.option("--json", "as_json", is_flag=True, help="Print prior.json.")
 @handle_errors
-def pretrain(out: str, steps: int, seed: int, workers: int, quiet: bool, as_json: bool) -> None:
+def pretrain(out: str, steps: int, seed: int, workers: int | None, coverage_grid: int, quiet: bool,
+             as_json: bool) -> None:
     """Train one morphology-conditioned CPG policy over the whole admissible link box (a new body set every few
-    updates, payload 0–50 % of the nominal mass): a prior that synthesis fine-tunes from (``--init``)."""
+    updates, payload 0–50 % of the nominal mass): a prior that synthesis fine-tunes from (``--init``). Then map it
+    zero-shot over the box (DIR/coverage/map.json, map.png) to show where it already walks."""
+    from pathlib import Path
+
+    from glamdring_core.design_map import map_design_space
     from glamdring_core.prior import pretrain as run_pretrain
+    from glamdring_core.prior import prior_spec
 
     record = run_pretrain(out, steps, seed, progress=not quiet, command=shlex.join(["glamdring", *sys.argv[1:]]))
+    if coverage_grid and not (Path(out) / "coverage" / "map.json").exists():
+        cov = map_design_space(prior_spec(), Path(out) / "coverage", grid=coverage_grid, policy=out, workers=workers)
+        record = {**record, "coverage": {k: cov[k] for k in ("feasible_cells", "admissible_cells", "map", "plot")}}
     if as_json:
         echo_json(record)
     else:
