@@ -169,12 +169,33 @@ REFINE_ENTRY: dict[str, Any] = {
 }
 """One entry of ``result.json`` ``refinement`` (and ``refine.json``)."""
 
+def _table(numbers: tuple[str, ...], strings: tuple[str, ...] = (), integers: tuple[str, ...] = ()) -> dict[str, Any]:
+    props = {k: _NUM for k in numbers} | {k: {"type": "string"} for k in strings} | {
+        k: {"type": "integer"} for k in integers}
+    return {"type": "object", "required": [*numbers, *strings, *integers], "properties": props}
+
+
+RESOLVED_SPEC: dict[str, Any] = {
+    "type": "object", "required": ["task", "catalog", "search", "body", "training"],
+    "properties": {
+        "task": _table(("v_min", "v_max", "p_max", "payload_mass"), ("objective",)),
+        "catalog": _table(("margin",), ("name",)),
+        "search": _table((), ("sampler",), ("K", "group_size", "seed")),
+        "body": _table(("length", "width", "height", "mass", "nominal_mass")),
+        "training": _table(("eval_seconds", "settle_seconds", "physics_dt", "control_dt", "episode_seconds"),
+                           ("preset", "action_mode"), ("total_timesteps", "n_envs")),
+        "controller": _table((), ("name",)),
+    },
+}
+"""The resolved spec a ``result.json`` carries: every key the readers use, with its type (the ranges are checked by
+re-validating it as a spec, :func:`glamdring_core.spec.spec_from_resolved`)."""
+
 RESULT: dict[str, Any] = {
     "type": "object",
     "required": ["status", "spec", "refinement", "variants"],
     "properties": {
         "status": {"enum": ["feasible", "infeasible"]},
-        "spec": {"type": "object", "required": ["task", "catalog", "search", "body", "training"]},
+        "spec": RESOLVED_SPEC,
         "bounds": {"oneOf": [{"type": "null"}, BOUNDS]},
         "design": {"oneOf": [{"type": "null"}, RESULT_DESIGN]},
         "refinement": {"type": "array", "items": REFINE_ENTRY, "maxItems": 1024},
