@@ -212,7 +212,11 @@ def train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
     out = Path(job.out_dir)
     eval_path = out / "evaluation.json"
     if eval_path.exists():
-        return read_json(eval_path)
+        cached = read_json(eval_path, schemas.EVALUATION)
+        if len(cached) != len(job.robots):
+            raise BundleError(f"{eval_path}: {len(cached)} evaluations for the group's {len(job.robots)} variants; "
+                              "delete it to re-evaluate the group")
+        return cached
     train_group(job)
     from glamdring_core.training import load_policy
 
