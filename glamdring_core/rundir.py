@@ -52,6 +52,13 @@ def _refuse_link(path: Path) -> None:
             raise BundleError(f"{p}: is a symbolic link; glamdring never writes through links (remove it)")
 
 
+def _file_mode() -> int:
+    """The mode a plain ``open(…, "w")`` would give a new file: 0666 less the process umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """``with atomic_path(p) as tmp: write(tmp)``: the writer fills a fresh temp file in ``p``'s folder (created
@@ -63,6 +70,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
     path.parent.mkdir(parents=True, exist_ok=True)
     _refuse_link(path)
     fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix or ".tmp")
+    os.fchmod(fd, _file_mode())  # mkstemp makes 0600; a bundle's files get the usual umask-based mode
     os.close(fd)
     tmp = Path(name)
     try:
