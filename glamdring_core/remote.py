@@ -22,6 +22,7 @@ a seed, the retry gives the same files as an uninterrupted run.
 from __future__ import annotations
 
 import os
+import platform
 import tempfile
 import threading
 from collections.abc import Callable, Sequence
@@ -84,7 +85,7 @@ def land(shipped: Shipped, out_dir: Path) -> None:
 def _watch(directory: Path, job: GroupJob, stop: threading.Event, every: float) -> None:
     """Report the training's progress from the files it writes (``training.json`` after every PPO update)."""
     total = int(job.cfg.total_timesteps)
-    host = os.uname().nodename
+    host = platform.node()
     while True:
         steps, velocity = 0, None
         try:

@@ -382,7 +382,8 @@ class RayExecutor:
                             on_progress(snapshot)
             finally:
                 for ref in running:  # an error on the driver (or ^C): stop what is still running
-                    ray.cancel(ref, force=True)
+                    with contextlib.suppress(Exception):
+                        ray.cancel(ref, force=True)
         if failures:
             i, why = failures[0]
             raise TaskFailed(i, why, s.max_retries, len(failures))
