@@ -22,6 +22,7 @@ from conftest import PERMISSIVE
 ray = pytest.importorskip("ray")
 
 from glamdring_core.builtin.executors import RayExecutor, RaySettings, TaskFailed  # noqa: E402
+from glamdring_core.errors import GlamdringError  # noqa: E402
 from glamdring_core.remote import Parcel, Shipped, ShippedTask, land  # noqa: E402
 
 LOOPBACK = "127.0.0.1"
@@ -180,6 +181,20 @@ def test_a_failed_task_fails_the_map_after_the_others_arrived():
     assert got == {0: 2.0, 2: 3.0}
     assert info.value.index == 1 and "ValueError: math domain error" in str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_a_task_no_node_can_run_is_refused_at_once(cluster):
+    c, _, _ = cluster
+    for settings in (RaySettings(address=c.address, cpus_per_task=2), RaySettings(address=c.address,
+                                                                                  resources=(("trainer", 1.0),))):
+        with pytest.raises(GlamdringError, match="no node offers what one group task needs"):
+            RayExecutor(settings=settings).map(math.sqrt, [4.0])
+    assert not ray.is_initialized()
+
+
+def test_a_local_ray_offers_the_custom_resources():
+    ex = RayExecutor(workers=1, settings=RaySettings(address="local", resources=(("trainer", 1.0),)))
+    assert ex.map(math.sqrt, [4.0, 9.0]) == [2.0, 3.0]
 
 
 def _write_files(job) -> str:

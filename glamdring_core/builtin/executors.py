@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import logging
 import math
 import multiprocessing as mp
 import os
@@ -212,6 +213,19 @@ class TaskFailed(GlamdringError):
         super().__init__(f"Ray task {index} failed (retried up to {retries} times if its worker died): {reason}{more}")
 
 
+def _check_schedulable(ray: Any, settings: RaySettings, where: str) -> None:
+    """Raise :class:`GlamdringError` when no live node offers what one task needs (Ray would wait for ever).
+    A cluster that adds nodes on demand (an autoscaler with no worker yet) needs one such node up at the start."""
+    demand = {"CPU": settings.cpus_per_task, **dict(settings.resources)}
+    offers = [n.get("Resources", {}) for n in ray.nodes() if n.get("Alive")]
+    if not any(all(o.get(k, 0.0) >= v for k, v in demand.items()) for o in offers):
+        have = "; ".join(", ".join(f"{k}={o[k]:g}" for k in sorted(o) if k in demand or k == "CPU") or "nothing"
+                         for o in offers) or "no live node"
+        raise GlamdringError(f"Ray ({where}): no node offers what one group task needs "
+                             f"({', '.join(f'{k}={v:g}' for k, v in demand.items())}); the nodes offer: {have}. "
+                             "Lower --ray-cpus-per-task, or start workers with more --num-cpus / --resources")
+
+
 def _task_error(exc: BaseException) -> str:
     """One line on why a task failed: the task's own exception, or the Ray error (worker or node died ...)."""
     cause = getattr(exc, "cause", None)
@@ -330,17 +344,21 @@ class RayExecutor:
         address = self.address()
         try:
             if address is None:
-                cpus = None if self.workers is None else math.ceil(self.workers * self.settings.cpus_per_task)
-                ray.init(address="local", num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+                s = self.settings
+                cpus = None if self.workers is None else math.ceil(self.workers * s.cpus_per_task)
+                slots = self.workers or default_workers()  # a local Ray offers the custom resources for every slot
+                ray.init(address="local", num_cpus=cpus, resources={k: v * slots for k, v in s.resources} or None,
+                         include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
             else:
                 check_reachable(address)
-                ray.init(address=address, log_to_driver=False)
+                ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
         except GlamdringError:
             raise
         except Exception as exc:  # ray raises ConnectionError, RuntimeError, ValueError ... for a bad cluster
             raise GlamdringError(f"Ray: cannot {'start a local Ray' if address is None else 'join the cluster at ' + address}"
                                  f" ({type(exc).__name__}: {_first_line(exc)})") from None
         try:
+            _check_schedulable(ray, self.settings, address or "local")
             yield ray
         finally:
             ray.shutdown()
