@@ -8,7 +8,8 @@ coverage by the catalogue (the cheapest covering motors). The result is the desi
 the task can be met, and which check fails elsewhere.
 
 Writes ``map.json`` (a list of cells: ``upper``, ``lower`` (m), ``admissible``, ``velocity`` (m/s),
-``max_actuator_power`` (W), ``upright``, ``feasible``, ``cot``, ``reasons``, ``actuators``), ``map_info.json`` (policy,
+``max_actuator_power`` (W), ``upright``, ``feasible``, ``cot``, ``cot_mechanical``, ``reasons``, ``actuators``,
+``gait`` (nearest canonical gait), ``frequency`` (mean CPG frequency, Hz)), ``map_info.json`` (policy,
 grid, box, overlay) and ``map.png`` (four heat maps, with a run's sampled variants and selected design overlaid).
 """
 
@@ -92,6 +93,7 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
     from glamdring_core import plugins
     from glamdring_core.evaluation import VariantMetrics
     from glamdring_core.feasibility import check_variant
+    from glamdring_core.gaits import classify
     from glamdring_core.kinematics import JOINT_TYPES
     from glamdring_core.morphology import DEFAULT_RULES, EmptyDesignSpaceError, Morphology, admissible_mask
     from glamdring_core.robot_model import nominal_actuators
@@ -136,14 +138,17 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
         cell: dict[str, Any] = {"upper": u, "lower": ll, "admissible": bool(ok[i])}
         if not ok[i]:
             cell.update(velocity=None, max_actuator_power=None, upright=False, feasible=False, cot=None,
-                        reasons=["inadmissible geometry (aspect ratio or no stance pose)"], actuators=None)
+                        cot_mechanical=None, reasons=["inadmissible geometry (aspect ratio or no stance pose)"],
+                        actuators=None, gait=None, frequency=None)
         else:
             m = metrics[k]
             k += 1
             f = check_variant(m, t.v_min, t.v_max, t.p_max, ctx.catalog, ctx.margin)
             cell.update(velocity=m.velocity, max_actuator_power=m.max_actuator_power, upright=m.upright,
-                        feasible=f.feasible, cot=m.cot, reasons=[r.message for r in f.reasons],
-                        actuators={j: f.assignment.actuators[j] for j in JOINT_TYPES})
+                        feasible=f.feasible, cot=m.cot, cot_mechanical=m.cot_mechanical,
+                        reasons=[r.message for r in f.reasons],
+                        actuators={j: f.assignment.actuators[j] for j in JOINT_TYPES},
+                        gait=classify(m.phases).gait, frequency=_mean_frequency(m.cpg))
         cells.append(cell)
     overlay = None
     if source.run is not None:
@@ -159,6 +164,14 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
     write_json(out / MAP_INFO, info)
     plot_map(out / MAP_PLOT, cells, grid, info)
     return {**info, "map": str(out / MAP_FILE), "plot": str(out / MAP_PLOT), "cells": cells}
+
+
+def _mean_frequency(cpg: dict[str, Any]) -> float | None:
+    """Mean CPG frequency ω/2π (Hz) over the legs, from the time-averaged controller parameters."""
+    omega = cpg.get("omega")
+    if omega is None:
+        return None
+    return float(np.mean(np.asarray(omega, dtype=float)) / (2 * np.pi))
 
 
 def plot_map(path: Path | None, cells: list[dict[str, Any]], grid: int, info: dict[str, Any]) -> Any:
