@@ -221,6 +221,35 @@ def test_a_shipped_task_never_writes_into_the_run_directory(tmp_path):
     assert (run_dir / "tb" / "events").read_bytes() == b"\x00\x01" and (run_dir / "evaluation.json").exists()
 
 
+class _LosesGroupOne:
+    """An executor whose first task arrives and whose second is lost for good (as after its retries)."""
+
+    name = "fake"
+    ships_results = True
+
+    def map(self, fn, items, on_result=None, on_progress=None):
+        from glamdring_core import __version__
+
+        on_result(0, Shipped([{"velocity": 1.0}], {"evaluation.json": b"[]", "policy.json": b"{}"}, __version__))
+        raise TaskFailed(1, "NodeDiedError: the node running it died", 3)
+
+
+def test_a_group_that_fails_for_good_is_one_line_and_leaves_the_finished_groups(tmp_path):
+    from glamdring_core.presets import PRESETS
+    from glamdring_core.remote import run_shipped
+    from glamdring_core.reward import Band, RewardConfig
+    from glamdring_core.training import GroupJob
+
+    jobs = [GroupJob(group=g, robots=(), band=Band(0.1, 1.0, 100.0), cfg=PRESETS["smoke"], reward=RewardConfig(),
+                     out_dir=str(tmp_path / "groups" / f"g{g:02d}"), seed=g) for g in (0, 1)]
+    with pytest.raises(GlamdringError) as info:
+        run_shipped(_LosesGroupOne(), _write_files, jobs, progress=False)
+    msg = str(info.value)
+    assert "\n" not in msg and "group g01 failed" in msg and "NodeDiedError" in msg and "1 of 2 groups" in msg
+    assert (tmp_path / "groups" / "g00" / "evaluation.json").exists()
+    assert not (tmp_path / "groups" / "g01").exists()
+
+
 @pytest.mark.parametrize("name", ["../escape", "/etc/passwd", "a/../../b", ""])
 def test_landing_refuses_paths_outside_the_group_directory(tmp_path, name):
     from glamdring_core.errors import BundleError
