@@ -89,8 +89,11 @@ class Controller:
     """
 
     def __init__(self, policy_path: str | Path, robot: Any, bounds: Any, action_mode: str = "increment",
-                 controller: str = "hopf", sim: SimConfig | None = None, env: EnvConfig | None = None) -> None:
+                 controller: str = "hopf", sim: SimConfig | None = None, env: EnvConfig | None = None,
+                 settle_seconds: float = 1.0) -> None:
         self.robot = robot
+        self.settle_seconds = float(settle_seconds)
+        """Settling time (s) :meth:`rollout` leaves out of its metrics by default: the bundle's, as evaluation did."""
         self.sim = sim or SimConfig()
         self.env = env or EnvConfig()
         self.action_mode = action_mode
@@ -134,7 +137,7 @@ class Controller:
         bounds = observation_bounds(result, meta, d)
         return cls(d / "policy.onnx", robot, bounds, action_mode=str(meta.get("action_mode", "increment")),
                    controller=str(result.spec.get("controller", {}).get("name", meta.get("controller", "hopf"))),
-                   sim=sim)
+                   sim=sim, settle_seconds=float(tr.get("settle_seconds", 1.0)))
 
     # ----- the control law -----
     def reset(self) -> None:
@@ -165,9 +168,10 @@ class Controller:
         return np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0)[0]
 
     # ----- a complete rollout in plain MuJoCo -----
-    def rollout(self, xml_path: str | Path, seconds: float = 10.0, settle_seconds: float = 1.0,
+    def rollout(self, xml_path: str | Path, seconds: float = 10.0, settle_seconds: float | None = None,
                 record_every: int | None = None, stop_on_fall: bool = True) -> dict[str, Any]:
-        """Drive ``robot.xml`` in plain MuJoCo from its ``stance`` keyframe for ``settle_seconds + seconds`` and
+        """Drive ``robot.xml`` in plain MuJoCo from its ``stance`` keyframe for ``settle_seconds`` (default: the
+        bundle's, :attr:`settle_seconds`) ``+ seconds`` and
         return ``velocity`` (m/s: forward distance while upright over the upright time after settling, as
         ``glamdring evaluate``), ``upright`` (no fall), ``first_fall_time`` (s or None) and ``mean_power`` (W,
         mechanical, Σ max(τ·q̇, 0) averaged over the window).
@@ -202,6 +206,8 @@ class Controller:
         self.reset()
         cfg = self.sim
         substeps = cfg.substeps
+        if settle_seconds is None:
+            settle_seconds = self.settle_seconds
         steps = int(round((settle_seconds + seconds) / cfg.control_dt))
         settle = int(round(settle_seconds / cfg.control_dt))
         cos_tilt = np.cos(cfg.fall_tilt)
