@@ -55,17 +55,14 @@ def map_policy(source: str) -> MapPolicy:
             raise GlamdringError("--policy prior: no prior is shipped with this installation")
         prior = load_prior(directory)
         return MapPolicy(f"prior ({directory})", directory, prior.observation_bounds, prior.ranges.action_mode)
-    from glamdring_core.bundle import load_result
+    from glamdring_core.bundle import load_result, observation_bounds
 
     d = Path(source)
     result = load_result(d)
     if not (d / "policy.safetensors").exists():
         raise BundleError(f"{d}: no policy.safetensors (an infeasible run has no policy to map; use --policy prior)")
     meta = read_policy_meta(d)
-    bounds = meta.get("observation_bounds") or (result.bounds and [result.bounds["upper"], result.bounds["lower"]])
-    if not bounds:
-        raise BundleError(f"{d}: no link bounds recorded")
-    obs = ((float(bounds[0][0]), float(bounds[0][1])), (float(bounds[1][0]), float(bounds[1][1])))
+    obs = observation_bounds(result, meta, d)
     return MapPolicy(f"run {d}", d, obs, str(meta.get("action_mode", "increment")), result)
 
 

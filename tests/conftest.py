@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Callable
 from importlib import metadata
@@ -80,3 +81,15 @@ def feasible_bundle(cli, tmp_path_factory) -> Path:
     res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
     assert res.exit_code == 0, res.output
     return out
+
+
+def stable_result(result: dict) -> dict:
+    """result.json without wall-clock fields, provenance and the spec's source path (equal across runs and
+    executors)."""
+    r = json.loads(json.dumps(result))
+    r.pop("wall_seconds", None)
+    r.pop("provenance", None)
+    r["spec"].pop("source", None)
+    for group in r.get("training", []):
+        group.pop("wall_seconds", None)
+    return r

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import PERMISSIVE
+from conftest import PERMISSIVE, stable_result
 
 ray = pytest.importorskip("ray")
 
@@ -28,16 +28,6 @@ from glamdring_core.remote import Parcel, Shipped, ShippedTask, land  # noqa: E4
 LOOPBACK = "127.0.0.1"
 K, SEED = 8, 5  # 2 groups of 4 at the smoke budget
 
-
-def _stable(result: dict) -> dict:
-    """result.json without wall-clock fields and provenance (equal across executors)."""
-    r = json.loads(json.dumps(result))
-    r.pop("wall_seconds", None)
-    r.pop("provenance", None)
-    r["spec"].pop("source", None)
-    for group in r.get("training", []):
-        group.pop("wall_seconds", None)
-    return r
 
 
 @pytest.fixture(scope="module")
@@ -145,7 +135,7 @@ def test_synthesis_on_a_two_node_cluster_equals_local(cluster, spec, reference, 
     out = tmp_path / "ray"
     _finish(_driver(spec, out, c.address))
     assert not _leftovers(tmps["head"]) and not _leftovers(tmps["worker"]), "a task left its private directory"
-    assert _stable(json.loads((out / "result.json").read_text())) == _stable(
+    assert stable_result(json.loads((out / "result.json").read_text())) == stable_result(
         json.loads((reference / "result.json").read_text()))
     _same_groups(out, reference)
 
@@ -163,7 +153,7 @@ def test_losing_a_worker_node_mid_run_still_gives_the_same_result(cluster, spec,
     c.remove_node(worker, allow_graceful=False)  # kills its raylet and the worker process training the group
     _finish(proc)
     assert not _leftovers(tmps["head"])
-    assert _stable(json.loads((out / "result.json").read_text())) == _stable(
+    assert stable_result(json.loads((out / "result.json").read_text())) == stable_result(
         json.loads((reference / "result.json").read_text()))
     _same_groups(out, reference)
 

@@ -150,18 +150,24 @@ JSON_VALUES = st.one_of(st.none(), st.booleans(), st.integers(min_value=-(10**12
                         st.lists(st.integers(min_value=-3, max_value=3), max_size=3), st.just({}), st.just([]))
 
 
+def _tampered_copy(bundle_src: Path, root: Path, names: list[str], depth: int, data: Any) -> tuple[Path, Path]:
+    """(root, bundle): a copy of ``bundle_src`` in ``root/bundle`` with one drawn file of ``names`` changed at one
+    drawn JSON path (down to ``depth``): replaced by a drawn value, or the key deleted."""
+    bundle = root / "bundle"
+    shutil.copytree(bundle_src, bundle)
+    name = data.draw(st.sampled_from(names))
+    doc = json.loads((bundle / name).read_text())
+    path = data.draw(st.sampled_from(_paths(doc, depth=depth)))
+    doc = _mutate(doc, path, data.draw(JSON_VALUES), data.draw(st.booleans()))
+    (bundle / name).write_text(json.dumps(doc))
+    return root, bundle
+
+
 @pytest.mark.timeout(900)
 @settings(max_examples=int(os.environ.get("FUZZ_BUNDLE_EXAMPLES", "25")))
 @given(data=st.data())
 def test_tampered_bundle_files_fail_cleanly_and_never_write_outside(feasible_bundle, tmp_path_factory, data):
-    root = tmp_path_factory.mktemp("fuzz")
-    bundle = root / "bundle"
-    shutil.copytree(feasible_bundle, bundle)
-    name = data.draw(st.sampled_from(BUNDLE_FILES))
-    doc = json.loads((bundle / name).read_text())
-    path = data.draw(st.sampled_from(_paths(doc)))
-    doc = _mutate(doc, path, data.draw(JSON_VALUES), data.draw(st.booleans()))
-    (bundle / name).write_text(json.dumps(doc))
+    root, bundle = _tampered_copy(feasible_bundle, tmp_path_factory.mktemp("fuzz"), BUNDLE_FILES, 4, data)
     (root / "outside.txt").write_text("untouched")
     before = _tree(root, skip=bundle)
     command = data.draw(st.sampled_from([["evaluate", str(bundle), "--seconds", "0.3", "--json"],
@@ -176,14 +182,8 @@ def test_tampered_bundle_files_fail_cleanly_and_never_write_outside(feasible_bun
 def test_tampered_resume_caches_fail_cleanly(feasible_bundle, tmp_path_factory, data):
     from tests.conftest import PERMISSIVE
 
-    root = tmp_path_factory.mktemp("fuzzcache")
-    bundle = root / "bundle"
-    shutil.copytree(feasible_bundle, bundle)
-    name = data.draw(st.sampled_from(["bounds.json", "variants.json", "fingerprint.json"]))
-    doc = json.loads((bundle / name).read_text())
-    path = data.draw(st.sampled_from(_paths(doc, depth=3)))
-    doc = _mutate(doc, path, data.draw(JSON_VALUES), data.draw(st.booleans()))
-    (bundle / name).write_text(json.dumps(doc))
+    root, bundle = _tampered_copy(feasible_bundle, tmp_path_factory.mktemp("fuzzcache"),
+                                  ["bounds.json", "variants.json", "fingerprint.json"], 3, data)
     spec = root / "spec.toml"
     spec.write_text(PERMISSIVE.format(k=4, seed=0))
     before = _tree(root, skip=bundle)

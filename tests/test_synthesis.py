@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PERMISSIVE  # the feasible_bundle fixture's spec template (tests/conftest.py)
+from conftest import PERMISSIVE, stable_result  # the feasible_bundle fixture's spec template (tests/conftest.py)
 
 from glamdring_core.results import BUNDLE_FILES
 from glamdring_core.spec import bundled_spec
@@ -26,16 +26,6 @@ def _spec(tmp_path: Path, k: int = 4, seed: int = 0) -> Path:
 
 
 
-
-def _stable(result: dict) -> dict:
-    """result.json without wall-clock fields and provenance (for equality across runs)."""
-    r = json.loads(json.dumps(result))
-    r.pop("wall_seconds", None)
-    r.pop("provenance", None)
-    r["spec"].pop("source", None)
-    for group in r.get("training", []):
-        group.pop("wall_seconds", None)
-    return r
 
 
 
@@ -144,7 +134,7 @@ def test_rerun_with_same_out_resumes_and_matches(cli, feasible_bundle, tmp_path)
     res = cli(["run", str(spec), "--out", str(feasible_bundle), "--workers", "1", "--quiet"])
     assert res.exit_code == 0
     assert trained and {p: p.stat().st_mtime_ns for p in trained} == trained  # no group was retrained
-    assert _stable(json.loads((feasible_bundle / "result.json").read_text())) == _stable(before)
+    assert stable_result(json.loads((feasible_bundle / "result.json").read_text())) == stable_result(before)
 
 
 def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
@@ -163,7 +153,7 @@ def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
     assert not (killed / "result.json").exists()
     res = cli(["run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"])
     assert res.exit_code in (0, 3)
-    assert _stable(json.loads((killed / "result.json").read_text())) == _stable(json.loads((ref / "result.json").read_text()))
+    assert stable_result(json.loads((killed / "result.json").read_text())) == stable_result(json.loads((ref / "result.json").read_text()))
 
 
 def test_ray_executor_matches_local(cli, tmp_path):
@@ -172,7 +162,7 @@ def test_ray_executor_matches_local(cli, tmp_path):
     local, remote = tmp_path / "local", tmp_path / "ray"
     assert cli(["run", str(spec), "--out", str(local), "--workers", "2", "--quiet"]).exit_code in (0, 3)
     assert cli(["run", str(spec), "--out", str(remote), "--executor", "ray", "--workers", "2", "--quiet"]).exit_code in (0, 3)
-    assert _stable(json.loads((remote / "result.json").read_text())) == _stable(json.loads((local / "result.json").read_text()))
+    assert stable_result(json.loads((remote / "result.json").read_text())) == stable_result(json.loads((local / "result.json").read_text()))
 
 
 def test_other_spec_in_same_out_is_refused(cli, feasible_bundle, tmp_path):
