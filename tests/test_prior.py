@@ -130,3 +130,10 @@ def test_map_overlays_a_run(feasible_bundle, cli, tmp_path):
     assert res.exit_code == 0, res.output
     info = json.loads((out / "map_info.json").read_text())
     assert len(info["overlay"]["variants"]) == 4 and info["overlay"]["selected"] is not None
+
+
+def test_validate_rejects_an_init_that_is_not_a_pretrain_output(cli, tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[training]\ninit = "nowhere"\n')
+    res = cli(["validate", str(spec)])
+    assert res.exit_code == 2 and "training.init" in res.stderr and "nowhere" in res.stderr

@@ -87,6 +87,14 @@ def _validated(path: str) -> Any:
     spec = api.load_spec(path)
     load_catalog(spec.catalog.name)
     api.resolve_run(spec, api.RunOptions())
+    init = spec.training.init
+    if init not in ("prior", "scratch"):
+        from glamdring_core.errors import SpecError
+        from glamdring_core.prior import PRIOR_FILE
+
+        if not (Path(init) / PRIOR_FILE).is_file():
+            raise SpecError(path, "training.init", init, '"prior", "scratch" or a glamdring pretrain output directory',
+                            f"no {PRIOR_FILE} there")
     return spec
 
 
