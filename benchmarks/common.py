@@ -99,13 +99,39 @@ def env_collection(robot, n_envs: int, steps: int, cfg: SimConfig = SimConfig())
     return {"control": control, "physics": control * cfg.substeps}
 
 
-def naive_env(n_envs: int):
-    """The naive baseline: SB3 ``DummyVecEnv`` over ``n_envs`` single-robot ``CPGQuadrupedEnv`` gym envs."""
+def raw_mujoco(robot, steps: int, cfg: SimConfig = SimConfig()) -> float:
+    """Physics steps/s of the bare ``mj_step`` loop on one ``MjData`` (row 1's MuJoCo number alone)."""
+    import mujoco
+
+    from glamdring_sim_mujoco.backend import compile_model
+
+    m = compile_model(robot, cfg)
+    d = mujoco.MjData(m)
+    return rate(steps, _repeat(lambda: mujoco.mj_step(m, d), steps))
+
+
+def env_over_raw(robot, n_envs: int, steps: int, raw_steps: int, repeats: int,
+                 cfg: SimConfig = SimConfig()) -> dict[str, Any]:
+    """``repeats`` interleaved pairs (bare ``mj_step`` loop, then :func:`env_collection`): the median of the
+    per-pair ratios env physics/raw physics, so a burst of load on a shared machine moves one pair, not the row."""
+    pairs = []
+    for _ in range(repeats):
+        raw = raw_mujoco(robot, raw_steps, cfg)
+        env = env_collection(robot, n_envs, steps, cfg)
+        pairs.append({"raw": raw, **env, "over_raw": env["physics"] / raw})
+    mid = sorted(pairs, key=lambda p: p["over_raw"])[len(pairs) // 2]
+    return {**mid, "pairs": [round(p["over_raw"], 3) for p in pairs]}
+
+
+def naive_env(n_envs: int, fused: bool = False):
+    """The naive baseline: SB3 ``DummyVecEnv`` over ``n_envs`` single-robot ``CPGQuadrupedEnv`` gym envs, each on
+    the numpy reference path (``fused=False``: the per-robot code a user writes without glamdring's batching) or on
+    the fused path (``fused=True``, reported alongside)."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from glamdring_core.gym_env import CPGQuadrupedEnv
 
-    return DummyVecEnv([lambda: CPGQuadrupedEnv(*DEFAULT_LINKS) for _ in range(n_envs)])
+    return DummyVecEnv([lambda: CPGQuadrupedEnv(*DEFAULT_LINKS, fused=fused) for _ in range(n_envs)])
 
 
 def ppo_rate(env, cfg, updates: int, seed: int = 0) -> float:
@@ -123,13 +149,20 @@ def ppo_rate(env, cfg, updates: int, seed: int = 0) -> float:
     return r
 
 
-def ppo_pair(cfg, updates: int) -> dict[str, float]:
-    """PPO env-steps/s over the batched :class:`CPGVecEnv` and over the naive ``DummyVecEnv`` (same config, n_envs)."""
+def ppo_pair(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
+    """PPO env-steps/s over the batched :class:`CPGVecEnv` and over the naive ``DummyVecEnv`` (same config, n_envs),
+    and the raw control-step rate (bare ``mj_step`` loop / substeps, the mean of one measurement just before and one
+    just after the batched run) with ``over_raw_control`` = batched / raw control rate."""
     from glamdring_core.env import CPGVecEnv
 
-    batched = ppo_rate(CPGVecEnv([default_robot()], cfg.n_envs, BAND), cfg, updates)
+    robot = default_robot()
+    raw_before = raw_mujoco(robot, raw_steps)
+    batched = ppo_rate(CPGVecEnv([robot], cfg.n_envs, BAND), cfg, updates)
+    raw_control = (raw_before + raw_mujoco(robot, raw_steps)) / 2 / SimConfig().substeps
     naive = ppo_rate(naive_env(cfg.n_envs), cfg, updates)
-    return {"batched": batched, "naive": naive, "ratio": batched / naive}
+    naive_fused = ppo_rate(naive_env(cfg.n_envs, fused=True), cfg, updates)
+    return {"batched": batched, "naive": naive, "ratio": batched / naive, "naive_fused": naive_fused,
+            "ratio_fused": batched / naive_fused, "raw_control": raw_control, "over_raw_control": batched / raw_control}
 
 
 def default_group_job(preset: str, out: Path):

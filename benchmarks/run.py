@@ -24,16 +24,19 @@ import common as c
 
 from glamdring_core.presets import PRESETS
 
-TARGETS = {"env_over_raw": 0.5, "ppo_over_naive": 3.0, "time_to_walk_s": 300.0, "time_to_quality_s": 300.0,
-           "peak_rss_mb": 2048.0}
-"""Issue 9's targets: env ≥ 50 % of raw physics, PPO ≥ 3× naive, walk in ≤ 5 min, one worker ≤ 2 GB; the learning
-issue's: 3 of 4 variants upright at ≥ 0.5 m/s in ≤ 5 min of training."""
+TARGETS = {"env_over_raw": 0.8, "ppo_over_naive": 5.0, "ppo_over_raw_control": 0.4, "time_to_walk_s": 300.0,
+           "time_to_quality_s": 300.0, "peak_rss_mb": 2048.0}
+"""The throughput issue's targets (env ≥ 80 % of raw physics at n = 32, PPO ≥ 5× naive and ≥ 40 % of the raw
+control-step rate; issue 9 had 50 % and 3×); walk in ≤ 5 min, one worker ≤ 2 GB; the learning issue's: 3 of 4
+variants upright at ≥ 0.5 m/s in ≤ 5 min of training."""
+REPEATS = 3
+"""Interleaved (raw, env) measurement pairs per batch size; the env row reports the median pair's ratio."""
 SIZES = (1, 8, 32, 64)
 MODES = {
     # raw physics steps, env-steps per batch size, timed PPO updates, time-to-walk budget (s), synthesis preset, Ks
     # K-scaling runs use the smoke preset with ``scale_steps`` PPO steps per group, so that training (which is what
     # grows with K) and not process start-up dominates; ``group`` is the preset of the one-group row (None: skipped).
-    "quick": dict(raw=20_000, env=3_000, updates=2, walk_s=60.0, quality_s=60.0, preset="smoke", ks=(4, 8),
+    "quick": dict(raw=60_000, env=16_000, updates=2, walk_s=60.0, quality_s=60.0, preset="smoke", ks=(4, 8),
                   scale_steps=8_192, group=None),
     "full": dict(raw=200_000, env=30_000, updates=5, walk_s=300.0, quality_s=480.0, preset="quick", ks=(8, 16, 32),
                  scale_steps=32_768, group="standard"),
@@ -55,16 +58,18 @@ def measure(mode: str, rows: tuple[str, ...] = ROWS) -> dict[str, Any]:
         raw = c.raw_physics(robot, m["raw"])
         out.update({"raw_physics_steps_per_s": raw["mujoco"], "raw_physics_steps_per_s_by_engine": raw})
     if "env" in rows:
-        env = {n: c.env_collection(robot, n, max(20, m["env"] // n)) for n in SIZES}
+        env = {n: c.env_over_raw(robot, n, max(20, m["env"] // n), m["raw"] // 2, REPEATS) for n in SIZES}
         batch = ppo_cfg.n_envs  # the headline env row: the batch size training uses
         out.update({
-            "env_collection": {str(n): {**r, "over_raw": r["physics"] / raw["mujoco"]} for n, r in env.items()},
+            "env_collection": {str(n): r for n, r in env.items()},
             "env_batch": batch, "env_control_steps_per_s": env[batch]["control"],
-            "env_physics_steps_per_s": env[batch]["physics"], "env_over_raw": env[batch]["physics"] / raw["mujoco"]})
+            "env_physics_steps_per_s": env[batch]["physics"], "env_over_raw": env[batch]["over_raw"]})
     if "ppo" in rows:
-        ppo = c.ppo_pair(ppo_cfg, m["updates"])
+        ppo = c.ppo_pair(ppo_cfg, m["updates"], m["raw"])
         out.update({"ppo_n_envs": ppo_cfg.n_envs, "ppo_steps_per_s": ppo["batched"],
-                    "naive_ppo_steps_per_s": ppo["naive"], "ppo_over_naive": ppo["ratio"]})
+                    "naive_ppo_steps_per_s": ppo["naive"], "ppo_over_naive": ppo["ratio"],
+                    "naive_fused_ppo_steps_per_s": ppo["naive_fused"], "ppo_over_naive_fused": ppo["ratio_fused"],
+                    "raw_control_steps_per_s": ppo["raw_control"], "ppo_over_raw_control": ppo["over_raw_control"]})
     if "walk" in rows:
         walk = c.time_to_walk(m["walk_s"])
         out.update({"time_to_walk_s": walk["seconds"], "time_to_walk": {**walk, "budget_s": m["walk_s"]}})
@@ -93,7 +98,7 @@ def measure(mode: str, rows: tuple[str, ...] = ROWS) -> dict[str, Any]:
 
 def check(key: str, value: float | None) -> str:
     """'ok' / 'MISSED' against :data:`TARGETS` (ratios must reach the target, times and memory stay below it)."""
-    higher = key in ("env_over_raw", "ppo_over_naive")
+    higher = key in ("env_over_raw", "ppo_over_naive", "ppo_over_raw_control")
     goal = f"({'≥' if higher else '≤'} {TARGETS[key]:g})"
     if value is None:
         return f"not reached {goal}"
@@ -121,7 +126,11 @@ def rows(r: dict[str, Any]) -> list[tuple[str, ...]]:
         n = r["ppo_n_envs"]
         out += [("3 PPO", f"PPO over CPGVecEnv (n={n}), env-steps/s", f"{r['ppo_steps_per_s']:,.0f}",
                  f"{r['ppo_over_naive']:.2f}× naive", check("ppo_over_naive", r["ppo_over_naive"])),
-                ("3 PPO", f"PPO over DummyVecEnv of {n} gym envs", f"{r['naive_ppo_steps_per_s']:,.0f}", "", "")]
+                ("3 PPO", "PPO env-steps/s over the raw control-step rate", f"{r['raw_control_steps_per_s']:,.0f}",
+                 f"{r['ppo_over_raw_control']:.2f} of raw control", check("ppo_over_raw_control", r["ppo_over_raw_control"])),
+                ("3 PPO", f"PPO over DummyVecEnv of {n} gym envs (numpy path)", f"{r['naive_ppo_steps_per_s']:,.0f}", "", ""),
+                ("3 PPO", f"PPO over DummyVecEnv of {n} gym envs (fused path)", f"{r['naive_fused_ppo_steps_per_s']:,.0f}",
+                 f"{r['ppo_over_naive_fused']:.2f}×", "")]
     if "time_to_walk" in r:
         out.append(_time_row(r, "time_to_walk", f"train s to one variant upright at v̄ ≥ {c.WALK_SPEED} m/s"))
     if "time_to_quality" in r:

@@ -187,6 +187,19 @@ class ActuatorBank:
         self.table = np.concatenate([table, np.zeros((len(uniq), 1))], axis=1).ravel()
         self.row_offset = index * (ENVELOPE_TABLE_POINTS + 1)
         self.masks = [index == k for k in range(len(uniq))]
+        self.power_model = self._power_model()
+
+    def _power_model(self) -> dict[str, np.ndarray] | None:
+        """Per-(env, joint) constants of ``Actuator.electrical_power`` (efficiency η, η·Kt_joint, terminal resistance,
+        regen) for a fused engine path, or None when some actuator computes its power another way."""
+        from glamdring_core.actuators import Actuator
+
+        if not all(type(u).electrical_power is Actuator.electrical_power for u in self.unique):
+            return None
+        pick = lambda f: np.array([f(u) for u in self.unique])[self.index]  # noqa: E731
+        return {"efficiency": pick(lambda u: float(u.efficiency)),
+                "efficiency_kt": pick(lambda u: float(u.efficiency * u.kt_joint)),
+                "resistance": pick(lambda u: float(u.terminal_resistance)), "regen": pick(lambda u: bool(u.regen))}
 
     def max_torque(self, qd: np.ndarray) -> np.ndarray:
         """(n, 12) torque limit (N·m) at joint speeds ``qd`` (rad/s)."""
@@ -304,6 +317,23 @@ class BatchBackend:
         bad = np.asarray(~np.isfinite(qt).all(axis=1), dtype=bool)
         if bad.any():
             qt = np.where(bad[:, None], self.q_stance, qt)
+        invalid = bad | self._advance(qt)
+        if invalid.any():
+            idx = np.flatnonzero(invalid)
+            self.invalid_count += int(idx.size)
+            self._reset_idx(idx, 0.0, self.rng)
+            self._refresh(fill_power=False)
+            st.tau[idx] = 0.0
+            st.power[idx] = 0.0
+            st.fallen[idx] = True
+        st.invalid[:] = invalid
+        return st
+
+    def _advance(self, qt: np.ndarray) -> np.ndarray:
+        """The physics of one control step with finite targets ``qt``: every substep's clipped PD torque and engine
+        step, then the power and the state read-back; returns the (n,) non-finite/exploding flags. An engine may
+        override it with a fused path that computes the same numbers (``sim_mujoco``'s ``fused`` route)."""
+        st = self.state
         q, qd, err = st.q, st.qd, self._err
         for s in range(self.sim_config.substeps):
             self._engine_joint_state(q, qd)
@@ -319,17 +349,7 @@ class BatchBackend:
         st.tau[:] = self._tau_buf[-1]
         self.bank.power(self._tau_buf, self._qd_buf, st.power)
         self._refresh(fill_power=True)
-        invalid = bad | self._check_invalid()
-        if invalid.any():
-            idx = np.flatnonzero(invalid)
-            self.invalid_count += int(idx.size)
-            self._reset_idx(idx, 0.0, self.rng)
-            self._refresh(fill_power=False)
-            st.tau[idx] = 0.0
-            st.power[idx] = 0.0
-            st.fallen[idx] = True
-        st.invalid[:] = invalid
-        return st
+        return self._check_invalid()
 
     def close(self) -> None:
         """Release engine resources (nothing by default)."""

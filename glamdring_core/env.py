@@ -18,11 +18,12 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from glamdring_core import plugins
-from glamdring_core.backend import SimConfig
+from glamdring_core import fused_step, plugins
+from glamdring_core.backend import BatchState, SimConfig
 from glamdring_core.controller import INITIAL_GAIT_HOOK
-from glamdring_core.observation import (  # noqa: F401  (EnvConfig, the scales and the normaliser are re-exported)
+from glamdring_core.observation import (
     ANG_VEL_SCALE,
+    OBS_CLIP,
     QD_SCALE,
     EnvConfig,
     fill_observation,
@@ -41,10 +42,14 @@ class CPGVecEnv(VecEnv):
     :param reward: reward weights; :param env: episode settings; :param sim: physics settings.
     :param bounds: link bounds ((lo, hi) upper, (lo, hi) lower) used to normalise the link-length observation.
     :param seed: seeds the backend and the initial-state noise.
+    :param fused: run the per-step work through the JIT kernels (:mod:`glamdring_core.fused_step`, the controller's
+        and the MuJoCo backend's own) where numba is available; False keeps the numpy reference path everywhere
+        (same numbers, ``tests/test_fused.py``; ``docs/performance.md`` for the speeds).
     """
 
     def __init__(self, robots: Sequence[Any], n_envs: int, band: Band, reward: RewardConfig | None = None,
-                 env: EnvConfig | None = None, sim: SimConfig | None = None, bounds=None, seed: int = 0) -> None:
+                 env: EnvConfig | None = None, sim: SimConfig | None = None, bounds=None, seed: int = 0,
+                 fused: bool = True) -> None:
         self.group = list(robots)
         self.variant_of_env = np.arange(n_envs) % len(self.group)
         self.robots = [self.group[i] for i in self.variant_of_env]
@@ -93,6 +98,14 @@ class CPGVecEnv(VecEnv):
         self.last_terms: dict[str, np.ndarray] = {}
         self.joint_targets = np.tile(stance, (1, 4))
         """The joint targets (rad, (n, 12)) the controller gave on the last step."""
+        self._reward_band = self.band.reward_band(self.reward_cfg)
+        self.fused = bool(fused and fused_step.AVAILABLE and isinstance(self.sim.state, BatchState))
+        """Whether the env's own per-step work runs through :mod:`glamdring_core.fused_step`."""
+        if not fused:  # the numpy reference path in the controller and the engine too
+            if getattr(self.cpg, "fused", False):
+                self.cpg.fused = False
+            if getattr(self.sim, "route", None) == "fused":
+                self.sim.route = "loop"
 
     # ---------------------------------------------------------------------------------------------- helpers
     def _set_initial_scales(self) -> None:
@@ -120,6 +133,10 @@ class CPGVecEnv(VecEnv):
 
     def _observe(self) -> np.ndarray:
         s = self.state
+        if self.fused:
+            return fused_step.observation(self.obs, self.cpg.observation(), s.q, self.stance_q, s.qd, QD_SCALE,
+                                          s.base_lin_vel, s.base_ang_vel, ANG_VEL_SCALE, s.projected_gravity,
+                                          self.prev_action, self.links, OBS_CLIP)
         return fill_observation(self.obs, self.cpg.observation(), s.q - self.stance_q, s.qd, s.base_lin_vel,
                                 s.base_ang_vel, s.projected_gravity, self.prev_action, self.links)
 
@@ -135,8 +152,29 @@ class CPGVecEnv(VecEnv):
         action = self._actions
         targets = self.cpg.step(action)
         self.joint_targets = targets
-        self.sim.step(targets)
-        s = self.state
+        s = self.sim.step(targets)
+        reward, fallen, timeout, dones = (self._score_fused if self.fused else self._score)(action, s)
+        obs = self._observe()
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if dones.any():
+            idx = np.flatnonzero(dones)
+            for i in idx:
+                length = int(self.steps[i])
+                infos[i] = {
+                    "terminal_observation": obs[i].copy(),
+                    "TimeLimit.truncated": bool(timeout[i] and not fallen[i]),
+                    "episode": {"r": float(self.ep_return[i]), "l": length, "t": 0.0},
+                    "episode_velocity": float(self.ep_dist[i] / max(length * self.dt, 1e-9)),
+                    "episode_fell": bool(fallen[i]),
+                    "episode_variant": int(self.variant_of_env[i]),
+                    "episode_power": float(self.ep_energy[i] / max(length * self.dt, 1e-9)),
+                }
+            self._reset_envs(dones)
+            obs = self._observe()
+        return obs.copy(), reward.astype(np.float32), dones, infos
+
+    def _score(self, action: np.ndarray, s) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Velocities, reward and episode bookkeeping of one step (numpy); returns (reward, fallen, timeout, dones)."""
         x = s.base_pos[:, 0]
         v_fwd = (x - self.prev_x) / self.dt
         self.prev_x = x.copy()
@@ -157,25 +195,27 @@ class CPGVecEnv(VecEnv):
         self.ep_dist += v_fwd * self.dt
         self.ep_energy += s.power.mean(axis=1) * self.dt
         timeout = self.steps >= self.max_steps
-        dones = fallen | timeout
-        obs = self._observe()
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if dones.any():
-            idx = np.flatnonzero(dones)
-            for i in idx:
-                length = int(self.steps[i])
-                infos[i] = {
-                    "terminal_observation": obs[i].copy(),
-                    "TimeLimit.truncated": bool(timeout[i] and not fallen[i]),
-                    "episode": {"r": float(self.ep_return[i]), "l": length, "t": 0.0},
-                    "episode_velocity": float(self.ep_dist[i] / max(length * self.dt, 1e-9)),
-                    "episode_fell": bool(fallen[i]),
-                    "episode_variant": int(self.variant_of_env[i]),
-                    "episode_power": float(self.ep_energy[i] / max(length * self.dt, 1e-9)),
-                }
-            self._reset_envs(dones)
-            obs = self._observe()
-        return obs.copy(), reward.astype(np.float32), dones, infos
+        return reward, fallen, timeout, fallen | timeout
+
+    def _score_fused(self, action: np.ndarray, s) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_score` through the JIT kernels of :mod:`glamdring_core.fused_step` (the same numbers)."""
+        n, c = self.num_envs, self.reward_cfg
+        lo, hi = self._reward_band
+        v_fwd, exp_arg, fallen = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
+        fused_step.velocities(s.base_pos, self.prev_x, self.dt, self.alpha, v_fwd, self.v_avg, s.power, self.p_avg,
+                              s.fallen, s.invalid, fallen, lo, hi, c.band_sigma, exp_arg)
+        terms, reward = np.empty((len(fused_step.REWARD_TERMS), n)), np.empty(n)
+        timeout, dones = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        fused_step.reward(np.exp(exp_arg), v_fwd, self.v_avg, s.base_lin_vel, s.base_ang_vel, s.projected_gravity,
+                          s.power, self.p_avg, s.tau, self.stall, action, self.prev_action, fallen, self.steps,
+                          self.dt, float(self.lambda_v), float(self.lambda_p), c.velocity_reward == "ramp", lo,
+                          c.w_vel, self.band.p_max, self.band.v_min, self.band.v_max, c.w_power, c.w_effort,
+                          c.w_smooth, c.w_increment, c.fall_penalty, c.violation_delay, c.alive_bonus, c.w_tilt,
+                          c.w_yaw, c.w_lateral, self.max_steps, terms, reward, self.ep_return, self.ep_dist,
+                          self.ep_energy, timeout, dones)
+        self.last_terms = dict(zip(fused_step.REWARD_TERMS, terms, strict=True))
+        self.prev_action = action
+        return reward, fallen, timeout, dones
 
     def close(self) -> None:
         close = getattr(self.sim, "close", None)

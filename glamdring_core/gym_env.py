@@ -35,6 +35,8 @@ class CPGQuadrupedEnv(gym.Env):
     selected design with its motors, gains, link box and action mode, so its ``policy.onnx`` drives it).
     ``render_mode="rgb_array"``: :meth:`render` returns an (H, W, 3) frame from a camera following the trunk
     (MuJoCo backend; headless machines need ``MUJOCO_GL=egl`` or ``osmesa`` set before MuJoCo is imported).
+    ``fused=False`` runs the numpy reference path instead of the JIT kernels (same numbers; the benchmark's naive
+    baseline).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
@@ -42,7 +44,7 @@ class CPGQuadrupedEnv(gym.Env):
     def __init__(self, l_upper: float = 0.3, l_lower: float = 0.3, payload: float = 0.0, v_min: float = 0.3,
                  v_max: float = 2.0, p_max: float = 100.0, backend: str = "mujoco", episode_s: float = 10.0,
                  render_mode: str | None = None, *, robot: Any = None, bounds: Any = None,
-                 action_mode: str = "increment", controller: str = "hopf") -> None:
+                 action_mode: str = "increment", controller: str = "hopf", fused: bool = True) -> None:
         from glamdring_core.env import CPGVecEnv, EnvConfig
         from glamdring_core.morphology import Body, Morphology, stance_pose
         from glamdring_core.pd import tune_pd
@@ -60,7 +62,7 @@ class CPGQuadrupedEnv(gym.Env):
         self.robot = robot
         self._venv = CPGVecEnv([robot], 1, Band(v_min, v_max, p_max), bounds=bounds,
                                env=EnvConfig(episode_seconds=episode_s, backend=backend, action_mode=action_mode,
-                                             controller=controller))
+                                             controller=controller), fused=fused)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, self._venv.observation_space.shape, np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, self._venv.action_space.shape, np.float32)
         self._renderer: Any = None

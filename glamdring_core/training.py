@@ -92,6 +92,16 @@ def _ppo_class():
         """SB3 PPO whose learning rate may follow :class:`AdaptiveLR` (``TrainingConfig.desired_kl``)."""
 
         adaptive_lr: AdaptiveLR | None = None
+        lean_rollouts: bool = True
+        """Collect with :func:`glamdring_core.ppo_loop.collect_rollouts` (SB3's numbers, less overhead) where it
+        applies; False: SB3's own loop."""
+
+        def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:
+            from glamdring_core import ppo_loop
+
+            if self.lean_rollouts and ppo_loop.supported(self):
+                return ppo_loop.collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps)
+            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
 
         def train(self) -> None:
             super().train()
@@ -101,10 +111,19 @@ def _ppo_class():
     return GlamdringPPO
 
 
+ADAM_KWARGS = {"eps": 1e-5, "foreach": True}
+"""SB3's Adam settings for PPO (``eps`` 1e-5, what SB3 sets when no optimizer kwargs are given) with torch's
+multi-tensor (``foreach``) update: bit-identical to the default per-tensor loop on CPU (measured) and ≈ 20 % cheaper
+per minibatch. torch's ``fused`` Adam is 5× cheaper again but differs in the last bit, so it is not used."""
+
+
 def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = None):
     """An SB3 PPO over ``env`` configured from ``cfg``."""
     import torch
 
+    # The update's Normal distributions need no argument checks (finite means by construction); skipping them
+    # changes no number and saves their comparisons and reductions in every minibatch.
+    torch.distributions.Distribution.set_default_validate_args(False)
     n_steps = cfg.n_steps
     adaptive = AdaptiveLR(cfg.learning_rate, cfg.desired_kl) if cfg.desired_kl else None
     schedule = AnnealedLR(cfg.learning_rate, cfg.anneal_after, cfg.lr_final_fraction)
@@ -121,7 +140,7 @@ def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = 
         ent_coef=cfg.ent_coef,
         max_grad_norm=cfg.max_grad_norm,
         policy_kwargs={"net_arch": dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)), "log_std_init": cfg.log_std_init,
-                       "activation_fn": torch.nn.ELU},
+                       "activation_fn": torch.nn.ELU, "optimizer_kwargs": ADAM_KWARGS},
         seed=seed,
         device="cpu",
         tensorboard_log=tensorboard_log,

@@ -12,8 +12,10 @@ import math
 
 import numpy as np
 
+from glamdring_controller_hopf import fused
 from glamdring_controller_hopf.config import (
     ACTION_DIM,
+    HIP_ROLL_SIGN,
     I_B,
     I_MU,
     I_OMEGA,
@@ -31,6 +33,9 @@ from glamdring_core.gaits import UPPER, canonical_phase_matrix, skew_from_upper,
 from glamdring_core.kinematics import JOINT_TYPES
 
 _FILE = "<controller>"
+_IU = np.ascontiguousarray(UPPER[0], dtype=np.int64)
+_JU = np.ascontiguousarray(UPPER[1], dtype=np.int64)
+_NO_MIRROR = np.ones(N_OSC)
 
 
 def _per_env(name: str, value, n: int) -> np.ndarray:
@@ -108,6 +113,8 @@ class HopfCPG:
         self.increment[:, I_S] = config.increment_scale
         self.increment[:, I_B] = config.increment_offset
         self._obs_spread = config.obs_spread_increments * self.increment[:, OBS_PARAM_ORDER]
+        self.fused = fused.AVAILABLE
+        """Step and observe through the JIT kernels (:mod:`glamdring_controller_hopf.fused`); False: numpy."""
         self._is_phi = np.zeros(ACTION_DIM, dtype=bool)
         self._is_phi[I_PHI] = True
         self.action_low = -np.ones(ACTION_DIM, dtype=np.float32)
@@ -240,6 +247,8 @@ class HopfCPG:
         a = np.asarray(action, dtype=float)
         if a.shape != (self.n_envs, ACTION_DIM):
             raise ValueError(f"action must have shape ({self.n_envs}, {ACTION_DIM}), got {a.shape}")
+        if self.fused:
+            return self._step_fused(np.ascontiguousarray(a))
         if not np.all(np.isfinite(a)):
             raise ValueError("action contains NaN or inf")
         a = np.clip(a, -1.0, 1.0)
@@ -253,6 +262,18 @@ class HopfCPG:
             self._p = self._clamp(self._p + a * self.increment, everyone)
         self.advance()
         return self.targets()
+
+    def _step_fused(self, a: np.ndarray) -> np.ndarray:
+        """:meth:`step` by the JIT kernel (:mod:`glamdring_controller_hopf.fused`): the same numbers, one call."""
+        cfg = self.config
+        targets = np.empty((self.n_envs, 3 * N_OSC))
+        if not fused.step(a, self._p, self._p0, self.param_low, self.param_high, self.increment, self._is_phi,
+                          cfg.action_mode == "target", float(cfg.target_spread_increments), self.x, self.y,
+                          self._n_sub, self._h, float(cfg.alpha), float(cfg.coupling), _IU, _JU,
+                          HIP_ROLL_SIGN if cfg.mirror_right_hip_roll else _NO_MIRROR, self.joint_low, self.joint_high,
+                          bool(cfg.clip_targets), targets):
+            raise ValueError("action contains NaN or inf")
+        return targets
 
     def advance(self) -> None:
         """Integrate the oscillators over one control period ``dt`` with the current parameters."""
@@ -293,6 +314,9 @@ class HopfCPG:
         Phases are observed as (cos φ, sin φ): the trot's entries sit at ±π, where the wrapped angle jumps from +π
         to −π on the smallest increment. The other parameters are observed relative to their start, in units of
         the moves that matter rather than their full ranges (``docs/cpg.md``)."""
+        if self.fused:
+            out = np.empty((self.n_envs, OBS_DIM), dtype=np.float32)
+            return fused.observation(self._p, self._p0, self.x, self.y, OBS_PARAM_ORDER, self._obs_spread, out)
         phi = self._p[:, I_PHI]
         rel = (self._p[:, OBS_PARAM_ORDER] - self._p0[:, OBS_PARAM_ORDER]) / self._obs_spread
         return np.concatenate([self.x, self.y, np.cos(phi), np.sin(phi), rel], axis=1).astype(np.float32)

@@ -19,12 +19,21 @@ import mujoco
 import numpy as np
 from mujoco import rollout as _rollout
 
-from glamdring_core.backend import BatchBackend, SimConfig, quat_rotate, quat_rotate_inverse
+from glamdring_core.backend import (
+    ENVELOPE_TABLE_POINTS,
+    BatchBackend,
+    SimConfig,
+    quat_rotate,
+    quat_rotate_inverse,
+)
 from glamdring_core.errors import FieldError
+from glamdring_core.kinematics import N_JOINTS
 from glamdring_core.robot_model import RobotDescription, to_mjcf
+from glamdring_sim_mujoco import fused
 
-#: Default stepping route (see module docstring and docs/performance.md).
-DEFAULT_ROUTE = "loop"
+#: Default stepping route (see module docstring and docs/performance.md): ``fused`` where numba imports.
+DEFAULT_ROUTE = "fused" if fused.AVAILABLE else "loop"
+ROUTES = ("fused", "loop", "rollout")
 #: Threads of the rollout pool. 1: on the 2-core target machine the trainer's other process uses the second core,
 #: and at these batch sizes a second thread did not pay for its synchronisation (docs/performance.md).
 DEFAULT_THREADS = 1
@@ -61,8 +70,8 @@ class MujocoBackend(BatchBackend):
         nthread: int = DEFAULT_THREADS,
     ) -> None:
         super().__init__(robots, sim_config, seed)
-        if route not in ("rollout", "loop"):
-            raise FieldError("<sim>", "route", route, "'rollout' or 'loop'")
+        if route not in ROUTES or (route == "fused" and not fused.AVAILABLE):
+            raise FieldError("<sim>", "route", route, "'fused' (needs numba), 'loop' or 'rollout'")
         self.route = route
         cache: dict[int, mujoco.MjModel] = {}
         for r in self.robots:
@@ -73,12 +82,14 @@ class MujocoBackend(BatchBackend):
         self.nq, self.nv, self.nu = m0.nq, m0.nv, m0.nu
         n = self.n_envs
         self._engine_flag = np.zeros(n, dtype=bool)
-        if route == "loop":
+        if route in ("loop", "fused"):
             self.datas = [mujoco.MjData(m) for m in self.models]
             self._qpos = [d.qpos for d in self.datas]
             self._qvel = [d.qvel for d in self.datas]
             self._ctrl = [d.ctrl for d in self.datas]
             self._sens = [d.sensordata for d in self.datas]
+            if route == "fused":
+                self._init_fused()
         else:
             spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
             self.nstate = mujoco.mj_stateSize(m0, spec)
@@ -104,6 +115,39 @@ class MujocoBackend(BatchBackend):
             self._qvel_v = self._x[:, self._i_qvel : self._i_qvel + self.nv]
             self._spec = spec
         self.reset()
+
+    def _init_fused(self) -> None:
+        """Buffers and C addresses of the ``fused`` route (:mod:`glamdring_sim_mujoco.fused`)."""
+        n, bank = self.n_envs, self.bank
+        model = bank.power_model
+        if (model is None or self.nu != N_JOINTS or self.models[0].nsensordata < 5
+                or not hasattr(self.models[0], "_address")):
+            self.route = "loop"  # an actuator with its own power law: the generic path computes it
+            return
+        self._power = model
+        self._addr_models = np.array([m._address for m in self.models], dtype=np.uint64)
+        self._addr_datas = np.array([d._address for d in self.datas], dtype=np.uint64)
+        self._addr_sensors = np.array([d.sensordata.ctypes.data for d in self.datas], dtype=np.uint64)
+        self._nsens = int(self.models[0].nsensordata)
+        self._rows = np.zeros((n, 1 + self.nq + self.nv))
+        self._sens_rows = np.zeros((n, self._nsens))
+        self._invalid = np.zeros(n, dtype=bool)
+        self._min_height = self.sim_config.fall_height_fraction * self.standing_height
+
+    def _advance(self, qt: np.ndarray) -> np.ndarray:
+        if self.route != "fused":
+            return super()._advance(qt)
+        st, b, p, cfg = self.state, self.bank, self._power, self.sim_config
+        fused.control_step(
+            self._addr_models, self._addr_datas, self._addr_sensors, np.ascontiguousarray(qt), self.kp, self.kd,
+            b.table, b.row_offset, b.inv_dw, ENVELOPE_TABLE_POINTS, cfg.substeps, p["efficiency"],
+            p["efficiency_kt"], p["resistance"], p["regen"], self._rows, self._sens_rows, self._tau_buf,
+            self._qd_buf, self._engine_flag, st.power, st.q, st.qd, st.base_pos, st.base_quat, self._lin_w,
+            self._ang_w, st.base_lin_vel, st.base_ang_vel, st.projected_gravity, st.base_height, st.foot_contact,
+            st.trunk_contact, st.fallen, self._cos_tilt, self._min_height, cfg.explode_speed, cfg.explode_lin_speed,
+            self._invalid, self.nq, self.nv, self._nsens)
+        st.tau[:] = self._tau_buf[-1]
+        return self._invalid.copy()
 
     # ----- engine hooks -----
     def _engine_joint_state(self, q: np.ndarray, qd: np.ndarray) -> None:
