@@ -61,7 +61,7 @@ def main() -> None:
     print(f"{'engine':<18}{'n':>4}{'raw steps/s':>14}{'backend steps/s':>17}{'ratio':>8}")
     for n in [int(s) for s in args.sizes.split(",")]:
         raw = raw_mujoco(desc, n, args.steps, cfg)
-        for route in ("rollout", "loop"):
+        for route in ("rollout", "loop", "fused"):
             be = backend_rate(lambda r, route=route: MujocoBackend(r, cfg, route=route), desc, n, args.steps)
             print(f"{'mujoco/' + route:<18}{n:>4}{raw:>14.0f}{be:>17.0f}{be / raw:>8.2f}")
         raw = raw_pybullet(desc, n, args.steps, cfg)

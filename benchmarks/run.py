@@ -32,6 +32,8 @@ variants upright at ≥ 0.5 m/s in ≤ 5 min of training."""
 REPEATS = 3
 """Interleaved (raw, env) measurement pairs per batch size; the env row reports the median pair's ratio."""
 SIZES = (1, 8, 32, 64)
+ENV_BATCH = 32
+"""The batch size of the headline ``env_over_raw`` (the throughput issue's target row)."""
 MODES = {
     # raw physics steps, env-steps per batch size, timed PPO updates, time-to-walk budget (s), synthesis preset, Ks
     # K-scaling runs use the smoke preset with ``scale_steps`` PPO steps per group, so that training (which is what
@@ -59,7 +61,7 @@ def measure(mode: str, rows: tuple[str, ...] = ROWS) -> dict[str, Any]:
         out.update({"raw_physics_steps_per_s": raw["mujoco"], "raw_physics_steps_per_s_by_engine": raw})
     if "env" in rows:
         env = {n: c.env_over_raw(robot, n, max(20, m["env"] // n), m["raw"] // 2, REPEATS) for n in SIZES}
-        batch = ppo_cfg.n_envs  # the headline env row: the batch size training uses
+        batch = ENV_BATCH  # the headline env row (the issue's target row); the preset's own batch is in the table
         out.update({
             "env_collection": {str(n): r for n, r in env.items()},
             "env_batch": batch, "env_control_steps_per_s": env[batch]["control"],

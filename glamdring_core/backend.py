@@ -314,10 +314,7 @@ class BatchBackend:
         if qt.shape != (self.n_envs, N_JOINTS):
             raise FieldError("<sim>", "q_target", qt.shape, f"an array of shape ({self.n_envs}, {N_JOINTS})")
         st = self.state
-        bad = np.asarray(~np.isfinite(qt).all(axis=1), dtype=bool)
-        if bad.any():
-            qt = np.where(bad[:, None], self.q_stance, qt)
-        invalid = bad | self._advance(qt)
+        invalid = self._advance(qt)
         if invalid.any():
             idx = np.flatnonzero(invalid)
             self.invalid_count += int(idx.size)
@@ -330,9 +327,13 @@ class BatchBackend:
         return st
 
     def _advance(self, qt: np.ndarray) -> np.ndarray:
-        """The physics of one control step with finite targets ``qt``: every substep's clipped PD torque and engine
-        step, then the power and the state read-back; returns the (n,) non-finite/exploding flags. An engine may
-        override it with a fused path that computes the same numbers (``sim_mujoco``'s ``fused`` route)."""
+        """The physics of one control step with targets ``qt`` (a row with a non-finite entry holds the stance
+        instead): every substep's clipped PD torque and engine step, then the power and the state read-back; returns
+        the (n,) flags of bad target rows and non-finite/exploding states. An engine may override it with a fused
+        path that computes the same numbers (``sim_mujoco``'s ``fused`` route)."""
+        bad = np.asarray(~np.isfinite(qt).all(axis=1), dtype=bool)
+        if bad.any():
+            qt = np.where(bad[:, None], self.q_stance, qt)
         st = self.state
         q, qd, err = st.q, st.qd, self._err
         for s in range(self.sim_config.substeps):
@@ -349,7 +350,7 @@ class BatchBackend:
         st.tau[:] = self._tau_buf[-1]
         self.bank.power(self._tau_buf, self._qd_buf, st.power)
         self._refresh(fill_power=True)
-        return self._check_invalid()
+        return bad | self._check_invalid()
 
     def close(self) -> None:
         """Release engine resources (nothing by default)."""

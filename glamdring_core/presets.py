@@ -121,8 +121,12 @@ PRESETS: dict[str, TrainingConfig] = {
     # README main job: a real, small synthesis that ends in a walking design in ≤ 10 min on 2 CPU cores.
     # The CPU presets use the measured recipe (docs/results.md, the learning study's configuration C): the
     # ``target`` action mode and σ = 0.2 exploration; the ``paper`` preset keeps the paper's increments.
+    # Its PPO batch (64 envs × 64 steps, 3 epochs of 4 minibatches) and 4M steps were chosen by measuring throughput
+    # and the learning numbers together (docs/results.md § the throughput issue's recipe): 32 envs × 128 steps ×
+    # 5 epochs spends more time in the update than a raw control step takes; 3 epochs over 4M steps kept 24/24
+    # feasible and upright with late falls as before, 1.4× faster end to end.
     "quick": TrainingConfig(
-        total_timesteps=3_000_000, n_envs=32, n_steps=128, batch_size=1024, n_epochs=5, k=8, refine_timesteps=300_000,
+        total_timesteps=4_000_000, n_envs=64, n_steps=64, batch_size=1024, n_epochs=3, k=8, refine_timesteps=300_000,
         **CPU_RECIPE,
     ),
     # K = 32 in groups of 4: about an hour on 2 cores.

@@ -5,7 +5,7 @@ policy over the whole admissible link box first and fine-tuning it per group (am
 Peters 2026; Belmonte-Baeza et al. 2022). ``glamdring pretrain`` (:func:`pretrain`) trains the same controller,
 observation and action as synthesis over bodies drawn across the box of the default spec:
 
-* **Bodies.** Training runs in rounds of :data:`UPDATES_PER_ROUND` PPO updates (a little over one training episode
+* **Bodies.** Training runs in rounds of :func:`updates_per_round` PPO updates (a little over one training episode
   per env); each round draws a fresh set of
   ``n_envs`` bodies (a Latin hypercube over the link box, seeded by the round, admissibility rules as synthesis) with
   a payload drawn uniformly in [0, :data:`PAYLOAD_FRACTION_MAX`] × the nominal mass (unobserved: the policy must
@@ -40,11 +40,17 @@ from glamdring_core.errors import BundleError, GlamdringError
 PRIOR_FILE = "prior.json"
 #: Fraction of the nominal robot mass up to which pretraining draws the payload (the paper's +50 % experiment).
 PAYLOAD_FRACTION_MAX = 0.5
-#: PPO updates per round of bodies: 16 × 128 control steps = 20.48 s per env, just over one 20 s training episode,
-#: so an env that does not fall reaches its time-out on every body (with 8 updates, 10.24 s, no episode could end
-#: but by a fall); 16 × 32 envs × 128 steps ≈ 65k env-steps per body set (rebuilding 32 MuJoCo models and their PD
-#: gains costs ≈ 0.3 s).
-UPDATES_PER_ROUND = 16
+#: Control steps per env per round of bodies: 2048 × 10 ms = 20.48 s, just over one 20 s training episode, so an
+#: env that does not fall reaches its time-out on every body (with half of it, 10.24 s, no episode could end but by a
+#: fall). A round is :func:`updates_per_round` PPO updates: 16 with the shipped prior's 128-step rollouts (16 × 32
+#: envs × 128 steps ≈ 65k env-steps per body set; rebuilding 32 MuJoCo models and their PD gains costs ≈ 0.3 s),
+#: 32 with the quick preset's 64-step rollouts.
+ROUND_CONTROL_STEPS = 2048
+
+
+def updates_per_round(n_steps: int) -> int:
+    """PPO updates per round of bodies for rollouts of ``n_steps`` control steps (≥ :data:`ROUND_CONTROL_STEPS`)."""
+    return max(1, math.ceil(ROUND_CONTROL_STEPS / int(n_steps)))
 #: Seed-stream offset of the body draws (independent of the PPO seed).
 BODY_SEED_OFFSET = 7919
 
@@ -286,7 +292,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
             return read_json(out / PRIOR_FILE, {"type": "object"})
         set_torch_threads(cfg.torch_threads)
         set_random_seed(seed)
-        round_steps = UPDATES_PER_ROUND * cfg.n_envs * cfg.n_steps
+        round_steps = updates_per_round(cfg.n_steps) * cfg.n_envs * cfg.n_steps
         rounds = math.ceil(steps / round_steps)
 
         def job_for(r: int) -> GroupJob:
@@ -337,7 +343,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
                                        "observation_bounds": [list(bounds[0]), list(bounds[1])]})
         env.close()
         record = {"ranges": ranges.to_dict(), "steps": int(steps), "seed": int(seed), "wall_seconds": wall,
-                  "updates_per_round": UPDATES_PER_ROUND, "rounds": rounds, "command": command,
+                  "updates_per_round": updates_per_round(cfg.n_steps), "rounds": rounds, "command": command,
                   "final_fall_fraction": log.last_fraction_mean(), "provenance": provenance(wall)}
         write_json(out / PRIOR_FILE, record)
         return record

@@ -46,3 +46,23 @@ def rank_feasible(objective_name: str, metrics: Sequence[VariantMetrics], verdic
               for i, (m, v) in enumerate(zip(metrics, verdicts, strict=True)) if v.feasible]
     return rank(objective, scored)
 
+
+def score_with_actuators(objective_name: str, m: VariantMetrics, actuators: dict[str, Actuator], margin: float,
+                         v_min: float, v_max: float) -> float | None:
+    """The objective's score of one evaluation of a design with its assigned motors (Refine's re-selection)."""
+    objective = plugins.registry("objective").get(objective_name)
+    om = ObjectiveMetrics(velocity=m.velocity, cot=m.cot, upright=m.upright, in_band=v_min <= m.velocity <= v_max,
+                          payload_margin=payload_margin(m, actuators, margin), max_actuator_power=m.max_actuator_power,
+                          motor_cost=float(len(LEGS) * sum(a.cost for a in actuators.values())),
+                          total_mass=m.total_mass)
+    return objective.score(om)
+
+
+def better_or_equal(objective_name: str, a: float | None, b: float | None) -> bool:
+    """Whether score ``a`` is at least as good as ``b`` in the objective's direction (an undefined score loses)."""
+    if a is None:
+        return False
+    if b is None:
+        return True
+    maximise = plugins.registry("objective").get(objective_name).direction == "max"
+    return a >= b if maximise else a <= b

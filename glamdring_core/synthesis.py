@@ -38,7 +38,7 @@ from glamdring_core.morphology import (
 from glamdring_core.pd import tune_pd
 from glamdring_core.prior import InitChoice, Prior, resolve_init
 from glamdring_core.provenance import provenance
-from glamdring_core.ranking import rank_feasible
+from glamdring_core.ranking import better_or_equal, rank_feasible, score_with_actuators
 from glamdring_core.result_record import RunResult
 from glamdring_core.reward import Band, RewardConfig
 from glamdring_core.robot_model import RobotDescription, build_robot, nominal_actuators
@@ -338,11 +338,14 @@ def _evaluate_job(job: GroupJob, policy_dir: Path) -> VariantMetrics:
 
 
 def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds) -> Refined:
-    """Algorithm 1 line 22: rebuild with the chosen actuators' masses and envelopes, re-tune PD, re-evaluate.
+    """Algorithm 1 line 22: rebuild with the chosen actuators' masses and envelopes, re-tune PD, warm-start, re-select.
 
-    The group policy is first re-evaluated zero-shot on the rebuilt robot; if that already passes every check
-    against the assigned motors it is kept, otherwise it is warm-start fine-tuned (``refine_timesteps``) on the
-    rebuilt robot and re-evaluated. Both evaluations are written to the candidate's directory.
+    The group policy is re-evaluated zero-shot on the rebuilt robot and warm-start fine-tuned on it
+    (``refine_timesteps``) and re-evaluated, as the paper's Refine does; of the two, the one that passes every check
+    against the assigned motors with the better objective score is kept (the zero-shot policy on a tie). Both
+    evaluations are written to the candidate's directory. (Before, a feasible zero-shot evaluation was kept without
+    fine-tuning; lighter assigned motors could then leave a policy tuned for the heavier robot drawing twice the
+    power, e.g. CoT 4.4 against 1.0 before assignment: docs/results.md.)
     """
     t = ctx.spec.task
     job = _refine_job(ctx, rank, variant, actuators, bounds)
@@ -355,14 +358,16 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
         write_json(zs_path, _evaluate_job(job, source).to_dict())
     m0 = VariantMetrics.from_dict(read_json(zs_path, schemas.METRICS))
     ok0, r0 = check_with_actuators(m0, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
-    if ok0:
-        return Refined(variant.index, actuators, job, m0, source, False, True, tuple(r0), m0)
     eval_path = out / "evaluation.json"
     if not eval_path.exists():
         train_group(job, warm_start=source, timesteps=job.cfg.refine_timesteps)
         write_json(eval_path, _evaluate_job(job, out).to_dict())
     m = VariantMetrics.from_dict(read_json(eval_path, schemas.METRICS))
     ok, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
+    acts = dict(actuators)
+    if ok0 and (not ok or better_or_equal(t.objective, score_with_actuators(t.objective, m0, acts, ctx.margin, t.v_min, t.v_max),
+                                          score_with_actuators(t.objective, m, acts, ctx.margin, t.v_min, t.v_max))):
+        return Refined(variant.index, actuators, job, m0, source, False, True, tuple(r0), m0)
     return Refined(variant.index, actuators, job, m, out, True, ok, tuple(r), m0)
 
 

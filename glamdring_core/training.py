@@ -509,7 +509,22 @@ def wrap_for_training(env, cfg: TrainingConfig):
         return env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    return VecNormalize(env, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+    class RewardNormalize(VecNormalize):
+        """SB3's ``VecNormalize(norm_obs=False, norm_reward=True)`` without the per-step work that changes nothing
+        when observations are not normalised (a deep copy of every observation, a Python loop over the envs
+        copying terminal observations): the same rewards, statistics and observations."""
+
+        def step_wait(self):
+            obs, rewards, dones, infos = self.venv.step_wait()
+            self.old_obs = obs
+            self.old_reward = rewards
+            if self.training:
+                self._update_reward(rewards)
+            rewards = self.normalize_reward(rewards)
+            self.returns[dones] = 0
+            return obs, rewards, dones, infos
+
+    return RewardNormalize(env, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
 
 
 def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | None = None) -> Path:

@@ -115,6 +115,8 @@ class HopfCPG:
         self._obs_spread = config.obs_spread_increments * self.increment[:, OBS_PARAM_ORDER]
         self.fused = fused.AVAILABLE
         """Step and observe through the JIT kernels (:mod:`glamdring_controller_hopf.fused`); False: numpy."""
+        self._trig = np.zeros((n, 12))
+        self._trig_valid = False  # cos/sin of the phase parameters as the last fused step left them
         self._is_phi = np.zeros(ACTION_DIM, dtype=bool)
         self._is_phi[I_PHI] = True
         self.action_low = -np.ones(ACTION_DIM, dtype=np.float32)
@@ -179,6 +181,7 @@ class HopfCPG:
         if not np.all(np.isfinite(p)):
             raise FieldError(_FILE, "params", "non-finite", "finite parameter values", "not finite")
         self._p[m] = self._clamp(p, m)
+        self._trig_valid = False
         if as_initial:
             self._p0[m] = self._p[m]
 
@@ -209,6 +212,7 @@ class HopfCPG:
         if k == 0:
             return
         self._p[m] = self._p0[m]
+        self._trig_valid = False
         cfg = self.config
         if rng is not None and (cfg.init_param_noise > 0 or cfg.init_offset_noise > 0):
             p = self._p[m]
@@ -252,6 +256,7 @@ class HopfCPG:
         if not np.all(np.isfinite(a)):
             raise ValueError("action contains NaN or inf")
         a = np.clip(a, -1.0, 1.0)
+        self._trig_valid = False
         everyone = np.ones(self.n_envs, dtype=bool)
         if self.config.action_mode == "target":
             target = self._clamp(self._p0 + a * self.config.target_spread_increments * self.increment, everyone)
@@ -271,8 +276,9 @@ class HopfCPG:
                           cfg.action_mode == "target", float(cfg.target_spread_increments), self.x, self.y,
                           self._n_sub, self._h, float(cfg.alpha), float(cfg.coupling), _IU, _JU,
                           HIP_ROLL_SIGN if cfg.mirror_right_hip_roll else _NO_MIRROR, self.joint_low, self.joint_high,
-                          bool(cfg.clip_targets), targets):
+                          bool(cfg.clip_targets), targets, self._trig):
             raise ValueError("action contains NaN or inf")
+        self._trig_valid = True
         return targets
 
     def advance(self) -> None:
@@ -316,7 +322,8 @@ class HopfCPG:
         the moves that matter rather than their full ranges (``docs/cpg.md``)."""
         if self.fused:
             out = np.empty((self.n_envs, OBS_DIM), dtype=np.float32)
-            return fused.observation(self._p, self._p0, self.x, self.y, OBS_PARAM_ORDER, self._obs_spread, out)
+            return fused.observation(self._p, self._p0, self.x, self.y, OBS_PARAM_ORDER, self._obs_spread,
+                                     self._trig, self._trig_valid, out)
         phi = self._p[:, I_PHI]
         rel = (self._p[:, OBS_PARAM_ORDER] - self._p0[:, OBS_PARAM_ORDER]) / self._obs_spread
         return np.concatenate([self.x, self.y, np.cos(phi), np.sin(phi), rel], axis=1).astype(np.float32)

@@ -38,9 +38,10 @@ if AVAILABLE:
 
     @njit(cache=False)
     def step(action, p, p0, low, high, increment, is_phi, target_mode, spread, x, y, n_sub, h, alpha, coupling,
-             iu, ju, sign, joint_low, joint_high, clip_targets, targets):  # pragma: no cover - compiled
+             iu, ju, sign, joint_low, joint_high, clip_targets, targets, trig):  # pragma: no cover - compiled
         """One control step of every env in place: parameters ``p`` (n, 14), oscillators ``x``, ``y`` (n, 4), joint
-        targets (n, 12). Returns False (and changes nothing) when an action is not finite."""
+        targets (n, 12), and ``trig`` (n, 12) = cos, sin of the 6 new phase parameters (what :func:`observation`
+        reads). Returns False (and changes nothing) when an action is not finite."""
         n, m = action.shape
         for i in range(n):
             for k in range(m):
@@ -67,8 +68,11 @@ if AVAILABLE:
             for k in range(6):
                 u = p[i, 2 + k]
                 a, b = iu[k], ju[k]
-                c[a, b] = math.cos(u) * 1.0
-                s[a, b] = math.sin(u) * 1.0
+                cu, su = math.cos(u), math.sin(u)
+                trig[i, k] = cu
+                trig[i, 6 + k] = su
+                c[a, b] = cu * 1.0
+                s[a, b] = su * 1.0
                 c[b, a] = math.cos(-u) * 1.0
                 s[b, a] = math.sin(-u) * 1.0
             omega, mu = p[i, 0], p[i, 1]
@@ -98,16 +102,21 @@ if AVAILABLE:
         return True
 
     @njit(cache=False)
-    def observation(p, p0, x, y, order, spread, out):  # pragma: no cover - compiled
-        """The controller observation (n, 28) float32 into ``out``: x, y, cos φ, sin φ, (p − p₀)/spread."""
+    def observation(p, p0, x, y, order, spread, trig, trig_valid, out):  # pragma: no cover - compiled
+        """The controller observation (n, 28) float32 into ``out``: x, y, cos φ, sin φ, (p − p₀)/spread; cos φ and
+        sin φ from ``trig`` where :func:`step` left them (``trig_valid``), else computed."""
         n = p.shape[0]
         for i in range(n):
             for r in range(4):
                 out[i, r] = x[i, r]
                 out[i, 4 + r] = y[i, r]
             for k in range(6):
-                out[i, 8 + k] = math.cos(p[i, 2 + k])
-                out[i, 14 + k] = math.sin(p[i, 2 + k])
+                if trig_valid:
+                    out[i, 8 + k] = trig[i, k]
+                    out[i, 14 + k] = trig[i, 6 + k]
+                else:
+                    out[i, 8 + k] = math.cos(p[i, 2 + k])
+                    out[i, 14 + k] = math.sin(p[i, 2 + k])
             for k in range(order.size):
                 o = order[k]
                 out[i, 20 + k] = (p[i, o] - p0[i, o]) / spread[i, k]

@@ -1,14 +1,18 @@
 """glamdring plugin ``sim_mujoco``: the MuJoCo batched backend (registered as simulator ``"mujoco"``).
 
 Each env has its own ``MjModel`` (shared between envs with the same :class:`RobotDescription` object) compiled from
-:func:`glamdring_core.robot_model.to_mjcf`, and the PD law + envelope clipping run in numpy over all envs at every
-physics substep (see :class:`glamdring_core.backend.BatchBackend`). Two stepping routes:
+:func:`glamdring_core.robot_model.to_mjcf`; the PD law + envelope clipping run over all envs at every physics substep
+(see :class:`glamdring_core.backend.BatchBackend`). Three stepping routes:
 
+* ``"fused"`` (default where numba imports): one JIT call per control step does the PD law, the envelope, every
+  env's ``mj_step`` (through MuJoCo's C API) and the state read-back (:mod:`glamdring_sim_mujoco.fused`); the same
+  numbers as ``loop``, bit for bit.
+* ``"loop"``: one ``MjData`` per env, numpy PD/envelope per substep and a Python ``mj_step`` loop reading
+  ``qpos``/``qvel`` views env by env (the reference path; ``CPGVecEnv(fused=False)`` selects it).
 * ``"rollout"``: one ``mujoco.rollout`` call per substep steps the whole batch from a batched state array
   (``nstep=1``); the state and sensor outputs are batched arrays, so reading q/q̇/contacts needs no per-env Python.
-* ``"loop"`` (default): one ``MjData`` per env and a Python ``mj_step`` loop, reading ``qpos``/``qvel`` views env by env.
 
-``docs/performance.md`` records the measured speeds of both routes and why ``loop`` is the default (equal at 32–64 envs, faster below).
+``docs/performance.md`` records the measured speeds of the routes.
 """
 
 from __future__ import annotations
@@ -139,15 +143,14 @@ class MujocoBackend(BatchBackend):
             return super()._advance(qt)
         st, b, p, cfg = self.state, self.bank, self._power, self.sim_config
         fused.control_step(
-            self._addr_models, self._addr_datas, self._addr_sensors, np.ascontiguousarray(qt), self.kp, self.kd,
-            b.table, b.row_offset, b.inv_dw, ENVELOPE_TABLE_POINTS, cfg.substeps, p["efficiency"],
-            p["efficiency_kt"], p["resistance"], p["regen"], self._rows, self._sens_rows, self._tau_buf,
-            self._qd_buf, self._engine_flag, st.power, st.q, st.qd, st.base_pos, st.base_quat, self._lin_w,
-            self._ang_w, st.base_lin_vel, st.base_ang_vel, st.projected_gravity, st.base_height, st.foot_contact,
-            st.trunk_contact, st.fallen, self._cos_tilt, self._min_height, cfg.explode_speed, cfg.explode_lin_speed,
-            self._invalid, self.nq, self.nv, self._nsens)
-        st.tau[:] = self._tau_buf[-1]
-        return self._invalid.copy()
+            self._addr_models, self._addr_datas, self._addr_sensors, np.ascontiguousarray(qt), self.q_stance,
+            self.kp, self.kd, b.table, b.row_offset, b.inv_dw, ENVELOPE_TABLE_POINTS, cfg.substeps,
+            p["efficiency"], p["efficiency_kt"], p["resistance"], p["regen"], self._rows, self._sens_rows,
+            self._tau_buf, self._qd_buf, self._engine_flag, st.power, st.tau, st.q, st.qd, st.base_pos, st.base_quat,
+            self._lin_w, self._ang_w, st.base_lin_vel, st.base_ang_vel, st.projected_gravity, st.base_height,
+            st.foot_contact, st.trunk_contact, st.fallen, self._cos_tilt, self._min_height, cfg.explode_speed,
+            cfg.explode_lin_speed, self._invalid, self.nq, self.nv, self._nsens)
+        return self._invalid
 
     # ----- engine hooks -----
     def _engine_joint_state(self, q: np.ndarray, qd: np.ndarray) -> None:

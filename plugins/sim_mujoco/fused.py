@@ -72,27 +72,35 @@ if AVAILABLE:
                 v2 + w * t2 + (u0 * t1 - u1 * t0))
 
     @njit(cache=False)
-    def control_step(models, datas, sensors, qt, kp, kd, table, row_offset, inv_dw, points, substeps,
+    def control_step(models, datas, sensors, qt, q_stance, kp, kd, table, row_offset, inv_dw, points, substeps,
                      efficiency, efficiency_kt, resistance, regen, rows, sens, tau_buf, qd_buf, engine_flag,
-                     power, q, qd, pos, quat, lin_w, ang_w, lin_b, ang_b, gravity, height, foot, trunk, fallen,
-                     cos_tilt, min_height, explode, explode_lin, invalid, nq, nv, nsens):  # pragma: no cover
+                     power, tau_out, q, qd, pos, quat, lin_w, ang_w, lin_b, ang_b, gravity, height, foot, trunk,
+                     fallen, cos_tilt, min_height, explode, explode_lin, invalid, nq, nv, nsens):  # pragma: no cover
         """One control step of every env; fills the state arrays in place (see :class:`BatchState`).
 
-        ``qt`` (n, 12) finite targets; ``rows`` (n, 1 + nq + nv) scratch for [time, qpos, qvel]; ``sens`` (n,
-        nsens); ``tau_buf``/``qd_buf`` (S, n, 12) the applied torques and the speeds they were computed at;
-        ``invalid`` gets the non-finite/exploding/engine-reset flag (``engine_flag`` is or-ed in and cleared).
+        ``qt`` (n, 12) targets (a row with a non-finite entry holds ``q_stance`` instead and is flagged invalid);
+        ``rows`` (n, 1 + nq + nv) scratch for [time, qpos, qvel]; ``sens`` (n, nsens); ``tau_buf``/``qd_buf`` (S,
+        n, 12) the applied torques and the speeds they were computed at, ``tau_out`` the last substep's torques;
+        ``invalid`` gets the bad-target/non-finite/exploding/engine-reset flag (``engine_flag`` is or-ed in and
+        cleared). Returns the number of invalid envs.
         """
         n = qt.shape[0]
         nj = qt.shape[1]
         iq = 1 + 7  # joint angles in a state row
         iv = 1 + nq + 6  # joint speeds
+        target = np.empty((n, nj))
+        bad = np.zeros(n, dtype=np.bool_)
         for i in range(n):
+            for j in range(nj):
+                bad[i] = bad[i] or not np.isfinite(qt[i, j])
+            for j in range(nj):
+                target[i, j] = q_stance[i, j] if bad[i] else qt[i, j]
             _mj_get_state(models[i], datas[i], rows[i].ctypes.data, _STATE_SPEC)
         for s in range(substeps):
             for i in range(n):
                 for j in range(nj):
                     speed = rows[i, iv + j]
-                    tau = kp[i, j] * (qt[i, j] - rows[i, iq + j])
+                    tau = kp[i, j] * (target[i, j] - rows[i, iq + j])
                     tau -= kd[i, j] * speed
                     k = abs(speed) * inv_dw
                     idx = points
@@ -113,8 +121,10 @@ if AVAILABLE:
                 _mj_get_state(models[i], datas[i], rows[i].ctypes.data, _STATE_SPEC)
                 if rows[i, 0] < t0:
                     engine_flag[i] = True
+        count = 0
         for i in range(n):
             for j in range(nj):  # mean electrical power over the substeps (Actuator.electrical_power)
+                tau_out[i, j] = tau_buf[substeps - 1, i, j]
                 total = 0.0
                 for s in range(substeps):
                     t = tau_buf[s, i, j]
@@ -154,5 +164,7 @@ if AVAILABLE:
                 fast = fast or abs(ang_w[i, a]) > explode
                 lin2 += lin_w[i, a] * lin_w[i, a]
             fast = fast or np.sqrt(lin2) > explode_lin
-            invalid[i] = (not finite) or fast or engine_flag[i]
+            invalid[i] = bad[i] or (not finite) or fast or engine_flag[i]
             engine_flag[i] = False
+            count += invalid[i]
+        return count
