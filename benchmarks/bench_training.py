@@ -2,7 +2,8 @@
 env vs the naive ``DummyVecEnv`` of gym envs), with an optional cProfile of the env hot path.
 
 Run: ``python benchmarks/bench_training.py [--sizes 1,8,32,64] [--env-steps 3000] [--updates 2] [--profile 300]``.
-``--profile N`` prints the top cProfile entries of N random-action steps at batch 32 instead (docs/performance.md).
+``--profile N`` prints the top cProfile entries of N random-action steps at batch 32 instead (docs/performance.md);
+``--split [--n-envs N --n-steps N --epochs N] [--updates U]`` where PPO's time goes per env-step (env, update, rest).
 """
 
 from __future__ import annotations
@@ -34,9 +35,26 @@ def main() -> None:
     ap.add_argument("--env-steps", type=int, default=3000, help="env-steps (summed over envs) per batch size")
     ap.add_argument("--updates", type=int, default=2, help="timed PPO updates (after one warm-up update)")
     ap.add_argument("--profile", type=int, default=0, metavar="N", help="cProfile N steps at batch 32 and exit")
+    ap.add_argument("--split", action="store_true",
+                    help="print where PPO's time goes per env-step (env / update / rest) for the quick preset's "
+                         "PPO config, or the one --n-envs/--n-steps/--epochs give, and exit")
+    ap.add_argument("--n-envs", type=int)
+    ap.add_argument("--n-steps", type=int)
+    ap.add_argument("--epochs", type=int)
     args = ap.parse_args()
     if args.profile:
         profile_env(args.profile)
+        return
+    if args.split:
+        import attrs
+
+        changes = {k: v for k, v in (("n_envs", args.n_envs), ("n_steps", args.n_steps), ("n_epochs", args.epochs))
+                   if v is not None}
+        cfg = attrs.evolve(PRESETS["quick"], **changes)
+        r = c.ppo_split(cfg, args.updates)
+        print(f"{cfg.n_envs} envs × {cfg.n_steps} steps, {cfg.n_epochs} epochs: {r['rate']:,.0f} env-steps/s = "
+              f"{r['over_raw_control']:.3f} of raw control; per env-step env {r['env_us']:.1f} µs, update "
+              f"{r['update_us']:.1f} µs, rest {r['other_us']:.1f} µs")
         return
     robot = c.default_robot()
     print(f"{'n_envs':>6}{'control steps/s':>17}{'physics steps/s':>17}")

@@ -149,6 +149,44 @@ def ppo_rate(env, cfg, updates: int, seed: int = 0) -> float:
     return r
 
 
+def ppo_split(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
+    """Where PPO's time goes per env-step (µs): the env's ``step_wait``, the update (``train``) and the rest of the
+    collection (policy forward, tensors, buffer, reward normalisation), over ``updates`` updates after a warm-up one;
+    with the end-to-end rate and its ratio to the raw control-step rate measured just before."""
+    from glamdring_core.env import CPGVecEnv
+    from glamdring_core.training import make_ppo, set_torch_threads, wrap_for_training
+
+    robot = default_robot()
+    raw_control = raw_mujoco(robot, raw_steps) / SimConfig().substeps
+    set_torch_threads(cfg.torch_threads)
+    env = CPGVecEnv([robot], cfg.n_envs, BAND)
+    model = make_ppo(wrap_for_training(env, cfg), cfg, 0)
+    spent = {"env": 0.0, "update": 0.0}
+
+    def timed(key: str, fn: Callable[[], Any]) -> Callable[[], Any]:
+        def run() -> Any:
+            t = time.perf_counter()
+            out = fn()
+            spent[key] += time.perf_counter() - t
+            return out
+        return run
+
+    env.step_wait = timed("env", env.step_wait)  # type: ignore[method-assign]
+    model.train = timed("update", model.train)  # type: ignore[method-assign]
+    per_update = cfg.n_steps * cfg.n_envs
+    model.learn(per_update)
+    spent.update(env=0.0, update=0.0)
+    n = updates * per_update
+    t = time.perf_counter()
+    model.learn(n, reset_num_timesteps=False)
+    total = time.perf_counter() - t
+    env.close()
+    us = 1e6 / n
+    return {"env_us": spent["env"] * us, "update_us": spent["update"] * us,
+            "other_us": (total - spent["env"] - spent["update"]) * us, "total_us": total * us, "rate": n / total,
+            "over_raw_control": n / total / raw_control}
+
+
 def ppo_pair(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
     """PPO env-steps/s over the batched :class:`CPGVecEnv` and over the naive ``DummyVecEnv`` (same config, n_envs),
     and the raw control-step rate (bare ``mj_step`` loop / substeps, the mean of one measurement just before and one

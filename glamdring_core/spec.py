@@ -97,6 +97,12 @@ class SearchSpec:
     ``RAY_ADDRESS`` for a cluster whose address changes between runs."""
     ray_cpus_per_task: float | None = None
     """CPUs Ray reserves for one group training (torch gets as many threads, at least 1); None → 1."""
+    reselect: bool = True
+    """As-built re-ranking before Refine (ours; the paper ranks on the training-time evaluation, which every variant
+    runs with the catalogue's strongest motor): each feasible variant is rebuilt with its *assigned* motors, its
+    group policy evaluated on it zero-shot, and the variants feasible as built are refined in the order of the
+    objective on those metrics (the rest after them). ``false`` is the paper's order. Measured both ways in
+    docs/results.md: lighter assigned motors can triple a design's electrical CoT."""
 
 
 @attrs.frozen
@@ -222,6 +228,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
                    "auto, HOST:PORT or ray://HOST:PORT (the form is checked when the run is resolved)"),
             _Field("ray_cpus_per_task", "ray_cpus_per_task", "float", _num(0.0, 1024.0, lo_open=True),
                    "a number in (0, 1024] CPUs"),
+            _Field("reselect", "reselect", "bool", lambda v: True, "true or false"),
         ],
     ),
     "body": (
@@ -273,6 +280,10 @@ def _typed(file: str, field: str, value: Any, kind: str, allowed: str) -> Any:
     if kind == "str":
         if not isinstance(value, str):
             raise SpecError(file, field, value, allowed, "expected a string")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise SpecError(file, field, value, allowed, "expected true or false")
         return value
     raise AssertionError(kind)
 

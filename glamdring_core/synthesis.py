@@ -39,6 +39,7 @@ from glamdring_core.pd import tune_pd
 from glamdring_core.prior import InitChoice, Prior, resolve_init
 from glamdring_core.provenance import provenance
 from glamdring_core.ranking import better_or_equal, rank_feasible, score_with_actuators
+from glamdring_core.ranking import rank as rank_items
 from glamdring_core.result_record import RunResult
 from glamdring_core.reward import Band, RewardConfig
 from glamdring_core.robot_model import RobotDescription, build_robot, nominal_actuators
@@ -337,6 +338,41 @@ def _evaluate_job(job: GroupJob, policy_dir: Path) -> VariantMetrics:
     return evaluate_job(job, policy)[0]
 
 
+def zero_shot(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
+              bounds: LinkBounds) -> tuple[GroupJob, VariantMetrics]:
+    """The candidate rebuilt with ``actuators`` (masses, envelopes, re-tuned PD) and its group policy evaluated on it
+    unchanged; the evaluation is cached as the candidate's ``zero_shot_evaluation.json``."""
+    job = _refine_job(ctx, rank, variant, actuators, bounds)
+    out = Path(job.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _check_candidate(out, refine_key(variant.index, actuators))
+    zs_path = out / "zero_shot_evaluation.json"
+    if not zs_path.exists():
+        write_json(zs_path, _evaluate_job(job, group_dir(ctx, variant.group)).to_dict())
+    return job, VariantMetrics.from_dict(read_json(zs_path, schemas.METRICS))
+
+
+def stage_reselect(ctx: Context, ranked: list[int], variants: list[Variant], verdicts: list[Feasibility],
+                   bounds: LinkBounds) -> list[int]:
+    """As-built re-ranking (``[search] reselect``, ours): every ranked candidate rebuilt with its assigned motors and
+    evaluated zero-shot (:func:`zero_shot`); those feasible as built, best first by the objective on those metrics,
+    then the others in their training-time order."""
+    t = ctx.spec.task
+    scored: list[tuple[int, float | None]] = []
+    rest: list[int] = []
+    for rank, idx in enumerate(ranked):
+        names = verdicts[idx].assignment.names()
+        acts = {j: ctx.catalog.get(names[j]) for j in JOINT_TYPES}
+        _, m0 = zero_shot(ctx, rank, variants[idx], acts, bounds)
+        ok, _ = check_with_actuators(m0, acts, t.v_min, t.v_max, t.p_max, ctx.margin)
+        s = score_with_actuators(t.objective, m0, acts, ctx.margin, t.v_min, t.v_max) if ok else None
+        if s is None:
+            rest.append(idx)
+        else:
+            scored.append((idx, s))
+    return rank_items(plugins.registry("objective").get(t.objective), scored) + rest
+
+
 def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds) -> Refined:
     """Algorithm 1 line 22: rebuild with the chosen actuators' masses and envelopes, re-tune PD, warm-start, re-select.
 
@@ -348,15 +384,8 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
     power, e.g. CoT 4.4 against 1.0 before assignment: docs/results.md.)
     """
     t = ctx.spec.task
-    job = _refine_job(ctx, rank, variant, actuators, bounds)
-    out = Path(job.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    _check_candidate(out, refine_key(variant.index, actuators))
-    source = group_dir(ctx, variant.group)
-    zs_path = out / "zero_shot_evaluation.json"
-    if not zs_path.exists():
-        write_json(zs_path, _evaluate_job(job, source).to_dict())
-    m0 = VariantMetrics.from_dict(read_json(zs_path, schemas.METRICS))
+    job, m0 = zero_shot(ctx, rank, variant, actuators, bounds)
+    out, source = Path(job.out_dir), group_dir(ctx, variant.group)
     ok0, r0 = check_with_actuators(m0, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
     eval_path = out / "evaluation.json"
     if not eval_path.exists():
@@ -404,6 +433,11 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     summary = summarise(verdicts)
     say(summary)
     ranked = stage_rank(ctx, metrics, verdicts)
+    if spec.search.reselect and len(ranked) > 1:
+        before = list(ranked)
+        ranked = stage_reselect(ctx, ranked, variants, verdicts, bounds)
+        if ranked != before:
+            say(f"as-built order (assigned motors, zero-shot): {ranked} (training-time order {before})")
     refine_log: list[dict[str, Any]] = []
     chosen: Refined | None = None
     for rank, idx in enumerate(ranked):

@@ -28,6 +28,8 @@ BAD_SPECS = [
     ("[task]\np_max = true\n", "task.p_max", "expected a number"),
     ("[task]\nobjective = \"fastest\"\n", "task.objective", "cot, payload, speed"),
     ("[task]\npayload = -1.0\n", "task.payload", "[0, 200]"),
+    ("[search]\nreselect = \"yes\"\n", "search.reselect", "expected true or false"),
+    ("[search]\nreselect = 1\n", "search.reselect", "expected true or false"),
     ("[task]\npayload = 5.0\npayload_fraction = 0.5\n", "task.payload_fraction", "not both"),
     ("[task]\nvmin = 0.3\n", "task.vmin", "did you mean 'v_min'"),
     ("[taks]\nv_min = 0.3\n", "taks", "did you mean 'task'"),

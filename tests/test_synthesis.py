@@ -179,3 +179,36 @@ def test_empty_design_space_is_an_infeasible_answer(cli, tmp_path):
     result = json.loads((out / "result.json").read_text())
     assert result["status"] == "infeasible" and result["variants"] == [] and "RobStride 04" in result["reasons"][0]
     assert (out / "report.md").exists()
+
+
+def test_reselect_orders_candidates_by_their_as_built_objective(monkeypatch):
+    """``[search] reselect``: the candidates feasible with their assigned motors come first, best as-built CoT first;
+    the ones infeasible as built follow in their training-time order."""
+    from types import SimpleNamespace
+
+    from glamdring_core import synthesis
+    from glamdring_core.evaluation import VariantMetrics
+
+    cots = {0: 1.3, 1: 4.4, 2: 0.9, 3: 1.1}  # as-built CoT per variant; variant 3 over the power budget as built
+
+    def fake_zero_shot(ctx, rank, variant, acts, bounds):
+        power = 120.0 if variant.index == 3 else 40.0
+        m = VariantMetrics(velocity=0.8, upright=True, upright_fraction=1.0, first_fall_time=None,
+                           actuator_power=(power,) * 12, max_actuator_power=power, total_power=12 * power,
+                           cot=cots[variant.index], total_mass=20.0, operating_points={}, cpg={}, phases=[0.0] * 4,
+                           seconds=10.0)
+        return None, m
+
+    monkeypatch.setattr(synthesis, "zero_shot", fake_zero_shot)
+    monkeypatch.setattr(synthesis, "check_with_actuators",
+                        lambda m, acts, v_min, v_max, p_max, margin: (m.max_actuator_power <= p_max, []))
+    monkeypatch.setattr(synthesis, "score_with_actuators", lambda objective, m, acts, margin, v_min, v_max: m.cot)
+    from glamdring_core.spec import load_spec
+
+    spec = load_spec(bundled_spec("default"))
+    catalog = SimpleNamespace(get=lambda name: name)
+    ctx = SimpleNamespace(spec=spec, catalog=catalog, margin=0.15)
+    verdict = SimpleNamespace(assignment=SimpleNamespace(names=lambda: dict.fromkeys(("hip_roll", "hip_pitch", "knee"), "m")))
+    variants = [SimpleNamespace(index=i) for i in range(4)]
+    order = synthesis.stage_reselect(ctx, [3, 1, 0, 2], variants, [verdict] * 4, bounds=None)
+    assert order == [2, 0, 1, 3]
