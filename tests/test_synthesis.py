@@ -152,7 +152,7 @@ def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
     proc.wait()
     assert not (killed / "result.json").exists()
     res = cli(["run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"])
-    assert res.exit_code in (0, 3)
+    assert res.exit_code in (0, 3), res.output
     assert stable_result(json.loads((killed / "result.json").read_text())) == stable_result(json.loads((ref / "result.json").read_text()))
 
 
