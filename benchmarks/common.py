@@ -67,14 +67,9 @@ def _repeat(step: Callable[[], Any], n: int) -> Callable[[], None]:
 def raw_physics(robot, steps: int, cfg: SimConfig = SimConfig()) -> dict[str, float]:
     """Physics steps/s of one robot in a bare engine loop (no PD, no readouts), per engine: ``mj_step`` on one
     ``MjData``; ``stepSimulation`` of a one-robot PyBullet world."""
-    import mujoco
-
-    from glamdring_sim_mujoco.backend import compile_model
     from glamdring_sim_pybullet.backend import PybulletBackend, pb  # pb imported without its stdout banner
 
-    m = compile_model(robot, cfg)
-    d = mujoco.MjData(m)
-    out = {"mujoco": rate(steps, _repeat(lambda: mujoco.mj_step(m, d), steps))}
+    out = {"mujoco": raw_mujoco(robot, steps, cfg)}
     b = PybulletBackend([robot], cfg)
     out["pybullet"] = rate(steps, _repeat(lambda: pb.stepSimulation(physicsClientId=b.cid), steps))
     b.close()

@@ -21,11 +21,21 @@ def objective_metrics(m: VariantMetrics, verdict: Feasibility, catalog: Catalog,
                       v_min: float, v_max: float) -> ObjectiveMetrics:
     """What an objective scores for one variant: its evaluation plus, with a full motor assignment, the payload
     margin (kg) and the motor cost (USD) of the assigned motors."""
-    pm, cost = None, None
-    if verdict.assignment.ok:
-        acts: dict[str, Actuator] = {j: catalog.get(n) for j, n in verdict.assignment.names().items()}
-        pm = payload_margin(m, acts, margin)
-        cost = float(len(LEGS) * sum(a.cost for a in acts.values()))
+    acts = assigned_actuators(verdict, catalog) if verdict.assignment.ok else None
+    return metrics_with_actuators(m, acts, margin, v_min, v_max)
+
+
+def assigned_actuators(verdict: Feasibility, catalog: Catalog) -> dict[str, Actuator]:
+    """Joint type → the catalogue motor a (fully assigned) verdict chose."""
+    return {j: catalog.get(n) for j, n in verdict.assignment.names().items()}
+
+
+def metrics_with_actuators(m: VariantMetrics, actuators: dict[str, Actuator] | None, margin: float, v_min: float,
+                           v_max: float) -> ObjectiveMetrics:
+    """What an objective scores for one evaluation; with ``actuators`` also their payload margin (kg) and motor cost
+    (USD)."""
+    pm = None if actuators is None else payload_margin(m, actuators, margin)
+    cost = None if actuators is None else float(len(LEGS) * sum(a.cost for a in actuators.values()))
     return ObjectiveMetrics(velocity=m.velocity, cot=m.cot, upright=m.upright, in_band=v_min <= m.velocity <= v_max,
                             payload_margin=pm, max_actuator_power=m.max_actuator_power, motor_cost=cost,
                             total_mass=m.total_mass)
@@ -51,11 +61,7 @@ def score_with_actuators(objective_name: str, m: VariantMetrics, actuators: dict
                          v_min: float, v_max: float) -> float | None:
     """The objective's score of one evaluation of a design with its assigned motors (Refine's re-selection)."""
     objective = plugins.registry("objective").get(objective_name)
-    om = ObjectiveMetrics(velocity=m.velocity, cot=m.cot, upright=m.upright, in_band=v_min <= m.velocity <= v_max,
-                          payload_margin=payload_margin(m, actuators, margin), max_actuator_power=m.max_actuator_power,
-                          motor_cost=float(len(LEGS) * sum(a.cost for a in actuators.values())),
-                          total_mass=m.total_mass)
-    return objective.score(om)
+    return objective.score(metrics_with_actuators(m, actuators, margin, v_min, v_max))
 
 
 def better_or_equal(objective_name: str, a: float | None, b: float | None) -> bool:

@@ -38,7 +38,7 @@ from glamdring_core.morphology import (
 from glamdring_core.pd import tune_pd
 from glamdring_core.prior import InitChoice, Prior, resolve_init
 from glamdring_core.provenance import provenance
-from glamdring_core.ranking import better_or_equal, rank_feasible, score_with_actuators
+from glamdring_core.ranking import assigned_actuators, better_or_equal, rank_feasible, score_with_actuators
 from glamdring_core.ranking import rank as rank_items
 from glamdring_core.result_record import RunResult
 from glamdring_core.reward import Band, RewardConfig
@@ -361,8 +361,7 @@ def stage_reselect(ctx: Context, ranked: list[int], variants: list[Variant], ver
     scored: list[tuple[int, float | None]] = []
     rest: list[int] = []
     for rank, idx in enumerate(ranked):
-        names = verdicts[idx].assignment.names()
-        acts = {j: ctx.catalog.get(names[j]) for j in JOINT_TYPES}
+        acts = assigned_actuators(verdicts[idx], ctx.catalog)
         _, m0 = zero_shot(ctx, rank, variants[idx], acts, bounds)
         ok, _ = check_with_actuators(m0, acts, t.v_min, t.v_max, t.p_max, ctx.margin)
         s = score_with_actuators(t.objective, m0, acts, ctx.margin, t.v_min, t.v_max) if ok else None
@@ -393,9 +392,10 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
         write_json(eval_path, _evaluate_job(job, out).to_dict())
     m = VariantMetrics.from_dict(read_json(eval_path, schemas.METRICS))
     ok, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
-    acts = dict(actuators)
-    if ok0 and (not ok or better_or_equal(t.objective, score_with_actuators(t.objective, m0, acts, ctx.margin, t.v_min, t.v_max),
-                                          score_with_actuators(t.objective, m, acts, ctx.margin, t.v_min, t.v_max))):
+    def score(metrics: VariantMetrics) -> float | None:
+        return score_with_actuators(t.objective, metrics, actuators, ctx.margin, t.v_min, t.v_max)
+
+    if ok0 and (not ok or better_or_equal(t.objective, score(m0), score(m))):
         return Refined(variant.index, actuators, job, m0, source, False, True, tuple(r0), m0)
     return Refined(variant.index, actuators, job, m, out, True, ok, tuple(r), m0)
 
@@ -442,7 +442,7 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     chosen: Refined | None = None
     for rank, idx in enumerate(ranked):
         names = verdicts[idx].assignment.names()
-        acts = {j: ctx.catalog.get(names[j]) for j in JOINT_TYPES}
+        acts = assigned_actuators(verdicts[idx], ctx.catalog)
         say(f"refining variant {idx} (rank {rank + 1}/{len(ranked)}) with {', '.join(f'{j}={names[j]}' for j in JOINT_TYPES)}")
         rf = refine(ctx, rank, variants[idx], acts, bounds)
         refine_log.append({"variant": idx, "rank": rank, "actuators": dict(names), "feasible": rf.feasible,
