@@ -94,23 +94,28 @@ class TrainingConfig:
     lr_final_fraction: float = 1.0
     """Learning-rate annealing (ours, with ``anneal_after``): from ``anneal_after`` of training the Adam rate falls
     linearly from ``learning_rate`` to this fraction of it at the end, so the late policy stops drifting into the
-    speed-push-and-fall cycles measured in docs/results.md. 1.0 keeps the rate constant (SB3's default). Ignored
-    when ``desired_kl`` sets an adaptive rate."""
+    speed-push-and-fall cycles measured in docs/results.md. 1.0 keeps the rate constant (SB3's default); the CPU
+    presets use 0.1 (``CPU_RECIPE``). Ignored when ``desired_kl`` sets an adaptive rate."""
     log_std_final: float = -2.3
-    """Cap on the log std at the end of training when ``anneal_after`` < 1 (−2.3: σ ≈ 0.1, half the CPU recipe's 0.2)."""
+    """Cap on the log std at the end of training when ``anneal_after`` < 1 (−2.3: σ ≈ 0.1, half the CPU recipe's 0.2;
+    the CPU presets go on to −3.0, σ ≈ 0.05, together with ``lr_final_fraction`` = 0.1: docs/results.md)."""
     torch_threads: int = 1
     """torch intra-op threads per training worker (1 measured best on 2 cores)."""
 
 
 CPU_RECIPE: dict[str, Any] = {"action_mode": "target", "log_std_init": -1.6, "anneal_after": 0.6,
-                               "log_std_final": -2.3}
+                               "log_std_final": -3.0, "lr_final_fraction": 0.1}
 """What the CPU presets (smoke, quick, standard) change from the paper-faithful :class:`TrainingConfig` defaults,
-chosen by measurement on 3 groups × 2 seeds at the quick budget (docs/results.md): with the paper's incremental
-actions (and every other fix) 12 of 24 variants were feasible, 15 upright, and 67–100 % of late training episodes
-fell (A2); with actions that name a target the bounded increment moves toward, and σ = exp(−1.6) ≈ 0.2, 23 of 24
-were feasible, all 24 upright, with 22–58 % (mean 31 %) of late training episodes falling (C); annealing σ from 0.2
-to 0.1 over the last 40 % of training (F) kept 22 of 24 feasible and all upright at 0.77–0.99 m/s (fastest per
-group) and lowered the late falls to 6–40 % (mean 21 %)."""
+chosen by measurement (docs/results.md): with the paper's incremental actions (and every other fix) 12 of 24
+variants were feasible, 15 upright, and 67–100 % of late training episodes fell (A2); with actions that name a
+target the bounded increment moves toward, and σ = exp(−1.6) ≈ 0.2, 23 of 24 were feasible, all 24 upright, with
+22–58 % (mean 31 %) of late training episodes falling (C); annealing σ from 0.2 to 0.1 over the last 40 % of
+training (F) lowered the late falls to 6–40 % (mean 21 %) but left one group in six above 30 % however the
+rest was tuned. **Converging** (FZ, since the late-falls work): over the same last 40 % σ falls to exp(−3) ≈ 0.05
+*and* the learning rate to a tenth, so the policy stops chasing the speed-push-and-fall cycles while its noise
+shrinks: a fixed trained policy falls ≈ 4× less often at half its σ (measured); either half alone was not enough
+(G: σ → 0.074 at a constant rate, H: the rate → a tenth with σ → 0.1, each left a group at 0.37). On the README command, seeds 0–2, late
+falls 0.00–0.26 in all six groups (mean 0.08, was 0.07–0.38, mean 0.19), 24/24 feasible and upright."""
 
 PRESETS: dict[str, TrainingConfig] = {
     # Tests: the whole pipeline in well under a minute; numbers are not meaningful.
@@ -119,8 +124,9 @@ PRESETS: dict[str, TrainingConfig] = {
         eval_seconds=2.0, settle_seconds=0.5, episode_seconds=4.0, **CPU_RECIPE,
     ),
     # README main job: a real, small synthesis that ends in a walking design in ≤ 10 min on 2 CPU cores.
-    # The CPU presets use the measured recipe (docs/results.md, the learning study's configuration C): the
-    # ``target`` action mode and σ = 0.2 exploration; the ``paper`` preset keeps the paper's increments.
+    # The CPU presets use the measured recipe (docs/results.md, ``CPU_RECIPE``): the ``target`` action mode,
+    # σ = 0.2 exploration converging to 0.05 with the learning rate over the last 40 %; the ``paper`` preset keeps
+    # the paper's increments.
     # Its PPO batch (64 envs × 64 steps, 3 epochs of 4 minibatches) and 4M steps were chosen by measuring throughput
     # and the learning numbers together (docs/results.md § the throughput issue's recipe): 32 envs × 128 steps ×
     # 5 epochs spends more time in the update than a raw control step takes; 3 epochs over 4M steps kept 24/24
