@@ -226,6 +226,7 @@ def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: i
         set_torch_threads(cfg.torch_threads)
         env = wrap_for_training(make_env(job), cfg)
         model = make_ppo(env, cfg, job.seed)
+        model.schedule_timesteps = cfg.total_timesteps  # the preset's schedules, not one per chunk
         chunk = chunk_updates * cfg.n_steps * cfg.n_envs
         log = TrainingLog(len(job.robots))
         train_s, curve, reached, started = 0.0, [], None, time.perf_counter()

@@ -92,6 +92,11 @@ def _ppo_class():
         """SB3 PPO whose learning rate may follow :class:`AdaptiveLR` (``TrainingConfig.desired_kl``)."""
 
         adaptive_lr: AdaptiveLR | None = None
+        schedule_timesteps: int | None = None
+        """Total env-steps the learning-rate (and clip-range) schedules run over. SB3 measures progress against
+        the current ``learn`` call, so training in several calls (prior rounds, benchmark chunks) would restart
+        the schedule each time, and with ``reset_num_timesteps=False`` anneal it almost from the start; set, the
+        schedules read ``num_timesteps / schedule_timesteps`` whatever the calls. None: SB3's own progress."""
         lean_rollouts: bool = True
         """Collect with :func:`glamdring_core.ppo_loop.collect_rollouts` (SB3's numbers, less overhead) where it
         applies; False: SB3's own loop."""
@@ -102,6 +107,9 @@ def _ppo_class():
             if self.lean_rollouts and ppo_loop.supported(self):
                 return ppo_loop.collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps)
             return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+
+        def _update_current_progress_remaining(self, num_timesteps: int, total_timesteps: int) -> None:
+            super()._update_current_progress_remaining(num_timesteps, self.schedule_timesteps or total_timesteps)
 
         def train(self) -> None:
             super().train()
@@ -575,6 +583,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
             (out / stale).unlink(missing_ok=True)
     selector = Selector(job, log) if job.cfg.select_every > 0 else None
     started = time.time()
+    model.schedule_timesteps = total
     remaining = total - (model.num_timesteps if resumed else 0)
     if remaining > 0:
         model.learn(total_timesteps=remaining, callback=training_callbacks(job, total, log, selector, job.progress),

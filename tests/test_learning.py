@@ -78,6 +78,35 @@ def test_adaptive_learning_rate_follows_the_kl_target():
     assert lr.value == LR_BOUNDS[0]
 
 
+def test_annealed_schedule_spans_several_learn_calls():
+    """The CPU presets anneal the learning rate over the last 40 % of training. Training in several ``learn`` calls
+    (prior rounds, benchmark chunks) must follow that one schedule, not restart or end it per call."""
+    import attrs
+
+    from glamdring_core.env import CPGVecEnv
+    from glamdring_core.presets import PRESETS
+    from glamdring_core.reward import Band
+    from glamdring_core.robot_model import build_robot
+    from glamdring_core.training import AnnealedLR, make_ppo
+
+    cfg = attrs.evolve(PRESETS["smoke"], n_envs=4, n_steps=32, batch_size=64, total_timesteps=1280,
+                       lr_final_fraction=0.1)
+    schedule = AnnealedLR(cfg.learning_rate, cfg.anneal_after, cfg.lr_final_fraction)
+    assert schedule.anneals and schedule(1.0) == cfg.learning_rate and schedule(0.0) == pytest.approx(3e-5)
+    model = make_ppo(CPGVecEnv([build_robot((0.3, 0.3))], cfg.n_envs, Band(0.3, 2.0, 100.0)), cfg, seed=0)
+    model.schedule_timesteps = cfg.total_timesteps
+    per_update = cfg.n_envs * cfg.n_steps
+    model.learn(2 * per_update)
+    model.learn(per_update, reset_num_timesteps=False)  # 3 of 10 updates: before the annealing starts
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(cfg.learning_rate)
+    model.learn(5 * per_update, reset_num_timesteps=False)  # the 8th update ran at 80 % of training
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(schedule(1.0 - 0.8))
+    model.schedule_timesteps = None  # SB3's own progress counts this call's end as the end of training
+    model.learn(per_update, reset_num_timesteps=False)
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(schedule(0.0))  # not schedule(0.1)
+    model.env.close()
+
+
 def test_group_training_writes_diagnostics_and_selects_a_checkpoint(tmp_path):
     """A smoke-sized group training: training.json with one fall fraction per update, training.png, and the
     final policy is the best evaluated checkpoint."""
