@@ -115,7 +115,8 @@ rest was tuned. **Converging** (FZ, since the late-falls work): over the same la
 *and* the learning rate to a tenth, so the policy stops chasing the speed-push-and-fall cycles while its noise
 shrinks: a fixed trained policy falls ≈ 4× less often at half its σ (measured); either half alone was not enough
 (G: σ → 0.074 at a constant rate, H: the rate → a tenth with σ → 0.1, each left a group at 0.37). On the README command, seeds 0–2, late
-falls 0.00–0.26 in all six groups (mean 0.08, was 0.07–0.38, mean 0.19), 24/24 feasible and upright."""
+falls 0.00–0.26 in all six groups (mean 0.08, was 0.07–0.38, mean 0.19), 24/24 feasible and upright; from
+scratch (six other groups, no prior) no change on average (mean 0.21 both)."""
 
 PRESETS: dict[str, TrainingConfig] = {
     # Tests: the whole pipeline in well under a minute; numbers are not meaningful.
