@@ -198,15 +198,22 @@ def ppo_pair(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
             "ratio_fused": batched / naive_fused, "raw_control": raw_control, "over_raw_control": batched / raw_control}
 
 
+def spec_group(spec, group: int, out: Path):
+    """``(ctx, variants, job)`` of group ``group`` of a resolved ``spec``, as synthesis builds them (bounds and
+    variants written under ``out``)."""
+    from glamdring_core.synthesis import Context, group_job, stage_bounds, stage_variants
+
+    ctx = Context.create(spec, out)
+    bounds = stage_bounds(ctx)
+    variants = stage_variants(ctx, bounds)
+    return ctx, variants, group_job(ctx, group, variants, bounds)
+
+
 def default_group_job(preset: str, out: Path):
     """Group 0 of the default spec at ``preset`` (K = the preset's K, groups of 4), as synthesis builds it."""
     from glamdring_core import api
-    from glamdring_core.synthesis import Context, group_job, stage_bounds, stage_variants
 
-    spec = api.resolve_spec(DEFAULT_SPEC, preset=preset)
-    ctx = Context.create(spec, out)
-    bounds = stage_bounds(ctx)
-    return group_job(ctx, 0, stage_variants(ctx, bounds), bounds)
+    return spec_group(api.resolve_spec(DEFAULT_SPEC, preset=preset), 0, out)[2]
 
 
 def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: int = 5, preset: str = "quick",
@@ -226,7 +233,6 @@ def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: i
         set_torch_threads(cfg.torch_threads)
         env = wrap_for_training(make_env(job), cfg)
         model = make_ppo(env, cfg, job.seed)
-        model.schedule_timesteps = cfg.total_timesteps  # the preset's schedules, not one per chunk
         chunk = chunk_updates * cfg.n_steps * cfg.n_envs
         log = TrainingLog(len(job.robots))
         train_s, curve, reached, started = 0.0, [], None, time.perf_counter()

@@ -40,16 +40,14 @@ def noise_scale(mode: str, dim: int) -> np.ndarray:
 
 def probe(spec_path: str, seed: int, group: int, run_dir: Path, steps: int, modes: list[str]) -> list[dict]:
     import torch
+    from common import spec_group
 
-    from glamdring_core import api, synthesis
+    from glamdring_core import api
     from glamdring_core.spec import override
     from glamdring_core.training import load_policy, make_env
 
-    spec = override(api.load_spec(spec_path), seed=seed)
     with tempfile.TemporaryDirectory() as tmp:
-        ctx = synthesis.Context.create(spec, Path(tmp) / "ctx")
-        bounds = synthesis.stage_bounds(ctx)
-        job = synthesis.group_job(ctx, group, synthesis.stage_variants(ctx, bounds), bounds)
+        job = spec_group(override(api.load_spec(spec_path), seed=seed), group, Path(tmp) / "ctx")[2]
     policy, _ = load_policy(run_dir / "groups" / f"g{group:02d}")
     sigma = np.exp(policy.log_std.detach().numpy())
     rows = []

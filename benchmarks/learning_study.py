@@ -24,7 +24,7 @@ from pathlib import Path
 
 import attrs
 import numpy as np
-from common import QUALITY_SPEED, QUALITY_VARIANTS  # the benchmark suite's time-to-quality bar
+from common import QUALITY_SPEED, QUALITY_VARIANTS, spec_group  # the suite's time-to-quality bar
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,7 +59,7 @@ def time_to_quality(log: dict, n_variants: int = 4, need: int = QUALITY_VARIANTS
 
 def run_one(args: tuple) -> dict:
     spec_path, seed, group, k, preset, train_over, reward_over, zeta, out = args
-    from glamdring_core import api, synthesis
+    from glamdring_core import api
     from glamdring_core.feasibility import check_variant
     from glamdring_core.spec import override
     from glamdring_core.training import evaluate_job, load_policy, train_group
@@ -69,11 +69,7 @@ def run_one(args: tuple) -> dict:
 
         pd.tune_pd.__defaults__ = (pd.PDConstants(zeta=zeta), None)
     spec = override(api.load_spec(spec_path), preset=preset, seed=seed, k=k)
-    run_dir = Path(out) / f"s{seed}"
-    ctx = synthesis.Context.create(spec, run_dir)
-    bounds = synthesis.stage_bounds(ctx)
-    variants = synthesis.stage_variants(ctx, bounds)
-    job = synthesis.group_job(ctx, group, variants, bounds)
+    ctx, variants, job = spec_group(spec, group, Path(out) / f"s{seed}")
     job = attrs.evolve(job, cfg=attrs.evolve(job.cfg, **train_over), reward=attrs.evolve(job.reward, **reward_over))
     t0 = time.time()
     directory = train_group(job)

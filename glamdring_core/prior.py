@@ -315,7 +315,6 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
             new_env = wrap_for_training(make_env(job), cfg)
             if model is None:
                 model = make_ppo(new_env, cfg, int(seed), tensorboard_log=str(out / "tb"))
-                model.schedule_timesteps = int(steps)  # one schedule over all rounds
                 if resumed:
                     load_weights_into(model.policy, out / CHECKPOINT_WEIGHTS)
                     model.num_timesteps = int(meta.get("num_timesteps", 0))

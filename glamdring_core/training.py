@@ -96,7 +96,8 @@ def _ppo_class():
         """Total env-steps the learning-rate (and clip-range) schedules run over. SB3 measures progress against
         the current ``learn`` call, so training in several calls (prior rounds, benchmark chunks) would restart
         the schedule each time, and with ``reset_num_timesteps=False`` anneal it almost from the start; set, the
-        schedules read ``num_timesteps / schedule_timesteps`` whatever the calls. None: SB3's own progress."""
+        schedules read ``num_timesteps / schedule_timesteps`` whatever the calls (``training_callbacks`` sets it to
+        the training's total). None: SB3's own progress."""
         lean_rollouts: bool = True
         """Collect with :func:`glamdring_core.ppo_loop.collect_rollouts` (SB3's numbers, less overhead) where it
         applies; False: SB3's own loop."""
@@ -399,7 +400,13 @@ def training_callbacks(job: GroupJob, total: int, log, selector: Selector | None
                 self.bar.close()
 
     class ExplorationAnneal(BaseCallback):
-        """Caps the policy's log std before each rollout (``cfg.anneal_after``/``cfg.log_std_final``)."""
+        """Caps the policy's log std before each rollout (``cfg.anneal_after``/``cfg.log_std_final``) and runs the
+        learning-rate annealing (``cfg.lr_final_fraction``) over the same ``total``, however many ``learn`` calls
+        make it up (``GlamdringPPO.schedule_timesteps``)."""
+
+        def _on_training_start(self) -> None:
+            model: Any = self.model
+            model.schedule_timesteps = total
 
         def _on_step(self) -> bool:
             return True
@@ -583,7 +590,6 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
             (out / stale).unlink(missing_ok=True)
     selector = Selector(job, log) if job.cfg.select_every > 0 else None
     started = time.time()
-    model.schedule_timesteps = total
     remaining = total - (model.num_timesteps if resumed else 0)
     if remaining > 0:
         model.learn(total_timesteps=remaining, callback=training_callbacks(job, total, log, selector, job.progress),
