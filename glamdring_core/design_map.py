@@ -73,22 +73,9 @@ def grid_points(bounds: Any, n: int) -> list[tuple[float, float]]:
     return [(float(u), float(ll)) for u in us for ll in ls]
 
 
-def evaluate_chunk(args: tuple) -> list[dict[str, Any]]:
-    """Worker entry point (picklable): evaluate ``robots`` under the policy in ``policy_dir``."""
-    robots, policy_dir, band, options = args
-    from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.training import load_policy, set_torch_threads
-
-    set_torch_threads(1)
-    policy, _ = load_policy(Path(policy_dir))
-    return [m.to_dict() for m in evaluate_variants(list(robots), policy, band, **options)]
-
-
 def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, policy: str = "prior",
                      workers: int | None = None, backend: str = "mujoco") -> dict[str, Any]:
     """Evaluate ``policy`` over the spec's link box (see the module docstring); returns the ``--json`` document."""
-    from glamdring_core import plugins
-    from glamdring_core.evaluation import VariantMetrics
     from glamdring_core.feasibility import check_variant
     from glamdring_core.gaits import classify
     from glamdring_core.kinematics import JOINT_TYPES
@@ -121,14 +108,9 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
                "bounds": source.observation_bounds, "seed": 0, "physics_dt": cfg.physics_dt,
                "control_dt": cfg.control_dt, "action_mode": source.action_mode,
                "controller": spec.controller.name}
-    executor = plugins.registry("executor").get("local")(workers)
-    n_chunks = max(1, min(executor.workers, len(robots)))
-    chunks = [tuple(robots[c::n_chunks]) for c in range(n_chunks)] if robots else []
-    results = executor.map(evaluate_chunk, [(c, str(source.directory), ctx.band, options) for c in chunks])
-    metrics: list[Any] = [None] * len(robots)
-    for c, res in enumerate(results):
-        for j, m in enumerate(res):
-            metrics[c + j * n_chunks] = VariantMetrics.from_dict(m)
+    from glamdring_core.screen import evaluate_robots
+
+    metrics = evaluate_robots(robots, source.directory, ctx.band, options, workers)
     t = spec.task
     cells, k = [], 0
     for i, (u, ll) in enumerate(points):

@@ -45,6 +45,10 @@ class VariantMetrics:
     cot_mechanical: float | None = None
     """Mechanical cost of transport ``mechanical_power / (m g v̄)`` (comparable with the paper's 0.17–0.40);
     ``cot`` is the electrical one, which feasibility and the objectives use."""
+    joint_stats: dict[str, list[float]] | None = None
+    """Per actuator (12, leg-major) time averages while upright, sampled at the control rate: ``tau_sq`` mean τ²
+    (N²·m²), ``mech_pos`` mean max(τ·q̇, 0) (W) and ``mech`` mean τ·q̇ (W). They price the same gait on other motors
+    (:mod:`glamdring_core.motor_choice`); None in evaluations written before they were logged."""
 
     def to_dict(self) -> dict[str, Any]:
         return attrs.asdict(self)
@@ -124,6 +128,9 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
     up_steps = np.zeros(n)
     power_sum = np.zeros((n, 12))
     mech_sum = np.zeros(n)
+    tau_sq_sum = np.zeros((n, 12))
+    mech_pos_sum = np.zeros((n, 12))
+    mech_joint_sum = np.zeros((n, 12))
     qd_hist, tau_hist, phase_hist, xs, targets_hist, contacts = [], [], [], [], [], []
     param_hist: dict[str, list[np.ndarray]] = {}
     for t in range(steps):
@@ -142,6 +149,10 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
             up_steps += alive
             power_sum += np.where(alive[:, None], s.power, 0.0)
             mech_sum += np.where(alive, np.clip(s.tau * s.qd, 0.0, None).sum(axis=1), 0.0)
+            tau_qd = s.tau * s.qd
+            tau_sq_sum += np.where(alive[:, None], s.tau * s.tau, 0.0)
+            mech_pos_sum += np.where(alive[:, None], np.clip(tau_qd, 0.0, None), 0.0)
+            mech_joint_sum += np.where(alive[:, None], tau_qd, 0.0)
             qd_hist.append(np.where(alive[:, None], np.abs(s.qd), np.nan))
             tau_hist.append(np.where(alive[:, None], np.abs(s.tau), np.nan))
             phase_hist.append(np.asarray(env.cpg.leg_phases(), dtype=np.float64).copy())
@@ -182,6 +193,9 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
             cot=float(total_p / (mass * G * v)) if v > 1e-6 else None, total_mass=mass, operating_points=points,
             cpg=cpg, phases=[float(x) for x in np.asarray(phi)[0]], seconds=float(eval_seconds),
             mechanical_power=mech_p, cot_mechanical=float(mech_p / (mass * G * v)) if v > 1e-6 else None,
+            joint_stats={key: [float(x) for x in acc[i] / max(up_steps[i], 1)]
+                         for key, acc in (("tau_sq", tau_sq_sum), ("mech_pos", mech_pos_sum),
+                                          ("mech", mech_joint_sum))},
         ))
     if trace:
         return results, {"x": np.stack(xs), "contacts": np.stack(contacts), "settle_steps": settle,

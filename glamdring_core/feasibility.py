@@ -132,7 +132,7 @@ def summarise(verdicts: list[Feasibility]) -> str:
                 if r.value is not None and key not in envelope_examples:
                     envelope_examples[key] = f"{key} demand {r.value:.1f} N·m at {r.limit:.1f} rad/s"
             else:
-                counts[{"fell": "fell", "too_slow": "too slow", "too_fast": "too fast"}[r.check]] += 1
+                counts[{"fell": "fell", "too_slow": "too slow", "too_fast": "too fast"}.get(r.check, r.message)] += 1
     parts = [f"{c} {envelope_examples.get(k, k)}" for k, c in counts.most_common()]
     head = f"{n_ok}/{len(verdicts)} variants feasible"
     return head + (": " + ", ".join(parts) if parts else "")

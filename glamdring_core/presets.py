@@ -34,6 +34,8 @@ class TrainingConfig:
     """Default number of sampled variants K when the spec does not set [search] K."""
     refine_timesteps: int
     """Warm-start fine-tuning steps of the selected design (Refine)."""
+    screen: int = 0
+    """Default ``[search] screen`` (bodies screened zero-shot before training); 0 = the paper's pipeline."""
     learning_rate: float = 3e-4
     """Adam learning rate (SB3 default)."""
     gamma: float = 0.995
@@ -134,7 +136,7 @@ PRESETS: dict[str, TrainingConfig] = {
     # feasible and upright with late falls as before, 1.4× faster end to end.
     "quick": TrainingConfig(
         total_timesteps=4_000_000, n_envs=64, n_steps=64, batch_size=1024, n_epochs=3, k=8, refine_timesteps=300_000,
-        **CPU_RECIPE,
+        screen=256, **CPU_RECIPE,
     ),
     # K = 32 in groups of 4: about an hour on 2 cores.
     "standard": TrainingConfig(

@@ -181,6 +181,14 @@ class RunResult:
     init: dict[str, Any] | None = None
     """How the group policies started: ``mode`` (``prior`` | ``scratch``), ``source`` (the prior's directory),
     ``steps`` (its pretraining steps) and ``note`` (why)."""
+    screen: dict[str, Any] | None = None
+    """The design search's screen (None without one): ``n`` bodies, how many meet the spec with some motor set,
+    ``wall_seconds``, how many were ``rebuilt`` as built, and the first-pass ``estimate_error``."""
+    finalists: list[dict[str, Any]] | None = None
+    """The design search's finalists, as built after Refine: variant, link lengths, motors, policy source, verdict,
+    metrics, motor cost and objective score (None without a screen)."""
+    choice: str | None = None
+    """One sentence: why the design won (design search), None otherwise."""
 
     @property
     def feasible(self) -> bool:
@@ -196,7 +204,7 @@ class RunResult:
             "gait": None if self.gait is None else self.gait.to_dict(),
             "refinement": self.refinement, "variants": self.variants, "training": self.training,
             "wall_seconds": self.wall_seconds, "reasons": self.reasons, "provenance": self.provenance,
-            "init": self.init,
+            "init": self.init, "screen": self.screen, "finalists": self.finalists, "choice": self.choice,
         }
 
     @classmethod
@@ -243,6 +251,9 @@ class RunResult:
             wall_seconds=_number(data, "wall_seconds", source, optional=True) or 0.0,
             provenance=data.get("provenance") if isinstance(data.get("provenance"), dict) else None,
             init=data.get("init") if isinstance(data.get("init"), dict) else None,
+            screen=data.get("screen") if isinstance(data.get("screen"), dict) else None,
+            finalists=data.get("finalists") if isinstance(data.get("finalists"), list) else None,
+            choice=data.get("choice") if isinstance(data.get("choice"), str) else None,
         )
 
     @classmethod

@@ -13,6 +13,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from glamdring_core.backend import SimConfig
 from glamdring_core.feasibility import Feasibility, payload_margin
 from glamdring_core.inputs import read_limited
@@ -55,8 +57,9 @@ def _gait(phases: list[float]) -> dict[str, Any]:
 
 def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], metrics: Sequence[VariantMetrics],
                  verdicts: Sequence[Feasibility], ranked: list[int], refine_log: list[dict[str, Any]],
-                 chosen: Refined | None, summary: str, wall: float) -> RunResult:
-    """Assemble ``result.json`` from the stage outputs (``chosen``: the refined design, None when infeasible)."""
+                 chosen: Refined | None, summary: str, wall: float, search: dict[str, Any] | None = None) -> RunResult:
+    """Assemble ``result.json`` from the stage outputs (``chosen``: the refined design, None when infeasible;
+    ``search``: the design search's stages, None for the paper's pipeline)."""
     from glamdring_core.training_log import summarise as summarise_training
 
     objective_name = ctx.spec.task.objective
@@ -91,6 +94,8 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
         "provenance": provenance(wall),
         "init": None if ctx.init is None else ctx.init.to_dict(),
     }
+    if search is not None:
+        result.update(search_record(ctx, variants, search, chosen))
     if chosen:
         idx, m, acts = chosen.variant, chosen.metrics, chosen.actuators
         v = variants[idx]
@@ -104,6 +109,7 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
             "stance": {"hip_roll": robot.stance[0], "hip_pitch": robot.stance[1], "knee": robot.stance[2],
                        "height": robot.stance_height, "trunk_height": robot.standing_height},
             "cpg": m.cpg,
+            "policy_source": chosen.policy_source,
         }
         result["metrics"] = {
             "velocity": m.velocity, "cot": m.cot, "cot_mechanical": m.cot_mechanical,
@@ -121,6 +127,45 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
             reasons.append("no sampled variant passed every check (see variants[].reasons)")
         result["reasons"] = reasons
     return RunResult.from_dict(clean_json(result), str(ctx.out / "result.json"))
+
+
+def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, Any],
+                  chosen: Refined | None) -> dict[str, Any]:
+    """``screen``, ``finalists`` and ``choice`` of ``result.json`` (design search)."""
+    from glamdring_core.ranking import score_with_actuators
+
+    t = ctx.spec.task
+    errors = [abs(e["estimated_cot"] / e["rebuilt_cot"] - 1.0) for e in search["errors"]
+              if e["estimated_cot"] and e["rebuilt_cot"] and e["rebuilt_upright"]]
+    screen = {"n": len(search["bodies"]), "meeting_spec": sum(b.score is not None for b in search["bodies"]),
+              "wall_seconds": search["wall"], "rebuilt": len(search["rebuilt"]),
+              "estimate_error": {"n": len(errors), "cot_median_abs_rel": float(np.median(errors)) if errors else None,
+                                 "cot_max_abs_rel": float(np.max(errors)) if errors else None,
+                                 "fell_as_built": sum(not e["rebuilt_upright"] for e in search["errors"])}}
+    finalists = []
+    for rf in search.get("finalists", []):
+        v, m, acts = variants[rf.variant], rf.metrics, dict(rf.actuators)
+        finalists.append({
+            "variant": rf.variant, "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
+            "actuators": {j: acts[j].name for j in JOINT_TYPES}, "policy_source": rf.policy_source,
+            "feasible": rf.feasible, "velocity": m.velocity, "cot": m.cot, "cot_mechanical": m.cot_mechanical,
+            "max_actuator_power": m.max_actuator_power, "payload_margin": payload_margin(m, acts, ctx.margin),
+            "total_mass": m.total_mass, "cost_usd": float(4 * sum(a.cost for a in acts.values())),
+            "score": score_with_actuators(t.objective, m, acts, ctx.margin, t.v_min, t.v_max) if rf.feasible else None,
+        })
+    choice = None
+    if chosen is not None:
+        mine = next(f for f in finalists if f["variant"] == chosen.variant)
+        others = [f for f in finalists if f is not mine and f["score"] is not None]
+        from glamdring_core import plugins
+
+        sign = -1.0 if plugins.registry("objective").get(t.objective).direction == "max" else 1.0
+        others.sort(key=lambda f: sign * f["score"])
+        runner = (f"; runner-up variant {others[0]['variant']} at {others[0]['score']:.3f}" if others else "")
+        choice = (f"variant {chosen.variant} has the best {t.objective} as built ({mine['score']:.3f}, policy: "
+                  f"{chosen.policy_source}) of {sum(f['feasible'] for f in finalists)} feasible finalists, chosen from "
+                  f"{screen['meeting_spec']} screened bodies that meet the spec{runner}")
+    return {"screen": screen, "finalists": finalists, "choice": choice}
 
 
 def summary_text(result: RunResult) -> str:
@@ -156,11 +201,19 @@ def onnx_metadata(meta: dict[str, Any], job: Any) -> dict[str, Any]:
     }
 
 
-def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Path:
-    """Write robot files, policy files, plots, ``report.md`` and finally ``result.json`` into ``ctx.out``."""
+def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search: dict[str, Any] | None = None) -> Path:
+    """Write robot files, policy files, plots, ``report.md`` and finally ``result.json`` into ``ctx.out`` (with a
+    design search also ``front.json`` and ``pareto.png``)."""
     from glamdring_core import plots
 
     out = ctx.out
+    if search is not None:
+        from glamdring_core.design_search import front_entries
+        from glamdring_core.front_plot import plot_pareto
+
+        front = front_entries(search["bodies"], search["rebuilt"])
+        write_json(out / "front.json", front)
+        plot_pareto(out / "pareto.png", front, result)
     selected = None
     acts_for_plot: dict[str, Any] = {}
     if chosen:

@@ -48,7 +48,9 @@ STANCE: dict[str, Any] = {
 VARIANT: dict[str, Any] = {
     "type": "object", "required": ["index", "l_upper", "l_lower", "group", "kp", "kd", "stance"],
     "properties": {"index": _INDEX, "group": _INDEX, "l_upper": _LINK, "l_lower": _LINK, "kp": _JOINT_TABLE,
-                   "kd": _JOINT_TABLE, "stance": STANCE},
+                   "kd": _JOINT_TABLE, "stance": STANCE,
+                   "actuators": {"oneOf": [{"type": "null"}, {"type": "object", "required": ["hip_roll", "hip_pitch", "knee"],
+                                                              "additionalProperties": {"type": "string", "maxLength": 200}}]}},
 }
 VARIANTS: dict[str, Any] = {"type": "array", "items": VARIANT, "minItems": 1, "maxItems": 1024}
 """``variants.json``: one entry per sampled variant (at least one; K ≤ 1024)."""
@@ -77,9 +79,23 @@ METRICS: dict[str, Any] = {
         "seconds": _NONNEG,
         "mechanical_power": _NONNEG,
         "cot_mechanical": _NUM_OR_NULL,
+        "joint_stats": {"oneOf": [{"type": "null"}, {
+            "type": "object", "required": ["tau_sq", "mech_pos", "mech"], "additionalProperties": False,
+            "properties": {"tau_sq": {"type": "array", "items": _NONNEG, "minItems": 12, "maxItems": 12},
+                           "mech_pos": {"type": "array", "items": _NONNEG, "minItems": 12, "maxItems": 12},
+                           "mech": {"type": "array", "items": _NUM, "minItems": 12, "maxItems": 12}}}]},
     },
 }
 """One variant's evaluation (:class:`glamdring_core.evaluation.VariantMetrics`)."""
+SCREEN: dict[str, Any] = {
+    "type": "array", "maxItems": 4096,
+    "items": {"type": "object", "required": ["upper", "lower", "actuators", "metrics"],
+              "properties": {"upper": _LINK, "lower": _LINK, "index": _INDEX, "metrics": METRICS,
+                             "actuators": {"type": "object", "required": ["hip_roll", "hip_pitch", "knee"],
+                                           "additionalProperties": {"type": "string", "maxLength": 200}}}},
+}
+"""``screen.json`` / ``screen_rebuilt.json``: one screened body each, its motors and zero-shot evaluation."""
+
 EVALUATION: dict[str, Any] = {"type": "array", "items": METRICS, "minItems": 1, "maxItems": 1024}
 """``groups/gNN/evaluation.json`` and ``evaluations.json``: one :data:`METRICS` per variant."""
 

@@ -54,6 +54,8 @@ class TaskSpec:
     """Registered design objective ranking feasible designs; built in: ``speed`` (max v̄), ``cot`` (min CoT, the
     paper's default) or ``payload`` (max payload margin)."""
     nominal_mass: float = 19.67
+    max_cost_usd: float | None = None
+    """Upper bound on the motors' cost (USD, all 12 motors); None = no bound. Applied where motors are chosen."""
 
     @property
     def payload_mass(self) -> float:
@@ -103,6 +105,18 @@ class SearchSpec:
     group policy evaluated on it zero-shot, and the variants feasible as built are refined in the order of the
     objective on those metrics (the rest after them). ``false`` is the paper's order. Measured both ways in
     docs/results.md: lighter assigned motors can triple a design's electrical CoT."""
+    screen: int | None = None
+    """Bodies screened zero-shot with the init policy before any training (ours, docs/synthesis.md § design search):
+    N bodies spread over the admissible box, each priced with every catalogue motor set, and the K best (spread
+    apart) become the trained variants, built with their chosen motors. ``None`` → the preset's; 0 = the paper's
+    pipeline (K Latin-hypercube bodies trained on the strongest motor)."""
+    assignment: str = "objective"
+    """How motors are chosen: ``objective`` (ours: the motor set the objective scores best, cost breaking ties;
+    :mod:`glamdring_core.motor_choice`) or ``cheapest`` (the paper's: per joint type the cheapest covering motor)."""
+    finalists: int = 3
+    """Design search: how many of the trained candidates, best first as built, are fine-tuned as built (Refine) before
+    the best is chosen; three keeps Refine under a minute per finalist on 2 cores while a training outlier cannot
+    decide the answer."""
 
 
 @attrs.frozen
@@ -159,6 +173,11 @@ class Spec:
         return self.search.k if self.search.k is not None else self.training.resolve().k
 
     @property
+    def screen(self) -> int:
+        """Resolved screen size: ``[search] screen`` or the preset's default (0 = no screen)."""
+        return self.search.screen if self.search.screen is not None else self.training.resolve().screen
+
+    @property
     def training_config(self) -> TrainingConfig:
         return self.training.resolve()
 
@@ -168,7 +187,7 @@ class Spec:
             "source": self.source,
             "task": {**attrs.asdict(self.task), "payload_mass": self.task.payload_mass},
             "catalog": attrs.asdict(self.catalog),
-            "search": {**attrs.asdict(self.search), "K": self.k},
+            "search": {**attrs.asdict(self.search), "K": self.k, "screen": self.screen},
             "body": attrs.asdict(self.body),
             "controller": attrs.asdict(self.controller),
             "training": {"preset": self.training.preset, "init": self.training.init,
@@ -207,6 +226,8 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("payload_fraction", "payload_fraction", "float", _num(0.0, 5.0), "a number in [0, 5] (fraction of body.nominal_mass)"),
             _Field("p_max", "p_max", "float", _num(0.0, 10000.0, lo_open=True), "a number in (0, 10000] W per actuator"),
             _Field("objective", "objective", "str", lambda v: bool(v.strip()), "a registered objective name"),
+            _Field("max_cost_usd", "max_cost_usd", "float", _num(0.0, 1e7, lo_open=True),
+                   "a number in (0, 1e7] USD (all 12 motors)"),
         ],
     ),
     "catalog": (
@@ -229,6 +250,10 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("ray_cpus_per_task", "ray_cpus_per_task", "float", _num(0.0, 1024.0, lo_open=True),
                    "a number in (0, 1024] CPUs"),
             _Field("reselect", "reselect", "bool", lambda v: True, "true or false"),
+            _Field("screen", "screen", "int", lambda v: 0 <= v <= 4096, "an integer in [0, 4096] bodies"),
+            _Field("assignment", "assignment", "str", lambda v: v in ("objective", "cheapest"),
+                   '"objective" or "cheapest"'),
+            _Field("finalists", "finalists", "int", lambda v: 1 <= v <= 64, "an integer in [1, 64]"),
         ],
     ),
     "body": (
@@ -333,7 +358,7 @@ NET_ARCH_ALLOWED = f"a list of 1 to {MAX_LAYERS} integers in [1, {MAX_LAYER_SIZE
 INT_RANGES: dict[str, tuple[int, int]] = {
     "total_timesteps": (1, 10**9), "n_envs": (1, 256), "n_steps": (1, 8192), "batch_size": (1, 2**21),
     "n_epochs": (1, 100), "k": (1, 1024), "refine_timesteps": (1, 10**9), "select_every": (0, 100_000),
-    "torch_threads": (1, 64),
+    "torch_threads": (1, 64), "screen": (0, 4096),
 }
 #: Allowed range of every float training override: (lo, hi, allowed text). ``lo = 0`` is exclusive unless the key is
 #: in ``_ZERO_OK``. Time spans are capped at 600 s (an episode, an evaluation) and 60 s (settling); the physics step
@@ -449,6 +474,9 @@ def _check_cross(spec: Spec) -> None:
         raise SpecError(file, "search.group_size", g, f"an integer ≤ K = {k}", "group larger than K")
     if k % g:
         raise SpecError(file, "search.K", k, f"a multiple of search.group_size = {g}", "K not divisible by group_size")
+    n = spec.screen
+    if 0 < n < k:
+        raise SpecError(file, "search.screen", n, f"0 or an integer ≥ K = {k}", "fewer screened bodies than variants")
     b = spec.body
     if b.width > b.length:
         raise SpecError(file, "body.width", b.width, f"a number ≤ body.length = {b.length} m", "trunk wider than long")

@@ -63,13 +63,20 @@ class Variant:
     kp: dict[str, float]
     kd: dict[str, float]
     stance: dict[str, float]
+    actuators: dict[str, str] | None = None
+    """Joint type → the catalogue motor this variant is built and trained with; None = the nominal (strongest)
+    motor everywhere, as the paper trains every variant."""
 
     def to_dict(self) -> dict[str, Any]:
-        return attrs.asdict(self)
+        d = attrs.asdict(self)
+        if self.actuators is None:
+            del d["actuators"]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Variant:
-        return cls(**{k: d[k] for k in ("index", "l_upper", "l_lower", "group", "kp", "kd", "stance")})
+        return cls(**{k: d[k] for k in ("index", "l_upper", "l_lower", "group", "kp", "kd", "stance")},
+                   actuators=d.get("actuators"))
 
 
 @attrs.frozen
@@ -154,10 +161,16 @@ def stage_bounds(ctx: Context) -> LinkBounds:
 
 
 def robot_for(ctx: Context, v: Variant, actuators: Mapping[str, Any] | None = None, payload: float | None = None) -> RobotDescription:
-    """The robot description of a variant (nominal actuators before assignment)."""
+    """The robot description of a variant: with ``actuators``, else the motors it was built with, else the nominal
+    ones (before assignment)."""
     from glamdring_core.pd import PDGains
 
-    acts = actuators if actuators is not None else nominal_actuators(ctx.spec.catalog.name)
+    if actuators is not None:
+        acts = actuators
+    elif v.actuators is not None:
+        acts = {j: ctx.catalog.get(n) for j, n in v.actuators.items()}
+    else:
+        acts = nominal_actuators(ctx.spec.catalog.name)
     st = v.stance
     return build_robot(Morphology(v.l_upper, v.l_lower), ctx.body, acts, ctx.payload if payload is None else payload,
                        pd=PDGains(kp=dict(v.kp), kd=dict(v.kd)),
@@ -165,15 +178,18 @@ def robot_for(ctx: Context, v: Variant, actuators: Mapping[str, Any] | None = No
 
 
 def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actuators: Mapping[str, Any],
-                  payload: float) -> Variant:
-    """TunePD (Algorithm 1 line 4) for one morphology: PD gains and stance pose."""
+                  payload: float, record_motors: bool = False) -> Variant:
+    """TunePD (Algorithm 1 line 4) for one morphology: PD gains and stance pose (``record_motors``: the variant is
+    built with ``actuators``, not the nominal motors)."""
     pose = stance_pose(morph)
     gains = tune_pd(morph, payload, ctx.body, {j: float(actuators[j].mass) for j in JOINT_TYPES})
-    return Variant(index, float(morph.l_upper), float(morph.l_lower), group, dict(gains.kp), dict(gains.kd), pose.to_dict())
+    return Variant(index, float(morph.l_upper), float(morph.l_lower), group, dict(gains.kp), dict(gains.kd), pose.to_dict(),
+                   {j: actuators[j].name for j in JOINT_TYPES} if record_motors else None)
 
 
-def stage_variants(ctx: Context, bounds: LinkBounds) -> list[Variant]:
-    """Algorithm 1 lines 3–5: K Latin-hypercube variants, PD-tuned, partitioned into groups of g_s."""
+def stage_variants(ctx: Context, bounds: LinkBounds, proposed: list[Variant] | None = None) -> list[Variant]:
+    """Algorithm 1 lines 3–5: K Latin-hypercube variants, PD-tuned, partitioned into groups of g_s — or the design
+    search's ``proposed`` candidates (:mod:`glamdring_core.design_search`); cached in ``variants.json``."""
     path = ctx.out / "variants.json"
     if path.exists():
         cached = [Variant.from_dict(d) for d in read_json(path, schemas.VARIANTS)]
@@ -182,6 +198,9 @@ def stage_variants(ctx: Context, bounds: LinkBounds) -> list[Variant]:
             raise BundleError(f"{path}: holds {len(cached)} variants, not the spec's K = {ctx.spec.k} in groups of "
                               f"{g} (indices 0…K−1 in order); delete it to resample")
         return cached
+    if proposed is not None:
+        write_json(path, [v.to_dict() for v in proposed])
+        return proposed
     sampler = plugins.registry("sampler").get(ctx.spec.search.sampler)
     morphs = sampler(bounds, ctx.spec.k, ctx.spec.search.seed, DEFAULT_RULES)
     acts = nominal_actuators(ctx.spec.catalog.name)
@@ -329,6 +348,9 @@ class Refined:
     feasible: bool
     reasons: tuple
     zero_shot: VariantMetrics
+    policy_source: str = "refined"
+    """Whose policy drives the design: ``group`` (the group policy zero-shot as built), ``refined`` (fine-tuned as
+    built) or ``init`` (the init policy, design search only)."""
 
 
 def _evaluate_job(job: GroupJob, policy_dir: Path) -> VariantMetrics:
@@ -372,32 +394,45 @@ def stage_reselect(ctx: Context, ranked: list[int], variants: list[Variant], ver
     return rank_items(plugins.registry("objective").get(t.objective), scored) + rest
 
 
-def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds) -> Refined:
+def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds,
+           with_init: bool = False) -> Refined:
     """Algorithm 1 line 22: rebuild with the chosen actuators' masses and envelopes, re-tune PD, warm-start, re-select.
 
     The group policy is re-evaluated zero-shot on the rebuilt robot and warm-start fine-tuned on it
-    (``refine_timesteps``) and re-evaluated, as the paper's Refine does; of the two, the one that passes every check
-    against the assigned motors with the better objective score is kept (the zero-shot policy on a tie). Both
-    evaluations are written to the candidate's directory. (Before, a feasible zero-shot evaluation was kept without
-    fine-tuning; lighter assigned motors could then leave a policy tuned for the heavier robot drawing twice the
-    power, e.g. CoT 4.4 against 1.0 before assignment: docs/results.md.)
+    (``refine_timesteps``) and re-evaluated, as the paper's Refine does; of the two (and, ``with_init``, the init
+    policy evaluated on the rebuilt robot: the design search's third source), the one that passes every check
+    against the assigned motors with the best objective score is kept, earlier sources winning ties (the zero-shot
+    policy first). Every evaluation is written to the candidate's directory.
     """
     t = ctx.spec.task
     job, m0 = zero_shot(ctx, rank, variant, actuators, bounds)
     out, source = Path(job.out_dir), group_dir(ctx, variant.group)
-    ok0, r0 = check_with_actuators(m0, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
     eval_path = out / "evaluation.json"
     if not eval_path.exists():
         train_group(job, warm_start=source, timesteps=job.cfg.refine_timesteps)
         write_json(eval_path, _evaluate_job(job, out).to_dict())
-    m = VariantMetrics.from_dict(read_json(eval_path, schemas.METRICS))
-    ok, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
+    options: list[tuple[str, VariantMetrics, Path]] = [
+        ("group", m0, source), ("refined", VariantMetrics.from_dict(read_json(eval_path, schemas.METRICS)), out)]
+    if with_init and ctx.prior is not None:
+        init_path = out / "init_evaluation.json"
+        if not init_path.exists():
+            write_json(init_path, _evaluate_job(job, ctx.prior.directory).to_dict())
+        options.append(("init", VariantMetrics.from_dict(read_json(init_path, schemas.METRICS)), ctx.prior.directory))
+
     def score(metrics: VariantMetrics) -> float | None:
         return score_with_actuators(t.objective, metrics, actuators, ctx.margin, t.v_min, t.v_max)
 
-    if ok0 and (not ok or better_or_equal(t.objective, score(m0), score(m))):
-        return Refined(variant.index, actuators, job, m0, source, False, True, tuple(r0), m0)
-    return Refined(variant.index, actuators, job, m, out, True, ok, tuple(r), m0)
+    best: tuple[str, VariantMetrics, Path, list] | None = None
+    for name, m, where in options:
+        ok, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
+        if ok and (best is None or not better_or_equal(t.objective, score(best[1]), score(m))):
+            best = (name, m, where, r)
+    if best is None:  # nothing feasible: report the fine-tuned evaluation and why it fails
+        _, m, where = options[1]
+        _, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
+        return Refined(variant.index, actuators, job, m, where, True, False, tuple(r), m0, "refined")
+    name, m, where, r = best
+    return Refined(variant.index, actuators, job, m, where, name == "refined", True, tuple(r), m0, name)
 
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -423,13 +458,50 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     init = resolve_init(spec, bounds)
     ctx = attrs.evolve(ctx, init=init)
     say(f"init: {init.note}")
-    variants = stage_variants(ctx, bounds)
+    search: dict[str, Any] | None = None
+    if spec.screen > 0:
+        from glamdring_core import design_search as ds
+
+        bodies, screen_wall = ds.stage_screen(ctx, bounds, say)
+        rebuilt, errors = ds.stage_rebuild(ctx, bounds, bodies, say)
+        picked = ds.pick_candidates(ctx, rebuilt, bodies, bounds)
+        variants = stage_variants(ctx, bounds, ds.candidate_variants(ctx, picked))
+        search = {"bodies": bodies, "rebuilt": rebuilt, "errors": errors, "wall": screen_wall}
+        say(f"screen: {sum(b.score is not None for b in bodies)}/{len(bodies)} bodies meet the spec with some motor "
+            f"set; {len(variants)} candidates trained with their chosen motors")
+    else:
+        variants = stage_variants(ctx, bounds)
     n_groups = len({v.group for v in variants})
     say(f"{len(variants)} variants in {n_groups} groups of {spec.search.group_size}; training "
         f"{spec.training_config.total_timesteps:,} steps per group ({spec.training.preset} preset)")
     metrics = stage_train_and_evaluate(ctx, variants, bounds)
     write_json(out / "evaluations.json", [m.to_dict() for m in metrics])
+    if search is not None:
+        chosen, ranked, verdicts, metrics, refine_log, summary = _search_refine(ctx, variants, metrics, bounds, say,
+                                                                                search)
+    else:
+        chosen, ranked, verdicts, refine_log, summary = _paper_refine(ctx, variants, metrics, bounds, say)
+    result = results.build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary,
+                                  time.time() - t0, search)
+    path = results.write_bundle(ctx, result, chosen, search)
+    return Outcome(result.feasible, results.summary_text(result), path, result)
+
+
+def _refine_entry(rf: Refined, rank: int) -> dict[str, Any]:
+    return {"variant": rf.variant, "rank": rank, "actuators": {j: rf.actuators[j].name for j in JOINT_TYPES},
+            "feasible": rf.feasible, "fine_tuned": rf.fine_tuned, "policy_source": rf.policy_source,
+            "reasons": [r.to_dict() for r in rf.reasons], "metrics": rf.metrics.to_dict(),
+            "zero_shot_metrics": rf.zero_shot.to_dict()}
+
+
+def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics], bounds: LinkBounds,
+                  say: Callable[[str], None]) -> tuple[Refined | None, list[int], list[Feasibility], list, str]:
+    """Algorithm 1 lines 17–22: feasibility against the catalogue, ranking, (as-built re-ranking,) and Refine in
+    rank order until one candidate stays feasible."""
+    spec = ctx.spec
     verdicts = stage_feasibility(ctx, metrics)
+    if spec.search.assignment == "objective":
+        verdicts = _objective_assignment(ctx, variants, metrics, verdicts)
     summary = summarise(verdicts)
     say(summary)
     ranked = stage_rank(ctx, metrics, verdicts)
@@ -439,25 +511,81 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
         if ranked != before:
             say(f"as-built order (assigned motors, zero-shot): {ranked} (training-time order {before})")
     refine_log: list[dict[str, Any]] = []
-    chosen: Refined | None = None
     for rank, idx in enumerate(ranked):
         names = verdicts[idx].assignment.names()
         acts = assigned_actuators(verdicts[idx], ctx.catalog)
         say(f"refining variant {idx} (rank {rank + 1}/{len(ranked)}) with {', '.join(f'{j}={names[j]}' for j in JOINT_TYPES)}")
         rf = refine(ctx, rank, variants[idx], acts, bounds)
-        refine_log.append({"variant": idx, "rank": rank, "actuators": dict(names), "feasible": rf.feasible,
-                           "fine_tuned": rf.fine_tuned, "reasons": [r.to_dict() for r in rf.reasons],
-                           "metrics": rf.metrics.to_dict(), "zero_shot_metrics": rf.zero_shot.to_dict()})
-        write_json(out / "refine.json", refine_log)
+        refine_log.append(_refine_entry(rf, rank))
+        write_json(ctx.out / "refine.json", refine_log)
         if rf.feasible:
-            chosen = rf
-            break
+            return rf, ranked, verdicts, refine_log, summary
         say(f"variant {idx} is no longer feasible after refinement: {'; '.join(r.message for r in rf.reasons)}; "
             "trying the next")
-    result = results.build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary,
-                                  time.time() - t0)
-    path = results.write_bundle(ctx, result, chosen)
-    return Outcome(result.feasible, results.summary_text(result), path, result)
+    return None, ranked, verdicts, refine_log, summary
+
+
+def _objective_assignment(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics],
+                          verdicts: list[Feasibility]) -> list[Feasibility]:
+    """Each feasible verdict's motors replaced by the set the objective scores best on the variant's gait
+    (:mod:`glamdring_core.motor_choice`; an estimate, checked as built by the as-built re-ranking and Refine); a
+    variant no set fits (e.g. over ``max_cost_usd``) becomes infeasible."""
+    from glamdring_core import design_search as ds
+    from glamdring_core.actuators import Assignment
+    from glamdring_core.feasibility import Reason
+
+    out = []
+    for v, m, f in zip(variants, metrics, verdicts, strict=True):
+        if not f.feasible:
+            out.append(f)
+            continue
+        built = v.actuators or {j: a.name for j, a in nominal_actuators(ctx.spec.catalog.name).items()}
+        s = ds.price(ctx, v.index, v.l_upper, v.l_lower, m, built)
+        if s.best is None:
+            out.append(Feasibility(False, (Reason("motors", "no catalogue motor set meets every check"),),
+                                   f.assignment))
+        else:
+            out.append(Feasibility(True, (), Assignment(dict(s.best.actuators), [], dict(f.assignment.ratios))))
+    write_json(ctx.out / "feasibility.json", [f.to_dict() for f in out])
+    return out
+
+
+def _search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics], bounds: LinkBounds,
+                   say: Callable[[str], None], search: dict[str, Any]) -> tuple:
+    """Design search after training: motor revisit, then Refine of the ``finalists`` best as built; the best
+    feasible finalist is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
+    from glamdring_core import design_search as ds
+    from glamdring_core.actuators import Assignment
+
+    t = ctx.spec.task
+    as_built = ds.revisit(ctx, variants, metrics, bounds, say)
+    verdicts = [Feasibility(a.feasible, tuple(a.reasons), Assignment(dict(a.actuators), [])) for a in as_built]
+    write_json(ctx.out / "feasibility.json", [v.to_dict() for v in verdicts])
+    summary = summarise(verdicts)
+    say(summary)
+    order = ds.finalist_order(ctx, as_built)
+    refine_log: list[dict[str, Any]] = []
+    done: list[Refined] = []
+    for rank, idx in enumerate(order):
+        if sum(r.feasible for r in done) >= ctx.spec.search.finalists:
+            break
+        acts = {j: ctx.catalog.get(n) for j, n in as_built[idx].actuators.items()}
+        say(f"finalist {rank + 1}: variant {idx} with {', '.join(f'{j}={acts[j].name}' for j in JOINT_TYPES)}")
+        rf = refine(ctx, idx, variants[idx], acts, bounds, with_init=True)
+        done.append(rf)
+        refine_log.append(_refine_entry(rf, rank))
+        write_json(ctx.out / "refine.json", refine_log)
+    feasible = [r for r in done if r.feasible]
+    chosen: Refined | None = None
+    for r in feasible:
+        acts = dict(r.actuators)
+        if chosen is None or not better_or_equal(
+                t.objective, score_with_actuators(t.objective, chosen.metrics, dict(chosen.actuators), ctx.margin,
+                                                  t.v_min, t.v_max),
+                score_with_actuators(t.objective, r.metrics, acts, ctx.margin, t.v_min, t.v_max)):
+            chosen = r
+    search["finalists"] = done
+    return chosen, order, verdicts, [a.metrics for a in as_built], refine_log, summary
 
 
 def _infeasible_without_variants(ctx: Context, why: str, wall: float) -> Outcome:
