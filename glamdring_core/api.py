@@ -192,6 +192,7 @@ def regenerate_report(directory: Path) -> list[Path]:
     from glamdring_core.bundle import load_result
     from glamdring_core.kinematics import JOINT_TYPES
     from glamdring_core.report import render_report
+    from glamdring_core.results import chosen_refinement
 
     result = load_result(directory)
     spec = result.spec
@@ -207,8 +208,14 @@ def regenerate_report(directory: Path) -> list[Path]:
     written = [
         plots.plot_variants(directory / "variants.png", result.variants, t["v_min"], t["v_max"], t["p_max"], selected),
         plots.plot_envelopes(directory / "envelopes.png", result.variants, acts, spec["catalog"]["margin"], selected,
-                             result.refinement[-1]["metrics"]["operating_points"] if design else None),
+                             chosen_refinement(result)),
     ]
+    if result.screen is not None and (directory / "front.json").is_file():
+        from glamdring_core.front_plot import plot_pareto
+        from glamdring_core.rundir import read_json
+        from glamdring_core.schemas import FRONT
+
+        written.append(plot_pareto(directory / "pareto.png", read_json(directory / "front.json", FRONT), result))
     from glamdring_core.results import group_training_logs
     from glamdring_core.training_log import plot_groups
 
@@ -303,7 +310,7 @@ def figures(directory: str | Path) -> dict[str, Any]:
     from glamdring_core import plots
     from glamdring_core.actuators import load_catalog
     from glamdring_core.kinematics import JOINT_TYPES
-    from glamdring_core.results import group_training_logs
+    from glamdring_core.results import chosen_refinement, group_training_logs
     from glamdring_core.training_log import plot_groups
 
     d = Path(directory)
@@ -318,7 +325,7 @@ def figures(directory: str | Path) -> dict[str, Any]:
     out = {
         "variants": plots.plot_variants(None, result.variants, t["v_min"], t["v_max"], t["p_max"], selected),
         "envelopes": plots.plot_envelopes(None, result.variants, acts, spec["catalog"]["margin"], selected,
-                                          result.refinement[-1]["metrics"]["operating_points"] if design else None),
+                                          chosen_refinement(result)),
     }
     logs = group_training_logs(d)
     if logs:

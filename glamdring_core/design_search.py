@@ -29,6 +29,7 @@ import numpy as np
 from glamdring_core import plugins, schemas
 from glamdring_core.actuators import Actuator
 from glamdring_core.evaluation import VariantMetrics
+from glamdring_core.feasibility import Reason
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import DEFAULT_RULES, LinkBounds, Morphology
 from glamdring_core.motor_choice import Limits, MotorSetEstimate, best_motor_set, non_dominated, price_motor_sets
@@ -225,7 +226,7 @@ class AsBuilt:
     actuators: dict[str, str]
     metrics: VariantMetrics
     feasible: bool
-    reasons: tuple[str, ...]
+    reasons: tuple[Reason, ...]
     score: float | None
     rounds: int
     converged: bool
@@ -257,13 +258,14 @@ def revisit(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics]
         acts = _acts(ctx, built)
         ok, reasons = check_with_actuators(m, acts, t.v_min, t.v_max, t.p_max, ctx.margin)
         cost = 4 * sum(a.cost for a in acts.values())
-        if ok and t.max_cost_usd is not None and cost > t.max_cost_usd:
+        if t.max_cost_usd is not None and cost > t.max_cost_usd:
+            reasons.append(Reason("cost", f"motor cost {cost:.0f} USD > max_cost_usd = {t.max_cost_usd:g} USD",
+                                  value=cost, limit=t.max_cost_usd))
             ok = False
         score = score_with_actuators(t.objective, m, acts, ctx.margin, t.v_min, t.v_max) if ok else None
-        out.append(AsBuilt(v.index, built, m, ok and score is not None, tuple(r.message for r in reasons), score,
-                           rounds, converged))
+        out.append(AsBuilt(v.index, built, m, ok and score is not None, tuple(reasons), score, rounds, converged))
     write_json(ctx.out / REVISIT_FILE, [{**attrs.asdict(a, recurse=False), "metrics": a.metrics.to_dict(),
-                                         "reasons": list(a.reasons)} for a in out])
+                                         "reasons": [r.to_dict() for r in a.reasons]} for a in out])
     return out
 
 

@@ -139,7 +139,7 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
         headroom = np.minimum(headroom, ratio[c, 2] / k / (1.0 + limits.margin))
     by_type = np.stack([power[:, cols[j]].max(axis=1) for j in JOINT_TYPES], axis=1)  # (C, 3)
     in_band = limits.v_min <= m.velocity <= limits.v_max
-    ok = covered.all(axis=1) & (by_type <= limits.p_max).all(axis=1) & bool(m.upright and in_band)
+    ok: np.ndarray = np.all(covered, axis=1) & np.all(by_type <= limits.p_max, axis=1) & bool(m.upright and in_band)
     if limits.max_cost_usd is not None:
         ok &= cost <= limits.max_cost_usd
     v = m.velocity

@@ -19,7 +19,7 @@ def pareto_mask(values: np.ndarray) -> np.ndarray:
     keep = np.ones(n, dtype=bool)
     for s in range(0, n, CHUNK):
         rows = v[s:s + CHUNK][:, None, :]  # (c, 1, d)
-        le = (v[None, :, :] <= rows).all(axis=2)  # (c, n): row j is ≤ row i everywhere
-        lt = (v[None, :, :] < rows).any(axis=2)
-        keep[s:s + CHUNK] = ~(le & lt).any(axis=1)
+        le = np.all(v[None, :, :] <= rows, axis=2)  # (c, n): row j is ≤ row i everywhere
+        lt = np.any(v[None, :, :] < rows, axis=2)
+        keep[s:s + CHUNK] = ~np.any(le & lt, axis=1)
     return keep

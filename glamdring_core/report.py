@@ -57,11 +57,32 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
                       for k, v in d.cpg.items() if k != "phi"), ""]
     else:
         lines += ["## Why infeasible", ""] + [f"- {r}" for r in result.reasons] + [""]
+    if result.screen is not None:
+        sc, err = result.screen, result.screen.get("estimate_error") or {}
+        lines += ["## Design search", "",
+                  f"**Why this design:** {result.choice or 'no finalist stayed feasible'}.", "",
+                  f"- screen: {sc['n']} bodies zero-shot with the init policy, {sc['meeting_spec']} meet the spec with "
+                  f"some motor set ({sc['wall_seconds']:.0f} s); every feasible body × motor set in `front.json`",
+                  f"- as-built check: {sc['rebuilt']} bodies rebuilt with their chosen motors; first-pass CoT estimate "
+                  f"error median {_f(err.get('cot_median_abs_rel'), '.1%')}, max {_f(err.get('cot_max_abs_rel'), '.1%')}"
+                  f" ({err.get('fell_as_built', 0)} fell as built)", "",
+                  "| finalist | l_u (m) | l_l (m) | motors (hr / hp / k) | policy | v̄ (m/s) | CoT | CoT mech | max P (W) "
+                  "| payload margin (kg) | cost (USD) | feasible |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for f in result.finalists or []:
+            a = f["actuators"]
+            lines.append(f"| {f['variant']} | {f['link_lengths']['upper']:.3f} | {f['link_lengths']['lower']:.3f} | "
+                         f"{a['hip_roll']} / {a['hip_pitch']} / {a['knee']} | {f['policy_source']} | {f['velocity']:.3f} "
+                         f"| {_f(f['cot'])} | {_f(f['cot_mechanical'])} | {f['max_actuator_power']:.1f} | "
+                         f"{_f(f['payload_margin'], '.1f')} | {f['cost_usd']:.0f} | {'✔' if f['feasible'] else '✘'} |")
+        lines += ["", "![Pareto front: CoT vs velocity and motor cost](pareto.png)", ""]
     if result.refinement:
         lines += ["## Refinement", ""]
         for r in result.refinement:
             verdict = "feasible" if r["feasible"] else "infeasible: " + "; ".join(x["message"] for x in r["reasons"])
-            how = "after warm-start fine-tuning" if r.get("fine_tuned") else "zero-shot (group policy kept)"
+            how = {"group": "zero-shot (group policy kept)", "refined": "after warm-start fine-tuning",
+                   "init": "zero-shot (init policy kept)"}.get(
+                r.get("policy_source") or ("refined" if r.get("fine_tuned") else "group"), "")
             lines.append(f"- variant {r['variant']} (rank {r['rank'] + 1}) with {r['actuators']}, {how}: v̄ = "
                          f"{r['metrics']['velocity']:.3f} m/s, max power {r['metrics']['max_actuator_power']:.1f} W → {verdict}")
         lines.append("")

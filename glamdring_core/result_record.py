@@ -68,6 +68,8 @@ class DesignRecord:
     stance: dict[str, float]
     """``hip_roll``, ``hip_pitch``, ``knee`` (rad) and ``height`` (m)."""
     cpg: dict[str, Any]
+    policy_source: str | None = None
+    """Whose policy drives it: ``group``, ``refined`` or ``init`` (:class:`glamdring_core.synthesis.Refined`)."""
 
     @classmethod
     def from_dict(cls, d: Any, source: str) -> DesignRecord:
@@ -80,7 +82,8 @@ class DesignRecord:
                      actuators={str(k): str(v) for k, v in acts.items()},
                      actuator_cost_usd=_number(d, "actuator_cost_usd", src) or 0.0,
                      pd=dict(_need(d, "pd", dict, src)), stance=dict(_need(d, "stance", dict, src)),
-                     cpg=dict(_need(d, "cpg", dict, src)))
+                     cpg=dict(_need(d, "cpg", dict, src)),
+                     policy_source=d.get("policy_source") if isinstance(d.get("policy_source"), str) else None)
         for key in ("upper", "lower"):
             if not record.link_lengths[key] > 0:
                 raise BundleError(f"{src}: link_lengths.{key} = {record.link_lengths[key]} must be > 0 m")
@@ -88,7 +91,8 @@ class DesignRecord:
 
     def to_dict(self) -> dict[str, Any]:
         return {"variant": self.variant, "link_lengths": dict(self.link_lengths), "actuators": dict(self.actuators),
-                "actuator_cost_usd": self.actuator_cost_usd, "pd": self.pd, "stance": self.stance, "cpg": self.cpg}
+                "actuator_cost_usd": self.actuator_cost_usd, "pd": self.pd, "stance": self.stance, "cpg": self.cpg,
+                "policy_source": self.policy_source}
 
 
 @attrs.frozen

@@ -168,6 +168,14 @@ def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, A
     return {"screen": screen, "finalists": finalists, "choice": choice}
 
 
+def chosen_refinement(result: RunResult) -> dict[str, Any] | None:
+    """The selected design's refined operating points (the refinement entry of its variant), None when infeasible."""
+    if result.design is None:
+        return None
+    entries = [r for r in result.refinement if r["variant"] == result.design.variant and r["feasible"]]
+    return (entries or result.refinement)[-1]["metrics"]["operating_points"] if result.refinement else None
+
+
 def summary_text(result: RunResult) -> str:
     """A few lines for the terminal."""
     d, m, g = result.design, result.metrics, result.gait
@@ -250,7 +258,7 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         remove_design_files(out)
         strongest = ctx.catalog.strongest()
         acts_for_plot = {j: strongest for j in JOINT_TYPES}
-    refined = result.refinement[-1]["metrics"]["operating_points"] if chosen else None
+    refined = chosen_refinement(result)
     plots.plot_envelopes(out / "envelopes.png", result.variants, acts_for_plot, ctx.margin, selected, refined)
     t = ctx.spec.task
     plots.plot_variants(out / "variants.png", result.variants, t.v_min, t.v_max, t.p_max, selected)

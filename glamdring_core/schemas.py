@@ -96,6 +96,16 @@ SCREEN: dict[str, Any] = {
 }
 """``screen.json`` / ``screen_rebuilt.json``: one screened body each, its motors and zero-shot evaluation."""
 
+FRONT: dict[str, Any] = {
+    "type": "array", "maxItems": 2_000_000,
+    "items": {"type": "object",
+              "required": ["upper", "lower", "actuators", "velocity", "cot", "cot_mechanical", "max_actuator_power",
+                           "payload_margin", "cost_usd", "feasible"],
+              "properties": {"upper": _LINK, "lower": _LINK, "velocity": {"type": "number"}, "cot": _NUM_OR_NULL,
+                             "cost_usd": _NONNEG, "feasible": {"type": "boolean"}, "pareto": {"type": "boolean"}}},
+}
+"""``front.json``: every screened body × motor set that meets the spec."""
+
 EVALUATION: dict[str, Any] = {"type": "array", "items": METRICS, "minItems": 1, "maxItems": 1024}
 """``groups/gNN/evaluation.json`` and ``evaluations.json``: one :data:`METRICS` per variant."""
 

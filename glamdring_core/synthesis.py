@@ -525,6 +525,30 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     return None, ranked, verdicts, refine_log, summary
 
 
+def refine_training(args: tuple[GroupJob, str]) -> None:
+    """Worker entry point (picklable): Refine's warm-start fine-tuning of one candidate and its evaluation."""
+    job, source = args
+    out = Path(job.out_dir)
+    train_group(job, warm_start=Path(source), timesteps=job.cfg.refine_timesteps)
+    write_json(out / "evaluation.json", _evaluate_job(job, out).to_dict())
+
+
+def _train_refines_in_parallel(ctx: Context, indices: list[int], variants: list[Variant],
+                               motors: Mapping[int, Mapping[str, str]], bounds: LinkBounds) -> None:
+    """Run the fine-tunings of several finalists at once on the local executor's workers (:func:`refine` then finds
+    them done); with another executor, or one finalist, :func:`refine` trains each in turn."""
+    if ctx.executor != "local":
+        return
+    jobs = []
+    for idx in indices:
+        acts = {j: ctx.catalog.get(n) for j, n in motors[idx].items()}
+        job, _ = zero_shot(ctx, idx, variants[idx], acts, bounds)
+        if not (Path(job.out_dir) / "evaluation.json").exists():
+            jobs.append((job, str(group_dir(ctx, variants[idx].group))))
+    if len(jobs) > 1:
+        plugins.registry("executor").get(ctx.executor)(ctx.workers).map(refine_training, jobs)
+
+
 def _objective_assignment(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics],
                           verdicts: list[Feasibility]) -> list[Feasibility]:
     """Each feasible verdict's motors replaced by the set the objective scores best on the variant's gait
@@ -564,6 +588,8 @@ def _search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantM
     summary = summarise(verdicts)
     say(summary)
     order = ds.finalist_order(ctx, as_built)
+    _train_refines_in_parallel(ctx, order[:ctx.spec.search.finalists], variants,
+                               {a.variant: a.actuators for a in as_built}, bounds)
     refine_log: list[dict[str, Any]] = []
     done: list[Refined] = []
     for rank, idx in enumerate(order):

@@ -8,6 +8,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import attrs
 import numpy as np
 
 from glamdring_core import schemas
@@ -65,8 +66,10 @@ def _baseline_fingerprint(spec: Spec, backend: str, motors: Mapping[str, str]) -
 
 def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: ExperimentOptions) -> GroupJob:
     """A fixed-geometry baseline (thigh = calf = :data:`GO2_LINK_LENGTH`) with fixed ``actuators``: TunePD, the
-    stance pose, and a one-variant training job with the spec's preset budget. Writes ``out/baseline.json``;
-    refuses a directory that holds a baseline of another spec, backend or motor set."""
+    stance pose, and a one-variant training job with the spec's preset budget, built and trained with the motors it
+    is judged with and started from the same init as the co-design (the spec's ``[training] init``: the shipped
+    prior by default), its link lengths observed over the same box. Writes ``out/baseline.json``; refuses a
+    directory that holds a baseline of another spec, backend or motor set."""
     out.mkdir(parents=True, exist_ok=True)
     ctx = Context(spec, out, load_catalog(spec.catalog.name), opts.backend, opts.executor, opts.workers, opts.progress)
     names = {j: actuators[j].name for j in JOINT_TYPES}
@@ -78,6 +81,9 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
             raise GlamdringError(f"{out}: this directory holds a baseline of a different spec, backend or motors "
                                  f"(fingerprint {old} ≠ {fp}); use another --out or delete it")
     bounds = stage_bounds(ctx)
+    from glamdring_core.prior import resolve_init
+
+    ctx = attrs.evolve(ctx, init=resolve_init(spec, bounds))
     variant = tuned_variant(ctx, 0, Morphology(GO2_LINK_LENGTH, GO2_LINK_LENGTH), 0, actuators, ctx.payload)
     robot = robot_for(ctx, variant, actuators=actuators)
     if not meta_path.exists():
@@ -85,8 +91,9 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
                                "variant": variant.to_dict(), "actuators": names})
     return GroupJob(group=0, robots=(robot,), band=ctx.band, cfg=spec.training_config, reward=RewardConfig(),
                     out_dir=str(out), seed=spec.search.seed * 1000 + BASELINE_SEED_OFFSET, backend=opts.backend,
-                    bounds=(tuple(bounds.upper), tuple(bounds.lower)), progress=opts.progress,
-                    catalog=spec.catalog.name, margin=spec.catalog.margin, objective=spec.task.objective)
+                    bounds=ctx.observation_bounds(bounds), progress=opts.progress,
+                    catalog=spec.catalog.name, margin=spec.catalog.margin, objective=spec.task.objective,
+                    init_dir=None if ctx.prior is None else str(ctx.prior.directory))
 
 
 def _codesign_record(spec_name: str, seed: int, outcome: Outcome, run_dir: Path, root: Path) -> dict[str, Any]:
@@ -94,7 +101,8 @@ def _codesign_record(spec_name: str, seed: int, outcome: Outcome, run_dir: Path,
     rec: dict[str, Any] = {"spec": spec_name, "seed": seed, "method": "glamdring", "dir": str(run_dir.relative_to(root))}
     if r.design is not None and r.metrics is not None and r.gait is not None:
         m, d = r.metrics, r.design
-        rec.update(status="ok", velocity=m.velocity, cot=m.cot, max_actuator_power=m.max_actuator_power,
+        rec.update(status="ok", velocity=m.velocity, cot=m.cot, cot_mechanical=m.cot_mechanical, feasible=True,
+                   policy_source=d.policy_source, max_actuator_power=m.max_actuator_power,
                    upright=m.upright, fails=[], l_upper=d.link_lengths["upper"], l_lower=d.link_lengths["lower"],
                    actuators=dict(d.actuators), phases=r.gait.phases)
     else:
@@ -102,7 +110,8 @@ def _codesign_record(spec_name: str, seed: int, outcome: Outcome, run_dir: Path,
         fpath = run_dir / "feasibility.json"
         if fpath.exists():
             checks = {x["check"] for v in read_json(fpath) for x in v["reasons"]}
-        rec.update(status="infeasible", velocity=None, cot=None, max_actuator_power=None, upright=None,
+        rec.update(status="infeasible", velocity=None, cot=None, cot_mechanical=None, feasible=False,
+                   max_actuator_power=None, upright=None,
                    fails=sorted(checks), l_upper=None, l_lower=None, actuators=None, phases=None)
     return rec
 
@@ -110,13 +119,30 @@ def _codesign_record(spec_name: str, seed: int, outcome: Outcome, run_dir: Path,
 def _baseline_record(spec_name: str, seed: int, method: str, spec: Spec, job: GroupJob, actuators: Mapping[str, Any],
                      root: Path) -> dict[str, Any]:
     out = Path(job.out_dir)
-    m = VariantMetrics.from_dict(read_json(out / "evaluation.json", schemas.EVALUATION)[0])
+    m, source = VariantMetrics.from_dict(read_json(out / "evaluation.json", schemas.EVALUATION)[0]), "trained"
     t = spec.task
     ok, reasons = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, spec.catalog.margin)
-    write_json(out / "verdict.json", {"feasible": ok, "reasons": [r.to_dict() for r in reasons]})
+    if job.init_dir is not None:  # the co-design may keep its init policy as built; so may the baseline
+        from glamdring_core.ranking import better_or_equal, score_with_actuators
+        from glamdring_core.synthesis import _evaluate_job
+
+        init_path = out / "init_evaluation.json"
+        if not init_path.exists():
+            write_json(init_path, _evaluate_job(job, Path(job.init_dir)).to_dict())
+        mi = VariantMetrics.from_dict(read_json(init_path, schemas.METRICS))
+        oki, ri = check_with_actuators(mi, actuators, t.v_min, t.v_max, t.p_max, spec.catalog.margin)
+
+        def score(x: VariantMetrics) -> float | None:
+            return score_with_actuators(t.objective, x, dict(actuators), spec.catalog.margin, t.v_min, t.v_max)
+
+        if oki and (not ok or not better_or_equal(t.objective, score(m), score(mi))):
+            m, ok, reasons, source = mi, oki, ri, "init"
+    write_json(out / "verdict.json", {"feasible": ok, "reasons": [r.to_dict() for r in reasons],
+                                      "policy_source": source})
     return {"spec": spec_name, "seed": seed, "method": method, "dir": str(out.relative_to(root)),
             "status": "ok" if ok else "fail", "velocity": m.velocity, "cot": m.cot if ok else None,
-            "raw_cot": m.cot, "max_actuator_power": m.max_actuator_power, "upright": m.upright,
+            "raw_cot": m.cot, "cot_mechanical": m.cot_mechanical, "policy_source": source,
+            "feasible": ok, "max_actuator_power": m.max_actuator_power, "upright": m.upright,
             "fails": sorted({r.check for r in reasons}), "l_upper": GO2_LINK_LENGTH, "l_lower": GO2_LINK_LENGTH,
             "actuators": {j: actuators[j].name for j in JOINT_TYPES}, "phases": list(m.phases)}
 

@@ -1,0 +1,200 @@
+"""Design search: motor sets priced on a gait, the screen, the Pareto front, and a smoke synthesis with a screen."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glamdring_core.actuators import load_catalog
+from glamdring_core.evaluation import VariantMetrics
+from glamdring_core.feasibility import payload_margin
+from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.morphology import DEFAULT_RULES, LinkBounds, admissible_mask
+from glamdring_core.motor_choice import Limits, best_motor_set, non_dominated, price_motor_sets
+from glamdring_core.pareto import pareto_mask
+from glamdring_core.screen import screen_points
+
+SCREEN_SPEC = """
+[task]
+v_min = 0.0
+v_max = 5.0
+p_max = 2000.0
+objective = "cot"
+[search]
+K = 4
+group_size = 4
+seed = 0
+screen = 12
+finalists = 2
+[training]
+preset = "smoke"
+"""
+
+
+@pytest.fixture(scope="module")
+def screened_run(cli, tmp_path_factory) -> Path:
+    """A smoke synthesis with a 12-body screen (objective CoT, a permissive band)."""
+    tmp = tmp_path_factory.mktemp("screen")
+    spec = tmp / "screen.toml"
+    spec.write_text(SCREEN_SPEC)
+    out = tmp / "run"
+    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
+    assert res.exit_code == 0, res.output
+    return out
+
+
+def _metrics(run: Path) -> tuple[VariantMetrics, dict]:
+    """The first trained variant's evaluation and the motors it was built with."""
+    m = VariantMetrics.from_dict(json.loads((run / "evaluations.json").read_text())[0])
+    built = json.loads((run / "variants.json").read_text())[0]["actuators"]
+    return m, built
+
+
+def test_the_built_set_prices_to_its_own_simulation(screened_run):
+    m, built = _metrics(screened_run)
+    catalog = load_catalog("default")
+    acts = {j: catalog.get(built[j]) for j in JOINT_TYPES}
+    sets = price_motor_sets(m, acts, catalog, Limits(0.0, 5.0, 2000.0, 0.15), feasible_only=False)
+    assert len(sets) == len(catalog) ** 3
+    own = next(s for s in sets if s.actuators == built)
+    assert not own.estimated
+    assert own.cot == pytest.approx(m.cot, rel=1e-9)
+    assert own.max_actuator_power == pytest.approx(m.max_actuator_power, rel=1e-9)
+    assert own.total_mass == pytest.approx(m.total_mass)
+    assert own.payload_margin == pytest.approx(payload_margin(m, acts, 0.15), rel=1e-9)
+    assert all(s.estimated for s in sets if s.actuators != built)
+
+
+def test_heavier_motors_scale_torque_and_mass(screened_run):
+    m, built = _metrics(screened_run)
+    catalog = load_catalog("default")
+    acts = {j: catalog.get(built[j]) for j in JOINT_TYPES}
+    light = min(catalog, key=lambda a: a.mass)
+    sets = price_motor_sets(m, acts, catalog, Limits(0.0, 5.0, 2000.0, 0.15), feasible_only=False)
+    all_light = next(s for s in sets if set(s.actuators.values()) == {light.name})
+    delta = 4 * sum(light.mass - acts[j].mass for j in JOINT_TYPES)
+    assert all_light.total_mass == pytest.approx(m.total_mass + delta)
+    # the lightest unit is the weakest: the gait's torques exceed it, so the set is refused with a reason
+    assert not all_light.feasible and any("does not cover" in r for r in all_light.reasons)
+
+
+def test_speed_objective_reduces_to_the_cheapest_covering_set(screened_run):
+    m, built = _metrics(screened_run)
+    catalog = load_catalog("default")
+    acts = {j: catalog.get(built[j]) for j in JOINT_TYPES}
+    sets = price_motor_sets(m, acts, catalog, Limits(0.0, 5.0, 2000.0, 0.15))
+    pick = best_motor_set("speed", sets)
+    assert pick is not None
+    assert pick[0].cost_usd == min(s.cost_usd for s in sets)
+    cot = best_motor_set("cot", sets)
+    assert cot is not None and cot[0].cot == min(s.cot for s in sets if s.cot is not None)
+
+
+def test_max_cost_bounds_the_choice(screened_run):
+    m, built = _metrics(screened_run)
+    catalog = load_catalog("default")
+    acts = {j: catalog.get(built[j]) for j in JOINT_TYPES}
+    sets = price_motor_sets(m, acts, catalog, Limits(0.0, 5.0, 2000.0, 0.15))
+    cap = float(np.median([s.cost_usd for s in sets]))
+    capped = price_motor_sets(m, acts, catalog, Limits(0.0, 5.0, 2000.0, 0.15, max_cost_usd=cap))
+    assert capped and all(s.cost_usd <= cap for s in capped) and len(capped) < len(sets)
+
+
+def test_pareto_mask():
+    v = np.array([[1.0, 1.0], [2.0, 0.5], [2.0, 2.0], [1.0, 1.0], [np.nan, 0.0]])
+    assert pareto_mask(v).tolist() == [True, True, False, True, True]
+
+
+def test_non_dominated_keeps_the_front(screened_run):
+    m, built = _metrics(screened_run)
+    catalog = load_catalog("default")
+    acts = {j: catalog.get(built[j]) for j in JOINT_TYPES}
+    sets = price_motor_sets(m, acts, catalog, Limits(0.0, 5.0, 2000.0, 0.15))
+    front = non_dominated(sets)
+    assert front and len(front) <= len(sets)
+    for f in front:
+        assert not any(s.cot < f.cot and s.cost_usd < f.cost_usd and s.payload_margin > f.payload_margin for s in sets)
+
+
+def test_screen_points_are_admissible_seeded_and_spread():
+    bounds = LinkBounds((0.12, 0.54), (0.12, 0.54))
+    a = screen_points(bounds, 64, 0, DEFAULT_RULES)
+    assert len(a) == 64
+    assert a == screen_points(bounds, 64, 0, DEFAULT_RULES)
+    assert a != screen_points(bounds, 64, 1, DEFAULT_RULES)
+    u = np.array([p.l_upper for p in a])
+    low = np.array([p.l_lower for p in a])
+    assert admissible_mask(u, low, DEFAULT_RULES).all()
+    assert u.min() < 0.2 and u.max() > 0.45  # spread over the box, not clustered
+
+
+def test_screened_synthesis_writes_front_pareto_and_finalists(screened_run):
+    result = json.loads((screened_run / "result.json").read_text())
+    assert result["status"] == "feasible"
+    assert result["screen"]["n"] == 12 and result["screen"]["rebuilt"] >= 4
+    assert result["screen"]["wall_seconds"] > 0
+    front = json.loads((screened_run / "front.json").read_text())
+    keys = {"upper", "lower", "actuators", "velocity", "cot", "cot_mechanical", "max_actuator_power",
+            "payload_margin", "cost_usd", "feasible"}
+    assert front and all(keys <= set(e) for e in front) and all(e["feasible"] for e in front)
+    assert any(e["pareto"] for e in front)
+    assert (screened_run / "pareto.png").stat().st_size > 10_000
+    assert "pareto.png" in (screened_run / "report.md").read_text()
+    assert "Why this design" in (screened_run / "report.md").read_text()
+    finalists = result["finalists"]
+    assert 1 <= len(finalists) <= 2
+    chosen = next(f for f in finalists if f["variant"] == result["design"]["variant"])
+    assert chosen["actuators"] == result["design"]["actuators"]
+    assert chosen["cot"] == pytest.approx(result["metrics"]["cot"])
+    assert result["design"]["policy_source"] in ("group", "refined", "init")
+    feasible = [f["score"] for f in finalists if f["feasible"]]
+    assert chosen["score"] == min(feasible)
+    # every trained variant is built with its chosen motors
+    for v in json.loads((screened_run / "variants.json").read_text()):
+        assert set(v["actuators"]) == set(JOINT_TYPES)
+
+
+def test_screened_synthesis_resumes_to_the_same_result(cli, screened_run):
+    from tests.conftest import stable_result
+
+    before = stable_result(json.loads((screened_run / "result.json").read_text()))
+    spec = screened_run.parent / "screen.toml"
+    res = cli(["run", str(spec), "--out", str(screened_run), "--workers", "1", "--quiet"])
+    assert res.exit_code == 0, res.output
+    after = stable_result(json.loads((screened_run / "result.json").read_text()))
+    after["screen"]["wall_seconds"] = before["screen"]["wall_seconds"]
+    assert after == before
+
+
+def test_screen_below_k_is_refused(cli, tmp_path):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(SCREEN_SPEC.replace("screen = 12", "screen = 2"))
+    res = cli(["validate", str(spec)])
+    assert res.exit_code == 2
+    assert "search.screen" in res.output and "K = 4" in res.output
+
+
+def test_paper_pipeline_is_one_setting_away(cli, tmp_path):
+    """screen = 0 and assignment = "cheapest": no screen, K Latin-hypercube bodies on the nominal motor, the
+    cheapest covering motors (the paper's pipeline)."""
+    from glamdring_core.actuators import assign
+    from glamdring_core.feasibility import joint_points
+
+    spec = tmp_path / "paper.toml"
+    spec.write_text(SCREEN_SPEC.replace("screen = 12", "screen = 0\nassignment = \"cheapest\""))
+    out = tmp_path / "run"
+    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert not (out / "screen.json").exists() and not (out / "front.json").exists()
+    result = json.loads((out / "result.json").read_text())
+    assert result["screen"] is None and result["finalists"] is None
+    variants = json.loads((out / "variants.json").read_text())
+    assert all("actuators" not in v for v in variants)
+    catalog = load_catalog("default")
+    for row in result["variants"]:
+        m = VariantMetrics.from_dict({**json.loads((out / "evaluations.json").read_text())[row["index"]]})
+        expected = assign({j: joint_points(m, j) for j in JOINT_TYPES}, catalog, 0.15).actuators
+        assert row["actuators"] == expected
