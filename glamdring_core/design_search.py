@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import attrs
@@ -29,7 +30,7 @@ import numpy as np
 from glamdring_core import plugins, schemas
 from glamdring_core.actuators import Actuator
 from glamdring_core.evaluation import VariantMetrics
-from glamdring_core.feasibility import Reason
+from glamdring_core.feasibility import Feasibility, Reason, check_with_actuators, summarise
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import DEFAULT_RULES, LinkBounds, Morphology
 from glamdring_core.motor_choice import Limits, MotorSetEstimate, best_motor_set, non_dominated, price_motor_sets
@@ -38,7 +39,8 @@ from glamdring_core.rundir import read_json, write_json
 from glamdring_core.screen import evaluate_robots, screen_points
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
-    from glamdring_core.synthesis import Context, Variant
+    from glamdring_core.synthesis import Context, Refined, Variant
+    from glamdring_core.training import GroupJob
 
 SCREEN_FILE = "screen.json"
 REBUILT_FILE = "screen_rebuilt.json"
@@ -236,7 +238,6 @@ def revisit(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics]
             bounds: LinkBounds, say: Callable[[str], None]) -> list[AsBuilt]:
     """Re-choose each trained candidate's motors on its trained gait; rebuild and re-evaluate a changed set
     (:func:`glamdring_core.synthesis.zero_shot`) until it stops changing (cached in ``revisit.json``)."""
-    from glamdring_core.feasibility import check_with_actuators
     from glamdring_core.ranking import score_with_actuators
     from glamdring_core.synthesis import zero_shot
 
@@ -297,3 +298,96 @@ def front_entries(bodies: Sequence[Screened], rebuilt: Sequence[Screened]) -> li
         for r, on in zip(rows, pareto_mask(vals), strict=True):
             r["pareto"] = bool(on)
     return rows
+
+
+def refine_training(args: tuple[GroupJob, str]) -> None:
+    """Worker entry point (picklable): Refine's warm-start fine-tuning of one candidate and its evaluation."""
+    from glamdring_core.synthesis import _evaluate_job
+    from glamdring_core.training import train_group
+
+    job, source = args
+    out = Path(job.out_dir)
+    train_group(job, warm_start=Path(source), timesteps=job.cfg.refine_timesteps)
+    write_json(out / "evaluation.json", _evaluate_job(job, out).to_dict())
+
+
+def train_refines_in_parallel(ctx: Context, indices: list[int], variants: list[Variant],
+                               motors: Mapping[int, Mapping[str, str]], bounds: LinkBounds) -> None:
+    """Run the fine-tunings of several finalists at once on the local executor's workers (:func:`refine` then finds
+    them done); with another executor, or one finalist, :func:`refine` trains each in turn."""
+    from glamdring_core.synthesis import group_dir, zero_shot
+
+    if ctx.executor != "local":
+        return
+    jobs = []
+    for idx in indices:
+        acts = {j: ctx.catalog.get(n) for j, n in motors[idx].items()}
+        job, _ = zero_shot(ctx, idx, variants[idx], acts, bounds)
+        if not (Path(job.out_dir) / "evaluation.json").exists():
+            jobs.append((job, str(group_dir(ctx, variants[idx].group))))
+    if len(jobs) > 1:
+        plugins.registry("executor").get(ctx.executor)(ctx.workers).map(refine_training, jobs)
+
+
+def objective_assignment(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics],
+                          verdicts: list[Feasibility]) -> list[Feasibility]:
+    """Each feasible verdict's motors replaced by the set the objective scores best on the variant's gait
+    (:mod:`glamdring_core.motor_choice`; an estimate, checked as built by the as-built re-ranking and Refine); a
+    variant no set fits (e.g. over ``max_cost_usd``) becomes infeasible."""
+    from glamdring_core.actuators import Assignment
+
+    out = []
+    for v, m, f in zip(variants, metrics, verdicts, strict=True):
+        if not f.feasible:
+            out.append(f)
+            continue
+        built = v.actuators or {j: a.name for j, a in nominal_actuators(ctx.spec.catalog.name).items()}
+        s = price(ctx, v.index, v.l_upper, v.l_lower, m, built)
+        if s.best is None:
+            out.append(Feasibility(False, (Reason("motors", "no catalogue motor set meets every check"),),
+                                   f.assignment))
+        else:
+            out.append(Feasibility(True, (), Assignment(dict(s.best.actuators), [], dict(f.assignment.ratios))))
+    write_json(ctx.out / "feasibility.json", [f.to_dict() for f in out])
+    return out
+
+
+def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics], bounds: LinkBounds,
+                   say: Callable[[str], None], search: dict[str, Any]) -> tuple:
+    """Design search after training: motor revisit, then Refine of the ``finalists`` best as built; the best
+    feasible finalist is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
+    from glamdring_core.actuators import Assignment
+    from glamdring_core.ranking import better_or_equal, score_with_actuators
+    from glamdring_core.synthesis import refine, refine_entry
+
+    t = ctx.spec.task
+    as_built = revisit(ctx, variants, metrics, bounds, say)
+    verdicts = [Feasibility(a.feasible, tuple(a.reasons), Assignment(dict(a.actuators), [])) for a in as_built]
+    write_json(ctx.out / "feasibility.json", [v.to_dict() for v in verdicts])
+    summary = summarise(verdicts)
+    say(summary)
+    order = finalist_order(ctx, as_built)
+    train_refines_in_parallel(ctx, order[:ctx.spec.search.finalists], variants,
+                               {a.variant: a.actuators for a in as_built}, bounds)
+    refine_log: list[dict[str, Any]] = []
+    done: list[Refined] = []
+    for rank, idx in enumerate(order):
+        if sum(r.feasible for r in done) >= ctx.spec.search.finalists:
+            break
+        acts = {j: ctx.catalog.get(n) for j, n in as_built[idx].actuators.items()}
+        say(f"finalist {rank + 1}: variant {idx} with {', '.join(f'{j}={acts[j].name}' for j in JOINT_TYPES)}")
+        rf = refine(ctx, idx, variants[idx], acts, bounds, with_init=True)
+        done.append(rf)
+        refine_log.append(refine_entry(rf, rank))
+        write_json(ctx.out / "refine.json", refine_log)
+    feasible = [r for r in done if r.feasible]
+    chosen: Refined | None = None
+    for r in feasible:
+        acts = dict(r.actuators)
+        if chosen is None or not better_or_equal(
+                t.objective, score_with_actuators(t.objective, chosen.metrics, dict(chosen.actuators), ctx.margin,
+                                                  t.v_min, t.v_max),
+                score_with_actuators(t.objective, r.metrics, acts, ctx.margin, t.v_min, t.v_max)):
+            chosen = r
+    search["finalists"] = done
+    return chosen, order, verdicts, [a.metrics for a in as_built], refine_log, summary

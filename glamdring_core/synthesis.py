@@ -477,8 +477,8 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     metrics = stage_train_and_evaluate(ctx, variants, bounds)
     write_json(out / "evaluations.json", [m.to_dict() for m in metrics])
     if search is not None:
-        chosen, ranked, verdicts, metrics, refine_log, summary = _search_refine(ctx, variants, metrics, bounds, say,
-                                                                                search)
+        chosen, ranked, verdicts, metrics, refine_log, summary = ds.search_refine(ctx, variants, metrics, bounds, say,
+                                                                                  search)
     else:
         chosen, ranked, verdicts, refine_log, summary = _paper_refine(ctx, variants, metrics, bounds, say)
     result = results.build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary,
@@ -487,7 +487,7 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     return Outcome(result.feasible, results.summary_text(result), path, result)
 
 
-def _refine_entry(rf: Refined, rank: int) -> dict[str, Any]:
+def refine_entry(rf: Refined, rank: int) -> dict[str, Any]:
     return {"variant": rf.variant, "rank": rank, "actuators": {j: rf.actuators[j].name for j in JOINT_TYPES},
             "feasible": rf.feasible, "fine_tuned": rf.fine_tuned, "policy_source": rf.policy_source,
             "reasons": [r.to_dict() for r in rf.reasons], "metrics": rf.metrics.to_dict(),
@@ -501,7 +501,9 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     spec = ctx.spec
     verdicts = stage_feasibility(ctx, metrics)
     if spec.search.assignment == "objective":
-        verdicts = _objective_assignment(ctx, variants, metrics, verdicts)
+        from glamdring_core.design_search import objective_assignment
+
+        verdicts = objective_assignment(ctx, variants, metrics, verdicts)
     summary = summarise(verdicts)
     say(summary)
     ranked = stage_rank(ctx, metrics, verdicts)
@@ -516,102 +518,13 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
         acts = assigned_actuators(verdicts[idx], ctx.catalog)
         say(f"refining variant {idx} (rank {rank + 1}/{len(ranked)}) with {', '.join(f'{j}={names[j]}' for j in JOINT_TYPES)}")
         rf = refine(ctx, rank, variants[idx], acts, bounds)
-        refine_log.append(_refine_entry(rf, rank))
+        refine_log.append(refine_entry(rf, rank))
         write_json(ctx.out / "refine.json", refine_log)
         if rf.feasible:
             return rf, ranked, verdicts, refine_log, summary
         say(f"variant {idx} is no longer feasible after refinement: {'; '.join(r.message for r in rf.reasons)}; "
             "trying the next")
     return None, ranked, verdicts, refine_log, summary
-
-
-def refine_training(args: tuple[GroupJob, str]) -> None:
-    """Worker entry point (picklable): Refine's warm-start fine-tuning of one candidate and its evaluation."""
-    job, source = args
-    out = Path(job.out_dir)
-    train_group(job, warm_start=Path(source), timesteps=job.cfg.refine_timesteps)
-    write_json(out / "evaluation.json", _evaluate_job(job, out).to_dict())
-
-
-def _train_refines_in_parallel(ctx: Context, indices: list[int], variants: list[Variant],
-                               motors: Mapping[int, Mapping[str, str]], bounds: LinkBounds) -> None:
-    """Run the fine-tunings of several finalists at once on the local executor's workers (:func:`refine` then finds
-    them done); with another executor, or one finalist, :func:`refine` trains each in turn."""
-    if ctx.executor != "local":
-        return
-    jobs = []
-    for idx in indices:
-        acts = {j: ctx.catalog.get(n) for j, n in motors[idx].items()}
-        job, _ = zero_shot(ctx, idx, variants[idx], acts, bounds)
-        if not (Path(job.out_dir) / "evaluation.json").exists():
-            jobs.append((job, str(group_dir(ctx, variants[idx].group))))
-    if len(jobs) > 1:
-        plugins.registry("executor").get(ctx.executor)(ctx.workers).map(refine_training, jobs)
-
-
-def _objective_assignment(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics],
-                          verdicts: list[Feasibility]) -> list[Feasibility]:
-    """Each feasible verdict's motors replaced by the set the objective scores best on the variant's gait
-    (:mod:`glamdring_core.motor_choice`; an estimate, checked as built by the as-built re-ranking and Refine); a
-    variant no set fits (e.g. over ``max_cost_usd``) becomes infeasible."""
-    from glamdring_core import design_search as ds
-    from glamdring_core.actuators import Assignment
-    from glamdring_core.feasibility import Reason
-
-    out = []
-    for v, m, f in zip(variants, metrics, verdicts, strict=True):
-        if not f.feasible:
-            out.append(f)
-            continue
-        built = v.actuators or {j: a.name for j, a in nominal_actuators(ctx.spec.catalog.name).items()}
-        s = ds.price(ctx, v.index, v.l_upper, v.l_lower, m, built)
-        if s.best is None:
-            out.append(Feasibility(False, (Reason("motors", "no catalogue motor set meets every check"),),
-                                   f.assignment))
-        else:
-            out.append(Feasibility(True, (), Assignment(dict(s.best.actuators), [], dict(f.assignment.ratios))))
-    write_json(ctx.out / "feasibility.json", [f.to_dict() for f in out])
-    return out
-
-
-def _search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics], bounds: LinkBounds,
-                   say: Callable[[str], None], search: dict[str, Any]) -> tuple:
-    """Design search after training: motor revisit, then Refine of the ``finalists`` best as built; the best
-    feasible finalist is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
-    from glamdring_core import design_search as ds
-    from glamdring_core.actuators import Assignment
-
-    t = ctx.spec.task
-    as_built = ds.revisit(ctx, variants, metrics, bounds, say)
-    verdicts = [Feasibility(a.feasible, tuple(a.reasons), Assignment(dict(a.actuators), [])) for a in as_built]
-    write_json(ctx.out / "feasibility.json", [v.to_dict() for v in verdicts])
-    summary = summarise(verdicts)
-    say(summary)
-    order = ds.finalist_order(ctx, as_built)
-    _train_refines_in_parallel(ctx, order[:ctx.spec.search.finalists], variants,
-                               {a.variant: a.actuators for a in as_built}, bounds)
-    refine_log: list[dict[str, Any]] = []
-    done: list[Refined] = []
-    for rank, idx in enumerate(order):
-        if sum(r.feasible for r in done) >= ctx.spec.search.finalists:
-            break
-        acts = {j: ctx.catalog.get(n) for j, n in as_built[idx].actuators.items()}
-        say(f"finalist {rank + 1}: variant {idx} with {', '.join(f'{j}={acts[j].name}' for j in JOINT_TYPES)}")
-        rf = refine(ctx, idx, variants[idx], acts, bounds, with_init=True)
-        done.append(rf)
-        refine_log.append(_refine_entry(rf, rank))
-        write_json(ctx.out / "refine.json", refine_log)
-    feasible = [r for r in done if r.feasible]
-    chosen: Refined | None = None
-    for r in feasible:
-        acts = dict(r.actuators)
-        if chosen is None or not better_or_equal(
-                t.objective, score_with_actuators(t.objective, chosen.metrics, dict(chosen.actuators), ctx.margin,
-                                                  t.v_min, t.v_max),
-                score_with_actuators(t.objective, r.metrics, acts, ctx.margin, t.v_min, t.v_max)):
-            chosen = r
-    search["finalists"] = done
-    return chosen, order, verdicts, [a.metrics for a in as_built], refine_log, summary
 
 
 def _infeasible_without_variants(ctx: Context, why: str, wall: float) -> Outcome:

@@ -22,11 +22,13 @@ from glamdring_core.presets import PRESETS
 @click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel trainings (default: CPU cores).")
 @click.option("--include", multiple=True, type=click.Path(file_okay=False),
               help="gaits only: more run directories to collect designs from (repeatable).")
+@click.option("--spec", "specs", multiple=True,
+              help="ablation only: run these of its specs (default, payload50, power40w; repeatable; default all).")
 @click.option("--quiet", is_flag=True, help="No progress display.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (files and summary).")
 @handle_errors
 def experiment(name: str, preset: str, seeds: int, out: str | None, backend: str, executor: str, workers: int | None,
-               include: tuple[str, ...], quiet: bool, as_json: bool) -> None:
+               include: tuple[str, ...], specs: tuple[str, ...], quiet: bool, as_json: bool) -> None:
     """Run experiment NAME (ablation | payload | gaits) into OUT: table.md, NAME.csv, NAME.json, NAME.png.
 
     A rerun with the same OUT reuses every finished sub-run.
@@ -36,7 +38,7 @@ def experiment(name: str, preset: str, seeds: int, out: str | None, backend: str
     log = None if quiet or as_json else (lambda msg: click.echo(msg, err=True))
     opts = ExperimentOptions(out=Path(out or Path("runs") / name), preset=preset, seeds=seeds, backend=backend,
                              executor=executor, workers=workers, progress=not (quiet or as_json), log=log)
-    result = run_experiment(name, opts, include=[Path(p) for p in include])
+    result = run_experiment(name, opts, include=[Path(p) for p in include], specs=specs)
     if as_json:
         echo_json(result.to_dict())
         return

@@ -49,8 +49,10 @@ EXPERIMENTS: dict[str, Callable[..., ExperimentResult]] = {"ablation": run_ablat
                                                            "gaits": run_gaits}
 
 
-def run_experiment(name: str, opts: ExperimentOptions, include: Sequence[Path] = ()) -> ExperimentResult:
-    """Run experiment ``name`` (``ablation``, ``payload`` or ``gaits``) into ``opts.out``, resuming its sub-runs."""
+def run_experiment(name: str, opts: ExperimentOptions, include: Sequence[Path] = (),
+                   specs: Sequence[str] = ()) -> ExperimentResult:
+    """Run experiment ``name`` (``ablation``, ``payload`` or ``gaits``) into ``opts.out``, resuming its sub-runs;
+    ``specs`` restricts the ablation to some of its bundled specs."""
     if name not in EXPERIMENTS:
         raise FieldError("<cli>", "NAME", name, "one of " + ", ".join(EXPERIMENTS), "unknown experiment")
     if include and name != "gaits":
@@ -58,6 +60,15 @@ def run_experiment(name: str, opts: ExperimentOptions, include: Sequence[Path] =
                          "not used by " + name)
     plugins.registry("simulator").get(opts.backend)
     plugins.registry("executor").get(opts.executor)
+    if specs and name != "ablation":
+        raise FieldError("<cli>", "--spec", list(specs), "only with the ablation experiment", "not used by " + name)
     if name == "gaits":
         return run_gaits(opts, include)
+    if specs:
+        from glamdring_core.experiments.paper import ABLATION_SPECS
+
+        bad = [s for s in specs if s not in ABLATION_SPECS]
+        if bad:
+            raise FieldError("<cli>", "--spec", bad[0], "one of " + ", ".join(ABLATION_SPECS), "unknown ablation spec")
+        return run_ablation(opts, tuple(dict.fromkeys(specs)))
     return EXPERIMENTS[name](opts)
