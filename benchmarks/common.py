@@ -201,7 +201,8 @@ def ppo_pair(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
 def spec_group(spec, group: int, out: Path):
     """``(ctx, variants, job)`` of group ``group`` of a resolved ``spec``, as synthesis builds them (bounds and
     variants written under ``out``)."""
-    from glamdring_core.synthesis import Context, group_job, stage_bounds, stage_variants
+    from glamdring_core.candidates import Context
+    from glamdring_core.synthesis import group_job, stage_bounds, stage_variants
 
     ctx = Context.create(spec, out)
     bounds = stage_bounds(ctx)

@@ -155,9 +155,10 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     """Train group ``group`` of the spec's variants alone (resuming from its checkpoint) and evaluate its variants."""
     import time
 
+    from glamdring_core.candidates import Context
     from glamdring_core.errors import GlamdringError
     from glamdring_core.rundir import check_out_path, check_run_dir, write_json
-    from glamdring_core.synthesis import Context, group_job, stage_bounds, stage_variants
+    from glamdring_core.synthesis import group_job, stage_bounds, stage_variants
     from glamdring_core.training import evaluate_job, load_policy, train_group
 
     plugins.registry("simulator").get(backend)
@@ -246,12 +247,13 @@ def bounds(spec: Spec) -> Any:
 
 
 def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[Any]:
-    """The spec's variants as synthesis samples them: :class:`~glamdring_core.synthesis.Variant` (link lengths m,
+    """The spec's variants as synthesis samples them: :class:`~glamdring_core.candidates.Variant` (link lengths m,
     group, PD gains with the nominal motors, stance pose), without writing anything."""
     import tempfile
 
+    from glamdring_core.candidates import Context
     from glamdring_core.spec import override as _override
-    from glamdring_core.synthesis import Context, stage_bounds, stage_variants
+    from glamdring_core.synthesis import stage_bounds, stage_variants
 
     s = _override(spec, seed=seed, k=k) if (k is not None or seed is not None) else spec
     with tempfile.TemporaryDirectory() as tmp:
@@ -266,9 +268,9 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
     import tempfile
 
     from glamdring_core.actuators import load_catalog
+    from glamdring_core.candidates import Context, robot_for, tuned_variant
     from glamdring_core.morphology import Morphology
     from glamdring_core.robot_model import nominal_actuators
-    from glamdring_core.synthesis import Context, robot_for, tuned_variant
 
     acts: Any = nominal_actuators(spec.catalog.name)
     if actuators:

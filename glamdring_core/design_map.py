@@ -76,13 +76,13 @@ def grid_points(bounds: Any, n: int) -> list[tuple[float, float]]:
 def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, policy: str = "prior",
                      workers: int | None = None, backend: str = "mujoco") -> dict[str, Any]:
     """Evaluate ``policy`` over the spec's link box (see the module docstring); returns the ``--json`` document."""
+    from glamdring_core.candidates import Context, robot_for, tuned_variant
     from glamdring_core.feasibility import check_variant
     from glamdring_core.gaits import classify
     from glamdring_core.kinematics import JOINT_TYPES
     from glamdring_core.morphology import DEFAULT_RULES, EmptyDesignSpaceError, Morphology, admissible_mask
     from glamdring_core.robot_model import nominal_actuators
     from glamdring_core.rundir import check_out_path, write_json
-    from glamdring_core.synthesis import Context, robot_for, tuned_variant
 
     if isinstance(grid, bool) or not isinstance(grid, int) or not 2 <= grid <= 64:
         raise GlamdringError(f"--grid {grid}: allowed an integer in [2, 64]")

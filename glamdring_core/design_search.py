@@ -39,7 +39,7 @@ from glamdring_core.rundir import read_json, write_json
 from glamdring_core.screen import evaluate_robots, screen_points
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
-    from glamdring_core.synthesis import Context, Refined, Variant
+    from glamdring_core.candidates import Context, Refined, Variant
     from glamdring_core.training import GroupJob
 
 SCREEN_FILE = "screen.json"
@@ -107,7 +107,7 @@ def init_policy_dir(ctx: Context) -> str | None:
 def stage_screen(ctx: Context, bounds: LinkBounds, say: Callable[[str], None]) -> tuple[list[Screened], float]:
     """The screen (cached in ``screen.json``): N bodies, nominal motors, zero-shot; returns them priced and the
     evaluation's wall time (s; 0 when read from the cache)."""
-    from glamdring_core.synthesis import robot_for, tuned_variant
+    from glamdring_core.candidates import robot_for, tuned_variant
 
     path = ctx.out / SCREEN_FILE
     nominal = nominal_actuators(ctx.spec.catalog.name)
@@ -146,7 +146,7 @@ def stage_rebuild(ctx: Context, bounds: LinkBounds, bodies: list[Screened],
     """The as-built check (cached in ``screen_rebuilt.json``): the best REBUILD_FACTOR·K bodies rebuilt with their
     chosen set and evaluated again, re-priced on that gait. Returns them and, per body, the first-pass estimate
     against the rebuilt evaluation of the same set."""
-    from glamdring_core.synthesis import robot_for, tuned_variant
+    from glamdring_core.candidates import robot_for, tuned_variant
 
     path = ctx.out / REBUILT_FILE
     top = ranked(ctx, bodies)[:REBUILD_FACTOR * ctx.spec.k]
@@ -207,7 +207,7 @@ def pick_candidates(ctx: Context, rebuilt: list[Screened], bodies: list[Screened
 def candidate_variants(ctx: Context, chosen: list[Screened]) -> list[Variant]:
     """The candidates as variants built with their chosen motors (nominal where none is feasible), PD re-tuned,
     grouped by total leg length in groups of ``group_size``."""
-    from glamdring_core.synthesis import tuned_variant
+    from glamdring_core.candidates import tuned_variant
 
     g = ctx.spec.search.group_size
     nominal = nominal_actuators(ctx.spec.catalog.name)
@@ -237,9 +237,9 @@ class AsBuilt:
 def revisit(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics],
             bounds: LinkBounds, say: Callable[[str], None]) -> list[AsBuilt]:
     """Re-choose each trained candidate's motors on its trained gait; rebuild and re-evaluate a changed set
-    (:func:`glamdring_core.synthesis.zero_shot`) until it stops changing (cached in ``revisit.json``)."""
+    (:func:`glamdring_core.candidates.zero_shot`) until it stops changing (cached in ``revisit.json``)."""
+    from glamdring_core.candidates import zero_shot
     from glamdring_core.ranking import score_with_actuators
-    from glamdring_core.synthesis import zero_shot
 
     t = ctx.spec.task
     out: list[AsBuilt] = []
@@ -302,20 +302,20 @@ def front_entries(bodies: Sequence[Screened], rebuilt: Sequence[Screened]) -> li
 
 def refine_training(args: tuple[GroupJob, str]) -> None:
     """Worker entry point (picklable): Refine's warm-start fine-tuning of one candidate and its evaluation."""
-    from glamdring_core.synthesis import _evaluate_job
+    from glamdring_core.candidates import evaluate_policy
     from glamdring_core.training import train_group
 
     job, source = args
     out = Path(job.out_dir)
     train_group(job, warm_start=Path(source), timesteps=job.cfg.refine_timesteps)
-    write_json(out / "evaluation.json", _evaluate_job(job, out).to_dict())
+    write_json(out / "evaluation.json", evaluate_policy(job, out).to_dict())
 
 
 def train_refines_in_parallel(ctx: Context, indices: list[int], variants: list[Variant],
                                motors: Mapping[int, Mapping[str, str]], bounds: LinkBounds) -> None:
     """Run the fine-tunings of several finalists at once on the local executor's workers (:func:`refine` then finds
     them done); with another executor, or one finalist, :func:`refine` trains each in turn."""
-    from glamdring_core.synthesis import group_dir, zero_shot
+    from glamdring_core.candidates import group_dir, zero_shot
 
     if ctx.executor != "local":
         return
@@ -357,8 +357,8 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     """Design search after training: motor revisit, then Refine of the ``finalists`` best as built; the best
     feasible finalist is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
     from glamdring_core.actuators import Assignment
+    from glamdring_core.candidates import refine, refine_entry
     from glamdring_core.ranking import better_or_equal, score_with_actuators
-    from glamdring_core.synthesis import refine, refine_entry
 
     t = ctx.spec.task
     as_built = revisit(ctx, variants, metrics, bounds, say)

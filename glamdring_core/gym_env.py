@@ -72,10 +72,11 @@ class CPGQuadrupedEnv(gym.Env):
         """The env of one variant (``upper``, ``lower`` in m) of a spec (a path or a :class:`~glamdring_core.spec.
         Spec`): its trunk, payload, nominal motors of its catalogue, tuned PD, velocity band, power budget, link box
         and training action mode."""
+        from glamdring_core.candidates import Context, robot_for, tuned_variant
         from glamdring_core.morphology import Morphology
         from glamdring_core.robot_model import nominal_actuators
         from glamdring_core.spec import Spec, load_spec
-        from glamdring_core.synthesis import Context, robot_for, stage_bounds, tuned_variant
+        from glamdring_core.synthesis import stage_bounds
 
         s = spec if isinstance(spec, Spec) else load_spec(spec)
         import tempfile

@@ -69,7 +69,7 @@ class DesignRecord:
     """``hip_roll``, ``hip_pitch``, ``knee`` (rad) and ``height`` (m)."""
     cpg: dict[str, Any]
     policy_source: str | None = None
-    """Whose policy drives it: ``group``, ``refined`` or ``init`` (:class:`glamdring_core.synthesis.Refined`)."""
+    """Whose policy drives it: ``group``, ``refined`` or ``init`` (:class:`glamdring_core.candidates.Refined`)."""
 
     @classmethod
     def from_dict(cls, d: Any, source: str) -> DesignRecord:

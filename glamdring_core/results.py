@@ -27,8 +27,8 @@ from glamdring_core.rundir import clean_json, read_json, write_bytes, write_json
 from glamdring_core.schemas import TRAINING_LOG
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
+    from glamdring_core.candidates import Context, Refined, Variant
     from glamdring_core.evaluation import VariantMetrics
-    from glamdring_core.synthesis import Context, Refined, Variant
 
 BUNDLE_FILES = ("result.json", "robot.xml", "robot.urdf", "policy.zip", "policy.safetensors", "policy.json",
                 "policy.onnx", "envelopes.png", "variants.png", "gait.png", "training.png", "report.md")

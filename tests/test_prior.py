@@ -45,8 +45,8 @@ def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli):
 
 
 def test_each_round_draws_new_bodies_and_payloads(tmp_path):
+    from glamdring_core.candidates import Context, robot_for, tuned_variant
     from glamdring_core.morphology import Morphology
-    from glamdring_core.synthesis import Context, robot_for, tuned_variant
 
     spec = load_spec(bundled_spec("default"))
     ctx = Context.create(spec, tmp_path)

@@ -291,9 +291,9 @@ def test_wrongly_shaped_evaluation_cache_is_refused(bundle):
 
 def test_refine_directories_are_keyed_by_variant_and_motors(tmp_path):
     from glamdring_core.actuators import load_catalog
+    from glamdring_core.candidates import Context, _check_candidate, refine_dir, refine_key
     from glamdring_core.kinematics import JOINT_TYPES
     from glamdring_core.spec import load_spec
-    from glamdring_core.synthesis import Context, _check_candidate, refine_dir, refine_key
 
     ctx = Context.create(load_spec(REPO / "specs" / "default.toml"), tmp_path)
     cat = list(load_catalog("default"))

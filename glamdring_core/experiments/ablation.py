@@ -13,6 +13,7 @@ import numpy as np
 
 from glamdring_core import schemas
 from glamdring_core.actuators import load_catalog
+from glamdring_core.candidates import Context, robot_for, tuned_variant
 from glamdring_core.errors import GlamdringError
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.experiments.common import (
@@ -48,14 +49,7 @@ from glamdring_core.plots import finish, subplots
 from glamdring_core.reward import RewardConfig
 from glamdring_core.rundir import fingerprint, read_json, write_json, write_text
 from glamdring_core.spec import Spec
-from glamdring_core.synthesis import (
-    Context,
-    Outcome,
-    robot_for,
-    stage_bounds,
-    train_and_evaluate,
-    tuned_variant,
-)
+from glamdring_core.synthesis import Outcome, stage_bounds, train_and_evaluate
 from glamdring_core.training import GroupJob
 
 
@@ -123,12 +117,12 @@ def _baseline_record(spec_name: str, seed: int, method: str, spec: Spec, job: Gr
     t = spec.task
     ok, reasons = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, spec.catalog.margin)
     if job.init_dir is not None:  # the co-design may keep its init policy as built; so may the baseline
+        from glamdring_core.candidates import evaluate_policy
         from glamdring_core.ranking import better_or_equal, score_with_actuators
-        from glamdring_core.synthesis import _evaluate_job
 
         init_path = out / "init_evaluation.json"
         if not init_path.exists():
-            write_json(init_path, _evaluate_job(job, Path(job.init_dir)).to_dict())
+            write_json(init_path, evaluate_policy(job, Path(job.init_dir)).to_dict())
         mi = VariantMetrics.from_dict(read_json(init_path, schemas.METRICS))
         oki, ri = check_with_actuators(mi, actuators, t.v_min, t.v_max, t.p_max, spec.catalog.margin)
 

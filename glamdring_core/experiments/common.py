@@ -17,10 +17,7 @@ from glamdring_core.errors import FieldError, GlamdringError
 from glamdring_core.experiments.paper import ABLATION_SPECS, FAIL_MARKS
 from glamdring_core.rundir import read_json, write_json, write_text
 from glamdring_core.spec import Spec, bundled_spec, load_spec, spec_from_dict, spec_to_toml_dict
-from glamdring_core.synthesis import (
-    Outcome,
-    synthesize,
-)
+from glamdring_core.synthesis import Outcome, synthesize
 
 
 @attrs.frozen

@@ -11,6 +11,7 @@ import numpy as np
 
 from glamdring_core import schemas
 from glamdring_core.actuators import load_catalog
+from glamdring_core.candidates import Context, Variant, group_dir, robot_for
 from glamdring_core.evaluation import VariantMetrics, evaluate_variants
 from glamdring_core.experiments.common import (
     ExperimentOptions,
@@ -35,16 +36,7 @@ from glamdring_core.feasibility import check_variant
 from glamdring_core.plots import finish, subplots
 from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
 from glamdring_core.spec import Spec
-from glamdring_core.synthesis import (
-    Context,
-    Variant,
-    group_dir,
-    group_jobs,
-    robot_for,
-    stage_bounds,
-    stage_variants,
-    train_and_evaluate,
-)
+from glamdring_core.synthesis import group_jobs, stage_bounds, stage_variants, train_and_evaluate
 from glamdring_core.training import GroupJob
 
 
