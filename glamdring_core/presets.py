@@ -35,7 +35,9 @@ class TrainingConfig:
     refine_timesteps: int
     """Warm-start fine-tuning steps of the selected design (Refine)."""
     screen: int = 0
-    """Default ``[search] screen`` (bodies screened zero-shot before training); 0 = the paper's pipeline."""
+    """Default ``[search] screen`` (bodies screened zero-shot before training); 0 = the paper's pipeline (the smoke
+    and paper presets). quick screens 256 (≈ 30 s on 2 cores, docs/results.md measures the answer against N),
+    standard 512 for its K = 32."""
     learning_rate: float = 3e-4
     """Adam learning rate (SB3 default)."""
     gamma: float = 0.995
@@ -141,7 +143,7 @@ PRESETS: dict[str, TrainingConfig] = {
     # K = 32 in groups of 4: about an hour on 2 cores.
     "standard": TrainingConfig(
         total_timesteps=4_000_000, n_envs=32, n_steps=128, batch_size=1024, n_epochs=5, k=32, refine_timesteps=500_000,
-        **CPU_RECIPE,
+        screen=512, **CPU_RECIPE,
     ),
     # The paper's budget (GPU-scale; days on a CPU) and the paper's incremental actions.
     "paper": TrainingConfig(
