@@ -158,7 +158,7 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     from glamdring_core.candidates import Context
     from glamdring_core.errors import GlamdringError
     from glamdring_core.rundir import check_out_path, check_run_dir, write_json
-    from glamdring_core.synthesis import group_job, stage_bounds, stage_variants
+    from glamdring_core.synthesis import group_job, stage_bounds, stage_candidates
     from glamdring_core.training import evaluate_job, load_policy, train_group
 
     plugins.registry("simulator").get(backend)
@@ -166,7 +166,11 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     ctx = Context.create(spec, out, backend, progress=progress)
     check_run_dir(ctx.out, ctx.spec, ctx.backend)
     bounds = stage_bounds(ctx)
-    variants = stage_variants(ctx, bounds)
+    if spec.screen > 0:  # the design search's candidates are screened from the init policy, as `run` does
+        from glamdring_core.prior import resolve_init
+
+        ctx = attrs.evolve(ctx, init=resolve_init(spec, bounds))
+    variants, _ = stage_candidates(ctx, bounds, lambda _: None)
     groups = sorted({v.group for v in variants})
     if group not in groups:
         raise GlamdringError(f"--group {group}: allowed 0..{groups[-1]} ({len(groups)} groups of {spec.search.group_size})")
@@ -247,8 +251,10 @@ def bounds(spec: Spec) -> Any:
 
 
 def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[Any]:
-    """The spec's variants as synthesis samples them: :class:`~glamdring_core.candidates.Variant` (link lengths m,
-    group, PD gains with the nominal motors, stance pose), without writing anything."""
+    """The spec's Latin-hypercube variants as the paper's pipeline (``[search] screen = 0``) samples them:
+    :class:`~glamdring_core.candidates.Variant` (link lengths m, group, PD gains with the nominal motors, stance
+    pose), without writing anything. With a design search the trained variants are the screen's candidates instead
+    (``variants.json`` of a run)."""
     import tempfile
 
     from glamdring_core.candidates import Context

@@ -10,6 +10,9 @@ from typing import Any
 
 import numpy as np
 
+CUT = 2.5
+"""The CoT axis ends at this multiple of the best CoT: the far, costly tail would squash the front."""
+
 
 def plot_pareto(path: Path | None, front: Sequence[dict[str, Any]], result: Any) -> Any:
     """Write the two-panel trade-off figure for ``front`` (``front.json`` rows) and ``result`` (its finalists)."""
@@ -38,10 +41,16 @@ def plot_pareto(path: Path | None, front: Sequence[dict[str, Any]], result: Any)
         label = "chosen design (as built)" if star else "finalist (as built)"
         ax_v.scatter([f["velocity"]], [f["cot"]], label=label, **kw)
         ax_c.scatter([f["cost_usd"]], [f["cot"]], label=label, **kw)
+    top = None
+    if rows:
+        best = float(np.min([r["cot"] for r in rows]))
+        top = max(CUT * best, max((f["cot"] for f in fin), default=best) * 1.05)
     ax_v.set_xlabel("mean forward velocity v̄ (m/s)")
     ax_c.set_xlabel("motor cost (USD, 12 motors)")
     for ax in (ax_v, ax_c):
-        ax.set_ylabel("cost of transport, electrical")
+        ax.set_ylabel("cost of transport, electrical" + (f" (axis cut at {CUT:g}× the best)" if top else ""))
+        if top:
+            ax.set_ylim(top=top)
         ax.grid(alpha=0.3)
         handles, labels = ax.get_legend_handles_labels()
         seen = dict(zip(labels, handles, strict=True))

@@ -112,6 +112,23 @@ def stage_variants(ctx: Context, bounds: LinkBounds, proposed: list[Variant] | N
     return variants
 
 
+def stage_candidates(ctx: Context, bounds: LinkBounds,
+                     say: Callable[[str], None]) -> tuple[list[Variant], dict[str, Any] | None]:
+    """The variants to train: the design search's candidates when ``[search] screen`` > 0 (with its stages'
+    outputs, :mod:`glamdring_core.design_search`), else the paper's K Latin-hypercube variants (and None)."""
+    if ctx.spec.screen <= 0:
+        return stage_variants(ctx, bounds), None
+    from glamdring_core import design_search as ds
+
+    bodies, screen_wall = ds.stage_screen(ctx, bounds, say)
+    rebuilt, errors = ds.stage_rebuild(ctx, bounds, bodies, say)
+    picked = ds.pick_candidates(ctx, rebuilt, bodies, bounds)
+    variants = stage_variants(ctx, bounds, ds.candidate_variants(ctx, picked))
+    say(f"screen: {sum(b.score is not None for b in bodies)}/{len(bodies)} bodies meet the spec with some motor "
+        f"set; {len(variants)} candidates trained with their chosen motors")
+    return variants, {"bodies": bodies, "rebuilt": rebuilt, "errors": errors, "wall": screen_wall}
+
+
 def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBounds) -> GroupJob:
     members = [v for v in variants if v.group == group]
     return GroupJob(
@@ -230,25 +247,15 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     init = resolve_init(spec, bounds)
     ctx = attrs.evolve(ctx, init=init)
     say(f"init: {init.note}")
-    search: dict[str, Any] | None = None
-    if spec.screen > 0:
-        from glamdring_core import design_search as ds
-
-        bodies, screen_wall = ds.stage_screen(ctx, bounds, say)
-        rebuilt, errors = ds.stage_rebuild(ctx, bounds, bodies, say)
-        picked = ds.pick_candidates(ctx, rebuilt, bodies, bounds)
-        variants = stage_variants(ctx, bounds, ds.candidate_variants(ctx, picked))
-        search = {"bodies": bodies, "rebuilt": rebuilt, "errors": errors, "wall": screen_wall}
-        say(f"screen: {sum(b.score is not None for b in bodies)}/{len(bodies)} bodies meet the spec with some motor "
-            f"set; {len(variants)} candidates trained with their chosen motors")
-    else:
-        variants = stage_variants(ctx, bounds)
+    variants, search = stage_candidates(ctx, bounds, say)
     n_groups = len({v.group for v in variants})
     say(f"{len(variants)} variants in {n_groups} groups of {spec.search.group_size}; training "
         f"{spec.training_config.total_timesteps:,} steps per group ({spec.training.preset} preset)")
     metrics = stage_train_and_evaluate(ctx, variants, bounds)
     write_json(out / "evaluations.json", [m.to_dict() for m in metrics])
     if search is not None:
+        from glamdring_core import design_search as ds
+
         chosen, ranked, verdicts, metrics, refine_log, summary = ds.search_refine(ctx, variants, metrics, bounds, say,
                                                                                   search)
     else:
