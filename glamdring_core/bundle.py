@@ -14,10 +14,34 @@ from glamdring_core.errors import BundleError
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.result_record import RunResult
 
+#: The artefacts every bundle reader verifies against ``manifest.json`` before it reads ``result.json``.
+READ_ARTEFACTS = ("result.json", "design_robot.json", "policy.json", "policy.safetensors", "policy.onnx")
+#: The robot files, verified by the readers that load a model (``render``, :meth:`Controller.rollout`).
+ROBOT_ARTEFACTS = ("robot.xml", "robot.urdf")
+
+
+def verify(directory: str | Path, extra: tuple[str, ...] = ()) -> dict[str, Any] | None:
+    """Verify a bundle's :data:`READ_ARTEFACTS` (and ``extra``) against its manifest
+    (:func:`glamdring_core.manifest.verify_bundle`); returns the manifest, None for a bundle without one."""
+    from glamdring_core.manifest import verify_bundle
+
+    d = Path(directory)
+    if not d.is_dir():
+        raise BundleError(f"{d}: no such run directory")
+    return verify_bundle(d, READ_ARTEFACTS + extra)
+
+
+def joint_layout(manifest: dict[str, Any] | None) -> list[str] | None:
+    """The joint names a bundle's manifest records (None: glamdring's own 12)."""
+    joints = (manifest or {}).get("layout", {}).get("joints")
+    return list(joints) if joints else None
+
 
 def load_result(directory: str | Path) -> RunResult:
     """``result.json`` of a run directory as a shape-checked :class:`RunResult` (clear errors for a missing
-    directory or a corrupt or malformed file)."""
+    directory or a corrupt or malformed file), after the bundle's artefacts are verified against its manifest
+    (:func:`verify`)."""
+    verify(directory)
     return RunResult.load(directory)
 
 
@@ -77,7 +101,8 @@ def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[
     from glamdring_core.onnx_export import OnnxActor
     from glamdring_core.training import read_policy_meta
 
-    return OnnxActor(d / "policy.onnx"), read_policy_meta(d)
+    meta = read_policy_meta(d)
+    return OnnxActor(d / "policy.onnx", meta["obs_dim"], meta["action_dim"]), meta
 
 
 def _evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend: str,

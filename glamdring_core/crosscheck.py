@@ -63,10 +63,17 @@ def run_engine(name: str, desc: RobotDescription, seconds: float, cfg: SimConfig
 
 
 def crosscheck(desc: RobotDescription, seconds: float = 5.0) -> dict:
-    """Compare MuJoCo and PyBullet on ``desc``; ``ok`` when every quantity is within :data:`TOLERANCES`."""
+    """Compare MuJoCo and PyBullet on ``desc``; ``ok`` when every quantity is finite and within :data:`TOLERANCES`.
+    ``seconds``: :data:`glamdring_core.limits.API` ``crosscheck seconds`` (ArgumentError otherwise)."""
+    import math
+
+    from glamdring_core.limits import check_api
+
+    seconds = check_api("crosscheck", "seconds", seconds)
     mj = run_engine("mujoco", desc, seconds)
     pb = run_engine("pybullet", desc, seconds)
-    ok = (
+    finite = all(isinstance(v, bool) or math.isfinite(float(v)) for r in (mj, pb) for v in r.values())
+    ok = finite and (
         abs(mj["standing_height"] - pb["standing_height"]) <= TOLERANCES["standing_height"] * mj["standing_height"]
         and abs(mj["velocity"] - pb["velocity"]) <= TOLERANCES["velocity"]
         and abs(mj["mean_actuator_power"] - pb["mean_actuator_power"])

@@ -98,9 +98,6 @@ class Controller:
         self.env = env or EnvConfig()
         self.action_mode = action_mode
         self.control_dt = self.sim.control_dt
-        self.actor = OnnxActor(policy_path)
-        self.session = self.actor.session
-        self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
         stance = np.array([list(robot.stance)], dtype=np.float64)
         low = np.array([[robot.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")]])
         high = np.array([[robot.joint_limits[j][1] for j in ("hip_roll", "hip_pitch", "knee")]])
@@ -117,10 +114,12 @@ class Controller:
         self.links = np.array([norm(robot.l_upper, robot.l_lower)], dtype=np.float32)
         self.action_dim = int(self.cpg.action_dim)
         self.obs_dim = observation_dim(int(self.cpg.obs_dim), self.action_dim)
-        expected = self.session.get_inputs()[0].shape[-1]
-        if isinstance(expected, int) and expected != self.obs_dim:
-            raise BundleError(f"{policy_path}: the policy takes {expected} observations, the controller gives "
-                              f"{self.obs_dim}")
+        # the file must be an actor of exactly these sizes before onnxruntime reads it (glamdring_core.artefacts)
+        self.actor = OnnxActor(policy_path, self.obs_dim, self.action_dim)
+        self.session = self.actor.session
+        self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
+        self.joints: list[str] | None = None
+        """The joint names :meth:`rollout` requires of a robot file (None: glamdring's 12; a bundle's manifest)."""
         self._obs = np.zeros((1, self.obs_dim), np.float32)
         self.prev_action = np.zeros((1, self.action_dim))
         self.reset()
@@ -128,16 +127,23 @@ class Controller:
     @classmethod
     def from_bundle(cls, directory: str | Path) -> Controller:
         """The controller of a result bundle (``result.json``, ``policy.onnx``, ``policy.json``)."""
+        from glamdring_core.bundle import ROBOT_ARTEFACTS, joint_layout, verify
+
         d = Path(directory)
+        manifest = verify(d, ROBOT_ARTEFACTS)
         result = load_result(d)
         robot = design_robot(result, source=str(d / "result.json"))
         meta = read_policy_meta(d)
         tr = result.spec["training"]
         sim = SimConfig(physics_dt=float(tr.get("physics_dt", 0.005)), control_dt=float(tr.get("control_dt", 0.01)))
         bounds = observation_bounds(result, meta, d)
-        return cls(d / "policy.onnx", robot, bounds, action_mode=str(meta.get("action_mode", "increment")),
+        if not (d / "policy.onnx").is_file():
+            raise BundleError(f"{d / 'policy.onnx'}: missing (the deployable actor of the bundle)")
+        ctrl = cls(d / "policy.onnx", robot, bounds, action_mode=str(meta.get("action_mode", "increment")),
                    controller=str(result.spec.get("controller", {}).get("name", meta.get("controller", "hopf"))),
                    sim=sim, settle_seconds=float(tr.get("settle_seconds", 1.0)))
+        ctrl.joints = joint_layout(manifest)
+        return ctrl
 
     # ----- the control law -----
     def reset(self) -> None:
@@ -186,7 +192,19 @@ class Controller:
         """
         import mujoco
 
-        model = mujoco.MjModel.from_xml_path(str(xml_path))
+        from glamdring_core.artefacts import check_mjcf
+        from glamdring_core.limits import check_api
+
+        seconds = check_api("rollout", "seconds", seconds)
+        if settle_seconds is not None:
+            settle_seconds = check_api("rollout", "settle_seconds", settle_seconds)
+        if record_every is not None:
+            record_every = int(check_api("rollout", "record_every", record_every))
+        check_mjcf(xml_path, self.joints)
+        try:
+            model = mujoco.MjModel.from_xml_path(str(xml_path))
+        except ValueError as exc:
+            raise BundleError(f"{xml_path}: MuJoCo cannot load it ({' '.join(str(exc).split())[:160]})") from None
         if model.nu != N_JOINTS:
             raise BundleError(f"{xml_path}: {model.nu} actuators, expected {N_JOINTS}")
         model.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED

@@ -71,3 +71,13 @@ class DuplicatePluginError(PluginError):
 
 class BundleError(GlamdringError):
     """A missing, corrupt or unsafe file in a run directory or result bundle (the message names the file)."""
+
+
+class ArgumentError(GlamdringError, ValueError):
+    """A bad command-line option or API argument (also a :class:`ValueError`, what Python callers expect of a bad
+    argument): the message names the option or argument, the value and what is allowed, the same line the CLI
+    prints."""
+
+    def __init__(self, name: str, value: Any, allowed: str, problem: str = "invalid value") -> None:
+        self.name, self.value, self.allowed, self.problem = name, value, allowed, problem
+        super().__init__(f"{_cut(name)} = {_cut(repr(value))}: {problem}; allowed: {_cut(allowed)}")

@@ -18,6 +18,8 @@ def read_limited(path: str | os.PathLike, limit: int = MAX_INPUT_BYTES) -> bytes
     import errno
     import stat
 
+    if "\x00" in os.fspath(path):  # os.stat would raise ValueError("embedded null byte")
+        raise OSError(errno.EINVAL, "the path holds a NUL byte", repr(os.fspath(path))[1:-1])
     st = os.stat(path)
     if stat.S_ISDIR(st.st_mode):
         raise IsADirectoryError(errno.EISDIR, "is a directory", str(path))

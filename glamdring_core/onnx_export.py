@@ -63,11 +63,15 @@ class OnnxActor:
     ``glamdring evaluate DIR`` evaluates a bundle through this actor and :class:`Controller` acts through it, so the
     two run the very same arithmetic (onnxruntime on the CPU, one row per call)."""
 
-    def __init__(self, path: str | Path) -> None:
-        import onnxruntime as ort
+    def __init__(self, path: str | Path, obs_dim: int | None = None, action_dim: int | None = None) -> None:
+        """``obs_dim``/``action_dim`` given: the file must be an actor of those sizes
+        (:func:`glamdring_core.artefacts.check_onnx`) before onnxruntime reads it."""
+        from glamdring_core.artefacts import check_onnx, onnx_session
 
         self.path = Path(path)
-        self.session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+        if obs_dim is not None and action_dim is not None:
+            check_onnx(self.path, int(obs_dim), int(action_dim))
+        self.session = onnx_session(self.path)
 
     def predict(self, obs: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
         """Deterministic actions for a batch of observations (rows evaluated one at a time)."""

@@ -18,6 +18,24 @@ import numpy as np
 
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
 
+#: Figure formats glamdring writes (chosen by the file's suffix).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def check_plot_path(path: str | Path, option: str = "--plot") -> Path:
+    """``path`` as a figure file: a suffix of :data:`PLOT_SUFFIXES`, no NUL byte, not an existing FIFO, device or
+    directory (:class:`~glamdring_core.errors.GlamdringError` otherwise, before anything is computed)."""
+    from glamdring_core.errors import GlamdringError
+    from glamdring_core.rundir import refuse_nul, refuse_special
+
+    refuse_nul(path, option)
+    p = Path(path)
+    if p.suffix.lower() not in PLOT_SUFFIXES:
+        raise GlamdringError(f"{option} {str(path)[:200]}: unsupported figure format {p.suffix or '(no suffix)'!r}; "
+                             f"allowed: {', '.join(PLOT_SUFFIXES)}")
+    refuse_special(p)
+    return p
+
 
 def finish(fig: Any, path: Path | None, dpi: float = 110) -> Any:
     """Write ``fig`` to ``path`` (the format from its suffix: .png, .pdf, .svg) and return the path; with
@@ -25,6 +43,8 @@ def finish(fig: Any, path: Path | None, dpi: float = 110) -> Any:
     if path is None:
         return fig
     from glamdring_core.rundir import atomic_path
+
+    check_plot_path(path, "figure")
 
     with atomic_path(Path(path)) as tmp:
         fig.savefig(tmp, dpi=dpi)

@@ -45,6 +45,29 @@ def clean_json(obj: Any) -> Any:
     return obj
 
 
+def refuse_nul(path: str | Path, what: str = "path") -> None:
+    """A path holding a NUL byte cannot name a file (the OS would raise ``ValueError``): :class:`BundleError`."""
+    if "\x00" in str(path):
+        raise BundleError(f"{str(path)!r}: the {what} holds a NUL byte")
+
+
+def refuse_special(path: Path) -> None:
+    """An existing write target that is not a regular file (a FIFO, device, socket or directory) would be replaced
+    by the rename (``--out /dev/null`` as root would replace the system's /dev/null): :class:`BundleError`."""
+    import stat
+
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    if not stat.S_ISREG(st.st_mode) and not stat.S_ISLNK(st.st_mode):
+        kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+                else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+        raise BundleError(f"{path}: exists and is {kind}; glamdring only replaces regular files (choose another "
+                          "path)")
+
+
 def _refuse_link(path: Path) -> None:
     """A write target or its folder that is a symlink would send the write elsewhere: refuse it."""
     for p in (path, path.parent):
@@ -66,7 +89,9 @@ def atomic_path(path: Path) -> Iterator[Path]:
     kill never leaves a half-written ``p``, and ``p`` being a symlink (or inside a symlinked folder) is refused
     (:class:`BundleError`), so no write escapes through a link. The temp name keeps ``p``'s suffix, so writers that
     pick a format from it (matplotlib, imageio) still work."""
+    refuse_nul(path)
     path = Path(path)
+    refuse_special(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     _refuse_link(path)
     fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix or ".tmp")
@@ -76,6 +101,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
     try:
         yield tmp
         _refuse_link(path)
+        refuse_special(path)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -128,6 +154,7 @@ def read_json(path: Path, schema: dict[str, Any] | None = None) -> Any:
     """Read a JSON file of a run directory, shape-checked against ``schema`` (a JSON Schema, see
     :mod:`glamdring_core.schemas`) when given. A missing, linked, non-regular, oversized, corrupt, truncated,
     too deeply nested or wrongly shaped file raises :class:`BundleError` naming it."""
+    refuse_nul(path)
     path = Path(path)
     if path.is_symlink():
         raise BundleError(f"{path}: is a symbolic link; glamdring never reads through links (remove it)")
@@ -185,6 +212,7 @@ def check_out_path(out: str | Path) -> Path:
     (:class:`BundleError` otherwise)."""
     if not str(out).strip():
         raise BundleError("--out '': must name a run directory")
+    refuse_nul(out, "--out")
     p = Path(out)
     if p.exists() and not p.is_dir():
         raise BundleError(f"{p}: --out must be a directory, not a file")

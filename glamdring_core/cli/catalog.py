@@ -11,6 +11,7 @@ import numpy as np
 
 from glamdring_core import actuators as act
 from glamdring_core.cli.common import echo_json, handle_errors
+from glamdring_core.cli.options import bounded
 from glamdring_core.errors import GlamdringError
 from glamdring_core.plots import finish
 
@@ -145,7 +146,10 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
               help="PNG file to write.")
 @handle_errors
 def plot_cmd(catalog_name: str, out_path: str) -> None:
-    """Plot every actuator's torque–speed envelope on one chart (PNG)."""
+    """Plot every actuator's torque–speed envelope on one chart (PNG, or PDF/SVG by suffix)."""
+    from glamdring_core.plots import check_plot_path
+
+    check_plot_path(out_path, "--out")
     path = plot_catalog(act.load_catalog(catalog_name), Path(out_path))
     click.echo(str(path))
 
@@ -172,7 +176,7 @@ def _load_points(path: str) -> dict[str, np.ndarray]:
 @catalog.command("assign")
 @click.argument("points_path", metavar="POINTS.json", type=click.Path(dir_okay=False))
 @_CATALOG_OPTION
-@click.option("--margin", default=act.DEFAULT_MARGIN, show_default=True, type=float,
+@click.option("--margin", default=act.DEFAULT_MARGIN, show_default=True, type=bounded("catalog assign --margin"),
               help="Safety margin on torque and speed (0.15 = 15 %).")
 @_JSON_OPTION
 @handle_errors

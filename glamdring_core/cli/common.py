@@ -57,11 +57,23 @@ class GlamdringGroup(click.Group):
     file-system, memory, recursion, decoding or malformed-JSON error that reaches the CLI, is printed as one short
     line with exit 2 — no traceback unless ``glamdring --debug`` (or ``GLAMDRING_DEBUG=1``)."""
 
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        try:
+            return super().parse_args(ctx, args)
+        except click.UsageError as exc:
+            usage_error(exc)
+            raise
+
     def invoke(self, ctx: click.Context) -> Any:
         import json
 
+        one_line_warnings()
         try:
             return super().invoke(ctx)
+        except click.UsageError as exc:  # a bad option or argument: one line, like every other bad input
+            usage_error(exc)
+        except click.ClickException as exc:
+            fail(GlamdringError(exc.format_message()), exc.exit_code)
         except GlamdringError as exc:
             if debugging():
                 raise
@@ -70,6 +82,32 @@ class GlamdringGroup(click.Group):
             if debugging():
                 raise
             fail(GlamdringError(describe_os_error(exc)))
+
+
+def usage_error(exc: click.UsageError) -> None:
+    """Print a click usage error (unknown option, missing argument, bad value) as one line, exit 2."""
+    where = exc.ctx.command_path if exc.ctx is not None else "glamdring"
+    fail(GlamdringError(f"{exc.format_message()} (see `{where} --help`)"), EXIT_BAD_INPUT)
+
+
+def one_line_warnings() -> None:
+    """Show glamdring's own warnings (e.g. a bundle without a manifest) as one ``warning: …`` line on stderr."""
+    import warnings
+
+    from glamdring_core.manifest import ManifestWarning
+
+    previous = warnings.showwarning
+    if getattr(previous, "_glamdring", False):
+        return
+
+    def show(message: Any, category: Any, filename: str, lineno: int, file: Any = None, line: Any = None) -> None:
+        if issubclass(category, ManifestWarning):
+            click.echo(f"warning: {one_line(message)}", err=True)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    show._glamdring = True  # type: ignore[attr-defined]
+    warnings.showwarning = show
 
 
 def debugging() -> bool:

@@ -9,7 +9,8 @@ import click
 import numpy as np
 
 from glamdring_core.cli.common import fail
-from glamdring_core.errors import FieldError, GlamdringError
+from glamdring_core.cli.options import bounded
+from glamdring_core.errors import GlamdringError
 from glamdring_core.gaits import GAIT_NAMES, classify
 from glamdring_core.plots import finish
 
@@ -75,14 +76,14 @@ def cpg() -> None:
 
 
 @cpg.command("trace")
-@click.option("--omega", type=float, default=5.0, show_default=True, help="angular frequency ω (rad/s), [1, 15]")
-@click.option("--mu", type=float, default=1.0, show_default=True, help="squared amplitude μ, [0.1, 4]")
+@click.option("--omega", type=bounded("cpg trace --omega"), default=5.0, show_default=True, help="angular frequency ω (rad/s), [1, 15]")
+@click.option("--mu", type=bounded("cpg trace --mu"), default=1.0, show_default=True, help="squared amplitude μ, [0.1, 4]")
 @click.option("--gait", type=str, default="trot", show_default=True, help=f"phase pattern: {', '.join(GAIT_NAMES)}")
-@click.option("--seconds", type=float, default=5.0, show_default=True, help="duration (s)")
-@click.option("--l-upper", type=float, default=0.3, show_default=True, help="upper link (m) for the stance pose")
-@click.option("--l-lower", type=float, default=0.3, show_default=True, help="lower link (m) for the stance pose")
-@click.option("--every", type=int, default=1, show_default=True, help="keep every N-th sample in the output")
-@click.option("--seed", type=int, default=None, help="perturb the initial state with this seed (default: none)")
+@click.option("--seconds", type=bounded("cpg trace --seconds"), default=5.0, show_default=True, help="duration (s)")
+@click.option("--l-upper", type=bounded("cpg trace --l-upper"), default=0.3, show_default=True, help="upper link (m) for the stance pose")
+@click.option("--l-lower", type=bounded("cpg trace --l-lower"), default=0.3, show_default=True, help="lower link (m) for the stance pose")
+@click.option("--every", type=bounded("cpg trace --every"), default=1, show_default=True, help="keep every N-th sample in the output")
+@click.option("--seed", type=bounded("cpg trace --seed"), default=None, help="perturb the initial state with this seed (default: none)")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object")
 @click.option("--plot", "plot", type=click.Path(dir_okay=False, writable=True), default=None,
               help="write a PNG of the trace")
@@ -91,8 +92,10 @@ def trace_cmd(omega, mu, gait, seconds, l_upper, l_lower, every, seed, as_json, 
     from glamdring_controller_hopf import default_stance, open_loop_targets
 
     try:
-        if every < 1:
-            raise FieldError("<cli>", "every", every, "an integer ≥ 1")
+        if plot:
+            from glamdring_core.plots import check_plot_path
+
+            check_plot_path(plot)
         rng = None if seed is None else np.random.default_rng(seed)
         trace = open_loop_targets(seconds, omega, mu, gait, stance=default_stance(l_upper, l_lower), rng=rng)
         payload = trace_payload(trace, every)
@@ -105,7 +108,10 @@ def trace_cmd(omega, mu, gait, seconds, l_upper, l_lower, every, seed, as_json, 
         fail(exc)
         return
     if as_json:
-        click.echo(json.dumps(payload, separators=(",", ":")))  # compact: traces are long
+        from glamdring_core.rundir import clean_json
+
+        # compact (traces are long); NaN (e.g. a frequency not measurable in a short trace) is written as null
+        click.echo(json.dumps(clean_json(payload), separators=(",", ":"), allow_nan=False))
         return
     click.echo(f"Hopf CPG {gait}: ω = {omega:g} rad/s, μ = {mu:g}, {seconds:g} s at dt = {trace.dt:g} s")
     click.echo(f"measured frequency {payload['measured_frequency']:.4f} rad/s, radius {payload['measured_radius']:.4f}"

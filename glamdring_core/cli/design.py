@@ -11,6 +11,7 @@ from typing import Any
 import click
 
 from glamdring_core.cli.common import echo_json, handle_errors
+from glamdring_core.cli.options import bounded
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import Body, LinkBounds, compute_link_bounds, stance_pose
 from glamdring_core.pd import tune_pd
@@ -75,8 +76,8 @@ def bounds(spec_path: str, as_json: bool) -> None:
 
 @click.command("sample")
 @click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
-@click.option("--k", "k", type=click.IntRange(1, 1024), default=None, help="Number of variants (default: the spec's K).")
-@click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=None, help="Sampler seed (default: the spec's).")
+@click.option("--k", "k", type=bounded("sample --k"), default=None, help="Number of variants (default: the spec's K).")
+@click.option("--seed", type=bounded("sample --seed"), default=None, help="Sampler seed (default: the spec's).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON array.")
 @handle_errors
 def sample(spec_path: str, k: int | None, seed: int | None, as_json: bool) -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
+from glamdring_core.cli.options import bounded
 from glamdring_core.presets import PRESETS
 
 
@@ -14,12 +15,12 @@ from glamdring_core.presets import PRESETS
 @click.argument("name", type=click.Choice(["ablation", "payload", "gaits"]))
 @click.option("--preset", type=click.Choice(list(PRESETS)), default="quick", show_default=True,
               help="Training budget of every sub-run.")
-@click.option("--seeds", type=click.IntRange(1, 1000), default=3, show_default=True, help="Seeds 0…N−1 per setting.")
+@click.option("--seeds", type=bounded("experiment --seeds"), default=3, show_default=True, help="Seeds 0…N−1 per setting.")
 @click.option("--out", type=click.Path(file_okay=False), default=None, callback=nonempty_path,
               help="Output directory (default runs/<NAME>).")
 @click.option("--backend", default="mujoco", show_default=True, help="Simulator backend (mujoco|pybullet|...).")
 @click.option("--executor", default="local", show_default=True, help="Executor plugin for trainings (local|ray).")
-@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel trainings (default: CPU cores).")
+@click.option("--workers", type=bounded("experiment --workers"), default=None, help="Parallel trainings (default: CPU cores).")
 @click.option("--include", multiple=True, type=click.Path(file_okay=False),
               help="gaits only: more run directories to collect designs from (repeatable).")
 @click.option("--quiet", is_flag=True, help="No progress display.")

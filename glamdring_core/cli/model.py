@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from glamdring_core.cli.common import fail, nonempty_path
+from glamdring_core.cli.options import bounded
 from glamdring_core.errors import GlamdringError, SpecError
 
 
@@ -33,8 +34,8 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
 
 @click.command("model")
 @click.argument("spec", type=click.Path(exists=True, dir_okay=False))
-@click.option("--upper", type=float, required=True, help="Thigh length l_upper (m).")
-@click.option("--lower", type=float, required=True, help="Shank length l_lower (m).")
+@click.option("--upper", type=bounded("model --upper"), required=True, help="Thigh length l_upper (m).")
+@click.option("--lower", type=bounded("model --lower"), required=True, help="Shank length l_lower (m).")
 @click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names (default: nominal = strongest).")
 @click.option("--format", "fmt", type=click.Choice(["mjcf", "urdf"]), default="mjcf", show_default=True)
 @click.option("--out", type=click.Path(dir_okay=False, writable=True), default=None, callback=nonempty_path,
@@ -47,6 +48,11 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
     from glamdring_core.robot_model import to_mjcf, to_urdf
 
     try:
+        if out:
+            from glamdring_core.rundir import refuse_nul, refuse_special
+
+            refuse_nul(out, "--out")
+            refuse_special(Path(out))  # before any work: a FIFO or device is never replaced
         desc = _description(spec, upper, lower, actuators)
         text = to_mjcf(desc, standalone=standalone) if fmt == "mjcf" else to_urdf(desc)
     except GlamdringError as exc:
@@ -66,10 +72,10 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
 
 @click.command("crosscheck")
 @click.argument("spec", type=click.Path(exists=True, dir_okay=False))
-@click.option("--upper", type=float, required=True, help="Thigh length l_upper (m).")
-@click.option("--lower", type=float, required=True, help="Shank length l_lower (m).")
+@click.option("--upper", type=bounded("crosscheck --upper"), required=True, help="Thigh length l_upper (m).")
+@click.option("--lower", type=bounded("crosscheck --lower"), required=True, help="Shank length l_lower (m).")
 @click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names.")
-@click.option("--seconds", type=float, default=5.0, show_default=True, help="Open-loop trot duration (s).")
+@click.option("--seconds", type=bounded("crosscheck --seconds"), default=5.0, show_default=True, help="Open-loop trot duration (s).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result dict as one JSON object.")
 def crosscheck_cmd(spec: str, upper: float, lower: float, actuators: str | None, seconds: float, as_json: bool) -> None:
     """Run the same variant under the same open-loop trot in MuJoCo and PyBullet and compare."""
@@ -81,7 +87,9 @@ def crosscheck_cmd(spec: str, upper: float, lower: float, actuators: str | None,
         fail(exc)
         return
     if as_json:
-        click.echo(json.dumps(res))
+        from glamdring_core.rundir import clean_json
+
+        click.echo(json.dumps(clean_json(res), allow_nan=False))
         return
     keys = ("standing_height", "velocity", "mean_actuator_power")
     click.echo(f"{'quantity':<22}{'mujoco':>12}{'pybullet':>12}{'tolerance':>12}")

@@ -8,18 +8,19 @@ import sys
 import click
 
 from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
+from glamdring_core.cli.options import bounded
 
 
 @click.command("pretrain")
 @click.option("--out", required=True, type=click.Path(file_okay=False), callback=nonempty_path,
               help="Output directory (policy files, prior.json, training diagnostics); a rerun resumes.")
-@click.option("--steps", type=click.IntRange(1, 10**9), default=6_000_000, show_default=True,
+@click.option("--steps", type=bounded("pretrain --steps"), default=6_000_000, show_default=True,
               help="PPO env-steps over the whole design box.")
-@click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=0, show_default=True)
-@click.option("--workers", type=click.IntRange(1, 256), default=None,
+@click.option("--seed", type=bounded("pretrain --seed"), default=0, show_default=True)
+@click.option("--workers", type=bounded("pretrain --workers"), default=None,
               help="Processes for the coverage map drawn after training (default: CPU cores); the training itself is "
                    "one PPO process.")
-@click.option("--coverage-grid", type=click.IntRange(0, 64), default=8, show_default=True,
+@click.option("--coverage-grid", type=bounded("pretrain --coverage-grid"), default=8, show_default=True,
               help="Grid side of the coverage map (DIR/coverage: the prior zero-shot over the default spec's box); 0 "
                    "skips it.")
 @click.option("--quiet", is_flag=True, help="No progress display.")
@@ -49,13 +50,13 @@ def pretrain(out: str, steps: int, seed: int, workers: int | None, coverage_grid
 
 @click.command("map")
 @click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
-@click.option("--grid", type=click.IntRange(2, 64), default=12, show_default=True, help="Grid side N (N×N cells).")
+@click.option("--grid", type=bounded("map --grid"), default=12, show_default=True, help="Grid side N (N×N cells).")
 @click.option("--policy", default="prior", show_default=True,
               help="prior (the shipped prior), a glamdring pretrain output, or a run directory (its policy, and "
                    "its variants and design overlaid).")
 @click.option("--out", required=True, type=click.Path(file_okay=False), callback=nonempty_path,
               help="Output directory: map.json, map_info.json, map.png.")
-@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel evaluation processes.")
+@click.option("--workers", type=bounded("map --workers"), default=None, help="Parallel evaluation processes.")
 @click.option("--backend", default="mujoco", show_default=True)
 @click.option("--json", "as_json", is_flag=True, help="Print the map as JSON.")
 @handle_errors

@@ -8,18 +8,19 @@ from pathlib import Path
 import click
 
 from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
+from glamdring_core.cli.options import bounded
 from glamdring_core.plots import finish
 from glamdring_core.presets import PRESETS
 
 
 @click.command("train")
 @click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
-@click.option("--group", type=click.IntRange(0, None), default=0, show_default=True, help="Group index to train.")
+@click.option("--group", type=bounded("train --group"), default=0, show_default=True, help="Group index to train.")
 @click.option("--preset", type=click.Choice(list(PRESETS)), default=None, help="Training budget.")
 @click.option("--backend", default="mujoco", show_default=True)
 @click.option("--out", type=click.Path(file_okay=False), default=None, callback=nonempty_path,
               help="Run directory (default runs/<spec>).")
-@click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=None)
+@click.option("--seed", type=bounded("train --seed"), default=None)
 @click.option("--json", "as_json", is_flag=True, help="Print the group's evaluation as JSON.")
 @handle_errors
 def train(spec_path: str, group: int, preset: str | None, backend: str, out: str | None, seed: int | None,
@@ -43,8 +44,8 @@ def train(spec_path: str, group: int, preset: str | None, backend: str, out: str
 @click.command("evaluate")
 @click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False))
 @click.option("--backend", default="mujoco", show_default=True, help="Simulator backend (mujoco|pybullet|...).")
-@click.option("--payload", type=click.FloatRange(0, 200), default=None, help="Payload (kg) instead of the spec's.")
-@click.option("--seconds", type=click.FloatRange(0.5, 600), default=None, help="Evaluation length (s).")
+@click.option("--payload", type=bounded("evaluate --payload"), default=None, help="Payload (kg) instead of the spec's.")
+@click.option("--seconds", type=bounded("evaluate --seconds"), default=None, help="Evaluation length (s).")
 @click.option("--policy", "policy_format", type=click.Choice(["onnx", "torch"]), default="onnx", show_default=True,
               help="onnx: the shipped policy.onnx (what glamdring_core.deploy runs); torch: the weights as synthesis ran them.")
 @click.option("--json", "as_json", is_flag=True)
@@ -88,7 +89,7 @@ def report(run_dir: str, formats: tuple[str, ...]) -> None:
 @click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False))
 @click.option("--out", "out", type=click.Path(dir_okay=False), default=None,
               help="Video file, .mp4 or .gif (default DIR/gait.mp4).")
-@click.option("--seconds", type=float, default=10.0, show_default=True, help="Length of the replay (s).")
+@click.option("--seconds", type=bounded("render --seconds"), default=10.0, show_default=True, help="Length of the replay (s).")
 @click.option("--engine", type=click.Choice(["auto", "mujoco", "pybullet"]), default="auto", show_default=True,
               help="auto: MuJoCo offscreen (EGL/OSMesa) where available, else PyBullet's software renderer.")
 @click.option("--json", "as_json", is_flag=True)
