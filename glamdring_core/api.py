@@ -170,8 +170,14 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     if group not in groups:
         raise GlamdringError(f"--group {group}: allowed 0..{groups[-1]} ({len(groups)} groups of {spec.search.group_size})")
     job = attrs.evolve(group_job(ctx, group, variants, bounds), resume_checkpoint=True)
+    from glamdring_core import manifest
+
+    group_files = [f"groups/{Path(job.out_dir).name}/{n}" for n in manifest.SUB_ARTEFACTS]
+    if manifest.read_manifest(ctx.out) is not None:  # a finished run: its group policies must be the ones it wrote
+        manifest.verify_bundle(ctx.out, group_files, missing_ok=True)
     t0 = time.time()
     directory = train_group(job)
+    manifest.refresh(ctx.out, group_files)
     policy, meta = load_policy(directory)
     metrics = evaluate_job(job, policy)
     write_json(directory / "evaluation.json", [m.to_dict() for m in metrics])

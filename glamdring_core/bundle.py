@@ -144,10 +144,18 @@ def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: flo
         the safetensors weights in torch, as synthesis evaluated them (float32 differences of ~1e-7 between the
         two make long rollouts drift apart by a few per cent; docs/deploy.md).
     """
+    from glamdring_core.errors import ArgumentError
     from glamdring_core.evaluation import evaluate_variants
     from glamdring_core.feasibility import payload_margin
+    from glamdring_core.limits import check_api
     from glamdring_core.reward import Band
 
+    if payload is not None:
+        payload = check_api("evaluate", "payload", payload)
+    if seconds is not None:
+        seconds = check_api("evaluate", "seconds", seconds)
+    if policy_format not in ("onnx", "torch"):
+        raise ArgumentError("policy_format", policy_format, "onnx or torch")
     d = Path(directory)
     result = load_result(d)
     robot = design_robot(result, payload, str(d / "result.json"))

@@ -17,6 +17,9 @@ Constructor kwargs:
 ``episode_s``   10.0     episode length (s)
 ``render_mode`` None     or ``"rgb_array"``
 ==============  =======  =====================================================
+
+Each numeric kwarg must be finite and inside its range (:data:`glamdring_core.limits.API`, docs/reliability.md):
+:class:`~glamdring_core.errors.ArgumentError` (a ``GlamdringError`` and a ``ValueError``) otherwise.
 """
 
 from __future__ import annotations
@@ -46,13 +49,25 @@ class CPGQuadrupedEnv(gym.Env):
                  render_mode: str | None = None, *, robot: Any = None, bounds: Any = None,
                  action_mode: str = "increment", controller: str = "hopf", fused: bool = True) -> None:
         from glamdring_core.env import CPGVecEnv, EnvConfig
+        from glamdring_core.errors import ArgumentError
+        from glamdring_core.limits import check_api
         from glamdring_core.morphology import Body, Morphology, stance_pose
         from glamdring_core.pd import tune_pd
         from glamdring_core.reward import Band
         from glamdring_core.robot_model import build_robot, nominal_actuators
 
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode {render_mode!r}: allowed None or 'rgb_array'")
+            raise ArgumentError("render_mode", render_mode, "None or 'rgb_array'")
+        args = {"payload": payload, "v_min": v_min, "v_max": v_max, "p_max": p_max, "episode_s": episode_s}
+        if robot is None:
+            args |= {"l_upper": l_upper, "l_lower": l_lower}
+        checked = {k: check_api("CPGQuadruped", k, v) for k, v in args.items()}
+        payload, v_min, v_max, p_max, episode_s = (checked[k] for k in ("payload", "v_min", "v_max", "p_max",
+                                                                         "episode_s"))
+        if v_min > v_max:
+            raise ArgumentError("CPGQuadruped(v_min=…)", v_min, f"at most v_max = {v_max} m/s", "above v_max")
+        if action_mode not in ("increment", "target"):
+            raise ArgumentError("CPGQuadruped(action_mode=…)", action_mode, "'increment' or 'target'")
         self.render_mode = render_mode
         if robot is None:
             morph = Morphology(l_upper, l_lower)

@@ -38,6 +38,8 @@ import numpy as np
 from glamdring_core.errors import BundleError, GlamdringError
 
 PRIOR_FILE = "prior.json"
+#: The artefacts of a pretrain output, verified against its manifest on every read (:func:`load_prior`).
+PRIOR_ARTEFACTS = ("prior.json", "policy.json", "policy.safetensors")
 #: Fraction of the nominal robot mass up to which pretraining draws the payload (the paper's +50 % experiment).
 PAYLOAD_FRACTION_MAX = 0.5
 #: Control steps per env per round of bodies: 2048 × 10 ms = 20.48 s, just over one 20 s training episode, so an
@@ -114,15 +116,25 @@ class Prior:
 
 def load_prior(directory: str | Path) -> Prior:
     """A pretrain output directory (``prior.json`` + policy files), checked (:class:`BundleError` otherwise)."""
-    from glamdring_core.rundir import read_json
+    from glamdring_core.manifest import verify_bundle
+    from glamdring_core.rundir import read_json, refuse_nul
+    from glamdring_core.schemas import PRIOR
     from glamdring_core.training import load_policy
 
+    refuse_nul(directory, "prior directory")
     d = Path(directory)
     if not d.is_dir():
         raise BundleError(f"{d}: not a glamdring pretrain output (no such directory)")
-    record = read_json(d / PRIOR_FILE, {"type": "object", "required": ["ranges", "steps", "seed"]})
+    verify_bundle(d, PRIOR_ARTEFACTS)
+    record = read_json(d / PRIOR_FILE, PRIOR)
     ranges = PriorRanges.from_dict(record["ranges"], str(d / PRIOR_FILE))
-    load_policy(d)  # the weights must load and match their metadata
+    for name, (lo, hi) in (("upper", ranges.upper), ("lower", ranges.lower), ("payload", ranges.payload)):
+        if not lo <= hi:
+            raise BundleError(f"{d / PRIOR_FILE}: ranges.{name} = [{lo}, {hi}]: the low end must not exceed the high end")
+    _, meta = load_policy(d)  # the weights must load, be finite and match their metadata
+    if list(meta["net_arch"]) != list(ranges.net_arch):
+        raise BundleError(f"{d / PRIOR_FILE}: ranges.net_arch {list(ranges.net_arch)} ≠ policy.json net_arch "
+                          f"{meta['net_arch']}")
     return Prior(d, ranges, record)
 
 
@@ -249,6 +261,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     from glamdring_core.provenance import provenance
     from glamdring_core.reward import Band, RewardConfig
     from glamdring_core.rundir import RunLock, catalog_digest, check_out_path, clean_json, read_json, write_json
+    from glamdring_core.schemas import PRETRAIN_SETTINGS, PRIOR
     from glamdring_core.training import (
         CHECKPOINT_META,
         CHECKPOINT_WEIGHTS,
@@ -274,7 +287,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     with RunLock(out):
         fp_path = out / "pretrain.json"
         settings = clean_json({"steps": int(steps), "seed": int(seed), "spec": spec.to_dict()["training"]})
-        if fp_path.exists() and read_json(fp_path, {"type": "object"}) != settings:
+        if fp_path.exists() and read_json(fp_path, PRETRAIN_SETTINGS) != settings:
             raise GlamdringError(f"{out}: holds a pretrain with other settings; use another --out or delete it")
         write_json(fp_path, settings)
         b = spec.body
@@ -289,7 +302,8 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
                              action_mode=cfg.action_mode, net_arch=tuple(cfg.net_arch), physics_dt=cfg.physics_dt,
                              control_dt=cfg.control_dt)
         if (out / PRIOR_FILE).exists():
-            return read_json(out / PRIOR_FILE, {"type": "object"})
+            load_prior(out)  # a finished output: its manifest, prior.json and weights must check out
+            return read_json(out / PRIOR_FILE, PRIOR)
         set_torch_threads(cfg.torch_threads)
         set_random_seed(seed)
         round_steps = updates_per_round(cfg.n_steps) * cfg.n_envs * cfg.n_steps
@@ -307,9 +321,13 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
         if (out / CHECKPOINT_WEIGHTS).exists():
             meta = read_policy_meta(out, CHECKPOINT_META)
             resumed = True
+            done = int(meta.get("num_timesteps", 0))
+            if done > steps:
+                raise BundleError(f"{out / CHECKPOINT_META}: num_timesteps = {done} exceeds the pretrain's --steps "
+                                  f"{steps}; delete the checkpoint to start over")
         first = 0
         if resumed:
-            first = int(meta.get("num_timesteps", 0)) // round_steps
+            first = min(int(meta.get("num_timesteps", 0)) // round_steps, rounds - 1)  # the last round rebuilds the model
         for r in range(first, rounds):
             job = job_for(r)
             new_env = wrap_for_training(make_env(job), cfg)
@@ -346,4 +364,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
                   "updates_per_round": updates_per_round(cfg.n_steps), "rounds": rounds, "command": command,
                   "final_fall_fraction": log.last_fraction_mean(), "provenance": provenance(wall)}
         write_json(out / PRIOR_FILE, record)
+        from glamdring_core.manifest import write_manifest
+
+        write_manifest(out)  # last: prior.json and the policy files with their sizes and SHA-256
         return record

@@ -16,7 +16,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import subprocess
 import sys
@@ -158,13 +157,22 @@ def render_bundle(directory: str | Path, out: str | Path, seconds: float = 10.0,
     :param engine: ``auto`` (MuJoCo offscreen where a headless OpenGL works, else PyBullet's software renderer),
         ``mujoco`` or ``pybullet``.
     """
+    from glamdring_core.artefacts import check_urdf
+    from glamdring_core.bundle import ROBOT_ARTEFACTS, joint_layout, verify
+    from glamdring_core.limits import check_api
+    from glamdring_core.rundir import refuse_nul, refuse_special
+
+    refuse_nul(out, "--out")
     d, path = Path(directory), Path(out)
     if path.suffix.lower() not in (".mp4", ".gif"):
         raise GlamdringError(f"--out {path}: the video must be a .mp4 or .gif file")
-    if not math.isfinite(seconds) or not 0.5 <= seconds <= 120.0:
-        raise GlamdringError(f"--seconds {seconds}: allowed 0.5 to 120 s")
+    refuse_special(path)
+    seconds = check_api("render", "seconds", seconds)
     if engine not in ("auto", "mujoco", "pybullet"):
         raise GlamdringError(f"--engine {engine}: allowed auto, mujoco or pybullet")
+    manifest = verify(d, ROBOT_ARTEFACTS)  # robot.xml is checked again by the rollout (artefacts.check_mjcf)
+    if engine in ("auto", "pybullet"):
+        check_urdf(d / "robot.urdf", joint_layout(manifest))
     gif = path.suffix.lower() == ".gif"
     fps = GIF_FPS if gif else FPS
     width = width or (GIF_WIDTH if gif else WIDTH)

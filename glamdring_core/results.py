@@ -210,6 +210,9 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None) -> Pat
 
     write_text(out / "report.md", render_report(result))
     write_json(out / "result.json", result.to_dict())
+    from glamdring_core.manifest import write_bundle_manifest
+
+    write_bundle_manifest(out, ctx.init)  # last: lists every artefact above with its size and SHA-256
     return out / "result.json"
 
 

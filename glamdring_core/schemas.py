@@ -100,9 +100,63 @@ def policy_meta_schema() -> dict[str, Any]:
                          "items": {"type": "integer", "minimum": 1, "maximum": MAX_LAYER_SIZE}},
             "log_std_init": {"type": "number", "minimum": -20, "maximum": 5},
             "action_mode": {"enum": ["increment", "target"]},
-            "num_timesteps": {"type": "integer", "minimum": 0},
+            "num_timesteps": {"type": "integer", "minimum": 0, "maximum": MAX_TIMESTEPS},
+            "total_timesteps": {"type": "integer", "minimum": 1, "maximum": MAX_TIMESTEPS},
+            "learning_rate": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+            "return_rms": {"type": "object", "required": ["mean", "var", "count"],
+                           "properties": {"mean": {"type": "number", "minimum": -1e12, "maximum": 1e12},
+                                          "var": {"type": "number", "minimum": 0, "maximum": 1e24},
+                                          "count": {"type": "number", "minimum": 0, "maximum": 1e15}}},
+            "observation_bounds": {"type": "array", "minItems": 2, "maxItems": 2,
+                                   "items": {"type": "array", "items": _LINK, "minItems": 2, "maxItems": 2}},
+            "controller": {"type": "string", "maxLength": 200},
         },
     }
+
+
+#: Most env-steps a policy file may record (ten times the largest budget a spec or ``pretrain`` allows).
+MAX_TIMESTEPS = 10 * 10**9
+
+_PAIR: dict[str, Any] = {"type": "array", "minItems": 2, "maxItems": 2}
+PRIOR: dict[str, Any] = {
+    "type": "object", "required": ["ranges", "steps", "seed"],
+    "properties": {
+        "steps": {"type": "integer", "minimum": 1, "maximum": 10**9},
+        "seed": {"type": "integer", "minimum": 0, "maximum": 2**32 - 1},
+        "wall_seconds": _NUM_OR_NULL,
+        "ranges": {
+            "type": "object",
+            "required": ["upper", "lower", "payload", "v_min", "v_max", "p_max", "body", "catalog", "catalog_digest",
+                         "controller", "action_mode", "net_arch", "physics_dt", "control_dt"],
+            "properties": {
+                "upper": {**_PAIR, "items": _LINK}, "lower": {**_PAIR, "items": _LINK},
+                "payload": {**_PAIR, "items": {"type": "number", "minimum": 0, "maximum": 1000}},
+                "v_min": {"type": "number", "minimum": 0, "maximum": 100},
+                "v_max": {"type": "number", "minimum": 0, "maximum": 100},
+                "p_max": {"type": "number", "exclusiveMinimum": 0, "maximum": 1e6},
+                "body": {"type": "object", "maxProperties": 16,
+                         "additionalProperties": {"type": "number", "minimum": 0, "maximum": 1e4}},
+                "catalog": {"type": "string", "maxLength": 4096},
+                "catalog_digest": {"type": "string", "maxLength": 64},
+                "controller": {"type": "string", "maxLength": 200},
+                "action_mode": {"enum": ["increment", "target"]},
+                "net_arch": {"type": "array", "minItems": 1, "maxItems": 4,
+                             "items": {"type": "integer", "minimum": 1, "maximum": 1024}},
+                "physics_dt": {"type": "number", "minimum": 0.0001, "maximum": 0.05},
+                "control_dt": {"type": "number", "minimum": 0.0001, "maximum": 0.1},
+            },
+        },
+    },
+}
+"""``prior.json`` of a pretrain output: what the prior covers (:class:`glamdring_core.prior.PriorRanges`), its
+budget and seed, every value typed and ranged (the spec's own training-override ranges for the periods)."""
+
+PRETRAIN_SETTINGS: dict[str, Any] = {
+    "type": "object", "required": ["steps", "seed", "spec"],
+    "properties": {"steps": {"type": "integer", "minimum": 1, "maximum": 10**9},
+                   "seed": {"type": "integer", "minimum": 0, "maximum": 2**32 - 1}, "spec": {"type": "object"}},
+}
+"""``pretrain.json``: the settings a pretrain output was started with (a rerun with others is refused)."""
 
 
 DESIGN_ROBOT: dict[str, Any] = {"type": "object", "required": ["variant", "actuators"],

@@ -227,9 +227,15 @@ def load_state_dict(path: Path) -> dict:
     if head[:1] == b"\x80" or head == b"PK":
         raise BundleError(f"{path}: refusing to load a pickle/zip file as policy weights (only safetensors is accepted)")
     try:
-        return load_file(str(path))
+        state = load_file(str(path))
     except (SafetensorError, OSError, ValueError, RuntimeError) as exc:
         raise BundleError(f"{path}: corrupt policy weights ({str(exc)[:160]})") from None
+    import torch
+
+    for name, tensor in state.items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise BundleError(f"{path}: tensor {name[:80]!r} holds NaN or infinite weights")
+    return state
 
 
 def load_weights_into(policy: Any, path: Path) -> None:

@@ -171,6 +171,7 @@ _SUBCOMMANDS: list[tuple[str, tuple[str, ...]]] = [
     ("synthesis", ("train", "evaluate", "report", "render")),
     ("experiment", ("experiment",)),
     ("prior", ("pretrain", "map_cmd")),
+    ("manifest", ("manifest_cmd",)),
 ]
 
 _add_subcommands()
