@@ -14,21 +14,34 @@ from glamdring_core.errors import BundleError
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.result_record import RunResult
 
-#: The artefacts every bundle reader verifies against ``manifest.json`` before it reads ``result.json``.
-READ_ARTEFACTS = ("result.json", "design_robot.json", "policy.json", "policy.safetensors", "policy.onnx")
-#: The robot files, verified by the readers that load a model (``render``, :meth:`Controller.rollout`).
+#: The robot files (also content-checked by the readers that load a model: ``render``, :meth:`Controller.rollout`).
 ROBOT_ARTEFACTS = ("robot.xml", "robot.urdf")
+#: The artefacts every bundle reader verifies against ``manifest.json`` before it reads ``result.json``: the whole
+#: published design (a bundle whose robot file was changed is refused by ``evaluate`` too, though it rebuilds the
+#: robot from ``result.json``: the bundle is no longer the one the run wrote).
+READ_ARTEFACTS = ("result.json", "design_robot.json", "policy.json", "policy.safetensors", "policy.onnx",
+                  *ROBOT_ARTEFACTS)
 
 
 def verify(directory: str | Path, extra: tuple[str, ...] = ()) -> dict[str, Any] | None:
     """Verify a bundle's :data:`READ_ARTEFACTS` (and ``extra``) against its manifest
     (:func:`glamdring_core.manifest.verify_bundle`); returns the manifest, None for a bundle without one."""
+    from glamdring_core import artefacts
     from glamdring_core.manifest import verify_bundle
+    from glamdring_core.rundir import refuse_nul
 
+    refuse_nul(directory, "run directory")
     d = Path(directory)
     if not d.is_dir():
         raise BundleError(f"{d}: no such run directory")
-    return verify_bundle(d, READ_ARTEFACTS + extra)
+    manifest = verify_bundle(d, READ_ARTEFACTS + extra)
+    # content checks too: a bundle without a manifest, or one re-signed after an edit, still cannot crash a reader
+    joints = joint_layout(manifest)
+    if (d / "robot.xml").exists():
+        artefacts.check_mjcf(d / "robot.xml", joints)
+    if (d / "robot.urdf").exists():
+        artefacts.check_urdf(d / "robot.urdf", joints)
+    return manifest
 
 
 def joint_layout(manifest: dict[str, Any] | None) -> list[str] | None:
