@@ -95,7 +95,14 @@ def list_plugins() -> dict[str, Any]:
 
 
 def resolve_run(spec: Spec, options: RunOptions) -> dict[str, Any]:
-    """Resolve every plugin a run needs (unknown names raise with the available list) before any work starts."""
+    """Resolve every plugin a run needs (unknown names raise with the available list) and check the numeric run
+    options against their ranges (:data:`glamdring_core.limits.CLI`) before any work starts."""
+    from glamdring_core.limits import CLI
+
+    for key, value in (("run --workers", options.workers), ("run --ray-cpus-per-task", options.ray_cpus_per_task),
+                       ("run --ray-retries", options.ray_max_retries)):
+        if value is not None:
+            CLI[key].check(value, key.split(" ", 1)[1])
     regs = plugins.registries()
     resolved = {
         "simulator": regs["simulator"].entry(options.backend),
