@@ -256,9 +256,12 @@ def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[An
     group, PD gains with the nominal motors, stance pose), without writing anything."""
     import tempfile
 
+    from glamdring_core.limits import check_api
     from glamdring_core.spec import override as _override
     from glamdring_core.synthesis import Context, stage_bounds, stage_variants
 
+    k = None if k is None else check_api("sample", "k", k)
+    seed = None if seed is None else check_api("sample", "seed", seed)
     s = _override(spec, seed=seed, k=k) if (k is not None or seed is not None) else spec
     with tempfile.TemporaryDirectory() as tmp:
         ctx = Context.create(s, Path(tmp))
@@ -272,9 +275,12 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
     import tempfile
 
     from glamdring_core.actuators import load_catalog
+    from glamdring_core.limits import check_api
     from glamdring_core.morphology import Morphology
     from glamdring_core.robot_model import nominal_actuators
     from glamdring_core.synthesis import Context, robot_for, tuned_variant
+
+    upper, lower = check_api("model", "upper", upper), check_api("model", "lower", lower)
 
     acts: Any = nominal_actuators(spec.catalog.name)
     if actuators:

@@ -10,7 +10,13 @@ from typing import Any
 
 
 class GlamdringError(Exception):
-    """Base class of every error glamdring reports to the user as a message, not a traceback."""
+    """Base class of every error glamdring reports to the user as a message, not a traceback. The message is one
+    line (whitespace runs, newlines included, fold to one space), the line the CLI prints after ``error:``."""
+
+    def __init__(self, *args: Any) -> None:
+        if len(args) == 1 and isinstance(args[0], str):
+            args = (" ".join(args[0].split()),)
+        super().__init__(*args)
 
 
 class FieldError(GlamdringError):
