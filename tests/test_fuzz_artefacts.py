@@ -280,15 +280,13 @@ PREFIX = {
 
 @given(key=st.sampled_from(sorted(CLI)), text=BAD_TEXT)
 def test_numeric_flags_refuse_bad_values_in_one_line(tmp_path_factory, key, text):
-    from glamdring_core.errors import ArgumentError
+    from glamdring_core.cli.options import Bounded, OptionError
 
     rng = CLI[key]
     try:
-        from glamdring_core.cli.options import Bounded
-
         Bounded(rng, "x").convert(text, None, None)
         assume(False)  # a valid value would start real work (training); only bad values are run
-    except ArgumentError:
+    except OptionError:
         pass
     command, flag = key.rsplit(" ", 1)
     cwd = tmp_path_factory.mktemp("flags")

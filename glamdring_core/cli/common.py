@@ -85,7 +85,12 @@ class GlamdringGroup(click.Group):
 
 
 def usage_error(exc: click.UsageError) -> None:
-    """Print a click usage error (unknown option, missing argument, bad value) as one line, exit 2."""
+    """Print a click usage error (unknown option, missing argument, bad value) as one line, exit 2; a bad numeric
+    option is exactly the API's :class:`~glamdring_core.errors.ArgumentError` line."""
+    from glamdring_core.cli.options import OptionError
+
+    if isinstance(exc, OptionError):
+        fail(GlamdringError(exc.message), EXIT_BAD_INPUT)
     where = exc.ctx.command_path if exc.ctx is not None else "glamdring"
     fail(GlamdringError(f"{exc.format_message()} (see `{where} --help`)"), EXIT_BAD_INPUT)
 

@@ -10,9 +10,17 @@ import click
 from glamdring_core.limits import CLI, Range
 
 
+class OptionError(click.BadParameter):
+    """A bad numeric option: click's usage error (exit 2 under any click group) whose text is exactly the one line of
+    the :class:`~glamdring_core.errors.ArgumentError` the API raises for the same value."""
+
+    def format_message(self) -> str:
+        return self.message
+
+
 class Bounded(click.ParamType):
     """A click type for one numeric option: the value must parse as a number, be finite (click's ``FloatRange``
-    lets NaN through) and lie inside ``rng``; otherwise :class:`~glamdring_core.errors.ArgumentError` (one line
+    lets NaN through) and lie inside ``rng``; otherwise :class:`OptionError` (one line
     ``error: --seconds = nan: not a finite number; allowed: a number in [0.5, 600] s``, exit 2)."""
 
     def __init__(self, rng: Range, option: str) -> None:
@@ -25,13 +33,16 @@ class Bounded(click.ParamType):
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
         from glamdring_core.errors import ArgumentError
 
-        if isinstance(value, str):
-            text = value.strip()
-            try:
-                value = int(text) if self.rng.integer and text.lstrip("+-").isdigit() else float(text)
-            except ValueError:
-                raise ArgumentError(self.option, text, self.rng.describe(), "not a number") from None
-        return self.rng.check(value, self.option)
+        try:
+            if isinstance(value, str):
+                text = value.strip()
+                try:
+                    value = int(text) if self.rng.integer and text.lstrip("+-").isdigit() else float(text)
+                except ValueError:
+                    raise ArgumentError(self.option, text, self.rng.describe(), "not a number") from None
+            return self.rng.check(value, self.option)
+        except ArgumentError as exc:
+            raise OptionError(str(exc), ctx, param) from exc
 
     def __repr__(self) -> str:
         return f"Bounded({self.rng.describe()})"
