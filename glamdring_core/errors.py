@@ -15,8 +15,16 @@ class GlamdringError(Exception):
 
     def __init__(self, *args: Any) -> None:
         if len(args) == 1 and isinstance(args[0], str):
-            args = (" ".join(args[0].split()),)
+            args = (printable(" ".join(args[0].split())),)
         super().__init__(*args)
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters (a NUL byte in a path, an escape sequence) written as escapes, so an error
+    line never carries them to the terminal."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class FieldError(GlamdringError):
