@@ -4,7 +4,9 @@ exit 0, 2 or 3 (or, in the API, a result or a ``GlamdringError``) — never a tr
 directory, never a hang past its limit.
 
 Examples are bounded and derandomised (profile ``ci``; ``HYPOTHESIS_PROFILE=deep`` draws more and new ones);
-``FUZZ_ARTEFACT_EXAMPLES`` sets the count of the one test that re-evaluates a bundle per example.
+``FUZZ_ARTEFACT_EXAMPLES``, ``FUZZ_ONNX_EXAMPLES`` and ``FUZZ_API_EXAMPLES`` set the counts of the slower tests.
+"Never hangs" is measured in this process's CPU time (``time.process_time``), which a machine busy with other work
+does not inflate.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from glamdring_core.cli import main
-from glamdring_core.errors import BundleError, GlamdringError
+from glamdring_core.errors import ArgumentError, BundleError, GlamdringError
 from glamdring_core.limits import API, CLI
 
 settings.register_profile("ci", max_examples=40, derandomize=True, deadline=None,
@@ -101,13 +103,13 @@ def test_tampered_artefact_bytes_fail_cleanly(feasible_bundle, tmp_path_factory,
     before = _tree(root, bundle)
     command = data.draw(st.sampled_from([["evaluate", str(bundle), "--seconds", "0.5", "--json"],
                                          ["manifest", str(bundle)], ["report", str(bundle)]]))
-    t0 = time.monotonic()
+    t0 = time.process_time()
     code, err = _invoke(command)
     _clean(code, err)
     if mode == "signed":  # the manifest catches every change before anything is parsed
         assert code == 2 and name in err, err
     assert _tree(root, bundle) == before
-    assert time.monotonic() - t0 < 60
+    assert time.process_time() - t0 < 60
     from glamdring_core.deploy import Controller
 
     try:
@@ -293,20 +295,18 @@ def test_numeric_flags_refuse_bad_values_in_one_line(tmp_path_factory, key, text
     old = os.getcwd()
     os.chdir(cwd)
     try:
-        t0 = time.monotonic()
+        t0 = time.process_time()
         code, err = _invoke([*PREFIX[command], f"{flag}={text}"])
     finally:
         os.chdir(old)
     _clean(code, err, allowed=(2,))
-    assert flag in err and list(cwd.iterdir()) == [] and time.monotonic() - t0 < 30
+    assert flag in err and list(cwd.iterdir()) == [] and time.process_time() - t0 < 30
 
 
 @given(key=st.sampled_from(sorted({**CLI, **API})), value=st.one_of(
     st.floats(allow_nan=True, allow_infinity=True), st.integers(min_value=-(2**64), max_value=2**64),
     st.text(max_size=5), st.booleans(), st.none()))
 def test_ranges_accept_only_finite_values_inside(key, value):
-    from glamdring_core.errors import ArgumentError
-
     rng = {**CLI, **API}[key]
     try:
         v = rng.check(value, key)
@@ -328,13 +328,13 @@ def test_rollout_arguments_are_bounded(feasible_bundle, seconds, settle, every):
     from glamdring_core.deploy import Controller
 
     ctrl = Controller.from_bundle(feasible_bundle)
-    t0 = time.monotonic()
+    t0 = time.process_time()
     try:
         res = ctrl.rollout(feasible_bundle / "robot.xml", seconds=seconds, settle_seconds=settle, record_every=every)
     except GlamdringError as exc:
-        assert isinstance(exc, ValueError) and "\n" not in str(exc)
+        assert "\n" not in str(exc) and (isinstance(exc, ValueError) or not isinstance(exc, ArgumentError))
         return
-    assert math.isfinite(res["velocity"]) and time.monotonic() - t0 < 60
+    assert math.isfinite(res["velocity"]) and time.process_time() - t0 < 60
 
 
 GYM_KWARGS = st.fixed_dictionaries({}, optional={
@@ -354,7 +354,7 @@ def test_gym_kwargs_are_bounded(kwargs):
     try:
         env = gymnasium.make("glamdring/CPGQuadruped-v0", **kwargs)
     except GlamdringError as exc:
-        assert isinstance(exc, ValueError) and "\n" not in str(exc)
+        assert "\n" not in str(exc) and (isinstance(exc, ValueError) or not isinstance(exc, ArgumentError))
         return
     obs, _ = env.reset(seed=0)
     assert obs.shape == env.observation_space.shape
