@@ -14,6 +14,7 @@ from typing import Any
 import attrs
 
 from glamdring_core import plugins
+from glamdring_core.limits import check_api
 from glamdring_core.rundir import write_json, write_text
 from glamdring_core.spec import Spec, load_spec, override
 
@@ -256,7 +257,6 @@ def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[An
     group, PD gains with the nominal motors, stance pose), without writing anything."""
     import tempfile
 
-    from glamdring_core.limits import check_api
     from glamdring_core.spec import override as _override
     from glamdring_core.synthesis import Context, stage_bounds, stage_variants
 
@@ -275,7 +275,6 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
     import tempfile
 
     from glamdring_core.actuators import load_catalog
-    from glamdring_core.limits import check_api
     from glamdring_core.morphology import Morphology
     from glamdring_core.robot_model import nominal_actuators
     from glamdring_core.synthesis import Context, robot_for, tuned_variant

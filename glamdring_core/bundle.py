@@ -20,7 +20,7 @@ ROBOT_ARTEFACTS = ("robot.xml", "robot.urdf")
 #: published design (a bundle whose robot file was changed is refused by ``evaluate`` too, though it rebuilds the
 #: robot from ``result.json``: the bundle is no longer the one the run wrote).
 READ_ARTEFACTS = ("result.json", "design_robot.json", "policy.json", "policy.safetensors", "policy.onnx",
-                  *ROBOT_ARTEFACTS)
+                  "front.json", *ROBOT_ARTEFACTS)
 
 
 def verify(directory: str | Path, extra: tuple[str, ...] = ()) -> dict[str, Any] | None:

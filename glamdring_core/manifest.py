@@ -36,7 +36,7 @@ FORMAT = "glamdring-manifest"
 VERSION = 1
 #: Artefacts at a bundle's root, listed when present (plots and report.md are regenerated outputs, not inputs).
 ROOT_ARTEFACTS = ("result.json", "design_robot.json", "robot.xml", "robot.urdf", "policy.safetensors", "policy.json",
-                  "policy.zip", "policy.onnx", "prior.json")
+                  "policy.zip", "policy.onnx", "prior.json", "front.json")
 #: Artefacts inside a run's group (``groups/gNN/``) and refine (``refine/<key>/``) folders.
 SUB_ARTEFACTS = ("policy.safetensors", "policy.json", "candidate.json")
 #: Largest artefact hashed (bytes): the largest file a bundle may hold (the policy weights' limit).
