@@ -14,6 +14,7 @@ from typing import Any
 import attrs
 
 from glamdring_core import plugins
+from glamdring_core.limits import check_api
 from glamdring_core.rundir import write_json, write_text
 from glamdring_core.spec import Spec, load_spec, override
 
@@ -95,7 +96,14 @@ def list_plugins() -> dict[str, Any]:
 
 
 def resolve_run(spec: Spec, options: RunOptions) -> dict[str, Any]:
-    """Resolve every plugin a run needs (unknown names raise with the available list) before any work starts."""
+    """Resolve every plugin a run needs (unknown names raise with the available list) and check the numeric run
+    options against their ranges (:data:`glamdring_core.limits.CLI`) before any work starts."""
+    from glamdring_core.limits import CLI
+
+    for key, value in (("run --workers", options.workers), ("run --ray-cpus-per-task", options.ray_cpus_per_task),
+                       ("run --ray-retries", options.ray_max_retries)):
+        if value is not None:
+            CLI[key].check(value, key.split(" ", 1)[1])
     regs = plugins.registries()
     resolved = {
         "simulator": regs["simulator"].entry(options.backend),
@@ -175,8 +183,14 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     if group not in groups:
         raise GlamdringError(f"--group {group}: allowed 0..{groups[-1]} ({len(groups)} groups of {spec.search.group_size})")
     job = attrs.evolve(group_job(ctx, group, variants, bounds), resume_checkpoint=True)
+    from glamdring_core import manifest
+
+    group_files = [f"groups/{Path(job.out_dir).name}/{n}" for n in manifest.SUB_ARTEFACTS]
+    if manifest.read_manifest(ctx.out) is not None:  # a finished run: its group policies must be the ones it wrote
+        manifest.verify_bundle(ctx.out, group_files, missing_ok=True)
     t0 = time.time()
     directory = train_group(job)
+    manifest.refresh(ctx.out, group_files)
     policy, meta = load_policy(directory)
     metrics = evaluate_job(job, policy)
     write_json(directory / "evaluation.json", [m.to_dict() for m in metrics])
@@ -261,6 +275,8 @@ def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[An
     from glamdring_core.spec import override as _override
     from glamdring_core.synthesis import stage_bounds, stage_variants
 
+    k = None if k is None else check_api("sample", "k", k)
+    seed = None if seed is None else check_api("sample", "seed", seed)
     s = _override(spec, seed=seed, k=k) if (k is not None or seed is not None) else spec
     with tempfile.TemporaryDirectory() as tmp:
         ctx = Context.create(s, Path(tmp))
@@ -277,6 +293,8 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
     from glamdring_core.candidates import Context, robot_for, tuned_variant
     from glamdring_core.morphology import Morphology
     from glamdring_core.robot_model import nominal_actuators
+
+    upper, lower = check_api("model", "upper", upper), check_api("model", "lower", lower)
 
     acts: Any = nominal_actuators(spec.catalog.name)
     if actuators:

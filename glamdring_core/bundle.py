@@ -14,10 +14,47 @@ from glamdring_core.errors import BundleError
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.result_record import RunResult
 
+#: The robot files (also content-checked by the readers that load a model: ``render``, :meth:`Controller.rollout`).
+ROBOT_ARTEFACTS = ("robot.xml", "robot.urdf")
+#: The artefacts every bundle reader verifies against ``manifest.json`` before it reads ``result.json``: the whole
+#: published design (a bundle whose robot file was changed is refused by ``evaluate`` too, though it rebuilds the
+#: robot from ``result.json``: the bundle is no longer the one the run wrote).
+READ_ARTEFACTS = ("result.json", "design_robot.json", "policy.json", "policy.safetensors", "policy.onnx",
+                  "front.json", *ROBOT_ARTEFACTS)
+
+
+def verify(directory: str | Path, extra: tuple[str, ...] = ()) -> dict[str, Any] | None:
+    """Verify a bundle's :data:`READ_ARTEFACTS` (and ``extra``) against its manifest
+    (:func:`glamdring_core.manifest.verify_bundle`); returns the manifest, None for a bundle without one."""
+    from glamdring_core import artefacts
+    from glamdring_core.manifest import verify_bundle
+    from glamdring_core.rundir import refuse_nul
+
+    refuse_nul(directory, "run directory")
+    d = Path(directory)
+    if not d.is_dir():
+        raise BundleError(f"{d}: no such run directory")
+    manifest = verify_bundle(d, READ_ARTEFACTS + extra)
+    # content checks too: a bundle without a manifest, or one re-signed after an edit, still cannot crash a reader
+    joints = joint_layout(manifest)
+    if (d / "robot.xml").exists():
+        artefacts.check_mjcf(d / "robot.xml", joints)
+    if (d / "robot.urdf").exists():
+        artefacts.check_urdf(d / "robot.urdf", joints)
+    return manifest
+
+
+def joint_layout(manifest: dict[str, Any] | None) -> list[str] | None:
+    """The joint names a bundle's manifest records (None: glamdring's own 12)."""
+    joints = (manifest or {}).get("layout", {}).get("joints")
+    return list(joints) if joints else None
+
 
 def load_result(directory: str | Path) -> RunResult:
     """``result.json`` of a run directory as a shape-checked :class:`RunResult` (clear errors for a missing
-    directory or a corrupt or malformed file)."""
+    directory or a corrupt or malformed file), after the bundle's artefacts are verified against its manifest
+    (:func:`verify`)."""
+    verify(directory)
     return RunResult.load(directory)
 
 
@@ -77,7 +114,8 @@ def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[
     from glamdring_core.onnx_export import OnnxActor
     from glamdring_core.training import read_policy_meta
 
-    return OnnxActor(d / "policy.onnx"), read_policy_meta(d)
+    meta = read_policy_meta(d)
+    return OnnxActor(d / "policy.onnx", meta["obs_dim"], meta["action_dim"]), meta
 
 
 def _evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend: str,
@@ -119,10 +157,18 @@ def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: flo
         the safetensors weights in torch, as synthesis evaluated them (float32 differences of ~1e-7 between the
         two make long rollouts drift apart by a few per cent; docs/deploy.md).
     """
+    from glamdring_core.errors import ArgumentError
     from glamdring_core.evaluation import evaluate_variants
     from glamdring_core.feasibility import payload_margin
+    from glamdring_core.limits import check_api
     from glamdring_core.reward import Band
 
+    if payload is not None:
+        payload = check_api("evaluate", "payload", payload)
+    if seconds is not None:
+        seconds = check_api("evaluate", "seconds", seconds)
+    if policy_format not in ("onnx", "torch"):
+        raise ArgumentError("policy_format", policy_format, "onnx or torch")
     d = Path(directory)
     result = load_result(d)
     robot = design_robot(result, payload, str(d / "result.json"))

@@ -10,7 +10,21 @@ from typing import Any
 
 
 class GlamdringError(Exception):
-    """Base class of every error glamdring reports to the user as a message, not a traceback."""
+    """Base class of every error glamdring reports to the user as a message, not a traceback. The message is one
+    line (whitespace runs, newlines included, fold to one space), the line the CLI prints after ``error:``."""
+
+    def __init__(self, *args: Any) -> None:
+        if len(args) == 1 and isinstance(args[0], str):
+            args = (printable(" ".join(args[0].split())),)
+        super().__init__(*args)
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters (a NUL byte in a path, an escape sequence) written as escapes, so an error
+    line never carries them to the terminal."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class FieldError(GlamdringError):
@@ -71,3 +85,13 @@ class DuplicatePluginError(PluginError):
 
 class BundleError(GlamdringError):
     """A missing, corrupt or unsafe file in a run directory or result bundle (the message names the file)."""
+
+
+class ArgumentError(GlamdringError, ValueError):
+    """A bad command-line option or API argument (also a :class:`ValueError`, what Python callers expect of a bad
+    argument): the message names the option or argument, the value and what is allowed, the same line the CLI
+    prints."""
+
+    def __init__(self, name: str, value: Any, allowed: str, problem: str = "invalid value") -> None:
+        self.name, self.value, self.allowed, self.problem = name, value, allowed, problem
+        super().__init__(f"{_cut(name)} = {_cut(repr(value))}: {problem}; allowed: {_cut(allowed)}")
