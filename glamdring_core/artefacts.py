@@ -43,13 +43,10 @@ def expected_joints() -> list[str]:
 def _read_xml(path: Path) -> Any:
     import xml.etree.ElementTree as ET
 
+    from glamdring_core.rundir import regular_stat
+
     path = Path(path)
-    if path.is_symlink():
-        raise BundleError(f"{path}: is a symbolic link; glamdring never reads through links (remove it)")
-    try:
-        st = path.stat()
-    except FileNotFoundError:
-        raise BundleError(f"{path}: missing") from None
+    st = regular_stat(path)
     if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_ROBOT_BYTES:
         raise BundleError(f"{path}: not a regular file of at most {MAX_ROBOT_BYTES} bytes")
     data = path.read_bytes()

@@ -79,13 +79,10 @@ class ManifestWarning(UserWarning):
 def sha256_file(path: Path) -> tuple[int, str]:
     """(size in bytes, hex SHA-256) of a regular file of at most :data:`MAX_ARTEFACT_BYTES` (:class:`BundleError`
     for a link, a non-regular or an oversized file)."""
+    from glamdring_core.rundir import regular_stat
+
     path = Path(path)
-    if path.is_symlink():
-        raise BundleError(f"{path}: is a symbolic link; glamdring never reads through links (remove it)")
-    try:
-        st = path.stat()
-    except FileNotFoundError:
-        raise BundleError(f"{path}: missing") from None
+    st = regular_stat(path)
     if not stat.S_ISREG(st.st_mode):
         raise BundleError(f"{path}: not a regular file")
     if st.st_size > MAX_ARTEFACT_BYTES:

@@ -150,6 +150,17 @@ def _no_constant(name: str) -> Any:
 MAX_JSON_BYTES = 256 * 1024 * 1024
 
 
+def regular_stat(path: Path) -> os.stat_result:
+    """``path``'s stat, refusing a symbolic link or a missing file (:class:`BundleError` naming it); the caller
+    checks the file type and size it needs."""
+    if path.is_symlink():
+        raise BundleError(f"{path}: is a symbolic link; glamdring never reads through links (remove it)")
+    try:
+        return path.stat()
+    except FileNotFoundError:
+        raise BundleError(f"{path}: missing") from None
+
+
 def read_json(path: Path, schema: dict[str, Any] | None = None) -> Any:
     """Read a JSON file of a run directory, shape-checked against ``schema`` (a JSON Schema, see
     :mod:`glamdring_core.schemas`) when given. A missing, linked, non-regular, oversized, corrupt, truncated,
