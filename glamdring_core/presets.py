@@ -36,8 +36,7 @@ class TrainingConfig:
     """Warm-start fine-tuning steps of the selected design (Refine)."""
     screen: int = 0
     """Default ``[search] screen`` (bodies screened zero-shot before training); 0 = the paper's pipeline (the smoke
-    and paper presets). quick screens 256 (≈ 30 s on 2 cores, docs/results.md measures the answer against N),
-    standard 512 for its K = 32."""
+    and paper presets). quick screens 256, about half a minute on 2 cores, standard 512 for its K = 32."""
     learning_rate: float = 3e-4
     """Adam learning rate (SB3 default)."""
     gamma: float = 0.995
