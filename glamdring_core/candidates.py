@@ -138,6 +138,20 @@ def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actua
                    {j: actuators[j].name for j in JOINT_TYPES} if record_motors else None)
 
 
+def variant_policy_dir(group_out: str | Path, variant: int) -> Path:
+    """The policy that drives ``variant`` of the group trained in ``group_out``: its own best checkpoint when the
+    training kept one (``GroupJob.variant_ids``), else the group's."""
+    from glamdring_core.training import POLICY_META, POLICY_WEIGHTS, variant_dir
+
+    own = variant_dir(group_out, variant)
+    return own if (own / POLICY_WEIGHTS).exists() and (own / POLICY_META).exists() else Path(group_out)
+
+
+def trained_policy_dir(ctx: Context, variant: Variant) -> Path:
+    """:func:`variant_policy_dir` of ``variant`` in its group's directory."""
+    return variant_policy_dir(group_dir(ctx, variant.group), variant.index)
+
+
 def group_dir(ctx: Context, group: int) -> Path:
     return ctx.out / "groups" / f"g{group:02d}"
 
@@ -223,7 +237,7 @@ def zero_shot(ctx: Context, rank: int, variant: Variant, actuators: dict[str, An
     _check_candidate(out, refine_key(variant.index, actuators))
     zs_path = out / "zero_shot_evaluation.json"
     if not zs_path.exists():
-        write_json(zs_path, evaluate_policy(job, group_dir(ctx, variant.group)).to_dict())
+        write_json(zs_path, evaluate_policy(job, trained_policy_dir(ctx, variant)).to_dict())
     return job, VariantMetrics.from_dict(read_json(zs_path, schemas.METRICS))
 
 
@@ -239,7 +253,7 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
     """
     t = ctx.spec.task
     job, m0 = zero_shot(ctx, rank, variant, actuators, bounds)
-    out, source = Path(job.out_dir), group_dir(ctx, variant.group)
+    out, source = Path(job.out_dir), trained_policy_dir(ctx, variant)
     eval_path = out / "evaluation.json"
     if not eval_path.exists():
         train_group(job, warm_start=source, timesteps=job.cfg.refine_timesteps)

@@ -315,7 +315,7 @@ def train_refines_in_parallel(ctx: Context, indices: list[int], variants: list[V
                                motors: Mapping[int, Mapping[str, str]], bounds: LinkBounds) -> None:
     """Run the fine-tunings of several finalists at once on the local executor's workers (:func:`refine` then finds
     them done); with another executor, or one finalist, :func:`refine` trains each in turn."""
-    from glamdring_core.candidates import group_dir, zero_shot
+    from glamdring_core.candidates import trained_policy_dir, zero_shot
 
     if ctx.executor != "local":
         return
@@ -324,7 +324,7 @@ def train_refines_in_parallel(ctx: Context, indices: list[int], variants: list[V
         acts = {j: ctx.catalog.get(n) for j, n in motors[idx].items()}
         job, _ = zero_shot(ctx, idx, variants[idx], acts, bounds)
         if not (Path(job.out_dir) / "evaluation.json").exists():
-            jobs.append((job, str(group_dir(ctx, variants[idx].group))))
+            jobs.append((job, str(trained_policy_dir(ctx, variants[idx]))))
     if len(jobs) > 1:
         plugins.registry("executor").get(ctx.executor)(ctx.workers).map(refine_training, jobs)
 

@@ -117,6 +117,11 @@ class SearchSpec:
     """Design search: how many of the trained candidates, best first as built, are fine-tuned as built (Refine) before
     the best is chosen; three keeps Refine under a minute per finalist on 2 cores while a training outlier cannot
     decide the answer."""
+    checkpoint: str = "variant"
+    """Design search: whose checkpoint drives a trained candidate. ``variant`` (ours): checkpoint selection also keeps
+    each candidate's own best checkpoint, and the candidate is judged and refined with it, since the design is one
+    body, not the group's mean; ``group``: every candidate of a group uses the group's selected checkpoint (the
+    paper's one policy per group). The paper's pipeline (``screen = 0``) always uses the group's."""
 
 
 @attrs.frozen
@@ -254,6 +259,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("assignment", "assignment", "str", lambda v: v in ("objective", "cheapest"),
                    '"objective" or "cheapest"'),
             _Field("finalists", "finalists", "int", lambda v: 1 <= v <= 64, "an integer in [1, 64]"),
+            _Field("checkpoint", "checkpoint", "str", lambda v: v in ("variant", "group"), '"variant" or "group"'),
         ],
     ),
     "body": (

@@ -26,6 +26,7 @@ from glamdring_core.candidates import (
     Refined,
     Variant,
     group_dir,
+    variant_policy_dir,
     refine,
     refine_entry,
     robot_for,
@@ -138,7 +139,14 @@ def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBou
         catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
         env=EnvConfig(controller=ctx.spec.controller.name),
         init_dir=None if ctx.prior is None else str(ctx.prior.directory),
+        variant_ids=tuple(v.index for v in members) if keeps_variant_checkpoints(ctx) else (),
     )
+
+
+def keeps_variant_checkpoints(ctx: Context) -> bool:
+    """Whether each trained variant is judged with its own best checkpoint: the design search with
+    ``[search] checkpoint = "variant"`` (the paper's pipeline judges every variant with its group's)."""
+    return ctx.spec.screen > 0 and ctx.spec.search.checkpoint == "variant"
 
 
 def train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
@@ -154,8 +162,12 @@ def train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
     train_group(job)
     from glamdring_core.training import load_policy
 
-    policy, _ = load_policy(out)
-    metrics = evaluate_job(job, policy)
+    if job.variant_ids:
+        metrics = [evaluate_job(attrs.evolve(job, robots=(robot,), variant_ids=()),
+                                load_policy(variant_policy_dir(out, vid))[0])[0]
+                   for robot, vid in zip(job.robots, job.variant_ids, strict=True)]
+    else:
+        metrics = evaluate_job(job, load_policy(out)[0])
     data = [m.to_dict() for m in metrics]
     write_json(eval_path, data)
     return data

@@ -297,20 +297,51 @@ def _checkpoint_extra(model) -> dict[str, Any]:
     return extra
 
 
+def variant_dir(out_dir: str | Path, variant: int) -> Path:
+    """Where a group training keeps variant ``variant``'s own best checkpoint (``GroupJob.variant_ids``)."""
+    return Path(out_dir) / f"variant_{variant:02d}"
+
+
+def policy_extra(job: GroupJob) -> dict[str, Any]:
+    """The metadata a deployable policy of ``job`` carries besides its architecture."""
+    return {"group": job.group, "action_mode": job.cfg.action_mode, "controller": job.env.controller,
+            "init": job.init_dir,
+            "observation_bounds": None if job.bounds is None else [list(b) for b in job.bounds]}
+
+
 class Selector:
-    """Checkpoint selection of one group training (:mod:`glamdring_core.selection`): evaluates, keeps the best."""
+    """Checkpoint selection of one group training (:mod:`glamdring_core.selection`): evaluates, keeps the best of
+    the group and, with ``job.variant_ids``, the best of each variant on its own."""
 
     def __init__(self, job: GroupJob, log) -> None:
         from glamdring_core.actuators import load_catalog
+        from glamdring_core.selection import SelectionScore
 
         self.job = job
         self.log = log
         self.catalog = load_catalog(job.catalog)
         self.best = None
         if log.selected is not None:
-            from glamdring_core.selection import SelectionScore
-
             self.best = SelectionScore(*log.selected["score"])
+        self.variant_best: dict[int, Any] = {}
+        for vid in job.variant_ids:  # a resumed training continues from the bests it kept
+            d = variant_dir(job.out_dir, vid)
+            if (d / POLICY_WEIGHTS).exists() and (d / POLICY_META).exists():
+                self.variant_best[vid] = SelectionScore(*read_policy_meta(d)["selection"]["score"])
+
+    def _keep_variant_bests(self, model, update: int, metrics: list) -> None:
+        from glamdring_core.selection import score_checkpoint
+
+        job = self.job
+        for vid, m in zip(job.variant_ids, metrics, strict=True):
+            score = score_checkpoint([m], job.band.v_min, job.band.v_max, job.band.p_max, self.catalog, job.margin,
+                                     job.objective)
+            if vid in self.variant_best and not score > self.variant_best[vid]:
+                continue
+            self.variant_best[vid] = score
+            entry = {"update": update, "timesteps": int(model.num_timesteps), "score": score.to_list(),
+                     "velocity": m.velocity, "upright": m.upright}
+            save_policy(model, variant_dir(job.out_dir, vid), extra={**policy_extra(job), "selection": entry})
 
     def evaluate(self, model, update: int) -> bool:
         """Evaluate ``model``'s current policy on every variant; keep it as ``best`` when it scores higher."""
@@ -320,6 +351,8 @@ class Selector:
         metrics = evaluate_job(job, model.policy)
         score = score_checkpoint(metrics, job.band.v_min, job.band.v_max, job.band.p_max, self.catalog, job.margin,
                                  job.objective)
+        if job.variant_ids:
+            self._keep_variant_bests(model, update, metrics)
         better = self.best is None or score > self.best
         entry = {"update": update, "timesteps": int(model.num_timesteps), "score": score.to_list(), "best": better,
                  "velocity": [m.velocity for m in metrics], "upright": [m.upright for m in metrics],
@@ -478,6 +511,9 @@ class GroupJob:
     resume_checkpoint: bool = False
     """Continue from ``checkpoint.safetensors`` when present (``glamdring train``); otherwise an unfinished group
     restarts from scratch so a resumed synthesis reproduces an uninterrupted one exactly."""
+    variant_ids: tuple[int, ...] = ()
+    """Global variant index of each robot. Non-empty: checkpoint selection also keeps each robot's own best checkpoint
+    in :func:`variant_dir` (the design search's ``[search] checkpoint = "variant"``); empty: the group's only."""
 
 
 def evaluate_job(job: GroupJob, policy) -> list:
@@ -594,6 +630,9 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     if not resumed:
         for stale in (BEST_WEIGHTS, BEST_META):  # a restarted training must not inherit an old best
             (out / stale).unlink(missing_ok=True)
+        for vid in job.variant_ids:
+            for stale in (POLICY_WEIGHTS, POLICY_META):
+                (variant_dir(out, vid) / stale).unlink(missing_ok=True)
     selector = Selector(job, log) if job.cfg.select_every > 0 else None
     started = time.time()
     remaining = total - (model.num_timesteps if resumed else 0)
@@ -612,10 +651,8 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
 
     with atomic_path(out / "policy.zip") as tmp:  # SB3 format for SB3 users; glamdring itself never loads it
         model.save(str(tmp))
-    save_policy(model, out, extra={"wall_seconds": wall, "group": job.group, "total_timesteps": total,
-                                   "selected": log.selected, "action_mode": job.cfg.action_mode,
-                                   "controller": job.env.controller, "init": job.init_dir,
-                                   "observation_bounds": None if job.bounds is None else [list(b) for b in job.bounds]})
+    save_policy(model, out, extra={"wall_seconds": wall, "total_timesteps": total, "selected": log.selected,
+                                   **policy_extra(job)})
     env.close()
     return out
 
