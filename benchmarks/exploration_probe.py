@@ -8,7 +8,7 @@ on 32 envs, and counts the episodes that end in a fall, per variant. Modes: ``no
 
     python benchmarks/exploration_probe.py specs/default.toml --seed 2 --group 1 --run D2 --steps 3000
 
-Used in docs/results.md (the late-training falls): the fall count of a fixed policy rises steeply with σ, which is
+Used in docs/history.md (the late-training falls): the fall count of a fixed policy rises steeply with σ, which is
 why the CPU presets converge σ and the learning rate at the end of training.
 """
 

@@ -1,4 +1,4 @@
-"""Learning study: one training configuration measured over several groups × seeds (docs/results.md).
+"""Learning study: one training configuration measured over several groups × seeds (docs/history.md, docs/results.md § 3).
 
 For each search seed S and group G of a spec (K variants in groups of 4), train group G exactly as the synthesis
 does (same variants, PD gains, seed ``S·1000 + G``, checkpoint selection), with the configuration's overrides of
@@ -104,7 +104,7 @@ def summarise(groups: list[dict]) -> dict:
 
 
 def markdown(doc: dict) -> str:
-    """One configuration's table for docs/results.md: a row per group, then the spread."""
+    """One configuration's table for the docs: a row per group, then the spread."""
     lines = [f"**{doc['name']}** — `{' '.join(doc['train'] + doc['reward']) or 'defaults'}`", "",
              "| seed | group | v̄ per variant (m/s; ✘ fell) | feasible | upright | fastest upright | falls, last 20 % | time to quality |",
              "|---|---|---|---|---|---|---|---|"]

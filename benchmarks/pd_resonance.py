@@ -1,4 +1,4 @@
-"""Does the PD loop resonate with the CPG? Zero-increment CPG on the default spec's bodies, ω × ζ (docs/results.md).
+"""Does the PD loop resonate with the CPG? Zero-increment CPG on the default spec's bodies, ω × ζ (docs/history.md).
 
 The PD gains place every joint at ω_n = 10 rad/s with damping ratio ζ (``PDConstants``) while training starts the
 CPG at ω = 10 rad/s. For ω ∈ {8, 10, 12, 14} rad/s and ζ ∈ {0.12, 0.3} this holds the CPG's initial parameters

@@ -157,6 +157,51 @@ def test_screened_synthesis_writes_front_pareto_and_finalists(screened_run):
         assert set(v["actuators"]) == set(JOINT_TYPES)
 
 
+def test_each_candidate_keeps_its_own_best_checkpoint(screened_run):
+    """``[search] checkpoint = "variant"`` (the default): every trained candidate has its own policy directory."""
+    from glamdring_core.training import load_policy, variant_dir
+
+    for v in json.loads((screened_run / "variants.json").read_text()):
+        d = variant_dir(screened_run / "groups" / f"g{v['group']:02d}", v["index"])
+        _, meta = load_policy(d)
+        assert meta["selection"]["score"][:2] in ([0, 0], [0, 1], [1, 1])
+        assert meta["action_mode"] and meta["observation_bounds"] is not None
+
+
+def test_variant_bests_are_kept_per_variant_not_per_group(monkeypatch, tmp_path):
+    """A checkpoint that is worse for the group but better for one variant becomes that variant's best only."""
+    import glamdring_core.training as tr
+    from glamdring_core.reward import Band
+    from glamdring_core.presets import PRESETS
+    from glamdring_core.reward import RewardConfig
+    from glamdring_core.training_log import TrainingLog
+
+    def metrics(velocity: float, cot: float) -> VariantMetrics:
+        points = {j: [[1.0, 1.0], [-2.0, 3.0]] for j in JOINT_TYPES}
+        return VariantMetrics(velocity=velocity, upright=True, upright_fraction=1.0, first_fall_time=None,
+                              actuator_power=(10.0,) * 12, max_actuator_power=10.0, total_power=120.0, cot=cot,
+                              total_mass=20.0, operating_points=points, cpg={}, phases=[], seconds=10.0)
+
+    # two checkpoints: the first is better for variant 10, the second for variant 11 and for the group's mean
+    rounds = iter([[metrics(0.5, 1.0), metrics(0.5, 3.0)], [metrics(0.5, 1.4), metrics(0.5, 1.2)]])
+    monkeypatch.setattr(tr, "evaluate_job", lambda job, policy: next(rounds))
+    saved: list[tuple[str, dict]] = []
+    monkeypatch.setattr(tr, "save_policy", lambda model, d, *a, extra=None, **k: saved.append((Path(d).name, extra)))
+
+    class Model:
+        num_timesteps = 100
+        policy = None
+
+    job = tr.GroupJob(group=0, robots=(None, None), band=Band(0.0, 5.0, 2000.0), cfg=PRESETS["smoke"],
+                      reward=RewardConfig(), out_dir=str(tmp_path), seed=0, objective="cot", variant_ids=(10, 11))
+    sel = tr.Selector(job, TrainingLog(2))
+    sel.evaluate(Model(), 1)
+    sel.evaluate(Model(), 2)
+    names = [n for n, _ in saved]
+    assert names.count("variant_10") == 1 and names.count("variant_11") == 2
+    assert [e["selection"]["update"] for n, e in saved if n == "variant_10"] == [1]
+
+
 def test_screened_synthesis_resumes_to_the_same_result(cli, screened_run):
     from tests.conftest import stable_result
 
@@ -191,6 +236,7 @@ def test_paper_pipeline_is_one_setting_away(cli, tmp_path):
     assert not (out / "screen.json").exists() and not (out / "front.json").exists()
     result = json.loads((out / "result.json").read_text())
     assert result["screen"] is None and result["finalists"] is None
+    assert not list((out / "groups").glob("*/variant_*")), "the paper's pipeline judges with the group's checkpoint"
     variants = json.loads((out / "variants.json").read_text())
     assert all("actuators" not in v for v in variants)
     catalog = load_catalog("default")
