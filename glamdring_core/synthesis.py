@@ -26,11 +26,11 @@ from glamdring_core.candidates import (
     Refined,
     Variant,
     group_dir,
-    variant_policy_dir,
     refine,
     refine_entry,
     robot_for,
     tuned_variant,
+    variant_policy_dir,
     zero_shot,
 )
 from glamdring_core.env import EnvConfig

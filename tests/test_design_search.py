@@ -171,9 +171,8 @@ def test_each_candidate_keeps_its_own_best_checkpoint(screened_run):
 def test_variant_bests_are_kept_per_variant_not_per_group(monkeypatch, tmp_path):
     """A checkpoint that is worse for the group but better for one variant becomes that variant's best only."""
     import glamdring_core.training as tr
-    from glamdring_core.reward import Band
     from glamdring_core.presets import PRESETS
-    from glamdring_core.reward import RewardConfig
+    from glamdring_core.reward import Band, RewardConfig
     from glamdring_core.training_log import TrainingLog
 
     def metrics(velocity: float, cot: float) -> VariantMetrics:
