@@ -54,7 +54,7 @@ from glamdring_core.reward import RewardConfig
 from glamdring_core.robot_model import nominal_actuators
 from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
 from glamdring_core.spec import Spec
-from glamdring_core.training import GroupJob, evaluate_job, train_group
+from glamdring_core.training import GroupJob, evaluate_each, evaluate_job, train_group
 
 # ------------------------------------------------------------------------------------------------------------------
 # data
@@ -163,8 +163,7 @@ def train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
     from glamdring_core.training import load_policy
 
     if job.variant_ids:
-        metrics = [evaluate_job(attrs.evolve(job, robots=(robot,), variant_ids=()),
-                                load_policy(variant_policy_dir(out, vid))[0])[0]
+        metrics = [evaluate_each(attrs.evolve(job, robots=(robot,)), load_policy(variant_policy_dir(out, vid))[0])[0]
                    for robot, vid in zip(job.robots, job.variant_ids, strict=True)]
     else:
         metrics = evaluate_job(job, load_policy(out)[0])

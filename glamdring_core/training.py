@@ -344,11 +344,12 @@ class Selector:
             save_policy(model, variant_dir(job.out_dir, vid), extra={**policy_extra(job), "selection": entry})
 
     def evaluate(self, model, update: int) -> bool:
-        """Evaluate ``model``'s current policy on every variant; keep it as ``best`` when it scores higher."""
+        """Evaluate ``model``'s current policy on every variant (each on its own with ``job.variant_ids``, so that a
+        variant's best is scored exactly as it is judged later); keep it as ``best`` when it scores higher."""
         from glamdring_core.selection import score_checkpoint
 
         job = self.job
-        metrics = evaluate_job(job, model.policy)
+        metrics = evaluate_each(job, model.policy) if job.variant_ids else evaluate_job(job, model.policy)
         score = score_checkpoint(metrics, job.band.v_min, job.band.v_max, job.band.p_max, self.catalog, job.margin,
                                  job.objective)
         if job.variant_ids:
@@ -527,6 +528,13 @@ def evaluate_job(job: GroupJob, policy) -> list:
                              settle_seconds=cfg.settle_seconds, backend=job.backend, bounds=job.bounds, seed=job.seed,
                              physics_dt=cfg.physics_dt, control_dt=cfg.control_dt, action_mode=cfg.action_mode,
                              controller=job.env.controller)
+
+
+def evaluate_each(job: GroupJob, policy) -> list:
+    """:func:`evaluate_job` of each robot of ``job`` on its own: bit for bit what a later evaluation of that robot
+    alone (as built, revisited, refined) reports, which a batched policy forward pass is not — its last-bit
+    differences grow over a 10 s walk into a ±3 % CoT difference."""
+    return [evaluate_job(attrs.evolve(job, robots=(robot,), variant_ids=()), policy)[0] for robot in job.robots]
 
 
 def read_training_log(path: Path, n_variants: int, up_to_timesteps: int) -> Any:

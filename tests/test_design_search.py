@@ -161,11 +161,17 @@ def test_each_candidate_keeps_its_own_best_checkpoint(screened_run):
     """``[search] checkpoint = "variant"`` (the default): every trained candidate has its own policy directory."""
     from glamdring_core.training import load_policy, variant_dir
 
+    evaluations = json.loads((screened_run / "evaluations.json").read_text())
     for v in json.loads((screened_run / "variants.json").read_text()):
         d = variant_dir(screened_run / "groups" / f"g{v['group']:02d}", v["index"])
         _, meta = load_policy(d)
-        assert meta["selection"]["score"][:2] in ([0, 0], [0, 1], [1, 1])
+        score = meta["selection"]["score"]
+        assert score[:2] in ([0, 0], [0, 1], [1, 1])
         assert meta["action_mode"] and meta["observation_bounds"] is not None
+        # selection scored the variant on its own, exactly as its evaluation (the smoke budget selects once)
+        assert meta["selection"]["velocity"] == evaluations[v["index"]]["velocity"]
+        if score[0] == 1:
+            assert score[2] == -evaluations[v["index"]]["cot"]
 
 
 def test_variant_bests_are_kept_per_variant_not_per_group(monkeypatch, tmp_path):
@@ -183,7 +189,7 @@ def test_variant_bests_are_kept_per_variant_not_per_group(monkeypatch, tmp_path)
 
     # two checkpoints: the first is better for variant 10, the second for variant 11 and for the group's mean
     rounds = iter([[metrics(0.5, 1.0), metrics(0.5, 3.0)], [metrics(0.5, 1.4), metrics(0.5, 1.2)]])
-    monkeypatch.setattr(tr, "evaluate_job", lambda job, policy: next(rounds))
+    monkeypatch.setattr(tr, "evaluate_each", lambda job, policy: next(rounds))
     saved: list[tuple[str, dict]] = []
     monkeypatch.setattr(tr, "save_policy", lambda model, d, *a, extra=None, **k: saved.append((Path(d).name, extra)))
 

@@ -12,7 +12,17 @@ from typing import Any
 import click
 
 from glamdring_core import __version__, api
-from glamdring_core.cli.common import GlamdringGroup, debugging, echo_json, fail, handle_errors, nonempty_path, one_line
+from glamdring_core.cli.common import (
+    GlamdringGroup,
+    debugging,
+    echo_json,
+    fail,
+    handle_errors,
+    nonempty_path,
+    one_line,
+    spec_file,
+    spec_files,
+)
 from glamdring_core.errors import GlamdringError
 from glamdring_core.presets import PRESETS
 from glamdring_core.spec import dropped_budget_overrides, dump_toml, spec_to_toml_dict
@@ -50,7 +60,7 @@ def plugins_cmd(as_json: bool) -> None:
 
 
 @main.command("validate")
-@click.argument("spec_paths", metavar="SPEC...", nargs=-1, required=True, type=click.Path())
+@click.argument("spec_paths", metavar="SPEC...", nargs=-1, required=True, type=click.Path(), callback=spec_files)
 @click.option("--json", "as_json", is_flag=True, help="Print the resolved spec(s) as JSON.")
 def validate_cmd(spec_paths: tuple[str, ...], as_json: bool) -> None:
     """Check spec files as ``run`` would before training: every field and training override against its range,
@@ -98,8 +108,34 @@ def _validated(path: str) -> Any:
     return spec
 
 
+@main.command("init")
+@click.argument("path", metavar="SPEC.toml", type=click.Path(dir_okay=False), callback=nonempty_path)
+@click.option("--from", "template", default="default", show_default=True,
+              help="The bundled spec to start from (glamdring run NAME runs one as it is).")
+@click.option("--force", is_flag=True, help="Overwrite an existing file.")
+@handle_errors
+def init_cmd(path: str, template: str, force: bool) -> None:
+    """Write a commented spec file to edit: every section with its units and defaults (a copy of a bundled spec).
+    ``glamdring validate SPEC.toml`` checks it; ``glamdring run SPEC.toml`` runs it."""
+    from glamdring_core.cli.common import bundled_spec_names
+    from glamdring_core.rundir import write_text
+    from glamdring_core.spec import bundled_spec
+
+    names = bundled_spec_names()
+    if template not in names:
+        raise click.BadParameter(f"{template!r} is not a bundled spec ({', '.join(names)})", param_hint="--from")
+    target = Path(path)
+    if (target.exists() or target.is_symlink()) and not force:
+        raise click.BadParameter(f"{path} exists (--force overwrites it)", param_hint="SPEC.toml")
+    header = (f"# A glamdring spec, from the bundled '{template}' spec. Edit it, then:\n"
+              f"#   glamdring validate {target.name}   (checks every field against its range)\n"
+              f"#   glamdring run {target.name} --out runs/{target.stem}\n")
+    write_text(target, header + bundled_spec(template).read_text())
+    click.echo(str(target))
+
+
 @main.command("run")
-@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
+@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--backend", default="mujoco", show_default=True, help="Simulator backend plugin (mujoco|pybullet|...).")
 @click.option("--objective", default=None,
               help="Design objective: any registered one (glamdring plugins; built in: speed, cot, payload); "
@@ -128,11 +164,14 @@ def _validated(path: str) -> Any:
               help="Initial policy: prior (default: the shipped prior when the spec lies inside its ranges), scratch "
                    "(the paper's from-scratch mode) or a glamdring pretrain output directory.")
 @click.option("--quiet", is_flag=True, help="No progress display.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print one JSON object (status, design, metrics, result, out, files) instead of the summary.")
 def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | None, out: str | None, seed: int | None,
             executor: str | None, workers: int | None, ray_address: str | None, ray_cpus_per_task: float | None,
             ray_resources: tuple[str, ...], ray_retries: int | None, k: int | None, init: str | None,
-            quiet: bool) -> None:
-    """Synthesize a robot for SPEC: writes OUT/result.json; exit 0 feasible, 3 infeasible, 2 bad input."""
+            quiet: bool, as_json: bool) -> None:
+    """Synthesize a robot for SPEC (a spec file, or a bundled spec's name: default, payload50, power40w): writes
+    OUT/result.json; exit 0 feasible, 3 infeasible, 2 bad input."""
     try:
         spec = api.resolve_spec(spec_path, objective=objective, preset=preset, seed=seed, k=k, init=init)
         dropped = dropped_budget_overrides(api.load_spec(spec_path), preset)
@@ -148,8 +187,26 @@ def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | N
         outcome = api.run_synthesis(spec, options, progress=not quiet)
     except GlamdringError as exc:
         fail(exc)
-    click.echo(outcome.summary)
+    if as_json:
+        echo_json(_run_json(outcome))
+    else:
+        click.echo(outcome.summary)
     raise SystemExit(0 if outcome.feasible else 3)
+
+
+#: Bundle files ``run --json`` lists under ``files`` when they exist (name → file).
+RUN_FILES = {"result": "result.json", "report": "report.md", "robot_mjcf": "robot.xml", "robot_urdf": "robot.urdf",
+             "policy_onnx": "policy.onnx", "policy_weights": "policy.safetensors", "policy_sb3": "policy.zip",
+             "video": "gait.mp4", "front": "front.json", "manifest": "manifest.json"}
+
+
+def _run_json(outcome: Any) -> dict[str, Any]:
+    """``glamdring run --json``'s object: the verdict, the design and its metrics as in result.json, and paths."""
+    result = outcome.result.to_dict()
+    out = outcome.result_path.parent
+    return {"status": result["status"], "feasible": outcome.feasible, "design": result.get("design"),
+            "metrics": result.get("metrics"), "reasons": result.get("reasons"), "result": str(outcome.result_path),
+            "out": str(out), "files": {k: str(out / f) for k, f in RUN_FILES.items() if (out / f).is_file()}}
 
 
 def _add_subcommands() -> None:

@@ -149,3 +149,35 @@ def nonempty_path(ctx: click.Context, param: click.Parameter, value: str | None)
 def echo_json(obj: Any) -> None:
     """Print one JSON document to stdout (NaN/inf written as null)."""
     click.echo(json.dumps(clean_json(obj), indent=2))
+
+
+def bundled_spec_names() -> list[str]:
+    """Names of the spec files shipped with the package (``glamdring run NAME`` works from any directory)."""
+    from importlib import resources
+
+    return sorted(p.name[:-5] for p in resources.files("glamdring_specs").iterdir() if p.name.endswith(".toml"))
+
+
+def spec_file(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    """Click callback for a SPEC argument: an existing file as given, else the bundled spec of that name
+    (``default``, ``payload50``, …); neither is refused naming both (exit 2)."""
+    from pathlib import Path
+
+    if value is None:
+        return None
+    nonempty_path(ctx, param, value)
+    p = Path(value)
+    if p.exists() or p.is_symlink() or p.suffix or len(p.parts) > 1:
+        return value
+    names = bundled_spec_names()
+    if value in names:
+        from glamdring_core.spec import bundled_spec
+
+        return str(bundled_spec(value))
+    raise click.BadParameter(f"{value!r} is neither a spec file nor a bundled spec name ({', '.join(names)}); "
+                             "glamdring init SPEC.toml writes a template")
+
+
+def spec_files(ctx: click.Context, param: click.Parameter, value: tuple[str, ...]) -> tuple[str, ...]:
+    """:func:`spec_file` for a SPEC... argument: each spec file or bundled spec name resolved."""
+    return tuple(str(spec_file(ctx, param, v)) for v in value)

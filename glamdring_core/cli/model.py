@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from glamdring_core.cli.common import fail, nonempty_path
+from glamdring_core.cli.common import fail, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
 from glamdring_core.errors import GlamdringError, SpecError
 
@@ -33,7 +33,7 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
 
 
 @click.command("model")
-@click.argument("spec", type=click.Path(exists=True, dir_okay=False))
+@click.argument("spec", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--upper", type=bounded("model --upper"), required=True, help="Thigh length l_upper (m).")
 @click.option("--lower", type=bounded("model --lower"), required=True, help="Shank length l_lower (m).")
 @click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names (default: nominal = strongest).")
@@ -71,7 +71,7 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
 
 
 @click.command("crosscheck")
-@click.argument("spec", type=click.Path(exists=True, dir_okay=False))
+@click.argument("spec", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--upper", type=bounded("crosscheck --upper"), required=True, help="Thigh length l_upper (m).")
 @click.option("--lower", type=bounded("crosscheck --lower"), required=True, help="Shank length l_lower (m).")
 @click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names.")

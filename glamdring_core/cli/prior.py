@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
+from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
 
 
@@ -49,7 +49,7 @@ def pretrain(out: str, steps: int, seed: int, workers: int | None, coverage_grid
 
 
 @click.command("map")
-@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
+@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--grid", type=bounded("map --grid"), default=12, show_default=True, help="Grid side N (N×N cells).")
 @click.option("--policy", default="prior", show_default=True,
               help="prior (the shipped prior), a glamdring pretrain output, or a run directory (its policy, and "

@@ -7,14 +7,14 @@ from pathlib import Path
 
 import click
 
-from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
+from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
 from glamdring_core.plots import finish
 from glamdring_core.presets import PRESETS
 
 
 @click.command("train")
-@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
+@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--group", type=bounded("train --group"), default=0, show_default=True, help="Group index to train.")
 @click.option("--preset", type=click.Choice(list(PRESETS)), default=None, help="Training budget.")
 @click.option("--backend", default="mujoco", show_default=True)
