@@ -174,7 +174,7 @@ class GroupBars:
     per group with its live velocity (fed by :meth:`update` from the tasks' reports)."""
 
     def __init__(self, jobs: Sequence[GroupJob]) -> None:
-        from tqdm.auto import tqdm
+        from glamdring_core.progress import progress_bar as tqdm
 
         self.jobs = list(jobs)
         self.overall = tqdm(total=sum(int(j.cfg.total_timesteps) for j in self.jobs), desc=f"{len(self.jobs)} groups",

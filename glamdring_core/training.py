@@ -390,9 +390,9 @@ def training_callbacks(job: GroupJob, total: int, log, selector: Selector | None
             self.started = time.time()
             self.wall0 = log.rows["wall_seconds"][-1] if log.rows["wall_seconds"] else 0.0
             if progress:
-                from tqdm.auto import tqdm
+                from glamdring_core.progress import progress_bar
 
-                self.bar = tqdm(total=total, initial=self.model.num_timesteps, desc=f"group {job.group}", unit="step",
+                self.bar = progress_bar(total=total, initial=self.model.num_timesteps, desc=f"group {job.group}", unit="step",
                                 unit_scale=True, position=job.group, leave=True, dynamic_ncols=True)
 
         def _on_step(self) -> bool:

@@ -201,11 +201,13 @@ RUN_FILES = {"result": "result.json", "report": "report.md", "robot_mjcf": "robo
 
 
 def _run_json(outcome: Any) -> dict[str, Any]:
-    """``glamdring run --json``'s object: the verdict, the design and its metrics as in result.json, and paths."""
+    """``glamdring run --json``'s object: the verdict, the design and its metrics as in result.json, and absolute
+    paths of the result and the bundle's files."""
     result = outcome.result.to_dict()
-    out = outcome.result_path.parent
+    path = outcome.result_path.resolve()
+    out = path.parent
     return {"status": result["status"], "feasible": outcome.feasible, "design": result.get("design"),
-            "metrics": result.get("metrics"), "reasons": result.get("reasons"), "result": str(outcome.result_path),
+            "metrics": result.get("metrics"), "reasons": result.get("reasons"), "result": str(path),
             "out": str(out), "files": {k: str(out / f) for k, f in RUN_FILES.items() if (out / f).is_file()}}
 
 
