@@ -68,9 +68,13 @@ class UnknownPluginError(PluginError):
     """A name that no plugin registered; the message lists the available names."""
 
     def __init__(self, kind: str, name: str, available: list[str]) -> None:
+        import difflib
+
         self.kind, self.name, self.available = kind, name, available
         avail = ", ".join(sorted(available)) or "(none)"
-        super().__init__(f"unknown {kind} {name!r}. Available: {avail}")
+        close = difflib.get_close_matches(str(name), list(available), n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        super().__init__(f"unknown {kind} {name!r}{hint}; available: {avail}")
 
 
 class DuplicatePluginError(PluginError):

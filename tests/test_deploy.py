@@ -69,7 +69,7 @@ def test_render_writes_a_playable_video_and_a_gif_without_a_display(feasible_bun
 
     for name, engine in (("gait.mp4", "auto"), ("gait.gif", "pybullet")):
         out = tmp_path / name
-        res = cli(["render", str(feasible_bundle), "--out", str(out), "--seconds", "5", "--engine", engine, "--json"])
+        res = cli(["render", str(feasible_bundle), "--out", str(out), "--seconds", "5", "--backend", engine, "--json"])
         assert res.exit_code == 0, res.output
         info = json.loads(res.output)
         assert out.stat().st_size > 10_000 and info["seconds"] >= 5.0

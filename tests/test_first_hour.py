@@ -91,3 +91,41 @@ def test_line_writer_turns_frames_into_lines(text):
     LineWriter(sink).write(text)  # type: ignore[arg-type]
     joined = "".join(sink.parts)
     assert "\r" not in joined and "\x1b" not in joined and joined.endswith("\n")
+
+
+def test_every_option_has_help():
+    import click
+
+    from glamdring_core.cli import main
+
+    missing = []
+
+    def walk(cmd: click.Command, path: list[str]) -> None:
+        if isinstance(cmd, click.Group):
+            for name, sub in cmd.commands.items():
+                walk(sub, [*path, name])
+            return
+        missing.extend(f"{' '.join(path)} {p.opts[0]}" for p in cmd.params
+                       if isinstance(p, click.Option) and not p.hidden and not p.help)
+
+    walk(main, ["glamdring"])
+    assert not missing, missing
+
+
+def test_debug_is_accepted_after_the_subcommand(cli):
+    assert cli(["validate", "default", "--debug"]).exit_code == 0
+
+
+def test_unknown_simulator_gets_a_did_you_mean(cli, feasible_bundle):
+    res = cli(["evaluate", str(feasible_bundle), "--backend", "mujco"])
+    assert res.exit_code == 2
+    assert "did you mean 'mujoco'" in res.output and "pybullet" in res.output
+
+
+def test_model_outside_the_admissible_box_says_so(cli, tmp_path):
+    out = tmp_path / "m.xml"
+    res = cli(["model", "default", "--upper", "0.9", "--lower", "0.3", "--out", str(out)])
+    assert res.exit_code == 0 and out.is_file()
+    assert "not admissible" in res.output and "l_upper = 0.9 m is outside" in res.output
+    inside = cli(["model", "default", "--upper", "0.3", "--lower", "0.3", "--out", str(out)])
+    assert inside.exit_code == 0 and "not admissible" not in inside.output

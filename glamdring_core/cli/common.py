@@ -58,6 +58,10 @@ class GlamdringGroup(click.Group):
     line with exit 2 — no traceback unless ``glamdring --debug`` (or ``GLAMDRING_DEBUG=1``)."""
 
     def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        head = args[: args.index("--")] if "--" in args else args
+        if "--debug" in head[1:]:  # ``glamdring run SPEC --debug`` means ``glamdring --debug run SPEC``
+            i = head.index("--debug", 1)
+            args = ["--debug", *args[:i], *args[i + 1:]]
         try:
             return super().parse_args(ctx, args)
         except click.UsageError as exc:

@@ -32,12 +32,37 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
     return build_robot((upper, lower), body, acts, payload)
 
 
+def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
+    """Why (l_upper, l_lower) is not a body the synthesis of SPEC could return, or None when it could."""
+    from glamdring_core.actuators import load_catalog
+    from glamdring_core.morphology import Morphology, compute_link_bounds, is_admissible
+    from glamdring_core.robot_model import Body
+    from glamdring_core.spec import load_spec
+
+    spec = load_spec(spec_path)
+    body = Body(length=spec.body.length, width=spec.body.width, height=spec.body.height, mass=spec.body.mass)
+    box = compute_link_bounds(body, load_catalog(spec.catalog.name), float(spec.task.payload_mass))
+    why = []
+    if not box.upper[0] <= upper <= box.upper[1]:
+        why.append(f"l_upper = {upper:g} m is outside [{box.upper[0]:.3f}, {box.upper[1]:.3f}] m")
+    if not box.lower[0] <= lower <= box.lower[1]:
+        why.append(f"l_lower = {lower:g} m is outside [{box.lower[0]:.3f}, {box.lower[1]:.3f}] m")
+    ok, reason = is_admissible(Morphology(upper, lower))
+    if not ok:
+        why.append(reason)
+    if not why:
+        return None
+    return (f"note: this body is not admissible for {spec_path} ({'; '.join(why)}; `glamdring bounds` shows the box): "
+            "the model is written anyway")
+
+
 @click.command("model")
 @click.argument("spec", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--upper", type=bounded("model --upper"), required=True, help="Thigh length l_upper (m).")
 @click.option("--lower", type=bounded("model --lower"), required=True, help="Shank length l_lower (m).")
 @click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names (default: nominal = strongest).")
-@click.option("--format", "fmt", type=click.Choice(["mjcf", "urdf"]), default="mjcf", show_default=True)
+@click.option("--format", "fmt", type=click.Choice(["mjcf", "urdf"]), default="mjcf", show_default=True,
+              help="Robot file format: MuJoCo MJCF or URDF (PyBullet, ROS).")
 @click.option("--out", type=click.Path(dir_okay=False, writable=True), default=None, callback=nonempty_path,
               help="Output file (default stdout).")
 @click.option("--standalone", is_flag=True,
@@ -55,9 +80,12 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
             refuse_special(Path(out))  # before any work: a FIFO or device is never replaced
         desc = _description(spec, upper, lower, actuators)
         text = to_mjcf(desc, standalone=standalone) if fmt == "mjcf" else to_urdf(desc)
+        note = _outside_note(spec, upper, lower)
     except GlamdringError as exc:
         fail(exc)
         return
+    if note:
+        click.echo(note, err=True)
     if out:
         try:
             from glamdring_core.rundir import write_text

@@ -16,7 +16,7 @@ from glamdring_core.cli.options import bounded
               help="Output directory (policy files, prior.json, training diagnostics); a rerun resumes.")
 @click.option("--steps", type=bounded("pretrain --steps"), default=6_000_000, show_default=True,
               help="PPO env-steps over the whole design box.")
-@click.option("--seed", type=bounded("pretrain --seed"), default=0, show_default=True)
+@click.option("--seed", type=bounded("pretrain --seed"), default=0, show_default=True, help="Seed of the bodies, payloads and PPO.")
 @click.option("--workers", type=bounded("pretrain --workers"), default=None,
               help="Processes for the coverage map drawn after training (default: CPU cores); the training itself is "
                    "one PPO process.")
@@ -57,7 +57,7 @@ def pretrain(out: str, steps: int, seed: int, workers: int | None, coverage_grid
 @click.option("--out", required=True, type=click.Path(file_okay=False), callback=nonempty_path,
               help="Output directory: map.json, map_info.json, map.png.")
 @click.option("--workers", type=bounded("map --workers"), default=None, help="Parallel evaluation processes.")
-@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--backend", default="mujoco", show_default=True, help="Simulator backend plugin (mujoco|pybullet|...).")
 @click.option("--json", "as_json", is_flag=True, help="Print the map as JSON.")
 @handle_errors
 def map_cmd(spec_path: str, grid: int, policy: str, out: str, workers: int | None, backend: str,

@@ -17,10 +17,10 @@ from glamdring_core.presets import PRESETS
 @click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--group", type=bounded("train --group"), default=0, show_default=True, help="Group index to train.")
 @click.option("--preset", type=click.Choice(list(PRESETS)), default=None, help="Training budget.")
-@click.option("--backend", default="mujoco", show_default=True)
+@click.option("--backend", default="mujoco", show_default=True, help="Simulator backend plugin (mujoco|pybullet|...).")
 @click.option("--out", type=click.Path(file_okay=False), default=None, callback=nonempty_path,
               help="Run directory (default runs/<spec>).")
-@click.option("--seed", type=bounded("train --seed"), default=None)
+@click.option("--seed", type=bounded("train --seed"), default=None, help="Seed (overrides [search] seed).")
 @click.option("--json", "as_json", is_flag=True, help="Print the group's evaluation as JSON.")
 @handle_errors
 def train(spec_path: str, group: int, preset: str | None, backend: str, out: str | None, seed: int | None,
@@ -48,7 +48,7 @@ def train(spec_path: str, group: int, preset: str | None, backend: str, out: str
 @click.option("--seconds", type=bounded("evaluate --seconds"), default=None, help="Evaluation length (s).")
 @click.option("--policy", "policy_format", type=click.Choice(["onnx", "torch"]), default="onnx", show_default=True,
               help="onnx: the shipped policy.onnx (what glamdring_core.deploy runs); torch: the weights as synthesis ran them.")
-@click.option("--json", "as_json", is_flag=True)
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (metrics as in result.json).")
 @handle_errors
 def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float | None, policy_format: str,
              as_json: bool) -> None:
@@ -90,13 +90,16 @@ def report(run_dir: str, formats: tuple[str, ...]) -> None:
 @click.option("--out", "out", type=click.Path(dir_okay=False), default=None,
               help="Video file, .mp4 or .gif (default DIR/gait.mp4).")
 @click.option("--seconds", type=bounded("render --seconds"), default=10.0, show_default=True, help="Length of the replay (s).")
-@click.option("--engine", type=click.Choice(["auto", "mujoco", "pybullet"]), default="auto", show_default=True,
-              help="auto: MuJoCo offscreen (EGL/OSMesa) where available, else PyBullet's software renderer.")
-@click.option("--json", "as_json", is_flag=True)
+@click.option("--backend", "engine", type=click.Choice(["auto", "mujoco", "pybullet"]), default="auto", show_default=True,
+              help="Renderer: auto = MuJoCo offscreen (EGL/OSMesa) where available, else PyBullet's software renderer.")
+@click.option("--engine", "engine_alias", type=click.Choice(["auto", "mujoco", "pybullet"]), default=None, hidden=True,
+              help="Old name of --backend.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (video path, length, frame rate, size).")
 @handle_errors
-def render(run_dir: str, out: str | None, seconds: float, engine: str, as_json: bool) -> None:
+def render(run_dir: str, out: str | None, seconds: float, engine: str, engine_alias: str | None, as_json: bool) -> None:
     """Replay the selected design under its policy and write a video from a tracking camera (no display or GPU
     needed). A video inside DIR is embedded in DIR/report.md."""
+    engine = engine_alias or engine
     from glamdring_core.api import regenerate_report
     from glamdring_core.render import render_bundle
 
