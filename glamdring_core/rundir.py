@@ -207,15 +207,42 @@ def catalog_digest(name_or_path: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def fingerprint(spec: Spec, backend: str) -> str:
-    """Hash of everything that determines the result (resolved spec, backend, the catalogue's content and the code
-    version, see :func:`glamdring_core.provenance.code_version`), to refuse resuming a different run."""
+def fingerprint_inputs(spec: Spec, backend: str) -> dict[str, Any]:
+    """Everything that determines the result: the resolved spec, the backend, the catalogue's content and the code
+    version (:func:`glamdring_core.provenance.code_version`)."""
     from glamdring_core.provenance import code_version
 
-    blob = json.dumps({"spec": {k: v for k, v in spec.to_dict().items() if k != "source"}, "backend": backend,
-                       "catalog": catalog_digest(spec.catalog.name), "code": code_version()},
-                      sort_keys=True, default=str)
+    return json.loads(json.dumps({"spec": {k: v for k, v in spec.to_dict().items() if k != "source"},
+                                  "backend": backend, "catalog": catalog_digest(spec.catalog.name),
+                                  "code": code_version()}, sort_keys=True, default=str))
+
+
+def fingerprint(spec: Spec, backend: str) -> str:
+    """Hash of :func:`fingerprint_inputs`, to refuse resuming a different run."""
+    blob = json.dumps(fingerprint_inputs(spec, backend), sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(d, dict):
+        return {prefix: d}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}.{k}" if prefix else str(k)))
+    return out
+
+
+def what_changed(old: dict[str, Any], new: dict[str, Any], limit: int = 6) -> str:
+    """The differences between two :func:`fingerprint_inputs`, as ``spec.task.p_max 100 → 40; backend …``."""
+    names = {"backend": "backend", "catalog": "catalogue content", "code": "code version"}
+    a, b = _flat(old), _flat(new)
+    diffs = []
+    for key in sorted(set(a) | set(b)):
+        if a.get(key, "<unset>") != b.get(key, "<unset>"):
+            label = names.get(key, key)
+            diffs.append(f"{label} {a.get(key, '<unset>')} → {b.get(key, '<unset>')}")
+    more = f"; and {len(diffs) - limit} more" if len(diffs) > limit else ""
+    return "; ".join(diffs[:limit]) + more
 
 
 def check_out_path(out: str | Path) -> Path:
@@ -236,16 +263,21 @@ def check_run_dir(out: Path, spec: Spec, backend: str) -> None:
     the fingerprint in a fresh one."""
     path = Path(out) / FINGERPRINT_FILE
     fp = fingerprint(spec, backend)
+    inputs = fingerprint_inputs(spec, backend)
     if path.exists():
         from glamdring_core.schemas import FINGERPRINT
 
-        old = read_json(path, FINGERPRINT)["fingerprint"]
+        recorded = read_json(path, FINGERPRINT)
+        old = recorded["fingerprint"]
         if old != fp:
-            raise GlamdringError(f"{out}: this run directory holds a run of a different spec, backend, catalogue "
-                                 f"content ({spec.catalog.name}) or code version (fingerprint {old} ≠ {fp}); use "
-                                 "another --out or delete it")
+            before = recorded.get("inputs")
+            changed = (what_changed(before, inputs) if isinstance(before, dict)
+                       else f"a spec, backend, catalogue content ({spec.catalog.name}) or code version; "
+                            "this directory does not record which")
+            raise GlamdringError(f"{out}: this run directory holds a different run — changed: {changed} "
+                                 f"(fingerprint {old} ≠ {fp}); use another --out or delete it")
     else:
-        write_json(path, {"fingerprint": fp})
+        write_json(path, {"fingerprint": fp, "inputs": inputs})
 
 
 #: Name of the lock file that marks a run directory as in use.

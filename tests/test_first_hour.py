@@ -129,3 +129,19 @@ def test_model_outside_the_admissible_box_says_so(cli, tmp_path):
     assert "not admissible" in res.output and "l_upper = 0.9 m is outside" in res.output
     inside = cli(["model", "default", "--upper", "0.3", "--lower", "0.3", "--out", str(out)])
     assert inside.exit_code == 0 and "not admissible" not in inside.output
+
+
+def test_a_refused_resume_says_what_changed(tmp_path):
+    import attrs
+
+    from glamdring_core.errors import GlamdringError
+    from glamdring_core.rundir import check_run_dir
+    from glamdring_core.spec import bundled_spec, load_spec
+
+    spec = load_spec(bundled_spec("default"))
+    check_run_dir(tmp_path, spec, "mujoco")
+    check_run_dir(tmp_path, spec, "mujoco")  # the same run resumes
+    other = attrs.evolve(spec, task=attrs.evolve(spec.task, p_max=40.0))
+    with pytest.raises(GlamdringError) as err:
+        check_run_dir(tmp_path, other, "pybullet")
+    assert "spec.task.p_max 100.0 → 40.0" in str(err.value) and "backend mujoco → pybullet" in str(err.value)
