@@ -232,9 +232,10 @@ def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def what_changed(old: dict[str, Any], new: dict[str, Any], limit: int = 6) -> str:
-    """The differences between two :func:`fingerprint_inputs`, as ``spec.task.p_max 100 → 40; backend …``."""
-    names = {"backend": "backend", "catalog": "catalogue content", "code": "code version"}
+def what_changed(old: dict[str, Any], new: dict[str, Any], catalog: str = "", limit: int = 6) -> str:
+    """The differences between two :func:`fingerprint_inputs`, as ``spec.task.p_max 100 → 40; backend …``
+    (``catalog``: the catalogue's name or path, named when its content changed)."""
+    names = {"backend": "backend", "catalog": f"content of catalogue {catalog}".strip(), "code": "code version"}
     a, b = _flat(old), _flat(new)
     diffs = []
     for key in sorted(set(a) | set(b)):
@@ -271,7 +272,7 @@ def check_run_dir(out: Path, spec: Spec, backend: str) -> None:
         old = recorded["fingerprint"]
         if old != fp:
             before = recorded.get("inputs")
-            changed = (what_changed(before, inputs) if isinstance(before, dict)
+            changed = (what_changed(before, inputs, spec.catalog.name) if isinstance(before, dict)
                        else f"a spec, backend, catalogue content ({spec.catalog.name}) or code version; "
                             "this directory does not record which")
             raise GlamdringError(f"{out}: this run directory holds a different run — changed: {changed} "
