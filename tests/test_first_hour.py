@@ -145,3 +145,21 @@ def test_a_refused_resume_says_what_changed(tmp_path):
     with pytest.raises(GlamdringError) as err:
         check_run_dir(tmp_path, other, "pybullet")
     assert "spec.task.p_max 100.0 → 40.0" in str(err.value) and "backend mujoco → pybullet" in str(err.value)
+
+
+def test_json_on_model_and_catalog_plot(cli, tmp_path):
+    res = cli(["model", "default", "--upper", "0.3", "--lower", "0.3", "--out", str(tmp_path / "m.xml"), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert data["admissible"] is True and data["total_mass"] > 0 and Path(data["file"]).is_file()
+    res = cli(["catalog", "plot", "--out", str(tmp_path / "c.png"), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert Path(data["plot"]).is_file() and len(data["actuators"]) == 11
+
+
+def test_evaluate_runtime_option_and_its_old_name(cli, feasible_bundle):
+    new = cli(["evaluate", str(feasible_bundle), "--runtime", "torch", "--seconds", "0.5", "--json"])
+    old = cli(["evaluate", str(feasible_bundle), "--policy", "torch", "--seconds", "0.5", "--json"])
+    assert new.exit_code == old.exit_code == 0
+    assert json.loads(new.output)["metrics"] == json.loads(old.output)["metrics"]

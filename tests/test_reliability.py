@@ -218,7 +218,7 @@ def test_result_json_that_is_a_directory(bundle):
 def test_bad_policy_metadata_is_refused_before_building(bundle, meta):
     _edit_json(bundle / "policy.json", lambda d: d.update(meta))
     t0 = time.monotonic()
-    assert_one_line_error(*run_cli(["evaluate", str(bundle), "--policy", "torch", "--seconds", "0.5"]), "policy.json")
+    assert_one_line_error(*run_cli(["evaluate", str(bundle), "--runtime", "torch", "--seconds", "0.5"]), "policy.json")
     assert time.monotonic() - t0 < 30
 
 

@@ -144,14 +144,19 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
 @_CATALOG_OPTION
 @click.option("--out", "out_path", default="catalog_envelopes.png", show_default=True, type=click.Path(dir_okay=False),
               help="PNG file to write.")
+@_JSON_OPTION
 @handle_errors
-def plot_cmd(catalog_name: str, out_path: str) -> None:
+def plot_cmd(catalog_name: str, out_path: str, as_json: bool) -> None:
     """Plot every actuator's torque–speed envelope on one chart (PNG, or PDF/SVG by suffix)."""
     from glamdring_core.plots import check_plot_path
 
     check_plot_path(out_path, "--out")
-    path = plot_catalog(act.load_catalog(catalog_name), Path(out_path))
-    click.echo(str(path))
+    cat = act.load_catalog(catalog_name)
+    path = plot_catalog(cat, Path(out_path))
+    if as_json:
+        echo_json({"plot": str(path), "catalog": cat.name, "actuators": cat.names()})
+    else:
+        click.echo(str(path))
 
 
 def _load_points(path: str) -> dict[str, np.ndarray]:

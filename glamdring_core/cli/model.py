@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from glamdring_core.cli.common import fail, nonempty_path, spec_file
+from glamdring_core.cli.common import echo_json, fail, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
 from glamdring_core.errors import GlamdringError, SpecError
 
@@ -67,8 +67,10 @@ def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
               help="Output file (default stdout).")
 @click.option("--standalone", is_flag=True,
               help="MJCF for use without glamdring: position actuators with the PD gains, a stance keyframe, light, camera.")
+@click.option("--json", "as_json", is_flag=True,
+              help="With --out: print one JSON object (file, format, mass, standing height, admissibility).")
 def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str, out: str | None,
-          standalone: bool) -> None:
+          standalone: bool, as_json: bool) -> None:
     """Write the MJCF or URDF of one variant of SPEC."""
     from glamdring_core.robot_model import to_mjcf, to_urdf
 
@@ -84,7 +86,9 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
     except GlamdringError as exc:
         fail(exc)
         return
-    if note:
+    if as_json and not out:
+        fail(GlamdringError("model --json needs --out FILE (without it the model itself is printed)"))
+    if note and not as_json:
         click.echo(note, err=True)
     if out:
         try:
@@ -93,7 +97,13 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
             write_text(Path(out), text)
         except OSError as exc:
             fail(GlamdringError(f"{out}: cannot write the model ({exc.strerror or exc})"))
-        click.echo(f"wrote {out} ({fmt}, total mass {desc.total_mass:.3f} kg, standing height {desc.standing_height:.3f} m)")
+        if as_json:
+            echo_json({"file": str(Path(out).resolve()), "format": fmt, "l_upper": upper, "l_lower": lower,
+                       "total_mass": desc.total_mass, "standing_height": desc.standing_height,
+                       "admissible": note is None, "note": note})
+        else:
+            click.echo(f"wrote {out} ({fmt}, total mass {desc.total_mass:.3f} kg, "
+                       f"standing height {desc.standing_height:.3f} m)")
     else:
         click.echo(text, nl=False)
 

@@ -22,15 +22,16 @@ from glamdring_core.presets import PRESETS
               help="Run directory (default runs/<spec>).")
 @click.option("--seed", type=bounded("train --seed"), default=None, help="Seed (overrides [search] seed).")
 @click.option("--json", "as_json", is_flag=True, help="Print the group's evaluation as JSON.")
+@click.option("--quiet", is_flag=True, help="No progress display.")
 @handle_errors
 def train(spec_path: str, group: int, preset: str | None, backend: str, out: str | None, seed: int | None,
-          as_json: bool) -> None:
+          as_json: bool, quiet: bool) -> None:
     """Train one group's CPG policy alone (resumes from its last checkpoint) and evaluate its variants."""
     from glamdring_core import api
 
     spec = api.resolve_spec(spec_path, preset=preset, seed=seed)
     report = api.train_one_group(spec, Path(out or Path("runs") / Path(spec_path).stem), group, backend,
-                                 progress=not as_json)
+                                 progress=not (as_json or quiet))
     if as_json:
         echo_json(report)
         return
@@ -46,13 +47,16 @@ def train(spec_path: str, group: int, preset: str | None, backend: str, out: str
 @click.option("--backend", default="mujoco", show_default=True, help="Simulator backend (mujoco|pybullet|...).")
 @click.option("--payload", type=bounded("evaluate --payload"), default=None, help="Payload (kg) instead of the spec's.")
 @click.option("--seconds", type=bounded("evaluate --seconds"), default=None, help="Evaluation length (s).")
-@click.option("--policy", "policy_format", type=click.Choice(["onnx", "torch"]), default="onnx", show_default=True,
+@click.option("--runtime", "policy_format", type=click.Choice(["onnx", "torch"]), default="onnx", show_default=True,
               help="onnx: the shipped policy.onnx (what glamdring_core.deploy runs); torch: the weights as synthesis ran them.")
+@click.option("--policy", "policy_alias", type=click.Choice(["onnx", "torch"]), default=None, hidden=True,
+              help="Old name of --runtime.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (metrics as in result.json).")
 @handle_errors
 def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float | None, policy_format: str,
-             as_json: bool) -> None:
+             policy_alias: str | None, as_json: bool) -> None:
     """Re-evaluate a saved design in any engine; prints the same metrics as result.json."""
+    policy_format = policy_alias or policy_format
     from glamdring_core import plugins
     from glamdring_core.bundle import evaluate_bundle
 
