@@ -156,6 +156,15 @@ def group_dir(ctx: Context, group: int) -> Path:
     return ctx.out / "groups" / f"g{group:02d}"
 
 
+def training_reward(ctx: Context) -> RewardConfig:
+    """The reward the variants of ``ctx`` train with: ``w_power_cot`` as the power weight in a design search for
+    the ``cot`` objective with ``[search] reward = "objective"``, else the defaults (the paper's pipeline)."""
+    cfg = RewardConfig()
+    if ctx.spec.screen > 0 and ctx.spec.search.reward == "objective" and ctx.spec.task.objective == "cot":
+        return attrs.evolve(cfg, w_power=cfg.w_power_cot)
+    return cfg
+
+
 def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds) -> GroupJob:
     cfg = ctx.spec.training_config
     refined = tuned_variant(ctx, variant.index, Morphology(variant.l_upper, variant.l_lower), variant.group, actuators,
@@ -163,7 +172,7 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
     robot = robot_for(ctx, refined, actuators=actuators)
     return GroupJob(group=variant.group, robots=(robot,), band=ctx.band,
                     cfg=attrs.evolve(cfg, n_envs=min(cfg.n_envs, 16), batch_size=min(cfg.batch_size, min(cfg.n_envs, 16) * cfg.n_steps)),
-                    reward=attrs.evolve(RewardConfig(), ramp_fraction=1e-9), out_dir=str(refine_dir(ctx, variant.index, actuators)),
+                    reward=attrs.evolve(training_reward(ctx), ramp_fraction=1e-9), out_dir=str(refine_dir(ctx, variant.index, actuators)),
                     seed=ctx.spec.search.seed * 1000 + 500 + candidate, backend=ctx.backend,
                     bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
                     catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,

@@ -44,6 +44,11 @@ class RewardConfig:
     """Scale of r_vel (reward per control step inside the band)."""
     w_power: float = 0.3
     """w_P: weight of r_power = mean per-actuator electrical power / P_max (dimensionless)."""
+    w_power_cot: float = 1.0
+    """w_P of a design search whose objective is ``cot`` (``[search] reward = "objective"``, ours): above the target
+    speed r_vel is flat, so r_power is the only term that tells two in-band gaits apart, and at 0.3 it is worth a
+    few hundredths per step — groups of the same bodies ended anywhere between 0.8 and 1.2 in CoT; at 1.0 a
+    gait drawing a fifth of P_max per actuator gives up a fifth of r_vel, still far less than leaving the band."""
     w_effort: float = 0.05
     """w_τ: weight of r_effort = mean over joints of (τ/τ_stall)²."""
     w_smooth: float = 0.05

@@ -122,6 +122,12 @@ class SearchSpec:
     each candidate's own best checkpoint, and the candidate is judged and refined with it, since the design is one
     body, not the group's mean; ``group``: every candidate of a group uses the group's selected checkpoint (the
     paper's one policy per group). The paper's pipeline (``screen = 0``) always uses the group's."""
+    reward: str = "objective"
+    """Design search: the training reward of the candidates. ``objective`` (ours): with the ``cot`` objective the power
+    penalty's weight is :attr:`~glamdring_core.reward.RewardConfig.w_power_cot` instead of ``w_power``, so that
+    inside the fully rewarded speed band the policy is paid for walking efficiently, which is what the objective
+    ranks; other objectives keep ``w_power``. ``paper``: ``w_power`` always. The paper's pipeline (``screen = 0``)
+    always uses ``w_power``."""
 
 
 @attrs.frozen
@@ -260,6 +266,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
                    '"objective" or "cheapest"'),
             _Field("finalists", "finalists", "int", lambda v: 1 <= v <= 64, "an integer in [1, 64]"),
             _Field("checkpoint", "checkpoint", "str", lambda v: v in ("variant", "group"), '"variant" or "group"'),
+            _Field("reward", "reward", "str", lambda v: v in ("objective", "paper"), '"objective" or "paper"'),
         ],
     ),
     "body": (

@@ -29,6 +29,7 @@ from glamdring_core.candidates import (
     refine,
     refine_entry,
     robot_for,
+    training_reward,
     tuned_variant,
     variant_policy_dir,
     zero_shot,
@@ -50,7 +51,6 @@ from glamdring_core.provenance import provenance
 from glamdring_core.ranking import assigned_actuators, rank_feasible, score_with_actuators
 from glamdring_core.ranking import rank as rank_items
 from glamdring_core.result_record import RunResult
-from glamdring_core.reward import RewardConfig
 from glamdring_core.robot_model import nominal_actuators
 from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
 from glamdring_core.spec import Spec
@@ -134,7 +134,7 @@ def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBou
     members = [v for v in variants if v.group == group]
     return GroupJob(
         group=group, robots=tuple(robot_for(ctx, v) for v in members), band=ctx.band, cfg=ctx.spec.training_config,
-        reward=RewardConfig(), out_dir=str(group_dir(ctx, group)), seed=ctx.spec.search.seed * 1000 + group,
+        reward=training_reward(ctx), out_dir=str(group_dir(ctx, group)), seed=ctx.spec.search.seed * 1000 + group,
         backend=ctx.backend, bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
         catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
         env=EnvConfig(controller=ctx.spec.controller.name),

@@ -249,3 +249,28 @@ def test_paper_pipeline_is_one_setting_away(cli, tmp_path):
         m = VariantMetrics.from_dict({**json.loads((out / "evaluations.json").read_text())[row["index"]]})
         expected = assign({j: joint_points(m, j) for j in JOINT_TYPES}, catalog, 0.15).actuators
         assert row["actuators"] == expected
+
+
+def test_the_cot_design_search_pays_for_efficiency(tmp_path):
+    """``[search] reward = "objective"``: a CoT design search trains with ``w_power_cot``; ``"paper"``, another
+    objective or the paper's pipeline (``screen = 0``) with the default ``w_power``."""
+    from types import SimpleNamespace
+
+    from glamdring_core.candidates import training_reward
+    from glamdring_core.reward import RewardConfig
+    from glamdring_core.spec import load_spec
+
+    def weight(extra: str, objective: str = "cot") -> float:
+        spec = tmp_path / f"s{abs(hash((extra, objective)))}.toml"
+        spec.write_text(SCREEN_SPEC.replace('objective = "cot"', f'objective = "{objective}"')
+                        .replace("finalists = 2", f"finalists = 2\n{extra}"))
+        return training_reward(SimpleNamespace(spec=load_spec(spec))).w_power
+
+    default = RewardConfig()
+    assert default.w_power_cot > default.w_power
+    assert weight("") == default.w_power_cot
+    assert weight('reward = "paper"') == default.w_power
+    assert weight("", objective="speed") == default.w_power
+    paper = tmp_path / "paper.toml"
+    paper.write_text(SCREEN_SPEC.replace("screen = 12", "screen = 0"))
+    assert training_reward(SimpleNamespace(spec=load_spec(paper))).w_power == default.w_power
