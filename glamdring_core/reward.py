@@ -46,9 +46,8 @@ class RewardConfig:
     """w_P: weight of r_power = mean per-actuator electrical power / P_max (dimensionless)."""
     w_power_cot: float = 1.0
     """w_P of a design search whose objective is ``cot`` (``[search] reward = "objective"``, ours): above the target
-    speed r_vel is flat, so r_power is the only term that tells two in-band gaits apart, and at 0.3 it is worth a
-    few hundredths per step — groups of the same bodies ended anywhere between 0.8 and 1.2 in CoT; at 1.0 a
-    gait drawing a fifth of P_max per actuator gives up a fifth of r_vel, still far less than leaving the band."""
+    speed r_vel is flat, so r_power is what tells two in-band gaits apart and must be worth more than a few
+    hundredths per step, while a gait at a fifth of P_max per actuator still keeps most of r_vel (docs/env.md)."""
     w_effort: float = 0.05
     """w_τ: weight of r_effort = mean over joints of (τ/τ_stall)²."""
     w_smooth: float = 0.05
