@@ -118,18 +118,29 @@ def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[
     return OnnxActor(d / "policy.onnx", meta["obs_dim"], meta["action_dim"]), meta
 
 
-def _evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend: str,
-                        seconds: float | None) -> dict[str, Any]:
-    """The evaluation settings a bundle was evaluated with (spec training fields, policy action mode, controller)."""
+def bundle_controller(result: RunResult, meta: dict[str, Any]) -> str:
+    """The controller family a bundle's policy drives: the spec's ``[controller] name``, else ``policy.json``'s
+    ``controller`` (bundles written before specs recorded it), else
+    :data:`glamdring_core.observation.DEFAULT_CONTROLLER`. ``glamdring evaluate``, the deploy controller and the
+    gymnasium env all read it here."""
+    from glamdring_core.observation import DEFAULT_CONTROLLER
+
+    return str((result.spec.get("controller") or {}).get("name") or meta.get("controller") or DEFAULT_CONTROLLER)
+
+
+def evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend: str = "mujoco",
+                       seconds: float | None = None) -> dict[str, Any]:
+    """The evaluation settings a bundle was evaluated with (spec training fields, policy action mode, controller):
+    the keyword options of :func:`glamdring_core.evaluation.evaluate_variants`, which ``glamdring evaluate`` and
+    :meth:`glamdring_core.deploy.Controller.from_bundle` both take from here."""
     from glamdring_core.presets import PRESETS
 
     tr = result.spec["training"]
-    return {"eval_seconds": seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds),
-            "settle_seconds": tr.get("settle_seconds", 1.0), "backend": backend,
+    return {"eval_seconds": float(seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds)),
+            "settle_seconds": float(tr.get("settle_seconds", 1.0)), "backend": backend,
             "bounds": observation_bounds(result, meta, d), "seed": 0,
-            "physics_dt": tr.get("physics_dt", 0.005), "control_dt": tr.get("control_dt", 0.01),
-            "action_mode": meta.get("action_mode", "increment"),
-            "controller": result.spec.get("controller", {}).get("name", "hopf")}
+            "physics_dt": float(tr.get("physics_dt", 0.005)), "control_dt": float(tr.get("control_dt", 0.01)),
+            "action_mode": str(meta.get("action_mode", "increment")), "controller": bundle_controller(result, meta)}
 
 
 def gait_trace(directory: str | Path, seconds: float = 3.0) -> tuple[Any, dict[str, Any]]:
@@ -143,7 +154,7 @@ def gait_trace(directory: str | Path, seconds: float = 3.0) -> tuple[Any, dict[s
     robot = design_robot(result, None, str(d / "result.json"))
     policy, meta = load_policy(d)
     t = result.spec["task"]
-    options = _evaluation_options(d, result, meta, "mujoco", seconds)
+    options = evaluation_options(d, result, meta, "mujoco", seconds)
     metrics, trace = evaluate_with_trace([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]), **options)
     return metrics[0], trace
 
@@ -176,7 +187,7 @@ def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: flo
     spec = result.spec
     t = spec["task"]
     m = evaluate_variants([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]),
-                          **_evaluation_options(d, result, meta, backend, seconds))[0]
+                          **evaluation_options(d, result, meta, backend, seconds))[0]
     return {
         "backend": backend,
         "policy": "torch" if not hasattr(policy, "session") else "onnx",

@@ -20,7 +20,6 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from glamdring_core import fused_step, plugins
 from glamdring_core.backend import BatchState, SimConfig
-from glamdring_core.controller import INITIAL_GAIT_HOOK
 from glamdring_core.observation import (
     ANG_VEL_SCALE,
     OBS_CLIP,
@@ -28,6 +27,7 @@ from glamdring_core.observation import (
     EnvConfig,
     fill_observation,
     link_bounds_normaliser,
+    make_controller,
     observation_dim,
 )
 from glamdring_core.reward import Band, RewardConfig, compute_reward
@@ -62,13 +62,7 @@ class CPGVecEnv(VecEnv):
         self.rng = np.random.default_rng(seed)
 
         self.sim = plugins.registry("simulator").get(self.env_cfg.backend)(self.robots, self.sim_cfg, seed)
-        stance = np.array([list(r.stance) for r in self.robots], dtype=np.float64)
-        low = np.array([[r.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")] for r in self.robots])
-        high = np.array([[r.joint_limits[j][1] for j in ("hip_roll", "hip_pitch", "knee")] for r in self.robots])
-        options = {} if self.env_cfg.action_mode == "increment" else {"action_mode": self.env_cfg.action_mode}
-        self.cpg = plugins.registry("controller").get(self.env_cfg.controller)(n_envs, stance, low, high, **options)
-        self._set_initial_scales()
-        self.stance_q = np.tile(stance, (1, 4))
+        self.cpg, self.stance_q = make_controller(self.robots, self.env_cfg)
         self.stall = np.array([[r.actuators[j].stall_torque for j in ("hip_roll", "hip_pitch", "knee")] * 4 for r in self.robots])
         norm = link_bounds_normaliser(bounds)
         self.links = np.array([norm(r.l_upper, r.l_lower) for r in self.robots], dtype=np.float32)
@@ -96,7 +90,7 @@ class CPGVecEnv(VecEnv):
         self.alpha = self.dt / max(self.reward_cfg.smoothing_tau, self.dt)
         self._actions: np.ndarray | None = None
         self.last_terms: dict[str, np.ndarray] = {}
-        self.joint_targets = np.tile(stance, (1, 4))
+        self.joint_targets = self.stance_q.copy()
         """The joint targets (rad, (n, 12)) the controller gave on the last step."""
         self._reward_band = self.band.reward_band(self.reward_cfg)
         self.fused = bool(fused and fused_step.AVAILABLE and isinstance(self.sim.state, BatchState))
@@ -108,13 +102,6 @@ class CPGVecEnv(VecEnv):
                 self.sim.route = "loop"
 
     # ---------------------------------------------------------------------------------------------- helpers
-    def _set_initial_scales(self) -> None:
-        """Morphology-aware initial joint-map scales (see :attr:`EnvConfig.init_stroke`)."""
-        set_initial_gait = getattr(self.cpg, INITIAL_GAIT_HOOK, None)
-        if set_initial_gait is not None:
-            heights = np.array([r.stance_height for r in self.robots])
-            set_initial_gait(self.env_cfg.init_stroke, heights, self.env_cfg.init_omega)
-
     @property
     def state(self):
         return self.sim.state

@@ -16,6 +16,7 @@ import numpy as np
 
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import G
+from glamdring_core.observation import DEFAULT_CONTROLLER
 from glamdring_core.reward import Band, RewardConfig
 
 SPEED_BIN = 0.5
@@ -90,7 +91,7 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, **options: Any)
     ``bounds``, ``seed`` (0), ``physics_dt`` (0.005 s), ``control_dt`` (0.01 s), ``zero_action`` (ignore the
     policy and hold the CPG's initial parameters: the zero-increment baseline), ``action_mode`` (the
     controller's action mode the policy was trained with, ``TrainingConfig.action_mode``) and ``controller`` (the
-    registered controller family, "hopf").
+    registered controller family, :data:`~glamdring_core.observation.DEFAULT_CONTROLLER`).
     """
     return _rollout(robots, policy, band, trace=False, **options)[0]
 
@@ -107,7 +108,7 @@ def evaluate_with_trace(robots: Sequence[Any], policy, band: Band,
 def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_seconds: float = 10.0,
              settle_seconds: float = 1.0, backend: str = "mujoco", bounds=None, seed: int = 0,
              physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
-             action_mode: str = "increment", controller: str = "hopf") -> tuple[list[VariantMetrics], dict[str, Any] | None]:
+             action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
     from glamdring_core.backend import SimConfig
     from glamdring_core.env import CPGVecEnv, EnvConfig
     from glamdring_core.gaits import time_averaged_phase_matrix_of_phases

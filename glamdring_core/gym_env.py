@@ -29,6 +29,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from glamdring_core.observation import DEFAULT_CONTROLLER
+
 
 class CPGQuadrupedEnv(gym.Env):
     """One CPG-driven quadruped; observation and action spaces as :class:`glamdring_core.env.CPGVecEnv`.
@@ -47,7 +49,7 @@ class CPGQuadrupedEnv(gym.Env):
     def __init__(self, l_upper: float = 0.3, l_lower: float = 0.3, payload: float = 0.0, v_min: float = 0.3,
                  v_max: float = 2.0, p_max: float = 100.0, backend: str = "mujoco", episode_s: float = 10.0,
                  render_mode: str | None = None, *, robot: Any = None, bounds: Any = None,
-                 action_mode: str = "increment", controller: str = "hopf", fused: bool = True) -> None:
+                 action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER, fused: bool = True) -> None:
         from glamdring_core.env import CPGVecEnv, EnvConfig
         from glamdring_core.errors import ArgumentError
         from glamdring_core.limits import check_api
@@ -114,18 +116,16 @@ class CPGQuadrupedEnv(gym.Env):
         action mode), e.g. to run the bundle's ``policy.onnx`` in a gymnasium loop."""
         from pathlib import Path
 
-        from glamdring_core.bundle import design_robot, load_result, observation_bounds
+        from glamdring_core.bundle import design_robot, evaluation_options, load_result
         from glamdring_core.training import read_policy_meta
 
         d = Path(directory)
         result = load_result(d)
         robot = design_robot(result, source=str(d / "result.json"))
-        meta = read_policy_meta(d)
+        options = evaluation_options(d, result, read_policy_meta(d))
         t = result.spec["task"]
-        return cls(v_min=t["v_min"], v_max=t["v_max"], p_max=t["p_max"], robot=robot,
-                   bounds=observation_bounds(result, meta, d),
-                   action_mode=str(meta.get("action_mode", "increment")),
-                   controller=str(result.spec.get("controller", {}).get("name", "hopf")), **kwargs)
+        return cls(v_min=t["v_min"], v_max=t["v_max"], p_max=t["p_max"], robot=robot, bounds=options["bounds"],
+                   action_mode=options["action_mode"], controller=options["controller"], **kwargs)
 
     def render(self) -> np.ndarray | None:
         """An (H, W, 3) uint8 frame (``render_mode="rgb_array"``), camera following the trunk; None otherwise."""

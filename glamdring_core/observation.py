@@ -22,6 +22,7 @@ link lengths            2   (l_upper, l_lower) normalised to [−1, 1] over the 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import attrs
@@ -38,6 +39,8 @@ OBS_CLIP = 10.0
 OBS_BLOCKS: tuple[tuple[str, int | str], ...] = (
     ("controller", "obs_dim"), ("joint_positions", 12), ("joint_velocities", 12), ("base_linear_velocity", 3),
     ("base_angular_velocity", 3), ("projected_gravity", 3), ("previous_action", "action_dim"), ("link_lengths", 2))
+#: The controller family a spec, an env or a bundle that names none uses (the paper's Hopf CPG).
+DEFAULT_CONTROLLER = "hopf"
 
 
 @attrs.frozen
@@ -53,7 +56,7 @@ class EnvConfig:
     """Perturb the initial oscillator phases and radii at every reset (by the controller's own
     ``init_phase_noise``/``init_radius_noise``); evaluations turn it off so they are deterministic."""
     backend: str = "mujoco"
-    controller: str = "hopf"
+    controller: str = DEFAULT_CONTROLLER
     action_mode: str = "increment"
     """The controller's action mode (``TrainingConfig.action_mode``); passed to the controller when not the
     paper's ``"increment"``."""
@@ -115,3 +118,24 @@ def fill_observation(out: np.ndarray, controller_obs: np.ndarray, q_rel: np.ndar
     np.nan_to_num(out, copy=False, nan=0.0, posinf=OBS_CLIP, neginf=-OBS_CLIP)
     np.clip(out, -OBS_CLIP, OBS_CLIP, out=out)
     return out
+
+
+def make_controller(robots: Sequence[Any], env: EnvConfig) -> tuple[Any, np.ndarray]:
+    """The controller of a batch, one env per robot: ``env.controller``'s family in ``env.action_mode`` over each
+    robot's stance and joint limits, started from the initial gait ``env.init_stroke``/``env.init_omega`` (the
+    controller's optional ``set_initial_gait``, :data:`glamdring_core.controller.INITIAL_GAIT_HOOK`) with each
+    robot's stance height. Returns (controller, stance pose (n, 12) rad). The one setup the training and
+    evaluation env (:class:`glamdring_core.env.CPGVecEnv`) and the deploy controller
+    (:class:`glamdring_core.deploy.Controller`) both use."""
+    from glamdring_core import plugins
+    from glamdring_core.controller import INITIAL_GAIT_HOOK
+
+    stance = np.array([list(r.stance) for r in robots], dtype=np.float64)
+    low = np.array([[r.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")] for r in robots])
+    high = np.array([[r.joint_limits[j][1] for j in ("hip_roll", "hip_pitch", "knee")] for r in robots])
+    options = {} if env.action_mode == "increment" else {"action_mode": env.action_mode}
+    ctrl = plugins.registry("controller").get(env.controller)(len(robots), stance, low, high, **options)
+    set_initial_gait = getattr(ctrl, INITIAL_GAIT_HOOK, None)
+    if set_initial_gait is not None:
+        set_initial_gait(env.init_stroke, np.array([r.stance_height for r in robots]), env.init_omega)
+    return ctrl, np.tile(stance, (1, 4))
