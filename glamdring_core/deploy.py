@@ -8,7 +8,7 @@ action mode (``policy.json``)::
     from glamdring_core.deploy import Controller
 
     ctrl = Controller.from_bundle("runs/default")
-    ctrl.rollout("runs/default/robot.xml", seconds=10.0)      # {"velocity": …, "upright": …, …}
+    ctrl.rollout("runs/default/robot.xml")      # {"velocity": …, "cot": …, …}: glamdring evaluate's metrics
 
     # or inside your own loop, at the control period ctrl.control_dt (10 ms):
     ctrl.reset()
@@ -17,8 +17,10 @@ action mode (``policy.json``)::
     tau = ctrl.torques(targets, q, qd)         # (12,) joint torques (N·m): PD + the motors' torque–speed envelope
 
 The loop is the one glamdring trains and evaluates with (:class:`glamdring_core.env.CPGVecEnv` with the MuJoCo
-backend), so :meth:`Controller.rollout` reproduces ``glamdring evaluate DIR`` (same settling, same velocity
-definition) in plain MuJoCo from the bundle's ``robot.xml``.
+backend; the controller is built by the same :func:`glamdring_core.observation.make_controller`), so
+:meth:`Controller.rollout` with its defaults reproduces ``glamdring evaluate DIR`` (the bundle's evaluation window
+and settling time, the same velocity, power and CoT definitions) in plain MuJoCo from the bundle's ``robot.xml``
+(docs/deploy.md states to what tolerance).
 """
 
 from __future__ import annotations
@@ -29,13 +31,19 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core import plugins
 from glamdring_core.backend import ActuatorBank, SimConfig, quat_rotate, quat_rotate_inverse
-from glamdring_core.bundle import design_robot, load_result, observation_bounds
-from glamdring_core.controller import INITIAL_GAIT_HOOK
+from glamdring_core.bundle import design_robot, evaluation_options, load_result
 from glamdring_core.errors import BundleError
 from glamdring_core.kinematics import N_JOINTS
-from glamdring_core.observation import EnvConfig, fill_observation, link_bounds_normaliser, observation_dim
+from glamdring_core.morphology import G
+from glamdring_core.observation import (
+    DEFAULT_CONTROLLER,
+    EnvConfig,
+    fill_observation,
+    link_bounds_normaliser,
+    make_controller,
+    observation_dim,
+)
 from glamdring_core.onnx_export import OnnxActor
 from glamdring_core.training import read_policy_meta
 
@@ -83,30 +91,29 @@ class Controller:
     :param bounds: the link box the policy's link-length observation is normalised over (``policy.json``'s
         ``observation_bounds``, else ``result.json["bounds"]``; :func:`glamdring_core.bundle.observation_bounds`).
     :param action_mode: how actions move the controller's parameters (``policy.json["action_mode"]``).
-    :param controller: registered controller family (``hopf``).
+    :param controller: registered controller family (:data:`~glamdring_core.observation.DEFAULT_CONTROLLER`).
     :param sim: physics and control periods (s) and the fall rules.
-    :param env: the initial gait (``init_stroke``, ``init_omega``) the policy was trained from.
+    :param env: the initial gait (``init_stroke``, ``init_omega``) the policy was trained from (its ``controller``
+        and ``action_mode`` are replaced by the two arguments above).
+    :param settle_seconds: settling time (s) :meth:`rollout` leaves out of its metrics by default.
+    :param eval_seconds: the window (s) after settling that :meth:`rollout` measures by default.
     """
 
     def __init__(self, policy_path: str | Path, robot: Any, bounds: Any, action_mode: str = "increment",
-                 controller: str = "hopf", sim: SimConfig | None = None, env: EnvConfig | None = None,
-                 settle_seconds: float = 1.0) -> None:
+                 controller: str = DEFAULT_CONTROLLER, sim: SimConfig | None = None, env: EnvConfig | None = None,
+                 settle_seconds: float = 1.0, eval_seconds: float = 10.0) -> None:
         self.robot = robot
         self.settle_seconds = float(settle_seconds)
         """Settling time (s) :meth:`rollout` leaves out of its metrics by default: the bundle's, as evaluation did."""
+        self.eval_seconds = float(eval_seconds)
+        """Window (s) after settling :meth:`rollout` measures by default: the bundle's ``eval_seconds``, as
+        ``glamdring evaluate`` without ``--seconds``."""
         self.sim = sim or SimConfig()
-        self.env = env or EnvConfig()
+        self.env = attrs.evolve(env or EnvConfig(), action_mode=action_mode, controller=controller)
         self.action_mode = action_mode
         self.control_dt = self.sim.control_dt
-        stance = np.array([list(robot.stance)], dtype=np.float64)
-        low = np.array([[robot.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")]])
-        high = np.array([[robot.joint_limits[j][1] for j in ("hip_roll", "hip_pitch", "knee")]])
-        options = {} if action_mode == "increment" else {"action_mode": action_mode}
-        self.cpg = plugins.registry("controller").get(controller)(1, stance, low, high, **options)
-        set_initial_gait = getattr(self.cpg, INITIAL_GAIT_HOOK, None)
-        if set_initial_gait is not None:
-            set_initial_gait(self.env.init_stroke, np.array([robot.stance_height]), self.env.init_omega)
-        self.stance_q = np.tile(stance, (1, 4))
+        # the training/evaluation env's own controller setup (stance, joint limits, action mode, initial gait)
+        self.cpg, self.stance_q = make_controller([robot], self.env)
         self.kp = robot.kp_vector()[None]
         self.kd = robot.kd_vector()[None]
         self.bank = ActuatorBank([robot.joint_actuators()])
@@ -126,22 +133,22 @@ class Controller:
 
     @classmethod
     def from_bundle(cls, directory: str | Path) -> Controller:
-        """The controller of a result bundle (``result.json``, ``policy.onnx``, ``policy.json``)."""
+        """The controller of a result bundle (``result.json``, ``policy.onnx``, ``policy.json``), with the settings
+        ``glamdring evaluate`` reads (:func:`glamdring_core.bundle.evaluation_options`: link box, action mode,
+        controller family, physics and control periods, settling time and evaluation window)."""
         from glamdring_core.bundle import ROBOT_ARTEFACTS, joint_layout, verify
 
         d = Path(directory)
         manifest = verify(d, ROBOT_ARTEFACTS)
         result = load_result(d)
         robot = design_robot(result, source=str(d / "result.json"))
-        meta = read_policy_meta(d)
-        tr = result.spec["training"]
-        sim = SimConfig(physics_dt=float(tr.get("physics_dt", 0.005)), control_dt=float(tr.get("control_dt", 0.01)))
-        bounds = observation_bounds(result, meta, d)
+        opts = evaluation_options(d, result, read_policy_meta(d))
+        sim = SimConfig(physics_dt=opts["physics_dt"], control_dt=opts["control_dt"])
         if not (d / "policy.onnx").is_file():
             raise BundleError(f"{d / 'policy.onnx'}: missing (the deployable actor of the bundle)")
-        ctrl = cls(d / "policy.onnx", robot, bounds, action_mode=str(meta.get("action_mode", "increment")),
-                   controller=str(result.spec.get("controller", {}).get("name", meta.get("controller", "hopf"))),
-                   sim=sim, settle_seconds=float(tr.get("settle_seconds", 1.0)))
+        ctrl = cls(d / "policy.onnx", robot, opts["bounds"], action_mode=opts["action_mode"],
+                   controller=opts["controller"], sim=sim, settle_seconds=opts["settle_seconds"],
+                   eval_seconds=opts["eval_seconds"])
         ctrl.joints = joint_layout(manifest)
         return ctrl
 
@@ -174,16 +181,21 @@ class Controller:
         return np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0)[0]
 
     # ----- a complete rollout in plain MuJoCo -----
-    def rollout(self, xml_path: str | Path, seconds: float = 10.0, settle_seconds: float | None = None,
+    def rollout(self, xml_path: str | Path, seconds: float | None = None, settle_seconds: float | None = None,
                 record_every: int | None = None, stop_on_fall: bool = True) -> dict[str, Any]:
         """Drive ``robot.xml`` in plain MuJoCo from its ``stance`` keyframe for ``settle_seconds`` (default: the
-        bundle's, :attr:`settle_seconds`) ``+ seconds`` and
-        return ``velocity`` (m/s: forward distance while upright over the upright time after settling, as
-        ``glamdring evaluate``), ``upright`` (no fall), ``first_fall_time`` (s or None) and ``mean_power`` (W,
-        mechanical, Σ max(τ·q̇, 0) averaged over the window).
+        bundle's, :attr:`settle_seconds`) ``+ seconds`` (default: the bundle's evaluation window,
+        :attr:`eval_seconds`) and return the metrics ``glamdring evaluate`` reports, defined as it defines them:
+        ``velocity`` (m/s: forward distance while upright over the upright time after settling), ``upright`` (no
+        fall), ``first_fall_time`` (s from the start, or None), ``mechanical_power`` (W: Σ max(τ·q̇, 0) over the 12
+        joints, sampled at the control rate while upright after settling; ``mean_power`` is the same number),
+        ``total_power`` (W, electrical, the motors' power model averaged over the physics substeps),
+        ``max_actuator_power`` (W), ``cot`` (electrical, ``total_power / (m g v)``, None at v ≤ 10⁻⁶ m/s),
+        ``cot_mechanical``, ``total_mass`` (kg) and ``seconds``. With the defaults it reproduces
+        ``glamdring evaluate DIR`` (docs/deploy.md).
 
-        The file's ``position`` actuators are switched to direct torque (gain 1, no bias, no ctrl range) so the
-        controller's clipped PD torque is applied exactly, as glamdring's backend does.
+        The file's ``position`` actuators are switched to direct torque (gain 1, no bias, no ctrl or force range) so
+        the controller's clipped PD torque is applied exactly, as glamdring's backend does.
 
         :param record_every: also return ``qpos`` (a list of (19,) arrays: the state every this many control steps,
             from the start) for replay or rendering.
@@ -195,7 +207,7 @@ class Controller:
         from glamdring_core.artefacts import check_mjcf
         from glamdring_core.limits import check_api
 
-        seconds = check_api("rollout", "seconds", seconds)
+        seconds = check_api("rollout", "seconds", self.eval_seconds if seconds is None else seconds)
         if settle_seconds is not None:
             settle_seconds = check_api("rollout", "settle_seconds", settle_seconds)
         if record_every is not None:
@@ -213,6 +225,7 @@ class Controller:
         model.actuator_gainprm[:, 0] = 1.0
         model.actuator_biasprm[:] = 0.0
         model.actuator_ctrllimited[:] = 0
+        model.actuator_forcelimited[:] = 0  # the envelope clip below is the only torque limit, as in the backend
         data = mujoco.MjData(model)
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "stance")
         if key >= 0:
@@ -233,22 +246,30 @@ class Controller:
         state, pos, _ = mujoco_state(data)
         obs = self.observe(state)
         x0 = x_last = float(pos[0])
-        fall_step, up_steps, power = -1, 0, 0.0
+        fall_step, up_steps, mech = -1, 0, 0.0
+        electrical = np.zeros(N_JOINTS)
+        step_power = np.zeros((1, N_JOINTS))
+        tau_buf, qd_buf = np.zeros((substeps, 1, N_JOINTS)), np.zeros((substeps, 1, N_JOINTS))
         frames: list[np.ndarray] = [data.qpos.copy()] if record_every else []
         for t in range(steps):
             targets = self.act(obs)
-            for _ in range(substeps):
+            t_prev = data.time
+            for k in range(substeps):
                 q = np.array(data.qpos[7:], dtype=np.float64)
                 qd = np.array(data.qvel[6:], dtype=np.float64)
                 tau = self.torques(targets, q, qd)
+                tau_buf[k, 0], qd_buf[k, 0] = tau, qd
                 data.ctrl[:] = tau
-                if t >= settle and fall_step < 0:
-                    power += float(np.maximum(tau * qd, 0.0).sum()) / substeps
                 mujoco.mj_step(model, data)
-            state, pos, _ = mujoco_state(data)
+            state, pos, quat = mujoco_state(data)
             trunk_contact = touch_adr is not None and data.sensordata[touch_adr] > 0.0
+            with np.errstate(invalid="ignore"):  # the backend's "invalid" rules (an exploding state) are falls too
+                ang_w = quat_rotate(quat[None], np.asarray(data.qvel[3:6], dtype=np.float64)[None])[0]
+                exploded = (not np.all(np.isfinite(data.qpos)) or not np.all(np.isfinite(data.qvel))
+                            or np.abs(state.qd).max() > cfg.explode_speed or np.abs(ang_w).max() > cfg.explode_speed
+                            or np.linalg.norm(data.qvel[0:3]) > cfg.explode_lin_speed or data.time < t_prev)
             fallen = (-state.projected_gravity[2] < cos_tilt or pos[2] < cfg.fall_height_fraction * standing
-                      or bool(trunk_contact) or not np.all(np.isfinite(data.qpos)))
+                      or bool(trunk_contact) or bool(exploded))
             if record_every and (t + 1) % record_every == 0:
                 frames.append(data.qpos.copy())
             if fallen and fall_step < 0:
@@ -259,13 +280,24 @@ class Controller:
                 if t == settle - 1:
                     x0 = float(pos[0])
                 x_last = float(pos[0])
-                if t >= settle:
+                if t >= settle:  # sampled as evaluation samples them: the last substep's τ, q̇ after the step
                     up_steps += 1
+                    mech += float(np.maximum(tau_buf[-1, 0] * state.qd, 0.0).sum())
+                    electrical += self.bank.power(tau_buf, qd_buf, step_power)[0]
             obs = self.observe(state)
         up_t = up_steps * cfg.control_dt
-        out: dict[str, Any] = {"velocity": (x_last - x0) / up_t if up_t > 0 else 0.0, "upright": fall_step < 0,
+        velocity = (x_last - x0) / up_t if up_t > 0 else 0.0
+        mass = float(self.robot.total_mass)
+        mech_p = mech / max(up_steps, 1)
+        p = electrical / max(up_steps, 1)
+        total_p = float(p.sum())
+        out: dict[str, Any] = {"velocity": velocity, "upright": fall_step < 0,
                                "first_fall_time": None if fall_step < 0 else (fall_step + 1) * cfg.control_dt,
-                               "mean_power": power / max(up_steps, 1), "seconds": float(seconds)}
+                               "mechanical_power": mech_p, "mean_power": mech_p, "total_power": total_p,
+                               "max_actuator_power": float(p.max()), "total_mass": mass,
+                               "cot": total_p / (mass * G * velocity) if velocity > 1e-6 else None,
+                               "cot_mechanical": mech_p / (mass * G * velocity) if velocity > 1e-6 else None,
+                               "seconds": float(seconds)}
         if record_every:
             out["qpos"] = frames
             out["frame_dt"] = record_every * cfg.control_dt
