@@ -1,8 +1,8 @@
-"""Shared test fixtures: the CLI runner, extra entry points (third-party plugins without pip install)."""
+"""Shared test fixtures: the CLI runner, extra entry points (third-party plugins without pip install), the shared
+feasible bundle. Plain helpers and constants are in tests/helpers.py."""
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Callable
 from importlib import metadata
@@ -13,21 +13,7 @@ from click.testing import CliRunner, Result
 
 from glamdring_core import plugins
 from glamdring_core.cli import main
-
-#: A spec every body passes (wide band, loose power budget) at the smoke budget: a feasible bundle in seconds.
-PERMISSIVE = """
-[task]
-v_min = 0.0
-v_max = 5.0
-p_max = 2000.0
-objective = "speed"
-[search]
-K = {k}
-group_size = 4
-seed = {seed}
-[training]
-preset = "smoke"
-"""
+from tests.helpers import PERMISSIVE
 
 
 @pytest.fixture(scope="session")
@@ -82,14 +68,3 @@ def feasible_bundle(cli, tmp_path_factory) -> Path:
     assert res.exit_code == 0, res.output
     return out
 
-
-def stable_result(result: dict) -> dict:
-    """result.json without wall-clock fields, provenance and the spec's source path (equal across runs and
-    executors)."""
-    r = json.loads(json.dumps(result))
-    r.pop("wall_seconds", None)
-    r.pop("provenance", None)
-    r["spec"].pop("source", None)
-    for group in r.get("training", []):
-        group.pop("wall_seconds", None)
-    return r

@@ -158,7 +158,7 @@ def test_screened_synthesis_writes_front_pareto_and_finalists(screened_run):
 
 
 def test_screened_synthesis_resumes_to_the_same_result(cli, screened_run):
-    from tests.conftest import stable_result
+    from tests.helpers import stable_result
 
     before = stable_result(json.loads((screened_run / "result.json").read_text()))
     spec = screened_run.parent / "screen.toml"

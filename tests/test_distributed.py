@@ -17,7 +17,8 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import PERMISSIVE, stable_result
+
+from tests.helpers import PERMISSIVE, stable_result
 
 ray = pytest.importorskip("ray")
 

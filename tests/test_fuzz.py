@@ -180,7 +180,7 @@ def test_tampered_bundle_files_fail_cleanly_and_never_write_outside(feasible_bun
 @settings(max_examples=int(os.environ.get("FUZZ_CACHE_EXAMPLES", "10")))
 @given(data=st.data())
 def test_tampered_resume_caches_fail_cleanly(feasible_bundle, tmp_path_factory, data):
-    from tests.conftest import PERMISSIVE
+    from tests.helpers import PERMISSIVE
 
     root, bundle = _tampered_copy(feasible_bundle, tmp_path_factory.mktemp("fuzzcache"),
                                   ["bounds.json", "variants.json", "fingerprint.json"], 3, data)

@@ -84,7 +84,7 @@ def test_init_resolves_prior_scratch_and_incompatible_specs(tiny_prior):
 
 @pytest.mark.timeout(600)
 def test_run_accepts_a_pretrain_output_and_records_the_init(tiny_prior, cli, tmp_path):
-    from tests.conftest import PERMISSIVE
+    from tests.helpers import PERMISSIVE
 
     spec = tmp_path / "spec.toml"
     spec.write_text(PERMISSIVE.format(k=4, seed=0))
@@ -123,7 +123,7 @@ def test_map_evaluates_every_admissible_cell(tiny_prior, cli, tmp_path):
 def test_map_overlays_a_run(feasible_bundle, cli, tmp_path):
     out = tmp_path / "M"
     spec = tmp_path / "spec.toml"
-    from tests.conftest import PERMISSIVE
+    from tests.helpers import PERMISSIVE
 
     spec.write_text(PERMISSIVE.format(k=4, seed=0))
     res = cli(["map", str(spec), "--grid", "3", "--policy", str(feasible_bundle), "--out", str(out), "--workers", "1"])

@@ -16,7 +16,7 @@ from click.testing import CliRunner
 from glamdring_core.cli import main
 from glamdring_core.errors import BundleError
 from glamdring_core.rundir import atomic_path, read_json, refuse_symlinks, write_json
-from tests.conftest import PERMISSIVE
+from tests.helpers import PERMISSIVE
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_CATALOG = REPO / "catalogs" / "default.toml"

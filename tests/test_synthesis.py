@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PERMISSIVE, stable_result  # the feasible_bundle fixture's spec template (tests/conftest.py)
 
 from glamdring_core.results import BUNDLE_FILES
 from glamdring_core.spec import bundled_spec
+from tests.helpers import PERMISSIVE, stable_result
 
 
 def _spec(tmp_path: Path, k: int = 4, seed: int = 0) -> Path:

@@ -1,0 +1,35 @@
+"""Plain helpers and constants shared by the tests (fixtures live in tests/conftest.py).
+
+Import them one way: ``from tests.helpers import ...`` (pyproject.toml puts the repository root on ``sys.path`` for
+pytest, so this works from a fresh clone with ``pytest`` or ``python -m pytest``)."""
+
+from __future__ import annotations
+
+import json
+
+#: A spec every body passes (wide band, loose power budget) at the smoke budget: a feasible bundle in seconds.
+PERMISSIVE = """
+[task]
+v_min = 0.0
+v_max = 5.0
+p_max = 2000.0
+objective = "speed"
+[search]
+K = {k}
+group_size = 4
+seed = {seed}
+[training]
+preset = "smoke"
+"""
+
+
+def stable_result(result: dict) -> dict:
+    """result.json without wall-clock fields, provenance and the spec's source path (equal across runs and
+    executors)."""
+    r = json.loads(json.dumps(result))
+    r.pop("wall_seconds", None)
+    r.pop("provenance", None)
+    r["spec"].pop("source", None)
+    for group in r.get("training", []):
+        group.pop("wall_seconds", None)
+    return r
