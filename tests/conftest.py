@@ -13,7 +13,7 @@ from click.testing import CliRunner, Result
 
 from glamdring_core import plugins
 from glamdring_core.cli import main
-from tests.helpers import PERMISSIVE
+from tests.helpers import PERMISSIVE, tree_state
 
 
 @pytest.fixture(scope="session")
@@ -68,3 +68,22 @@ def feasible_bundle(cli, tmp_path_factory) -> Path:
     assert res.exit_code == 0, res.output
     return out
 
+
+
+#: The session- and module-scoped fixtures that are run directories: every test that requests one only reads it (a
+#: test that resumes, rewrites or deletes works on its own ``shutil.copytree`` copy), else the next test's input
+#: depends on the test order.
+SHARED_RUN_DIRS = ("feasible_bundle", "screened_run", "ablation_dir", "payload_dir", "reference", "tiny_prior")
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    """Fail a test that changed a shared run directory (a file added, removed, rewritten or touched)."""
+    funcargs = getattr(item, "funcargs", {})
+    before = {name: tree_state(funcargs[name]) for name in SHARED_RUN_DIRS if name in funcargs}
+    result = yield
+    for name, state in before.items():
+        after = tree_state(funcargs[name])
+        changed = sorted(k for k in state.keys() | after.keys() if state.get(k) != after.get(k))
+        assert not changed, f"the test changed the shared fixture {name!r} (work on a copy): {changed[:10]}"
+    return result

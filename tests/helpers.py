@@ -6,6 +6,7 @@ pytest, so this works from a fresh clone with ``pytest`` or ``python -m pytest``
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 #: A spec every body passes (wide band, loose power budget) at the smoke budget: a feasible bundle in seconds.
 PERMISSIVE = """
@@ -33,3 +34,15 @@ def stable_result(result: dict) -> dict:
     for group in r.get("training", []):
         group.pop("wall_seconds", None)
     return r
+
+
+def tree_state(root: Path) -> dict[str, tuple[str, int, int]]:
+    """``{relative path: (kind, size, mtime_ns)}`` of every entry under ``root`` (links not followed): equal before
+    and after a test exactly when it added, removed, rewrote or touched nothing there."""
+    state: dict[str, tuple[str, int, int]] = {}
+    for p in [root, *root.rglob("*")]:
+        st = p.lstat()
+        kind = "link" if p.is_symlink() else "dir" if p.is_dir() else "file"
+        state[str(p.relative_to(root))] = (kind, st.st_size if kind != "dir" else 0, st.st_mtime_ns)
+    return state
+

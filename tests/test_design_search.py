@@ -157,14 +157,17 @@ def test_screened_synthesis_writes_front_pareto_and_finalists(screened_run):
         assert set(v["actuators"]) == set(JOINT_TYPES)
 
 
-def test_screened_synthesis_resumes_to_the_same_result(cli, screened_run):
+def test_screened_synthesis_resumes_to_the_same_result(cli, screened_run, tmp_path):
+    import shutil
+
     from tests.helpers import stable_result
 
-    before = stable_result(json.loads((screened_run / "result.json").read_text()))
+    run = Path(shutil.copytree(screened_run, tmp_path / "run"))  # a private copy: the resume rewrites its files
+    before = stable_result(json.loads((run / "result.json").read_text()))
     spec = screened_run.parent / "screen.toml"
-    res = cli(["run", str(spec), "--out", str(screened_run), "--workers", "1", "--quiet"])
+    res = cli(["run", str(spec), "--out", str(run), "--workers", "1", "--quiet"])
     assert res.exit_code == 0, res.output
-    after = stable_result(json.loads((screened_run / "result.json").read_text()))
+    after = stable_result(json.loads((run / "result.json").read_text()))
     after["screen"]["wall_seconds"] = before["screen"]["wall_seconds"]
     assert after == before
 

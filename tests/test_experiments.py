@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -81,14 +82,15 @@ def test_ablation_table_csv_json_plot(ablation_dir):
         assert (d / "glamdring" / "result.json").exists() and (d / "go2_own_motor" / "policy.safetensors").exists()
 
 
-def test_ablation_rerun_reuses_every_sub_run(cli, ablation_dir):
-    policy = ablation_dir / "default" / "s0" / "go2_own_motor" / "policy.safetensors"
+def test_ablation_rerun_reuses_every_sub_run(cli, ablation_dir, tmp_path):
+    out = Path(shutil.copytree(ablation_dir, tmp_path / "ablation"))  # a private copy: the rerun rewrites its files
+    policy = out / "default" / "s0" / "go2_own_motor" / "policy.safetensors"
     mtime = policy.stat().st_mtime_ns
-    before = json.loads((ablation_dir / "ablation.json").read_text())["cells"]
-    res = _smoke(cli, "ablation", ablation_dir)
+    before = json.loads((out / "ablation.json").read_text())["cells"]
+    res = _smoke(cli, "ablation", out)
     assert res.exit_code == 0, res.output
     assert policy.stat().st_mtime_ns == mtime
-    assert json.loads((ablation_dir / "ablation.json").read_text())["cells"] == before
+    assert json.loads((out / "ablation.json").read_text())["cells"] == before
 
 
 def test_ablation_cell_marks_and_partial_seeds():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -28,7 +29,7 @@ def tiny_prior(tmp_path_factory) -> Path:
     return out
 
 
-def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli):
+def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli, tmp_path):
     record = json.loads((tiny_prior / PRIOR_FILE).read_text())
     assert record["steps"] == 8192 and record["seed"] == 0 and record["provenance"]["versions"]
     prior = load_prior(tiny_prior)
@@ -37,11 +38,13 @@ def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli):
     meta = json.loads((tiny_prior / "policy.json").read_text())
     assert meta["observation_bounds"] == [list(r.upper), list(r.lower)] and meta["num_timesteps"] == 8192
     assert len(json.loads((tiny_prior / "coverage" / "map.json").read_text())) == 9  # the coverage map, 3 × 3
-    # a rerun into the same --out resumes (here: finds it finished) instead of training again
-    res = cli(["pretrain", "--out", str(tiny_prior), "--steps", "8192", "--quiet", "--json"])
+    # a rerun into the same --out resumes (here: finds it finished) instead of training again; on a private copy,
+    # since the rerun writes into its --out
+    again = Path(shutil.copytree(tiny_prior, tmp_path / "P"))
+    res = cli(["pretrain", "--out", str(again), "--steps", "8192", "--quiet", "--json"])
     assert res.exit_code == 0 and json.loads(res.stdout)["wall_seconds"] == record["wall_seconds"]
     # other settings into the same --out are refused
-    assert cli(["pretrain", "--out", str(tiny_prior), "--steps", "4096", "--quiet"]).exit_code == 2
+    assert cli(["pretrain", "--out", str(again), "--steps", "4096", "--quiet"]).exit_code == 2
 
 
 def test_each_round_draws_new_bodies_and_payloads(tmp_path):

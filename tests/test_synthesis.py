@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import shutil
 import signal
 import subprocess
 import sys
@@ -120,21 +121,29 @@ def test_corrupt_result_file_named_not_traceback(cli, feasible_bundle, tmp_path)
         assert res.exit_code == 2 and "result.json" in res.output and "Traceback" not in res.output
 
 
-def test_report_regenerates(cli, feasible_bundle):
-    (feasible_bundle / "report.md").unlink()
-    res = cli(["report", str(feasible_bundle)])
-    assert res.exit_code == 0 and (feasible_bundle / "report.md").exists()
+def _copy(bundle: Path, tmp_path: Path) -> Path:
+    """A private copy of a shared bundle (file times kept), for a test that deletes, rewrites or resumes."""
+    return Path(shutil.copytree(bundle, tmp_path / "bundle"))
+
+
+def test_report_regenerates(cli, feasible_bundle, tmp_path):
+    bundle = _copy(feasible_bundle, tmp_path)
+    (bundle / "report.md").unlink()
+    res = cli(["report", str(bundle)])
+    assert res.exit_code == 0 and (bundle / "report.md").exists()
+    assert (bundle / "report.md").read_text() == (feasible_bundle / "report.md").read_text()
 
 
 def test_rerun_with_same_out_resumes_and_matches(cli, feasible_bundle, tmp_path):
-    before = json.loads((feasible_bundle / "result.json").read_text())
+    bundle = _copy(feasible_bundle, tmp_path)
+    before = json.loads((bundle / "result.json").read_text())
     spec = tmp_path / "same.toml"
     spec.write_text(PERMISSIVE.format(k=4, seed=0))
-    trained = {p: p.stat().st_mtime_ns for p in feasible_bundle.glob("groups/*/policy.safetensors")}
-    res = cli(["run", str(spec), "--out", str(feasible_bundle), "--workers", "1", "--quiet"])
+    trained = {p: p.stat().st_mtime_ns for p in bundle.glob("groups/*/policy.safetensors")}
+    res = cli(["run", str(spec), "--out", str(bundle), "--workers", "1", "--quiet"])
     assert res.exit_code == 0
     assert trained and {p: p.stat().st_mtime_ns for p in trained} == trained  # no group was retrained
-    assert stable_result(json.loads((feasible_bundle / "result.json").read_text())) == stable_result(before)
+    assert stable_result(json.loads((bundle / "result.json").read_text())) == stable_result(before)
 
 
 def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
