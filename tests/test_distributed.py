@@ -146,8 +146,7 @@ def test_losing_a_worker_node_mid_run_still_gives_the_same_result(cluster, spec,
     c, worker, tmps = cluster
     out = tmp_path / "ray"
     proc = _driver(spec, out, c.address, "--ray-retries", "2")
-    deadline = time.time() + 120
-    while not _running_task_on(worker) and time.time() < deadline and proc.poll() is None:
+    while not _running_task_on(worker) and proc.poll() is None:  # bounded by the timeout marker
         time.sleep(0.1)
     time.sleep(1.0)  # mid-training
     assert _running_task_on(worker), "no group training was running on the worker node"

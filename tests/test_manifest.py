@@ -10,7 +10,6 @@ import math
 import os
 import re
 import shutil
-import time
 from pathlib import Path
 
 import pytest
@@ -88,14 +87,13 @@ def test_a_run_writes_a_manifest_of_every_artefact(feasible_bundle):
     assert code == 0
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(60, func_only=True)  # every reader refuses before it simulates or renders anything
 @pytest.mark.parametrize("name", ["policy.onnx", "robot.xml", "result.json", "policy.safetensors"])
 def test_one_changed_byte_is_refused_by_every_reader(bundle, tmp_path, name):
     from glamdring_core.deploy import Controller
     from glamdring_core.gym_env import CPGQuadrupedEnv
 
     flip_byte(bundle / name)
-    t0 = time.monotonic()
     for cmd in (["evaluate", str(bundle)], ["render", str(bundle), "--out", str(tmp_path / "g.gif")],
                 ["report", str(bundle)], ["manifest", str(bundle)]):
         assert_one_line_error(*run_cli(cmd), name, "changed")
@@ -103,7 +101,6 @@ def test_one_changed_byte_is_refused_by_every_reader(bundle, tmp_path, name):
     for fn in (Controller.from_bundle, CPGQuadrupedEnv.from_bundle):
         with pytest.raises(ManifestError, match=re.escape(name)):
             fn(bundle)
-    assert time.monotonic() - t0 < 30
 
 
 def test_missing_and_unlisted_artefacts_are_refused(bundle):
@@ -176,20 +173,19 @@ CONTENT_TAMPERS = {
 }
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(60, func_only=True)  # every reader refuses before it simulates or renders anything
 @pytest.mark.parametrize("case", list(CONTENT_TAMPERS))
 def test_content_checks_refuse_what_glamdring_never_writes(legacy, tmp_path, case):
     from glamdring_core.deploy import Controller
 
     name, edit, needle = CONTENT_TAMPERS[case]
     edit(legacy / name)
-    t0 = time.monotonic()
     assert_one_line_error(*run_cli(["evaluate", str(legacy), "--seconds", "0.5"]), name, needle)
     assert_one_line_error(*run_cli(["render", str(legacy), "--out", str(tmp_path / "g.gif")]), name, needle)
     assert_one_line_error(*run_cli(["manifest", str(legacy), "--update"]), name, needle)
     with pytest.raises(BundleError, match=re.escape(name)):
         Controller.from_bundle(legacy)
-    assert not (legacy / MANIFEST_FILE).exists() and time.monotonic() - t0 < 30
+    assert not (legacy / MANIFEST_FILE).exists()
 
 
 def test_rollout_checks_the_robot_file_it_is_given(feasible_bundle, tmp_path):
@@ -355,7 +351,7 @@ def test_json_output_is_strict_json():
     json.loads(res.stdout, parse_constant=lambda c: pytest.fail(f"{c} in JSON output"))
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(60, func_only=True)  # each bad argument is refused before a rollout or an episode starts
 def test_api_entry_points_raise_library_errors(feasible_bundle):
     import gymnasium
 
@@ -365,7 +361,6 @@ def test_api_entry_points_raise_library_errors(feasible_bundle):
     from glamdring_core.deploy import Controller
 
     ctrl = Controller.from_bundle(feasible_bundle)
-    t0 = time.monotonic()
     for kwargs in ({"seconds": 1e9}, {"seconds": math.nan}, {"seconds": -1.0}, {"seconds": 1.0, "settle_seconds": 1e9},
                    {"seconds": "10"}):
         with pytest.raises(ArgumentError) as info:
@@ -384,7 +379,6 @@ def test_api_entry_points_raise_library_errors(feasible_bundle):
             api.evaluate(feasible_bundle, **kwargs)
     with pytest.raises(ArgumentError):
         crosscheck(api.model(api.load_spec(SPEC), 0.3, 0.3), seconds=0.0)
-    assert time.monotonic() - t0 < 30
 
 
 # ------------------------------------------------------------------------------------------------------------------

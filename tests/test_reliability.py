@@ -7,7 +7,6 @@ import json
 import os
 import re
 import shutil
-import time
 from pathlib import Path
 
 import pytest
@@ -134,15 +133,14 @@ def test_a_huge_table_gives_a_short_line(tmp_path):
     assert_one_line_error(*run_cli(["validate", str(spec)]), "task.k0")
 
 
+@pytest.mark.timeout(60, func_only=True)  # sampling MAX_K bodies is bounded (it once took minutes)
 def test_sample_k_is_capped_and_memory_bounded(tmp_path):
     code, err = run_cli(["sample", str(REPO / "specs" / "default.toml"), "--k", "4096"])
     assert code == 2 and "Traceback" not in err
     from glamdring_core.builtin.samplers import MAX_K, latin_hypercube
     from glamdring_core.morphology import LinkBounds
 
-    t0 = time.monotonic()
     assert len(latin_hypercube(LinkBounds((0.2, 0.5), (0.2, 0.5)), MAX_K, 0)) == MAX_K
-    assert time.monotonic() - t0 < 60
 
 
 def test_binary_points_file_to_catalog_assign(tmp_path):
@@ -199,13 +197,11 @@ RESULT_TAMPERS = {
 }
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(60, func_only=True)  # refused before any 1e9 s settle or 1e-9 s physics step is simulated
 @pytest.mark.parametrize("case", list(RESULT_TAMPERS))
 def test_tampered_result_json_is_one_line(bundle, case):
     _edit_json(bundle / "result.json", RESULT_TAMPERS[case])
-    t0 = time.monotonic()
     assert_one_line_error(*run_cli(["evaluate", str(bundle), "--seconds", "0.5", "--json"]), "result.json")
-    assert time.monotonic() - t0 < 60
 
 
 def test_result_json_that_is_a_directory(bundle):
@@ -214,12 +210,11 @@ def test_result_json_that_is_a_directory(bundle):
     assert_one_line_error(*run_cli(["evaluate", str(bundle), "--seconds", "0.5"]), "result.json")
 
 
+@pytest.mark.timeout(30, func_only=True)  # refused before a 4096 × 4096 network is built
 @pytest.mark.parametrize("meta", [{"obs_dim": -1}, {"action_dim": "x"}, {"net_arch": [4096, 4096]}, {"net_arch": []}])
 def test_bad_policy_metadata_is_refused_before_building(bundle, meta):
     _edit_json(bundle / "policy.json", lambda d: d.update(meta))
-    t0 = time.monotonic()
     assert_one_line_error(*run_cli(["evaluate", str(bundle), "--policy", "torch", "--seconds", "0.5"]), "policy.json")
-    assert time.monotonic() - t0 < 30
 
 
 def test_a_link_to_dev_zero_is_refused(bundle):

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -17,17 +16,28 @@ from glamdring_core.spec import bundled_spec
 DEFAULT_CATALOG = Path(__file__).resolve().parents[1] / "catalogs" / "default.toml"
 
 
-def test_a_second_run_on_a_locked_directory_exits_2_at_once_naming_the_lock(cli, tmp_path):
+@pytest.mark.timeout(120)  # a run that waited for the lock would wait for ever: the holder never lets go
+def test_a_second_run_on_a_locked_directory_exits_2_at_once_naming_the_lock(cli, tmp_path, monkeypatch):
+    import fcntl
+
+    flags: list[int] = []  # every flock the run makes: a non-blocking try (LOCK_NB) is what "at once" means
+    real_flock = fcntl.flock
+
+    def flock(fd: int, operation: int) -> None:
+        flags.append(operation)
+        real_flock(fd, operation)
+
+    monkeypatch.setattr(fcntl, "flock", flock)
     out = tmp_path / "R"
     holder = subprocess.Popen([sys.executable, "-c", (
         "import sys, time; from pathlib import Path; from glamdring_core.rundir import RunLock\n"
-        f"l = RunLock(Path({str(out)!r})); l.__enter__(); print('locked', flush=True); time.sleep(60)\n")],
+        f"l = RunLock(Path({str(out)!r})); l.__enter__(); print('locked', flush=True); time.sleep(3600)\n")],
         stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "locked"
-        t0 = time.monotonic()
         res = cli(["run", str(bundled_spec("default")), "--preset", "smoke", "--out", str(out), "--quiet"])
-        assert time.monotonic() - t0 < 5.0
+        assert holder.poll() is None  # refused while the lock was still held: the run did not wait for it
+        assert flags and all(op & fcntl.LOCK_NB for op in flags if not op & fcntl.LOCK_UN), flags
         assert res.exit_code == 2 and LOCK_FILE in res.output and str(holder.pid) in res.output
         assert not (out / "spec.resolved.toml").exists()
     finally:

@@ -153,8 +153,7 @@ def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
     cmd = [sys.executable, "-m", "glamdring_core.cli", "run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     first_group = killed / "groups" / "g00" / "evaluation.json"
-    deadline = time.time() + 120
-    while not first_group.exists() and time.time() < deadline and proc.poll() is None:
+    while not first_group.exists() and proc.poll() is None:  # bounded by the suite's timeout, not a wall-clock assert
         time.sleep(0.05)
     assert first_group.exists(), "first group never finished"
     proc.send_signal(signal.SIGKILL)
