@@ -46,3 +46,15 @@ def tree_state(root: Path) -> dict[str, tuple[str, int, int]]:
         state[str(p.relative_to(root))] = (kind, st.st_size if kind != "dir" else 0, st.st_mtime_ns)
     return state
 
+
+#: The exit code of ``glamdring run`` for each result.json status: 0 = a feasible design, 3 = an infeasible answer.
+EXIT_CODES = {"feasible": 0, "infeasible": 3}
+
+
+def exit_matches_status(exit_code: int, out: Path) -> dict:
+    """result.json of the run in ``out``, once its status is one of EXIT_CODES and ``exit_code`` is that status's
+    code (for a run whose outcome is not known beforehand: an RL result at the smoke budget)."""
+    result = json.loads((out / "result.json").read_text())
+    assert result["status"] in EXIT_CODES, result["status"]
+    assert exit_code == EXIT_CODES[result["status"]], (exit_code, result["status"])
+    return result

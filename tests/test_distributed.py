@@ -42,7 +42,7 @@ def spec(tmp_path_factory) -> Path:
 def reference(cli, spec, tmp_path_factory) -> Path:
     """The same synthesis with the local executor."""
     out = tmp_path_factory.mktemp("local") / "run"
-    assert cli(["run", str(spec), "--out", str(out), "--workers", "2", "--quiet"]).exit_code in (0, 3)
+    assert cli(["run", str(spec), "--out", str(out), "--workers", "2", "--quiet"]).exit_code == 0  # every body passes
     return out
 
 
@@ -98,7 +98,7 @@ def _finish(proc: subprocess.Popen, timeout: float = 300) -> str:
         proc.kill()
         out, err = proc.communicate()
         pytest.fail(f"driver did not finish in {timeout} s: {err[-2000:]}")
-    assert proc.returncode in (0, 3), err[-3000:]
+    assert proc.returncode == 0, err[-3000:]  # the permissive spec: every body passes, as in the local reference
     return out + err
 
 

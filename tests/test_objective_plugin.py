@@ -3,13 +3,13 @@ it ranks a real smoke synthesis and is recorded in result.json."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 
 from glamdring_core import contracts
 from glamdring_core.spec import bundled_spec
+from tests.helpers import exit_matches_status
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins" / "glamdring-speed-per-cost"
 
@@ -31,8 +31,8 @@ def test_smoke_synthesis_ranked_by_the_example_objective(extra_entry_points, cli
     out = tmp_path / "D"
     res = cli(["run", str(bundled_spec("default")), "--preset", "smoke", "--objective", "speed_per_cost",
                "--out", str(out), "--workers", "1", "--quiet"])
-    assert res.exit_code in (0, 3), res.output
-    result = json.loads((out / "result.json").read_text())
+    # the default task at the smoke budget: feasible or not is an RL result, so the exit code must match the status
+    result = exit_matches_status(res.exit_code, out)
     assert result["objective"] == "speed_per_cost" and result["spec"]["task"]["objective"] == "speed_per_cost"
     ranked = sorted((v for v in result["variants"] if v["rank"] is not None), key=lambda v: v["rank"])
     assert [v["rank"] for v in ranked] == list(range(len(ranked)))

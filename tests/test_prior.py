@@ -93,7 +93,7 @@ def test_run_accepts_a_pretrain_output_and_records_the_init(tiny_prior, cli, tmp
     spec.write_text(PERMISSIVE.format(k=4, seed=0))
     out = tmp_path / "R"
     res = cli(["run", str(spec), "--init", str(tiny_prior), "--out", str(out), "--workers", "1", "--quiet"])
-    assert res.exit_code in (0, 3), res.output
+    assert res.exit_code == 0, res.output  # the permissive spec: every body passes
     result = json.loads((out / "result.json").read_text())
     assert result["init"]["mode"] == "prior" and result["spec"]["training"]["init"] == str(tiny_prior)
     meta = json.loads((out / "groups" / "g00" / "policy.json").read_text())

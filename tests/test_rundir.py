@@ -12,6 +12,7 @@ import pytest
 from glamdring_core.errors import GlamdringError
 from glamdring_core.rundir import LOCK_FILE, RunLock
 from glamdring_core.spec import bundled_spec
+from tests.helpers import exit_matches_status
 
 DEFAULT_CATALOG = Path(__file__).resolve().parents[1] / "catalogs" / "default.toml"
 
@@ -60,7 +61,8 @@ def test_editing_a_catalogue_by_path_refuses_the_resume_and_keeps_the_metadata(c
     spec = tmp_path / "spec.toml"
     spec.write_text(f'[catalog]\nname = "{catalog}"\n[search]\nK = 4\n[training]\npreset = "smoke"\n')
     out = tmp_path / "R"
-    assert cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"]).exit_code in (0, 3)
+    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
+    exit_matches_status(res.exit_code, out)  # the default task at the smoke budget: either answer, told consistently
     before = {n: (out / n).read_bytes() for n in ("spec.resolved.toml", "run_options.json")}
     import re
 

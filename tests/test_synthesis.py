@@ -17,7 +17,7 @@ import pytest
 
 from glamdring_core.results import BUNDLE_FILES
 from glamdring_core.spec import bundled_spec
-from tests.helpers import PERMISSIVE, stable_result
+from tests.helpers import PERMISSIVE, exit_matches_status, stable_result
 
 
 def _spec(tmp_path: Path, k: int = 4, seed: int = 0) -> Path:
@@ -35,8 +35,8 @@ def _spec(tmp_path: Path, k: int = 4, seed: int = 0) -> Path:
 def test_default_spec_smoke_run_gives_a_complete_bundle(cli, tmp_path):
     out = tmp_path / "smoke"
     res = cli(["run", str(bundled_spec("default")), "--preset", "smoke", "--out", str(out), "--workers", "1", "--quiet"])
-    assert res.exit_code in (0, 3), res.output
-    result = json.loads((out / "result.json").read_text())
+    # the default task at the smoke budget: feasible or not is an RL result, so the exit code must match the status
+    result = exit_matches_status(res.exit_code, out)
     assert result["status"] in ("feasible", "infeasible")
     assert {"status", "spec", "design", "metrics", "gait", "variants"} <= set(result)
     assert len(result["variants"]) == 4
@@ -149,7 +149,7 @@ def test_rerun_with_same_out_resumes_and_matches(cli, feasible_bundle, tmp_path)
 def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
     spec = _spec(tmp_path, k=8, seed=1)
     ref, killed = tmp_path / "ref", tmp_path / "killed"
-    assert cli(["run", str(spec), "--out", str(ref), "--workers", "1", "--quiet"]).exit_code in (0, 3)
+    assert cli(["run", str(spec), "--out", str(ref), "--workers", "1", "--quiet"]).exit_code == 0  # every body passes
     cmd = [sys.executable, "-m", "glamdring_core.cli", "run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     first_group = killed / "groups" / "g00" / "evaluation.json"
@@ -160,7 +160,7 @@ def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
     proc.wait()
     assert not (killed / "result.json").exists()
     res = cli(["run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"])
-    assert res.exit_code in (0, 3), res.output
+    assert res.exit_code == 0, res.output
     assert stable_result(json.loads((killed / "result.json").read_text())) == stable_result(json.loads((ref / "result.json").read_text()))
 
 
@@ -168,8 +168,8 @@ def test_ray_executor_matches_local(cli, tmp_path):
     pytest.importorskip("ray")
     spec = _spec(tmp_path, k=8, seed=2)
     local, remote = tmp_path / "local", tmp_path / "ray"
-    assert cli(["run", str(spec), "--out", str(local), "--workers", "2", "--quiet"]).exit_code in (0, 3)
-    assert cli(["run", str(spec), "--out", str(remote), "--executor", "ray", "--workers", "2", "--quiet"]).exit_code in (0, 3)
+    assert cli(["run", str(spec), "--out", str(local), "--workers", "2", "--quiet"]).exit_code == 0  # every body passes
+    assert cli(["run", str(spec), "--out", str(remote), "--executor", "ray", "--workers", "2", "--quiet"]).exit_code == 0
     assert stable_result(json.loads((remote / "result.json").read_text())) == stable_result(json.loads((local / "result.json").read_text()))
 
 
