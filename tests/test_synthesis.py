@@ -152,12 +152,14 @@ def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
     assert cli(["run", str(spec), "--out", str(ref), "--workers", "1", "--quiet"]).exit_code == 0  # every body passes
     cmd = [sys.executable, "-m", "glamdring_core.cli", "run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    first_group = killed / "groups" / "g00" / "evaluation.json"
-    while not first_group.exists() and proc.poll() is None:  # bounded by the suite's timeout, not a wall-clock assert
-        time.sleep(0.05)
-    assert first_group.exists(), "first group never finished"
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    try:
+        first_group = killed / "groups" / "g00" / "evaluation.json"
+        while not first_group.exists() and proc.poll() is None:  # bounded by the suite's timeout, not a wall clock
+            time.sleep(0.05)
+        assert first_group.exists(), "first group never finished"
+    finally:  # SIGKILL mid-run is the case under test; on a failure above it also ends the run, never leaked
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
     assert not (killed / "result.json").exists()
     res = cli(["run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"])
     assert res.exit_code == 0, res.output
