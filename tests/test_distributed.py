@@ -146,12 +146,17 @@ def test_losing_a_worker_node_mid_run_still_gives_the_same_result(cluster, spec,
     c, worker, tmps = cluster
     out = tmp_path / "ray"
     proc = _driver(spec, out, c.address, "--ray-retries", "2")
-    while not _running_task_on(worker) and proc.poll() is None:  # bounded by the timeout marker
-        time.sleep(0.1)
-    time.sleep(1.0)  # mid-training
-    assert _running_task_on(worker), "no group training was running on the worker node"
-    c.remove_node(worker, allow_graceful=False)  # kills its raylet and the worker process training the group
-    _finish(proc)
+    try:
+        while not _running_task_on(worker) and proc.poll() is None:  # bounded by the timeout marker
+            time.sleep(0.1)
+        time.sleep(1.0)  # mid-training
+        assert _running_task_on(worker), "no group training was running on the worker node"
+        c.remove_node(worker, allow_graceful=False)  # kills its raylet and the worker process training the group
+        _finish(proc)
+    finally:  # a failure above ends the driver too, never leaves it running
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert not _leftovers(tmps["head"])
     assert stable_result(json.loads((out / "result.json").read_text())) == stable_result(
         json.loads((reference / "result.json").read_text()))
