@@ -10,6 +10,7 @@ import sys
 import mujoco
 import numpy as np
 import onnx
+import pytest
 
 
 def test_robot_xml_stands_from_its_stance_keyframe_in_plain_mujoco(feasible_bundle):
@@ -45,6 +46,7 @@ def test_onnx_metadata_describes_the_observation(feasible_bundle):
     assert meta["glamdring_action_bounds"] == [-1.0, 1.0] and meta["glamdring_action_mode"] == policy["action_mode"]
 
 
+@pytest.mark.timeout(600, func_only=True)  # bounds the fresh process too (subprocess.run ends it when stopped)
 def test_deploy_controller_without_torch_matches_glamdring_evaluate(feasible_bundle, cli):
     res = cli(["evaluate", str(feasible_bundle), "--seconds", "4", "--json"])
     assert res.exit_code == 0, res.output
@@ -57,7 +59,7 @@ def test_deploy_controller_without_torch_matches_glamdring_evaluate(feasible_bun
         "assert 'torch' not in sys.modules and 'stable_baselines3' not in sys.modules, 'torch/SB3 imported'\n"
         "print(json.dumps(r))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     rolled = json.loads(out.stdout.strip().splitlines()[-1])
     assert rolled["upright"] == evaluated["upright"]

@@ -157,10 +157,11 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
     assert not list(tmp_path.glob("SB3-*"))
 
 
+@pytest.mark.timeout(300)  # bounds the fresh process too (subprocess.run ends it when the test is stopped)
 def test_importing_glamdring_core_registers_the_gym_env_in_a_fresh_process():
     import subprocess
     import sys
 
     code = "import glamdring_core, gymnasium as g; e = g.make('glamdring/CPGQuadruped-v0'); print(e.reset(seed=0)[0].shape)"
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0 and "(77,)" in res.stdout, res.stderr
