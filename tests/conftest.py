@@ -1,8 +1,8 @@
-"""Shared test fixtures: the CLI runner, extra entry points (third-party plugins without pip install)."""
+"""Shared test fixtures: the CLI runner, extra entry points (third-party plugins without pip install), the shared
+feasible bundle. Plain helpers and constants are in tests/helpers.py."""
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Callable
 from importlib import metadata
@@ -13,21 +13,7 @@ from click.testing import CliRunner, Result
 
 from glamdring_core import plugins
 from glamdring_core.cli import main
-
-#: A spec every body passes (wide band, loose power budget) at the smoke budget: a feasible bundle in seconds.
-PERMISSIVE = """
-[task]
-v_min = 0.0
-v_max = 5.0
-p_max = 2000.0
-objective = "speed"
-[search]
-K = {k}
-group_size = 4
-seed = {seed}
-[training]
-preset = "smoke"
-"""
+from tests.helpers import PERMISSIVE, tree_state
 
 
 @pytest.fixture(scope="session")
@@ -83,13 +69,21 @@ def feasible_bundle(cli, tmp_path_factory) -> Path:
     return out
 
 
-def stable_result(result: dict) -> dict:
-    """result.json without wall-clock fields, provenance and the spec's source path (equal across runs and
-    executors)."""
-    r = json.loads(json.dumps(result))
-    r.pop("wall_seconds", None)
-    r.pop("provenance", None)
-    r["spec"].pop("source", None)
-    for group in r.get("training", []):
-        group.pop("wall_seconds", None)
-    return r
+
+#: The session- and module-scoped fixtures that are run directories: every test that requests one only reads it (a
+#: test that resumes, rewrites or deletes works on its own ``shutil.copytree`` copy), else the next test's input
+#: depends on the test order.
+SHARED_RUN_DIRS = ("feasible_bundle", "screened_run", "ablation_dir", "payload_dir", "reference", "tiny_prior")
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    """Fail a test that changed a shared run directory (a file added, removed, rewritten or touched)."""
+    funcargs = getattr(item, "funcargs", {})
+    before = {name: tree_state(funcargs[name]) for name in SHARED_RUN_DIRS if name in funcargs}
+    result = yield
+    for name, state in before.items():
+        after = tree_state(funcargs[name])
+        changed = sorted(k for k in state.keys() | after.keys() if state.get(k) != after.get(k))
+        assert not changed, f"the test changed the shared fixture {name!r} (work on a copy): {changed[:10]}"
+    return result

@@ -12,6 +12,7 @@ import attrs
 import mujoco
 import numpy as np
 import onnx
+import pytest
 
 
 def test_robot_xml_stands_from_its_stance_keyframe_in_plain_mujoco(feasible_bundle):
@@ -63,6 +64,7 @@ def _assert_agree(rolled: dict, evaluated: dict) -> None:
             assert abs(rolled[key] - evaluated[key]) <= 0.02 * abs(evaluated[key]) + 1e-6, (key, rolled, evaluated)
 
 
+@pytest.mark.timeout(600, func_only=True)  # bounds the fresh process too (subprocess.run ends it when stopped)
 def test_deploy_controller_without_torch_matches_glamdring_evaluate(feasible_bundle, cli):
     """The smoke preset's bundle (which fine-tunes from the shipped prior): ``rollout()`` with its defaults measures
     the bundle's own evaluation window (here 0.5 s settling + 2 s), as ``glamdring evaluate`` without --seconds."""
@@ -77,7 +79,7 @@ def test_deploy_controller_without_torch_matches_glamdring_evaluate(feasible_bun
         "assert 'torch' not in sys.modules and 'stable_baselines3' not in sys.modules, 'torch/SB3 imported'\n"
         "print(json.dumps(r))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     rolled = json.loads(out.stdout.strip().splitlines()[-1])
     assert rolled["seconds"] == 2.0
@@ -110,9 +112,8 @@ def test_rollout_matches_evaluate_on_the_quick_presets_window(feasible_bundle, c
 
 def test_rollout_matches_evaluate_on_a_bundle_trained_from_scratch(cli, tmp_path):
     """The other initialisation: a smoke synthesis with ``[training] init = "scratch"`` (no prior)."""
-    from conftest import PERMISSIVE
-
     from glamdring_core.deploy import Controller
+    from tests.helpers import PERMISSIVE
 
     spec = tmp_path / "scratch.toml"
     spec.write_text(PERMISSIVE.format(k=4, seed=1) + 'init = "scratch"\n')

@@ -207,14 +207,17 @@ def test_variant_bests_are_kept_per_variant_not_per_group(monkeypatch, tmp_path)
     assert [e["selection"]["update"] for n, e in saved if n == "variant_10"] == [1]
 
 
-def test_screened_synthesis_resumes_to_the_same_result(cli, screened_run):
-    from tests.conftest import stable_result
+def test_screened_synthesis_resumes_to_the_same_result(cli, screened_run, tmp_path):
+    import shutil
 
-    before = stable_result(json.loads((screened_run / "result.json").read_text()))
+    from tests.helpers import stable_result
+
+    run = Path(shutil.copytree(screened_run, tmp_path / "run"))  # a private copy: the resume rewrites its files
+    before = stable_result(json.loads((run / "result.json").read_text()))
     spec = screened_run.parent / "screen.toml"
-    res = cli(["run", str(spec), "--out", str(screened_run), "--workers", "1", "--quiet"])
+    res = cli(["run", str(spec), "--out", str(run), "--workers", "1", "--quiet"])
     assert res.exit_code == 0, res.output
-    after = stable_result(json.loads((screened_run / "result.json").read_text()))
+    after = stable_result(json.loads((run / "result.json").read_text()))
     after["screen"]["wall_seconds"] = before["screen"]["wall_seconds"]
     assert after == before
 

@@ -17,7 +17,8 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import PERMISSIVE, stable_result
+
+from tests.helpers import PERMISSIVE, stable_result
 
 ray = pytest.importorskip("ray")
 
@@ -41,7 +42,7 @@ def spec(tmp_path_factory) -> Path:
 def reference(cli, spec, tmp_path_factory) -> Path:
     """The same synthesis with the local executor."""
     out = tmp_path_factory.mktemp("local") / "run"
-    assert cli(["run", str(spec), "--out", str(out), "--workers", "2", "--quiet"]).exit_code in (0, 3)
+    assert cli(["run", str(spec), "--out", str(out), "--workers", "2", "--quiet"]).exit_code == 0  # every body passes
     return out
 
 
@@ -97,7 +98,7 @@ def _finish(proc: subprocess.Popen, timeout: float = 300) -> str:
         proc.kill()
         out, err = proc.communicate()
         pytest.fail(f"driver did not finish in {timeout} s: {err[-2000:]}")
-    assert proc.returncode in (0, 3), err[-3000:]
+    assert proc.returncode == 0, err[-3000:]  # the permissive spec: every body passes, as in the local reference
     return out + err
 
 
@@ -145,13 +146,17 @@ def test_losing_a_worker_node_mid_run_still_gives_the_same_result(cluster, spec,
     c, worker, tmps = cluster
     out = tmp_path / "ray"
     proc = _driver(spec, out, c.address, "--ray-retries", "2")
-    deadline = time.time() + 120
-    while not _running_task_on(worker) and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.1)
-    time.sleep(1.0)  # mid-training
-    assert _running_task_on(worker), "no group training was running on the worker node"
-    c.remove_node(worker, allow_graceful=False)  # kills its raylet and the worker process training the group
-    _finish(proc)
+    try:
+        while not _running_task_on(worker) and proc.poll() is None:  # bounded by the timeout marker
+            time.sleep(0.1)
+        time.sleep(1.0)  # mid-training
+        assert _running_task_on(worker), "no group training was running on the worker node"
+        c.remove_node(worker, allow_graceful=False)  # kills its raylet and the worker process training the group
+        _finish(proc)
+    finally:  # a failure above ends the driver too, never leaves it running
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert not _leftovers(tmps["head"])
     assert stable_result(json.loads((out / "result.json").read_text())) == stable_result(
         json.loads((reference / "result.json").read_text()))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -28,7 +29,7 @@ def tiny_prior(tmp_path_factory) -> Path:
     return out
 
 
-def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli):
+def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli, tmp_path):
     record = json.loads((tiny_prior / PRIOR_FILE).read_text())
     assert record["steps"] == 8192 and record["seed"] == 0 and record["provenance"]["versions"]
     prior = load_prior(tiny_prior)
@@ -37,11 +38,13 @@ def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli):
     meta = json.loads((tiny_prior / "policy.json").read_text())
     assert meta["observation_bounds"] == [list(r.upper), list(r.lower)] and meta["num_timesteps"] == 8192
     assert len(json.loads((tiny_prior / "coverage" / "map.json").read_text())) == 9  # the coverage map, 3 × 3
-    # a rerun into the same --out resumes (here: finds it finished) instead of training again
-    res = cli(["pretrain", "--out", str(tiny_prior), "--steps", "8192", "--quiet", "--json"])
+    # a rerun into the same --out resumes (here: finds it finished) instead of training again; on a private copy,
+    # since the rerun writes into its --out
+    again = Path(shutil.copytree(tiny_prior, tmp_path / "P"))
+    res = cli(["pretrain", "--out", str(again), "--steps", "8192", "--quiet", "--json"])
     assert res.exit_code == 0 and json.loads(res.stdout)["wall_seconds"] == record["wall_seconds"]
     # other settings into the same --out are refused
-    assert cli(["pretrain", "--out", str(tiny_prior), "--steps", "4096", "--quiet"]).exit_code == 2
+    assert cli(["pretrain", "--out", str(again), "--steps", "4096", "--quiet"]).exit_code == 2
 
 
 def test_each_round_draws_new_bodies_and_payloads(tmp_path):
@@ -84,13 +87,13 @@ def test_init_resolves_prior_scratch_and_incompatible_specs(tiny_prior):
 
 @pytest.mark.timeout(600)
 def test_run_accepts_a_pretrain_output_and_records_the_init(tiny_prior, cli, tmp_path):
-    from tests.conftest import PERMISSIVE
+    from tests.helpers import PERMISSIVE
 
     spec = tmp_path / "spec.toml"
     spec.write_text(PERMISSIVE.format(k=4, seed=0))
     out = tmp_path / "R"
     res = cli(["run", str(spec), "--init", str(tiny_prior), "--out", str(out), "--workers", "1", "--quiet"])
-    assert res.exit_code in (0, 3), res.output
+    assert res.exit_code == 0, res.output  # the permissive spec: every body passes
     result = json.loads((out / "result.json").read_text())
     assert result["init"]["mode"] == "prior" and result["spec"]["training"]["init"] == str(tiny_prior)
     meta = json.loads((out / "groups" / "g00" / "policy.json").read_text())
@@ -123,7 +126,7 @@ def test_map_evaluates_every_admissible_cell(tiny_prior, cli, tmp_path):
 def test_map_overlays_a_run(feasible_bundle, cli, tmp_path):
     out = tmp_path / "M"
     spec = tmp_path / "spec.toml"
-    from tests.conftest import PERMISSIVE
+    from tests.helpers import PERMISSIVE
 
     spec.write_text(PERMISSIVE.format(k=4, seed=0))
     res = cli(["map", str(spec), "--grid", "3", "--policy", str(feasible_bundle), "--out", str(out), "--workers", "1"])

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -13,21 +12,33 @@ import pytest
 from glamdring_core.errors import GlamdringError
 from glamdring_core.rundir import LOCK_FILE, RunLock
 from glamdring_core.spec import bundled_spec
+from tests.helpers import exit_matches_status
 
 DEFAULT_CATALOG = Path(__file__).resolve().parents[1] / "catalogs" / "default.toml"
 
 
-def test_a_second_run_on_a_locked_directory_exits_2_at_once_naming_the_lock(cli, tmp_path):
+@pytest.mark.timeout(120)  # a run that waited for the lock would wait for ever: the holder never lets go
+def test_a_second_run_on_a_locked_directory_exits_2_at_once_naming_the_lock(cli, tmp_path, monkeypatch):
+    import fcntl
+
+    flags: list[int] = []  # every flock the run makes: a non-blocking try (LOCK_NB) is what "at once" means
+    real_flock = fcntl.flock
+
+    def flock(fd: int, operation: int) -> None:
+        flags.append(operation)
+        real_flock(fd, operation)
+
+    monkeypatch.setattr(fcntl, "flock", flock)
     out = tmp_path / "R"
     holder = subprocess.Popen([sys.executable, "-c", (
         "import sys, time; from pathlib import Path; from glamdring_core.rundir import RunLock\n"
-        f"l = RunLock(Path({str(out)!r})); l.__enter__(); print('locked', flush=True); time.sleep(60)\n")],
+        f"l = RunLock(Path({str(out)!r})); l.__enter__(); print('locked', flush=True); time.sleep(3600)\n")],
         stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "locked"
-        t0 = time.monotonic()
         res = cli(["run", str(bundled_spec("default")), "--preset", "smoke", "--out", str(out), "--quiet"])
-        assert time.monotonic() - t0 < 5.0
+        assert holder.poll() is None  # refused while the lock was still held: the run did not wait for it
+        assert flags and all(op & fcntl.LOCK_NB for op in flags if not op & fcntl.LOCK_UN), flags
         assert res.exit_code == 2 and LOCK_FILE in res.output and str(holder.pid) in res.output
         assert not (out / "spec.resolved.toml").exists()
     finally:
@@ -50,7 +61,8 @@ def test_editing_a_catalogue_by_path_refuses_the_resume_and_keeps_the_metadata(c
     spec = tmp_path / "spec.toml"
     spec.write_text(f'[catalog]\nname = "{catalog}"\n[search]\nK = 4\n[training]\npreset = "smoke"\n')
     out = tmp_path / "R"
-    assert cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"]).exit_code in (0, 3)
+    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
+    exit_matches_status(res.exit_code, out)  # the default task at the smoke budget: either answer, told consistently
     before = {n: (out / n).read_bytes() for n in ("spec.resolved.toml", "run_options.json")}
     import re
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import shutil
 import signal
 import subprocess
 import sys
@@ -13,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PERMISSIVE, stable_result  # the feasible_bundle fixture's spec template (tests/conftest.py)
 
 from glamdring_core.results import BUNDLE_FILES
 from glamdring_core.spec import bundled_spec
+from tests.helpers import PERMISSIVE, exit_matches_status, stable_result
 
 
 def _spec(tmp_path: Path, k: int = 4, seed: int = 0) -> Path:
@@ -34,8 +35,8 @@ def _spec(tmp_path: Path, k: int = 4, seed: int = 0) -> Path:
 def test_default_spec_smoke_run_gives_a_complete_bundle(cli, tmp_path):
     out = tmp_path / "smoke"
     res = cli(["run", str(bundled_spec("default")), "--preset", "smoke", "--out", str(out), "--workers", "1", "--quiet"])
-    assert res.exit_code in (0, 3), res.output
-    result = json.loads((out / "result.json").read_text())
+    # the default task at the smoke budget: feasible or not is an RL result, so the exit code must match the status
+    result = exit_matches_status(res.exit_code, out)
     assert result["status"] in ("feasible", "infeasible")
     assert {"status", "spec", "design", "metrics", "gait", "variants"} <= set(result)
     assert len(result["variants"]) == 4
@@ -120,39 +121,48 @@ def test_corrupt_result_file_named_not_traceback(cli, feasible_bundle, tmp_path)
         assert res.exit_code == 2 and "result.json" in res.output and "Traceback" not in res.output
 
 
-def test_report_regenerates(cli, feasible_bundle):
-    (feasible_bundle / "report.md").unlink()
-    res = cli(["report", str(feasible_bundle)])
-    assert res.exit_code == 0 and (feasible_bundle / "report.md").exists()
+def _copy(bundle: Path, tmp_path: Path) -> Path:
+    """A private copy of a shared bundle (file times kept), for a test that deletes, rewrites or resumes."""
+    return Path(shutil.copytree(bundle, tmp_path / "bundle"))
+
+
+def test_report_regenerates(cli, feasible_bundle, tmp_path):
+    bundle = _copy(feasible_bundle, tmp_path)
+    (bundle / "report.md").unlink()
+    res = cli(["report", str(bundle)])
+    assert res.exit_code == 0 and (bundle / "report.md").exists()
+    assert (bundle / "report.md").read_text() == (feasible_bundle / "report.md").read_text()
 
 
 def test_rerun_with_same_out_resumes_and_matches(cli, feasible_bundle, tmp_path):
-    before = json.loads((feasible_bundle / "result.json").read_text())
+    bundle = _copy(feasible_bundle, tmp_path)
+    before = json.loads((bundle / "result.json").read_text())
     spec = tmp_path / "same.toml"
     spec.write_text(PERMISSIVE.format(k=4, seed=0))
-    trained = {p: p.stat().st_mtime_ns for p in feasible_bundle.glob("groups/*/policy.safetensors")}
-    res = cli(["run", str(spec), "--out", str(feasible_bundle), "--workers", "1", "--quiet"])
+    trained = {p: p.stat().st_mtime_ns for p in bundle.glob("groups/*/policy.safetensors")}
+    res = cli(["run", str(spec), "--out", str(bundle), "--workers", "1", "--quiet"])
     assert res.exit_code == 0
     assert trained and {p: p.stat().st_mtime_ns for p in trained} == trained  # no group was retrained
-    assert stable_result(json.loads((feasible_bundle / "result.json").read_text())) == stable_result(before)
+    assert stable_result(json.loads((bundle / "result.json").read_text())) == stable_result(before)
 
 
 def test_resume_after_sigkill_reproduces_uninterrupted_run(cli, tmp_path):
     spec = _spec(tmp_path, k=8, seed=1)
     ref, killed = tmp_path / "ref", tmp_path / "killed"
-    assert cli(["run", str(spec), "--out", str(ref), "--workers", "1", "--quiet"]).exit_code in (0, 3)
+    assert cli(["run", str(spec), "--out", str(ref), "--workers", "1", "--quiet"]).exit_code == 0  # every body passes
     cmd = [sys.executable, "-m", "glamdring_core.cli", "run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    first_group = killed / "groups" / "g00" / "evaluation.json"
-    deadline = time.time() + 120
-    while not first_group.exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.05)
-    assert first_group.exists(), "first group never finished"
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    try:
+        first_group = killed / "groups" / "g00" / "evaluation.json"
+        while not first_group.exists() and proc.poll() is None:  # bounded by the suite's timeout, not a wall clock
+            time.sleep(0.05)
+        assert first_group.exists(), "first group never finished"
+    finally:  # SIGKILL mid-run is the case under test; on a failure above it also ends the run, never leaked
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
     assert not (killed / "result.json").exists()
     res = cli(["run", str(spec), "--out", str(killed), "--workers", "1", "--quiet"])
-    assert res.exit_code in (0, 3), res.output
+    assert res.exit_code == 0, res.output
     assert stable_result(json.loads((killed / "result.json").read_text())) == stable_result(json.loads((ref / "result.json").read_text()))
 
 
@@ -160,8 +170,8 @@ def test_ray_executor_matches_local(cli, tmp_path):
     pytest.importorskip("ray")
     spec = _spec(tmp_path, k=8, seed=2)
     local, remote = tmp_path / "local", tmp_path / "ray"
-    assert cli(["run", str(spec), "--out", str(local), "--workers", "2", "--quiet"]).exit_code in (0, 3)
-    assert cli(["run", str(spec), "--out", str(remote), "--executor", "ray", "--workers", "2", "--quiet"]).exit_code in (0, 3)
+    assert cli(["run", str(spec), "--out", str(local), "--workers", "2", "--quiet"]).exit_code == 0  # every body passes
+    assert cli(["run", str(spec), "--out", str(remote), "--executor", "ray", "--workers", "2", "--quiet"]).exit_code == 0
     assert stable_result(json.loads((remote / "result.json").read_text())) == stable_result(json.loads((local / "result.json").read_text()))
 
 
