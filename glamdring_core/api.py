@@ -207,8 +207,8 @@ def regenerate_report(directory: Path) -> list[Path]:
     """Rewrite ``report.md``, ``variants.png``, ``envelopes.png`` and (when the groups' ``training.json`` are
     there) ``training.png`` of a run directory from ``result.json``."""
     from glamdring_core import plots
-    from glamdring_core.actuators import load_catalog
     from glamdring_core.bundle import load_result
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.kinematics import JOINT_TYPES
     from glamdring_core.report import render_report
     from glamdring_core.results import chosen_refinement
@@ -256,7 +256,7 @@ def regenerate_report(directory: Path) -> list[Path]:
 
 def bounds(spec: Spec) -> Any:
     """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_core.morphology.LinkBounds`, m)."""
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.morphology import Body, compute_link_bounds
 
     b = spec.body
@@ -289,8 +289,8 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
     nominal, strongest ones). ``robot_model.to_mjcf(desc, standalone=True)`` / ``to_urdf(desc)`` write it."""
     import tempfile
 
-    from glamdring_core.actuators import load_catalog
     from glamdring_core.candidates import Context, robot_for, tuned_variant
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.morphology import Morphology
     from glamdring_core.robot_model import nominal_actuators
 
@@ -334,7 +334,7 @@ def figures(directory: str | Path) -> dict[str, Any]:
     """A run directory's figures as matplotlib ``Figure`` objects (variants, envelopes, training; no backend is
     chosen, nothing is written): ``figures(DIR)["variants"]`` shows inline in a notebook."""
     from glamdring_core import plots
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.kinematics import JOINT_TYPES
     from glamdring_core.results import chosen_refinement, group_training_logs
     from glamdring_core.training_log import plot_groups

@@ -192,7 +192,7 @@ class ActuatorBank:
     def _power_model(self) -> dict[str, np.ndarray] | None:
         """Per-(env, joint) constants of ``Actuator.electrical_power`` (efficiency η, η·Kt_joint, terminal resistance,
         regen) for a fused engine path, or None when some actuator computes its power another way."""
-        from glamdring_core.actuators import Actuator
+        from glamdring_core.actuator_model import Actuator
 
         if not all(type(u).electrical_power is Actuator.electrical_power for u in self.unique):
             return None

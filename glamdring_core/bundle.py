@@ -60,7 +60,7 @@ def load_result(directory: str | Path) -> RunResult:
 
 def design_robot(result: RunResult, payload: float | None = None, source: str = "result.json"):
     """The selected design's :class:`RobotDescription` rebuilt from ``result.json`` (catalogue motors by name)."""
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.morphology import Body, Morphology
     from glamdring_core.pd import PDGains
     from glamdring_core.robot_model import build_robot

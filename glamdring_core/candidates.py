@@ -14,7 +14,8 @@ from typing import Any
 import attrs
 
 from glamdring_core import schemas
-from glamdring_core.actuators import Actuator, Catalog, load_catalog
+from glamdring_core.actuator_model import Actuator, Catalog
+from glamdring_core.catalog_files import load_catalog
 from glamdring_core.env import EnvConfig
 from glamdring_core.errors import BundleError
 from glamdring_core.evaluation import VariantMetrics

@@ -113,7 +113,7 @@ class Sampler(Protocol):
 
 def check_sampler(sampler: Sampler, k: int = 8) -> None:
     """Sample ``k`` bodies from the default box twice: inside the box, admissible, deterministic per seed."""
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.morphology import DEFAULT_RULES, Body, admissible_mask, compute_link_bounds
 
     bounds = compute_link_bounds(Body(), load_catalog("default"), 0.0)
@@ -195,7 +195,7 @@ CatalogSource = Path | Traversable | Any
 def check_catalog(name: str) -> None:
     """The registered catalogue loads, has unique names and positive motor data, and its motors' no-load speeds
     agree with their own electrical model (within 10 %)."""
-    from glamdring_core.actuators import load_catalog, no_load_check
+    from glamdring_core.catalog_files import load_catalog, no_load_check
 
     cat = load_catalog(name)
     names = cat.names()

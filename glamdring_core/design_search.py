@@ -28,7 +28,7 @@ import attrs
 import numpy as np
 
 from glamdring_core import plugins, schemas
-from glamdring_core.actuators import Actuator
+from glamdring_core.actuator_model import Actuator
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.feasibility import Feasibility, Reason, check_with_actuators, summarise
 from glamdring_core.kinematics import JOINT_TYPES
@@ -334,7 +334,7 @@ def objective_assignment(ctx: Context, variants: list[Variant], metrics: list[Va
     """Each feasible verdict's motors replaced by the set the objective scores best on the variant's gait
     (:mod:`glamdring_core.motor_choice`; an estimate, checked as built by the as-built re-ranking and Refine); a
     variant no set fits (e.g. over ``max_cost_usd``) becomes infeasible."""
-    from glamdring_core.actuators import Assignment
+    from glamdring_core.assignment import Assignment
 
     out = []
     for v, m, f in zip(variants, metrics, verdicts, strict=True):
@@ -356,7 +356,7 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
                    say: Callable[[str], None], search: dict[str, Any]) -> tuple:
     """Design search after training: motor revisit, then Refine of the ``finalists`` best as built; the best
     feasible finalist is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
-    from glamdring_core.actuators import Assignment
+    from glamdring_core.assignment import Assignment
     from glamdring_core.candidates import refine, refine_entry
     from glamdring_core.ranking import better_or_equal, score_with_actuators
 

@@ -16,7 +16,8 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.actuators import Assignment, Catalog, assign, torque_headroom
+from glamdring_core.actuator_model import Catalog
+from glamdring_core.assignment import Assignment, assign, torque_headroom
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.kinematics import JOINT_TYPES
 
@@ -88,7 +89,7 @@ def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, c
 def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min: float, v_max: float, p_max: float,
                          margin: float) -> tuple[bool, list[Reason]]:
     """Re-check a refined design against the *assigned* actuators (not the whole catalogue)."""
-    from glamdring_core.actuators import coverage_ratio, covers
+    from glamdring_core.assignment import coverage_ratio, covers
 
     reasons = locomotion_reasons(m, v_min, v_max, p_max)
     for joint in JOINT_TYPES:

@@ -33,7 +33,8 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.actuators import Actuator, Catalog, as_points
+from glamdring_core.actuator_model import Actuator, Catalog
+from glamdring_core.assignment import as_points
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
 from glamdring_core.morphology import G
@@ -204,7 +205,7 @@ def non_dominated(estimates: Sequence[MotorSetEstimate]) -> list[MotorSetEstimat
 
 def cheapest_covering(m: VariantMetrics, catalog: Catalog, margin: float) -> dict[str, str] | None:
     """The paper's rule: per joint type the cheapest motor covering its points (None when one is uncovered)."""
-    from glamdring_core.actuators import assign
+    from glamdring_core.assignment import assign
 
     a = assign({j: as_points(m.operating_points.get(j, [])) for j in JOINT_TYPES}, catalog, margin)
     return a.names() if a.ok else None

@@ -255,7 +255,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     ``prior.json`` record."""
     from stable_baselines3.common.utils import set_random_seed
 
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.env import EnvConfig
     from glamdring_core.morphology import Body, compute_link_bounds
     from glamdring_core.provenance import provenance

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from glamdring_core import plugins
-from glamdring_core.actuators import Actuator, Catalog
+from glamdring_core.actuator_model import Actuator, Catalog
 from glamdring_core.contracts import Objective, ObjectiveMetrics
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.feasibility import Feasibility, payload_margin

@@ -78,7 +78,7 @@ def nominal_actuators(catalog: str = "default") -> dict[str, Any]:
     Why the strongest: during training the gait must not be clipped by a motor that has not been chosen yet; the
     logged envelope then selects the real motor and Refine rebuilds with its mass.
     """
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
 
     strongest = load_catalog(catalog).strongest()
     return {jt: strongest for jt in JOINT_TYPES}

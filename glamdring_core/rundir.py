@@ -200,7 +200,7 @@ def catalog_digest(name_or_path: str) -> str:
     path changes the fingerprint although its name did not."""
     import attrs
 
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
 
     cat = load_catalog(name_or_path)
     blob = json.dumps([attrs.asdict(a) for a in cat], sort_keys=True, default=str)

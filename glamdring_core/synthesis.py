@@ -20,19 +20,19 @@ from typing import Any
 import attrs
 
 from glamdring_core import plugins, schemas
-from glamdring_core.actuators import load_catalog
 from glamdring_core.candidates import (
     Context,
     Refined,
     Variant,
     group_dir,
-    variant_policy_dir,
     refine,
     refine_entry,
     robot_for,
     tuned_variant,
+    variant_policy_dir,
     zero_shot,
 )
+from glamdring_core.catalog_files import load_catalog
 from glamdring_core.env import EnvConfig
 from glamdring_core.errors import BundleError
 from glamdring_core.evaluation import VariantMetrics

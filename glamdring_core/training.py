@@ -314,7 +314,7 @@ class Selector:
     the group and, with ``job.variant_ids``, the best of each variant on its own."""
 
     def __init__(self, job: GroupJob, log) -> None:
-        from glamdring_core.actuators import load_catalog
+        from glamdring_core.catalog_files import load_catalog
         from glamdring_core.selection import SelectionScore
 
         self.job = job

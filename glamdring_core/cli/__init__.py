@@ -82,7 +82,7 @@ def validate_cmd(spec_paths: tuple[str, ...], as_json: bool) -> None:
 
 def _validated(path: str) -> Any:
     """The spec at ``path`` after every check ``run`` makes before training."""
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
 
     spec = api.load_spec(path)
     load_catalog(spec.catalog.name)

@@ -25,7 +25,7 @@ def body_from_spec(spec: Any) -> Body:
 
 def spec_bounds(spec: Any) -> tuple[LinkBounds, Any]:
     """The admissible box 𝓛 of a spec and the catalogue it was computed from."""
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
 
     catalog = load_catalog(spec.catalog.name)
     return compute_link_bounds(body_from_spec(spec), catalog, spec.task.payload_mass), catalog

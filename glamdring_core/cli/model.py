@@ -22,7 +22,7 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
     catalog = spec.catalog.name
     acts = nominal_actuators(catalog)
     if actuators:
-        from glamdring_core.actuators import load_catalog
+        from glamdring_core.catalog_files import load_catalog
 
         names = [a.strip() for a in actuators.split(",")]
         if len(names) != 3:

@@ -12,8 +12,8 @@ import attrs
 import numpy as np
 
 from glamdring_core import schemas
-from glamdring_core.actuators import load_catalog
 from glamdring_core.candidates import Context, robot_for, tuned_variant
+from glamdring_core.catalog_files import load_catalog
 from glamdring_core.errors import GlamdringError
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.experiments.common import (

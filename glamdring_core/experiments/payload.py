@@ -10,8 +10,8 @@ import attrs
 import numpy as np
 
 from glamdring_core import schemas
-from glamdring_core.actuators import load_catalog
 from glamdring_core.candidates import Context, Variant, group_dir, robot_for
+from glamdring_core.catalog_files import load_catalog
 from glamdring_core.evaluation import VariantMetrics, evaluate_variants
 from glamdring_core.experiments.common import (
     ExperimentOptions,
