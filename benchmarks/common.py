@@ -132,7 +132,7 @@ def naive_env(n_envs: int, fused: bool = False):
 def ppo_rate(env, cfg, updates: int, seed: int = 0) -> float:
     """End-to-end env-steps/s of SB3 PPO (``make_ppo`` over ``env`` wrapped as training wraps it, e.g. reward
     normalisation) over ``updates`` updates after one warm-up update."""
-    from glamdring_core.training import make_ppo, set_torch_threads, wrap_for_training
+    from glamdring_core.ppo import make_ppo, set_torch_threads, wrap_for_training
 
     set_torch_threads(cfg.torch_threads)
     env = wrap_for_training(env, cfg)
@@ -149,7 +149,7 @@ def ppo_split(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
     collection (policy forward, tensors, buffer, reward normalisation), over ``updates`` updates after a warm-up one;
     with the end-to-end rate and its ratio to the raw control-step rate measured just before."""
     from glamdring_core.env import CPGVecEnv
-    from glamdring_core.training import make_ppo, set_torch_threads, wrap_for_training
+    from glamdring_core.ppo import make_ppo, set_torch_threads, wrap_for_training
 
     robot = default_robot()
     raw_control = raw_mujoco(robot, raw_steps) / SimConfig().substeps
@@ -225,7 +225,9 @@ def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: i
     ``seconds`` counts PPO training wall time only (evaluations excluded); ``None`` if not reached.
     """
     from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.training import make_env, make_ppo, set_torch_threads, training_callbacks, wrap_for_training
+    from glamdring_core.group_job import make_env
+    from glamdring_core.ppo import make_ppo, set_torch_threads, wrap_for_training
+    from glamdring_core.training_callbacks import training_callbacks
     from glamdring_core.training_log import TrainingLog
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -61,8 +61,10 @@ def run_one(args: tuple) -> dict:
     spec_path, seed, group, k, preset, train_over, reward_over, zeta, out = args
     from glamdring_core import api
     from glamdring_core.feasibility import check_variant
+    from glamdring_core.group_job import evaluate_job
+    from glamdring_core.policy_io import load_policy
     from glamdring_core.spec import override
-    from glamdring_core.training import evaluate_job, load_policy, train_group
+    from glamdring_core.training import train_group
 
     if zeta is not None:
         import glamdring_core.pd as pd

@@ -165,9 +165,11 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
 
     from glamdring_core.candidates import Context
     from glamdring_core.errors import GlamdringError
+    from glamdring_core.group_job import evaluate_job
+    from glamdring_core.policy_io import load_policy
     from glamdring_core.rundir import check_out_path, check_run_dir, write_json
     from glamdring_core.synthesis import group_job, stage_bounds, stage_candidates
-    from glamdring_core.training import evaluate_job, load_policy, train_group
+    from glamdring_core.training import train_group
 
     plugins.registry("simulator").get(backend)
     check_out_path(out)

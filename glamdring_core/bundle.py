@@ -1,7 +1,7 @@
 """Loading a saved result bundle without executing code from it.
 
 Bundles are shared between people, so nothing here unpickles: the design comes from ``result.json``, the policy
-from ``policy.safetensors`` + ``policy.json`` (see :func:`glamdring_core.training.load_policy`). ``policy.zip`` (SB3's
+from ``policy.safetensors`` + ``policy.json`` (see :func:`glamdring_core.policy_io.load_policy`). ``policy.zip`` (SB3's
 own format, which contains pickles) is written for SB3 users but never loaded by glamdring.
 """
 
@@ -106,13 +106,13 @@ def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[
     weights in torch."""
 
     if policy_format == "torch" or not (d / "policy.onnx").exists():
-        from glamdring_core.training import load_policy
+        from glamdring_core.policy_io import load_policy
 
         return load_policy(d)
     if policy_format != "onnx":
         raise BundleError(f"--policy {policy_format}: allowed onnx or torch")
     from glamdring_core.onnx_export import OnnxActor
-    from glamdring_core.training import read_policy_meta
+    from glamdring_core.policy_io import read_policy_meta
 
     meta = read_policy_meta(d)
     return OnnxActor(d / "policy.onnx", meta["obs_dim"], meta["action_dim"]), meta
@@ -135,8 +135,8 @@ def _evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backen
 def gait_trace(directory: str | Path, seconds: float = 3.0) -> tuple[Any, dict[str, Any]]:
     """(metrics, trace) of a short traced evaluation of the saved design, for ``gait.png``."""
     from glamdring_core.evaluation import evaluate_with_trace
+    from glamdring_core.policy_io import load_policy
     from glamdring_core.reward import Band
-    from glamdring_core.training import load_policy
 
     d = Path(directory)
     result = load_result(d)

@@ -20,6 +20,7 @@ from glamdring_core.env import EnvConfig
 from glamdring_core.errors import BundleError
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.feasibility import check_with_actuators
+from glamdring_core.group_job import GroupJob, evaluate_job
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import Body, LinkBounds, Morphology, stance_pose
 from glamdring_core.pd import tune_pd
@@ -29,7 +30,7 @@ from glamdring_core.reward import Band, RewardConfig
 from glamdring_core.robot_model import RobotDescription, build_robot, nominal_actuators
 from glamdring_core.rundir import read_json, write_json
 from glamdring_core.spec import Spec
-from glamdring_core.training import GroupJob, evaluate_job, train_group
+from glamdring_core.training import train_group
 
 
 @attrs.frozen
@@ -142,7 +143,8 @@ def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actua
 def variant_policy_dir(group_out: str | Path, variant: int) -> Path:
     """The policy that drives ``variant`` of the group trained in ``group_out``: its own best checkpoint when the
     training kept one (``GroupJob.variant_ids``), else the group's."""
-    from glamdring_core.training import POLICY_META, POLICY_WEIGHTS, variant_dir
+    from glamdring_core.group_job import variant_dir
+    from glamdring_core.policy_io import POLICY_META, POLICY_WEIGHTS
 
     own = variant_dir(group_out, variant)
     return own if (own / POLICY_WEIGHTS).exists() and (own / POLICY_META).exists() else Path(group_out)
@@ -222,7 +224,7 @@ class Refined:
 
 def evaluate_policy(job: GroupJob, policy_dir: Path) -> VariantMetrics:
     """The job's deterministic evaluation of its (first) robot under the policy in ``policy_dir``."""
-    from glamdring_core.training import load_policy
+    from glamdring_core.policy_io import load_policy
 
     policy, _ = load_policy(policy_dir)
     return evaluate_job(job, policy)[0]

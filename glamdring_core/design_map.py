@@ -46,8 +46,8 @@ class MapPolicy:
 
 def map_policy(source: str) -> MapPolicy:
     """``prior`` (the shipped prior), a pretrain output directory, or a run directory with a policy."""
+    from glamdring_core.policy_io import read_policy_meta
     from glamdring_core.prior import PRIOR_FILE, load_prior, shipped_prior_dir
-    from glamdring_core.training import read_policy_meta
 
     if source == "prior" or (Path(source) / PRIOR_FILE).exists():
         directory = shipped_prior_dir() if source == "prior" else Path(source)

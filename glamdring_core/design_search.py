@@ -40,7 +40,7 @@ from glamdring_core.screen import evaluate_robots, screen_points
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
     from glamdring_core.candidates import Context, Refined, Variant
-    from glamdring_core.training import GroupJob
+    from glamdring_core.group_job import GroupJob
 
 SCREEN_FILE = "screen.json"
 REBUILT_FILE = "screen_rebuilt.json"

@@ -253,7 +253,7 @@ def check_contents(root: str | Path) -> None:
     (:func:`glamdring_core.artefacts.check_mjcf`, :func:`~glamdring_core.artefacts.check_urdf`) and the ONNX actor's
     shapes."""
     from glamdring_core import artefacts
-    from glamdring_core.training import load_policy, read_policy_meta
+    from glamdring_core.policy_io import load_policy, read_policy_meta
 
     root = Path(root)
     if not root.is_dir():

@@ -117,9 +117,9 @@ class Prior:
 def load_prior(directory: str | Path) -> Prior:
     """A pretrain output directory (``prior.json`` + policy files), checked (:class:`BundleError` otherwise)."""
     from glamdring_core.manifest import verify_bundle
+    from glamdring_core.policy_io import load_policy
     from glamdring_core.rundir import read_json, refuse_nul
     from glamdring_core.schemas import PRIOR
-    from glamdring_core.training import load_policy
 
     refuse_nul(directory, "prior directory")
     d = Path(directory)
@@ -257,26 +257,23 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
 
     from glamdring_core.catalog_files import load_catalog
     from glamdring_core.env import EnvConfig
+    from glamdring_core.group_job import GroupJob, make_env
     from glamdring_core.morphology import Body, compute_link_bounds
+    from glamdring_core.policy_io import (
+        CHECKPOINT_META,
+        CHECKPOINT_WEIGHTS,
+        load_weights_into,
+        read_policy_meta,
+        restore_return_stats,
+        save_policy,
+    )
+    from glamdring_core.ppo import make_ppo, set_torch_threads, wrap_for_training
     from glamdring_core.provenance import provenance
     from glamdring_core.reward import Band, RewardConfig
     from glamdring_core.rundir import RunLock, catalog_digest, check_out_path, clean_json, read_json, write_json
     from glamdring_core.schemas import PRETRAIN_SETTINGS, PRIOR
-    from glamdring_core.training import (
-        CHECKPOINT_META,
-        CHECKPOINT_WEIGHTS,
-        GroupJob,
-        load_weights_into,
-        make_env,
-        make_ppo,
-        read_policy_meta,
-        read_training_log,
-        restore_return_stats,
-        save_policy,
-        set_torch_threads,
-        training_callbacks,
-        wrap_for_training,
-    )
+    from glamdring_core.training import read_training_log
+    from glamdring_core.training_callbacks import training_callbacks
     from glamdring_core.training_log import TRAINING_LOG, TrainingLog, plot_training
 
     if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 10**9:

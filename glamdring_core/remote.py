@@ -34,8 +34,9 @@ import attrs
 from glamdring_core import __version__
 from glamdring_core.builtin.executors import TaskFailed, report_progress
 from glamdring_core.errors import BundleError, GlamdringError
+from glamdring_core.group_job import GroupJob
+from glamdring_core.policy_io import BEST_META, BEST_WEIGHTS, POLICY_META, POLICY_WEIGHTS
 from glamdring_core.rundir import read_json, write_bytes
-from glamdring_core.training import BEST_META, BEST_WEIGHTS, POLICY_META, POLICY_WEIGHTS, GroupJob
 
 #: The file whose presence marks a finished group (written last when landing).
 DONE_FILE = "evaluation.json"

@@ -235,7 +235,7 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
                                               standalone=True))
         write_text(out / "robot.urdf", to_urdf(robot))
         from glamdring_core.onnx_export import export_actor
-        from glamdring_core.training import MAX_WEIGHTS_BYTES, POLICY_META, POLICY_WEIGHTS, load_policy, write_sb3_zip
+        from glamdring_core.policy_io import MAX_WEIGHTS_BYTES, POLICY_META, POLICY_WEIGHTS, load_policy, write_sb3_zip
 
         src = Path(policy_dir)
         load_policy(src)  # verify the cached weights and metadata before publishing them

@@ -48,7 +48,8 @@ def evaluate_chunk(args: tuple) -> list[dict[str, Any]]:
     initial parameters, no policy)."""
     robots, policy_dir, band, options = args
     from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.training import load_policy, set_torch_threads
+    from glamdring_core.policy_io import load_policy
+    from glamdring_core.ppo import set_torch_threads
 
     set_torch_threads(1)
     if policy_dir is None:

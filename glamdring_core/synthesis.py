@@ -37,6 +37,7 @@ from glamdring_core.env import EnvConfig
 from glamdring_core.errors import BundleError
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.feasibility import Feasibility, check_variant, check_with_actuators, summarise
+from glamdring_core.group_job import GroupJob, evaluate_job
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import (
     DEFAULT_RULES,
@@ -54,7 +55,7 @@ from glamdring_core.reward import RewardConfig
 from glamdring_core.robot_model import nominal_actuators
 from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
 from glamdring_core.spec import Spec
-from glamdring_core.training import GroupJob, evaluate_job, train_group
+from glamdring_core.training import train_group
 
 # ------------------------------------------------------------------------------------------------------------------
 # data
@@ -160,7 +161,7 @@ def train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
                               "delete it to re-evaluate the group")
         return cached
     train_group(job)
-    from glamdring_core.training import load_policy
+    from glamdring_core.policy_io import load_policy
 
     if job.variant_ids:
         metrics = [evaluate_job(attrs.evolve(job, robots=(robot,), variant_ids=()),

@@ -43,6 +43,7 @@ from glamdring_core.experiments.paper import (
     SPEC_LABELS,
 )
 from glamdring_core.feasibility import check_with_actuators
+from glamdring_core.group_job import GroupJob
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import Morphology
 from glamdring_core.plots import finish, subplots
@@ -50,7 +51,6 @@ from glamdring_core.reward import RewardConfig
 from glamdring_core.rundir import fingerprint, read_json, write_json, write_text
 from glamdring_core.spec import Spec
 from glamdring_core.synthesis import Outcome, stage_bounds, train_and_evaluate
-from glamdring_core.training import GroupJob
 
 
 def _baseline_fingerprint(spec: Spec, backend: str, motors: Mapping[str, str]) -> str:

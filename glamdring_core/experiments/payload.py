@@ -33,11 +33,11 @@ from glamdring_core.experiments.paper import (
     VELOCITY_POWER_CHECKS,
 )
 from glamdring_core.feasibility import check_variant
+from glamdring_core.group_job import GroupJob
 from glamdring_core.plots import finish, subplots
 from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
 from glamdring_core.spec import Spec
 from glamdring_core.synthesis import group_jobs, stage_bounds, stage_variants, train_and_evaluate
-from glamdring_core.training import GroupJob
 
 
 @attrs.frozen
@@ -66,7 +66,8 @@ def _verdict_row(ctx: Context, v: Variant, m: VariantMetrics) -> dict[str, Any]:
 def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
     """Worker entry point (module level: picklable): rebuild every variant with the evaluation payload, keeping its
     PD gains and nominal motors, and roll out its group's trained policy."""
-    from glamdring_core.training import load_policy, set_torch_threads
+    from glamdring_core.policy_io import load_policy
+    from glamdring_core.ppo import set_torch_threads
 
     path = Path(job.path)
     if path.exists():
