@@ -1,5 +1,5 @@
-"""The layering of glamdring_core: no import cycles (module-level or function-local), the core never imports the
-CLI, and no module imports another module's private names."""
+"""The layering of glamdring_core: no import cycles (module-level, function-local or type-only under
+``if TYPE_CHECKING:``), the core never imports the CLI, and no module imports another module's private names."""
 
 from __future__ import annotations
 
@@ -30,11 +30,22 @@ def _runtime_imports(tree: ast.AST):
             yield node
 
 
-def _graph() -> dict[str, set[str]]:
-    modules = {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+def _all_imports(tree: ast.AST):
+    """Every import statement in the file, ``if TYPE_CHECKING:`` blocks included: a type-only cycle still ties the
+    modules together."""
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node
+
+
+def _graph(sources: dict[str, str] | None = None) -> dict[str, set[str]]:
+    """Module → the glamdring_core modules it imports, from the package or from ``sources`` (name → code)."""
+    if sources is None:
+        sources = {_module_name(p): p.read_text() for p in PACKAGE.rglob("*.py")}
+    modules = set(sources)
     graph: dict[str, set[str]] = {m: set() for m in modules}
-    for name, path in modules.items():
-        for node in _runtime_imports(ast.parse(path.read_text())):
+    for name, code in sources.items():
+        for node in _all_imports(ast.parse(code)):
             targets = [a.name for a in node.names] if isinstance(node, ast.Import) else (
                 [node.module] + [f"{node.module}.{a.name}" for a in node.names] if node.module else [])
             graph[name].update(t for t in targets if t in modules and t != name)
@@ -82,6 +93,12 @@ def test_no_import_cycles_inside_glamdring_core():
 
 def test_the_cycle_finder_finds_a_cycle():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_a_type_only_import_cycle_counts():
+    sources = {"pkg.a": "from pkg.b import B\n",
+               "pkg.b": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from pkg.a import A\n"}
+    assert _cycles(_graph(sources)) == [["pkg.a", "pkg.b"]]
 
 
 def test_core_never_imports_the_cli():
