@@ -8,6 +8,7 @@ kind          registered object                           called by
 ============  ==========================================  ============================================
 simulator     :class:`SimulatorFactory` → ``Backend``      env, evaluation, crosscheck
 controller    :class:`ControllerFactory` → ``Controller``  env, evaluation (gait phases), deploy docs
+painter       :class:`PainterFactory` → :class:`Painter`    render (software fallback), gym_env rgb_array
 sampler       :class:`Sampler`                             synthesis (stage_variants)
 objective     :class:`Objective`                           ranking (:func:`glamdring_core.ranking.rank`)
 catalog       :data:`CatalogSource`                        actuators.load_catalog
@@ -205,6 +206,27 @@ def check_catalog(name: str) -> None:
             v = float(getattr(a, f))
             assert math.isfinite(v) and v > 0, f"{a.name}: {f} = {v} must be positive and finite"
     assert all(r["ok"] for r in no_load_check(cat)), "a motor's no-load speed contradicts its electrical model"
+
+
+# ---------------------------------------------------------------------------------------------------------
+# painter
+# ---------------------------------------------------------------------------------------------------------
+
+
+@runtime_checkable
+class Painter(Protocol):
+    """Draws one robot in given poses: ``draw(qpos)`` → (height, width, 3) uint8 frame, ``qpos`` = free joint
+    x y z, quaternion w x y z, then the 12 joints; ``close()`` frees the engine."""
+
+    def draw(self, qpos: np.ndarray) -> np.ndarray: ...
+
+    def close(self) -> None: ...
+
+
+class PainterFactory(Protocol):
+    """``factory(urdf, width, height)``: a :class:`Painter` of the robot in the URDF file ``urdf``."""
+
+    def __call__(self, urdf: Path, width: int, height: int) -> Painter: ...
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ The built-in family is the paper's Hopf CPG (``"hopf"``, package ``glamdring_con
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -70,6 +70,34 @@ class Controller(Protocol):
 #: with the foot stroke in m, each env's stance height (n,) in m and an initial frequency in rad/s (or None); the env
 #: calls it once after construction so every body starts with the same foot excursion (``EnvConfig.init_stroke``).
 INITIAL_GAIT_HOOK = "set_initial_gait"
+
+
+@runtime_checkable
+class ReferencePath(Protocol):
+    """Optional capability of a controller or a simulator backend that has a JIT-compiled fast path next to its numpy
+    reference path (both compute the same numbers): :meth:`use_reference_path` switches to the reference path. The
+    env calls it on its controller and its backend when built with ``fused=False``, so one switch selects the
+    reference numerics everywhere (``tests/test_fused.py`` compares the two)."""
+
+    def use_reference_path(self) -> None:
+        """From now on, step (and observe) through the numpy reference path."""
+        ...
+
+
+@runtime_checkable
+class OpenLoopTrace(Protocol):
+    """Optional capability of a controller *factory* (what ``glamdring_register_controllers`` registers): its
+    oscillators alone at fixed parameters and a canonical gait, for ``glamdring cpg trace``."""
+
+    def default_stance(self, l_upper: float, l_lower: float) -> np.ndarray:
+        """The stance offsets [hip_roll, hip_pitch, knee] (rad) of a leg with these link lengths (m)."""
+        ...
+
+    def open_loop_targets(self, seconds: float, omega: float, mu: float, gait: str, *, stance: np.ndarray,
+                          rng: np.random.Generator | None) -> Any:
+        """The trace of ``seconds`` s at frequency ``omega`` (rad/s), squared amplitude ``mu`` and ``gait``: an
+        object with ``t``, ``dt``, the oscillator states and the joint targets (the Hopf family's ``CPGTrace``)."""
+        ...
 
 
 def check_controller(ctrl: Controller, steps: int = 5, seed: int = 0) -> None:

@@ -20,7 +20,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from glamdring_core import fused_step, plugins
 from glamdring_core.backend import BatchState, SimConfig
-from glamdring_core.controller import INITIAL_GAIT_HOOK
+from glamdring_core.controller import INITIAL_GAIT_HOOK, ReferencePath
 from glamdring_core.observation import (
     ANG_VEL_SCALE,
     OBS_CLIP,
@@ -102,10 +102,9 @@ class CPGVecEnv(VecEnv):
         self.fused = bool(fused and fused_step.AVAILABLE and isinstance(self.sim.state, BatchState))
         """Whether the env's own per-step work runs through :mod:`glamdring_core.fused_step`."""
         if not fused:  # the numpy reference path in the controller and the engine too
-            if getattr(self.cpg, "fused", False):
-                self.cpg.fused = False
-            if getattr(self.sim, "route", None) == "fused":
-                self.sim.route = "loop"
+            for part in (self.cpg, self.sim):
+                if isinstance(part, ReferencePath):
+                    part.use_reference_path()
 
     # ---------------------------------------------------------------------------------------------- helpers
     def _set_initial_scales(self) -> None:

@@ -1,6 +1,6 @@
 """Hook specifications: the contract between glamdring's core and its plugins.
 
-Every concrete capability (simulator backends, controller families, morphology samplers, design objectives,
+Every concrete capability (simulator backends, controller families, painters, morphology samplers, design objectives,
 actuator catalogues, executors) is contributed by a plugin through one of these ``register(...)`` callback hooks.
 Built-in plugins use the very same ``glamdring`` entry-point group as third-party packages.
 
@@ -58,6 +58,19 @@ def glamdring_register_controllers(register: Register) -> None:
         ``action_low``/``action_high``, ``obs_dim``, ``reset(mask, rng)``, ``step(action) -> joint targets (n, 12)``,
         ``observation()`` of its own state, ``params()`` and ``leg_phases() -> (n, 4)`` rad; optionally
         ``set_initial_gait(stroke, heights, omega)``.
+
+    The return value of the hook is ignored; names must be unique across plugins.
+    """
+
+
+@hookspec
+def glamdring_register_painters(register: Register) -> None:
+    """Register software painters (``glamdring render`` without a headless OpenGL, ``rgb_array`` rendering).
+
+    :param register: call ``register(name, factory)`` once per painter (:class:`glamdring_core.contracts.
+        PainterFactory`). ``factory(urdf, width, height)`` loads the robot of a URDF file and returns an object with
+        ``draw(qpos) -> (height, width, 3) uint8`` (``qpos``: free joint x y z, quaternion w x y z, then the 12
+        joints) and ``close()``.
 
     The return value of the hook is ignored; names must be unique across plugins.
     """

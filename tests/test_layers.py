@@ -107,6 +107,17 @@ def test_core_never_imports_the_cli():
     assert offenders == []
 
 
+def test_core_never_imports_a_plugin():
+    """The core reaches plugins only through the registries (:mod:`glamdring_core.plugins`) and the contracts."""
+    plugin_packages = ("glamdring_sim_", "glamdring_controller_", "glamdring_objective_")
+    offenders = []
+    for path in PACKAGE.rglob("*.py"):
+        for node in _all_imports(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            offenders += [f"{_module_name(path)}: {n}" for n in names if n.startswith(plugin_packages)]
+    assert offenders == []
+
+
 def test_no_private_names_imported_across_modules():
     offenders = []
     for path in PACKAGE.rglob("*.py"):

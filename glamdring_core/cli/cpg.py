@@ -89,15 +89,21 @@ def cpg() -> None:
               help="write a PNG of the trace")
 def trace_cmd(omega, mu, gait, seconds, l_upper, l_lower, every, seed, as_json, plot) -> None:
     """Oscillator states and joint targets of the CPG alone, at fixed ω, μ and a canonical gait."""
-    from glamdring_controller_hopf import default_stance, open_loop_targets
+    from glamdring_core import plugins
+    from glamdring_core.controller import OpenLoopTrace
 
     try:
+        family = plugins.registry("controller").get("hopf")
+        if not isinstance(family, OpenLoopTrace):
+            raise GlamdringError("the registered controller 'hopf' has no open-loop trace (default_stance, "
+                                 "open_loop_targets)")
         if plot:
             from glamdring_core.plots import check_plot_path
 
             check_plot_path(plot)
         rng = None if seed is None else np.random.default_rng(seed)
-        trace = open_loop_targets(seconds, omega, mu, gait, stance=default_stance(l_upper, l_lower), rng=rng)
+        trace = family.open_loop_targets(seconds, omega, mu, gait, stance=family.default_stance(l_upper, l_lower),
+                                         rng=rng)
         payload = trace_payload(trace, every)
         if plot:
             try:

@@ -185,6 +185,26 @@ class HopfCPG:
         if as_initial:
             self._p0[m] = self._p[m]
 
+    def use_reference_path(self) -> None:
+        """Step and observe through numpy from now on (:class:`glamdring_core.controller.ReferencePath`)."""
+        self.fused = False
+
+    @staticmethod
+    def default_stance(l_upper: float, l_lower: float) -> np.ndarray:
+        """:func:`glamdring_controller_hopf.trace.default_stance` (:class:`glamdring_core.controller.OpenLoopTrace`)."""
+        from glamdring_controller_hopf.trace import default_stance
+
+        return default_stance(l_upper, l_lower)
+
+    @staticmethod
+    def open_loop_targets(seconds: float, omega: float, mu: float, gait: str, *, stance: np.ndarray,
+                          rng: np.random.Generator | None):
+        """:func:`glamdring_controller_hopf.trace.open_loop_targets` with the default config
+        (:class:`glamdring_core.controller.OpenLoopTrace`)."""
+        from glamdring_controller_hopf.trace import open_loop_targets
+
+        return open_loop_targets(seconds, omega, mu, gait, stance=stance, rng=rng)
+
     def _clamp(self, p: np.ndarray, m: np.ndarray) -> np.ndarray:
         out = np.clip(p, self.param_low[m], self.param_high[m])
         out[:, self._is_phi] = wrap_phase(p[:, self._is_phi])

@@ -120,6 +120,12 @@ class MujocoBackend(BatchBackend):
             self._spec = spec
         self.reset()
 
+    def use_reference_path(self) -> None:
+        """Step through the generic ``loop`` route from now on where the ``fused`` route was chosen
+        (:class:`glamdring_core.controller.ReferencePath`); ``rollout`` stays."""
+        if self.route == "fused":
+            self.route = "loop"
+
     def _init_fused(self) -> None:
         """Buffers and C addresses of the ``fused`` route (:mod:`glamdring_sim_mujoco.fused`)."""
         n, bank = self.n_envs, self.bank

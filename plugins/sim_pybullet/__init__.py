@@ -24,7 +24,20 @@ def make_backend(robots, sim_config=None, seed: int = 0):
     return _make(robots, sim_config, seed)
 
 
+def make_painter(urdf, width: int, height: int):
+    """Painter factory registered as ``"pybullet"``: ``factory(urdf, width, height)`` (the engine is imported on use)."""
+    from glamdring_sim_pybullet.painter import PyBulletPainter
+
+    return PyBulletPainter(urdf, width, height)
+
+
 @hookimpl
 def glamdring_register_simulators(register) -> None:
     """Register the ``pybullet`` backend."""
     register("pybullet", make_backend)
+
+
+@hookimpl
+def glamdring_register_painters(register) -> None:
+    """Register the ``pybullet`` software painter (:mod:`glamdring_sim_pybullet.painter`)."""
+    register("pybullet", make_painter)
