@@ -259,10 +259,10 @@ def regenerate_report(directory: Path) -> list[Path]:
 def bounds(spec: Spec) -> Any:
     """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_core.morphology.LinkBounds`, m)."""
     from glamdring_core.catalog_files import load_catalog
-    from glamdring_core.morphology import Body, compute_link_bounds
+    from glamdring_core.morphology import compute_link_bounds
 
     b = spec.body
-    return compute_link_bounds(Body(length=b.length, width=b.width, height=b.height, mass=b.mass),
+    return compute_link_bounds(b.to_body(),
                                load_catalog(spec.catalog.name), spec.task.payload_mass)
 
 

@@ -89,8 +89,7 @@ class Context:
 
     @property
     def body(self) -> Body:
-        b = self.spec.body
-        return Body(length=b.length, width=b.width, height=b.height, mass=b.mass)
+        return self.spec.body.to_body()
 
     @property
     def payload(self) -> float:

@@ -228,7 +228,7 @@ def round_bodies(spec: Any, bounds: Any, n: int, seed: int, round_index: int) ->
     body built as synthesis builds a variant (nominal motors, TunePD gains, stance pose)."""
     from glamdring_core import plugins
     from glamdring_core.kinematics import JOINT_TYPES
-    from glamdring_core.morphology import DEFAULT_RULES, Body, Morphology, stance_pose
+    from glamdring_core.morphology import DEFAULT_RULES, Morphology, stance_pose
     from glamdring_core.pd import tune_pd
     from glamdring_core.robot_model import build_robot, nominal_actuators
 
@@ -238,7 +238,7 @@ def round_bodies(spec: Any, bounds: Any, n: int, seed: int, round_index: int) ->
     payloads = rng.uniform(0.0, PAYLOAD_FRACTION_MAX * spec.body.nominal_mass, size=n)
     acts = nominal_actuators(spec.catalog.name)
     b = spec.body
-    trunk = Body(length=b.length, width=b.width, height=b.height, mass=b.mass)
+    trunk = b.to_body()
     robots = []
     for m, p in zip(morphs, payloads, strict=True):
         morph = Morphology(float(m.l_upper), float(m.l_lower))
@@ -258,7 +258,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     from glamdring_core.catalog_files import load_catalog
     from glamdring_core.env import EnvConfig
     from glamdring_core.group_job import GroupJob, make_env
-    from glamdring_core.morphology import Body, compute_link_bounds
+    from glamdring_core.morphology import compute_link_bounds
     from glamdring_core.policy_io import (
         CHECKPOINT_META,
         CHECKPOINT_WEIGHTS,
@@ -288,7 +288,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
             raise GlamdringError(f"{out}: holds a pretrain with other settings; use another --out or delete it")
         write_json(fp_path, settings)
         b = spec.body
-        box = compute_link_bounds(Body(length=b.length, width=b.width, height=b.height, mass=b.mass),
+        box = compute_link_bounds(b.to_body(),
                                   load_catalog(spec.catalog.name), 0.0)
         bounds = ((float(box.upper[0]), float(box.upper[1])), (float(box.lower[0]), float(box.lower[1])))
         t = spec.task

@@ -11,6 +11,7 @@ from typing import Any
 
 import attrs
 
+from glamdring_core.morphology import Body
 from glamdring_core.presets import PRESETS, TrainingConfig
 
 
@@ -122,6 +123,10 @@ class BodySpec:
     mass: float = 7.0
     nominal_mass: float = 19.67
     """Nominal robot mass (kg) that ``task.payload_fraction`` refers to: the paper's 50 % payload is 9.83 kg."""
+
+    def to_body(self) -> Body:
+        """The trunk as :class:`~glamdring_core.morphology.Body` (``nominal_mass`` is not part of the trunk)."""
+        return Body(length=self.length, width=self.width, height=self.height, mass=self.mass)
 
 
 @attrs.frozen

@@ -12,15 +12,7 @@ import click
 
 from glamdring_core.cli.common import echo_json, handle_errors
 from glamdring_core.cli.options import bounded
-from glamdring_core.kinematics import JOINT_TYPES
-from glamdring_core.morphology import Body, LinkBounds, compute_link_bounds, stance_pose
-from glamdring_core.pd import tune_pd
-
-
-def body_from_spec(spec: Any) -> Body:
-    """The trunk :class:`Body` of a spec's ``[body]`` table."""
-    b = spec.body
-    return Body(length=b.length, width=b.width, height=b.height, mass=b.mass)
+from glamdring_core.morphology import LinkBounds, compute_link_bounds
 
 
 def spec_bounds(spec: Any) -> tuple[LinkBounds, Any]:
@@ -28,33 +20,20 @@ def spec_bounds(spec: Any) -> tuple[LinkBounds, Any]:
     from glamdring_core.catalog_files import load_catalog
 
     catalog = load_catalog(spec.catalog.name)
-    return compute_link_bounds(body_from_spec(spec), catalog, spec.task.payload_mass), catalog
+    return compute_link_bounds(spec.body.to_body(), catalog, spec.task.payload_mass), catalog
 
 
 def spec_variants(spec: Any, k: int | None = None, seed: int | None = None) -> list[dict[str, Any]]:
-    """The spec's K variants as plain data: index, link lengths, PD gains, stance pose.
+    """The spec's K variants (:func:`glamdring_core.api.sample`) as plain data: index, link lengths, PD gains,
+    stance pose.
 
     PD gains use the catalogue's strongest unit on every joint (the nominal actuators before assignment, as the
     bounds assume); Refine re-tunes them with the chosen motors.
     """
-    from glamdring_core.plugins import registry
+    from glamdring_core.api import sample
 
-    bounds, catalog = spec_bounds(spec)
-    body = body_from_spec(spec)
-    k = spec.k if k is None else k
-    seed = spec.search.seed if seed is None else seed
-    sampler = registry("sampler").get(spec.search.sampler)
-    strongest = catalog.strongest()
-    masses = {jt: float(strongest.mass) for jt in JOINT_TYPES}
-    out = []
-    for i, morph in enumerate(sampler(bounds, k, seed, None)):
-        out.append({
-            "index": i,
-            "link_lengths": morph.to_dict(),
-            "pd": tune_pd(morph, spec.task.payload_mass, body, masses).to_dict(),
-            "stance": stance_pose(morph).to_dict(),
-        })
-    return out
+    return [{"index": v.index, "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
+             "pd": {"kp": dict(v.kp), "kd": dict(v.kd)}, "stance": dict(v.stance)} for v in sample(spec, k, seed)]
 
 
 @click.command("bounds")

@@ -13,11 +13,11 @@ from glamdring_core.errors import GlamdringError, SpecError
 
 
 def _description(spec_path: str, upper: float, lower: float, actuators: str | None):
-    from glamdring_core.robot_model import Body, build_robot, nominal_actuators
+    from glamdring_core.robot_model import build_robot, nominal_actuators
     from glamdring_core.spec import load_spec
 
     spec = load_spec(spec_path)
-    body = Body(length=spec.body.length, width=spec.body.width, height=spec.body.height, mass=spec.body.mass)
+    body = spec.body.to_body()
     payload = float(spec.task.payload_mass)
     catalog = spec.catalog.name
     acts = nominal_actuators(catalog)
