@@ -61,15 +61,13 @@ class EnvConfig:
     """Initial foot stroke amplitude (m) of the zero-increment CPG: the initial joint-map scales are
     ``s_hp = s_k = init_stroke / (r₀ · h)`` with h the variant's hip-to-foot stance height and r₀ ≈ √(μ + 3k/α) the
     locked oscillator radius, so every body starts with the same foot excursion instead of the same joint angle.
-    Measured on six bodies from (0.13, 0.14) to (0.54, 0.50) m (docs/cpg.md): 0.06 m keeps all of them upright and
-    stepping forward at ω = 5 rad/s (0.05–0.10 m/s); 0.08 m topples the shortest and the two longest. The paper
-    gives no initial scales."""
+    0.06 m is the largest stroke that keeps bodies from the shortest to the longest upright and stepping forward
+    (the sweep is in docs/cpg.md). The paper gives no initial scales."""
     init_omega: float | None = 10.0
     """Initial CPG frequency ω (rad/s) in training; ``None`` keeps the controller's default (the paper's 5 rad/s).
-    A deviation from the paper's initial value, by measurement: at ω = 5 rad/s (a 0.8 Hz trot) the zero-increment
-    gait of every body walks at only 0.05–0.10 m/s, and no PPO run on our CPU budget got a group above 0.3 m/s
-    upright; from ω = 10 rad/s (docs/calibration.md's start too) the zero-increment gait walks at 0.15–0.33 m/s and
-    PPO kept three of four bodies upright at 0.26–0.41 m/s in 3M steps (docs/env.md)."""
+    A deviation from the paper's initial value: at ω = 5 rad/s (a 0.8 Hz trot) the zero-increment gait walks too
+    slowly for PPO on a CPU budget to reach the default band's 0.3 m/s, while from 10 rad/s (docs/calibration.md's
+    start too) it does (docs/env.md)."""
 
 
 def link_bounds_normaliser(bounds: tuple[tuple[float, float], tuple[float, float]] | None):

@@ -59,9 +59,9 @@ class PDConstants:
     """Number of legs."""
     max_sag: float = 0.10
     """Static stiffness floor: kp is at least the supported weight's moment about the knee (lever ``l_u sin θ_hp``
-    in the stance pose) divided by this sag angle (rad). The inertia rule alone gives short legs (h ≈ 0.19 m) only
-    kp ≈ 22 N·m/rad, which let the trunk sag 32 % of its standing height (measured); the floor (≈ 51 N·m/rad there, sag ≈ 8 %)
-    binds only for short legs and Go2-sized ones (Unitree's own stand-up example uses kp = 60 on Go2)."""
+    in the stance pose) divided by this sag angle (rad), because the inertia rule alone leaves short legs too soft to
+    hold the trunk near its standing height. The floor binds only for short legs and Go2-sized ones (Unitree's own
+    stand-up example uses kp = 60 on Go2)."""
 
 
 @attrs.frozen

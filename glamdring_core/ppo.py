@@ -17,7 +17,7 @@ from glamdring_core.presets import TrainingConfig
 
 
 def set_torch_threads(n: int) -> None:
-    """Limit torch to ``n`` intra-op threads (1 per training worker measured fastest on 2 cores)."""
+    """Limit torch to ``n`` intra-op threads (training workers already run in parallel, so 1 each is the default)."""
     import torch
 
     torch.set_num_threads(max(1, int(n)))
@@ -127,8 +127,8 @@ def _ppo_class():
 
 ADAM_KWARGS = {"eps": 1e-5, "foreach": True}
 """SB3's Adam settings for PPO (``eps`` 1e-5, what SB3 sets when no optimizer kwargs are given) with torch's
-multi-tensor (``foreach``) update: bit-identical to the default per-tensor loop on CPU (measured) and ≈ 20 % cheaper
-per minibatch. torch's ``fused`` Adam is 5× cheaper again but differs in the last bit, so it is not used."""
+multi-tensor (``foreach``) update, which is bit-identical to the default per-tensor loop on CPU and cheaper per
+minibatch. torch's ``fused`` Adam is not used because it differs in the last bit."""
 
 
 def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = None):

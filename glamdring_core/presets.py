@@ -36,12 +36,12 @@ class TrainingConfig:
     """Warm-start fine-tuning steps of the selected design (Refine)."""
     screen: int = 0
     """Default ``[search] screen`` (bodies screened zero-shot before training); 0 = the paper's pipeline (the smoke
-    and paper presets). quick screens 256, about half a minute on 2 cores, standard 512 for its K = 32."""
+    and paper presets). quick screens 256 (about half a minute on 2 cores), standard 512 for its K = 32."""
     learning_rate: float = 3e-4
     """Adam learning rate (SB3 default)."""
     gamma: float = 0.995
-    """Discount per control step (100 Hz → 2 s horizon): a fall is the delayed result of a slow parameter drift; 0.99
-    (1 s) valued it too little (measured)."""
+    """Discount per control step: 0.995 at 100 Hz is a 2 s horizon, long enough to value a fall that is the delayed
+    result of a slow parameter drift."""
     gae_lambda: float = 0.95
     """GAE λ (SB3 default)."""
     clip_range: float = 0.2
@@ -49,11 +49,10 @@ class TrainingConfig:
     ent_coef: float = 0.0
     """Entropy bonus; 0 as in legged-locomotion PPO recipes."""
     log_std_init: float = -2.0
-    """Initial log std of the Gaussian policy (σ ≈ 0.14). With incremental actions the noise integrates and
-    random-walks the CPG parameters: at σ = 0.37 (−1) only ~45 % of zero-mean episodes survived 10 s; −2 is what let a
-    group learn to stay up (docs/env.md). The CPU presets use −1.6 (σ ≈ 0.2) with the target action mode, where
-    noise does not integrate: −1.0 fell in 23–60 % of late training episodes, −1.6 in 22–58 % (mean 0.38 → 0.31)
-    with more feasible, faster variants (docs/results.md)."""
+    """Initial log std of the Gaussian policy (−2: σ ≈ 0.14). With incremental actions the noise integrates and
+    random-walks the CPG parameters, so the noise must be small for a group to learn to stay up (docs/env.md). The
+    CPU presets use −1.6 (σ ≈ 0.2) with the ``target`` action mode, where the noise does not integrate
+    (:data:`CPU_RECIPE`)."""
     net_arch: tuple[int, ...] = attrs.field(default=(128, 128), converter=tuple)
     """Hidden layer sizes of actor and critic MLPs."""
     episode_seconds: float = 20.0
@@ -69,9 +68,8 @@ class TrainingConfig:
     """Control period (s): the paper's CPG runs at 100 Hz."""
     normalize_reward: bool = True
     """Scale rewards by a running std of the discounted return (SB3 VecNormalize, rewards only; observations are not
-    normalised, so a policy needs no statistics at inference). Unscaled returns (≈ 10² at γ = 0.995) gave value
-    losses of 10²–10³ that dominate PPO's shared gradient-norm clip; with the scaling the quick preset's group 0
-    went from 1/4 to 2/4 bodies upright at ≥ 0.3 m/s (docs/results.md)."""
+    normalised, so a policy needs no statistics at inference). On because unscaled returns (≈ 10² at γ = 0.995) make
+    value losses that dominate PPO's shared gradient-norm clip."""
     action_mode: str = attrs.field(default="increment", validator=attrs.validators.in_(("increment", "target")))
     """How the policy's action moves the CPG parameters: ``increment`` (the paper's bounded increments) or ``target``
     (the action names a target that a bounded increment moves toward; ours, docs/cpg.md)."""
@@ -96,30 +94,29 @@ class TrainingConfig:
     paper's PPO)."""
     lr_final_fraction: float = 1.0
     """Learning-rate annealing (ours, with ``anneal_after``): from ``anneal_after`` of training the Adam rate falls
-    linearly from ``learning_rate`` to this fraction of it at the end, so the late policy stops drifting into the
-    speed-push-and-fall cycles measured in docs/results.md. 1.0 keeps the rate constant (SB3's default); the CPU
-    presets use 0.1 (``CPU_RECIPE``). Ignored when ``desired_kl`` sets an adaptive rate."""
+    linearly from ``learning_rate`` to this fraction of it at the end, so the late policy stops drifting into
+    cycles of pushing for speed and falling. 1.0 keeps the rate constant (SB3's default); the CPU presets use 0.1
+    (:data:`CPU_RECIPE`). Ignored when ``desired_kl`` sets an adaptive rate."""
     log_std_final: float = -2.3
-    """Cap on the log std at the end of training when ``anneal_after`` < 1 (−2.3: σ ≈ 0.1, half the CPU recipe's 0.2;
-    the CPU presets go on to −3.0, σ ≈ 0.05, together with ``lr_final_fraction`` = 0.1: docs/results.md)."""
+    """Cap on the log std at the end of training when ``anneal_after`` < 1 (−2.3: σ ≈ 0.1, half the CPU recipe's
+    initial 0.2). The CPU presets use −3.0 (σ ≈ 0.05) together with ``lr_final_fraction`` = 0.1
+    (:data:`CPU_RECIPE`)."""
     torch_threads: int = 1
-    """torch intra-op threads per training worker (1 measured best on 2 cores)."""
+    """torch intra-op threads per training worker; 1, because the workers already run in parallel on the cores."""
 
 
 CPU_RECIPE: dict[str, Any] = {"action_mode": "target", "log_std_init": -1.6, "anneal_after": 0.6,
                                "log_std_final": -3.0, "lr_final_fraction": 0.1}
-"""What the CPU presets (smoke, quick, standard) change from the paper-faithful :class:`TrainingConfig` defaults,
-chosen by measurement (docs/results.md): with the paper's incremental actions (and every other fix) 12 of 24
-variants were feasible, 15 upright, and 67–100 % of late training episodes fell (A2); with actions that name a
-target the bounded increment moves toward, and σ = exp(−1.6) ≈ 0.2, 23 of 24 were feasible, all 24 upright, with
-22–58 % (mean 31 %) of late training episodes falling (C); annealing σ from 0.2 to 0.1 over the last 40 % of
-training (F) lowered the late falls to 6–40 % (mean 21 %) but left one group in six above 30 % however the
-rest was tuned. **Converging** (FZ, since the late-falls work): over the same last 40 % σ falls to exp(−3) ≈ 0.05
-*and* the learning rate to a tenth, so the policy stops chasing the speed-push-and-fall cycles while its noise
-shrinks: a fixed trained policy falls ≈ 4× less often at half its σ (measured); either half alone was not enough
-(G: σ → 0.074 at a constant rate, H: the rate → a tenth with σ → 0.1, each left a group at 0.37). On the README command, seeds 0–2, late
-falls 0.00–0.26 in all six groups (mean 0.08, was 0.07–0.38, mean 0.19), 24/24 feasible and upright; from
-scratch (six other groups, no prior) no change on average (mean 0.21 both)."""
+"""What the CPU presets (smoke, quick, standard) change from the paper-faithful :class:`TrainingConfig` defaults:
+
+* ``action_mode = "target"``: the action names a target that a bounded increment moves toward, so exploration noise
+  does not integrate into the CPG parameters;
+* ``log_std_init = −1.6`` (σ ≈ 0.2): enough exploration once the noise no longer integrates;
+* ``anneal_after = 0.6``, ``log_std_final = −3.0``, ``lr_final_fraction = 0.1``: over the last 40 % of training σ
+  falls to ≈ 0.05 *and* the learning rate to a tenth, so the policy converges onto the deterministic gait that
+  evaluation and selection judge instead of chasing speed into falls; shrinking either alone leaves late falls.
+
+The comparison of these settings with the paper's is in ``docs/env.md``."""
 
 PRESETS: dict[str, TrainingConfig] = {
     # Tests: the whole pipeline in well under a minute; numbers are not meaningful.
@@ -127,14 +124,10 @@ PRESETS: dict[str, TrainingConfig] = {
         total_timesteps=2048, n_envs=8, n_steps=64, batch_size=256, n_epochs=1, k=4, refine_timesteps=512,
         eval_seconds=2.0, settle_seconds=0.5, episode_seconds=4.0, **CPU_RECIPE,
     ),
-    # README main job: a real, small synthesis that ends in a walking design in ≤ 10 min on 2 CPU cores.
-    # The CPU presets use the measured recipe (docs/results.md, ``CPU_RECIPE``): the ``target`` action mode,
-    # σ = 0.2 exploration converging to 0.05 with the learning rate over the last 40 %; the ``paper`` preset keeps
-    # the paper's increments.
-    # Its PPO batch (64 envs × 64 steps, 3 epochs of 4 minibatches) and 4M steps were chosen by measuring throughput
-    # and the learning numbers together (docs/results.md § the throughput issue's recipe): 32 envs × 128 steps ×
-    # 5 epochs spends more time in the update than a raw control step takes; 3 epochs over 4M steps kept 24/24
-    # feasible and upright with late falls as before, 1.4× faster end to end.
+    # README main job: a real, small synthesis that ends in a walking design in ≤ 10 min on 2 CPU cores, with
+    # CPU_RECIPE (the ``paper`` preset keeps the paper's increments). Its PPO batch (64 envs × 64 steps, 3 epochs of
+    # 4 minibatches) keeps the update's share of the time below the env's on 2 cores without losing feasible designs
+    # (docs/performance.md).
     "quick": TrainingConfig(
         total_timesteps=4_000_000, n_envs=64, n_steps=64, batch_size=1024, n_epochs=3, k=8, refine_timesteps=300_000,
         screen=256, **CPU_RECIPE,

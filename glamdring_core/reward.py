@@ -21,23 +21,22 @@ class RewardConfig:
     velocity_reward: str = attrs.field(default="ramp", validator=attrs.validators.in_(("ramp", "band")))
     """Shape of r_vel. ``"ramp"`` (default, ours): r_vel = max(v, 0)/v_target below the target speed v_target
     (a constant pull upwards from standing still), full reward from v_target to the top of the rewarded band, a
-    Gaussian fall-off above it. ``"band"``: the earlier shape, full reward over [v_min + band_margin,
-    v_min + band_margin + band_width] and a Gaussian fall-off on both sides; it is flat from 0.35 to 0.85 m/s on
-    the default spec, so the policies settled just above v_min (docs/results.md compares both). The spec's band
-    stays the feasibility test either way; the reward only decides where inside it the policy aims."""
+    Gaussian fall-off above it; the default because it keeps pulling a policy upwards from v_min. ``"band"``: full
+    reward over [v_min + band_margin, v_min + band_margin + band_width] and a Gaussian fall-off on both sides, flat
+    inside the band, so nothing asks for more than v_min. The spec's band stays the feasibility test either way; the
+    reward only decides where inside it the policy aims."""
     target_above_min: float = 0.6
     """``"ramp"`` only: v_target = min(v_min + target_above_min, v_max − band_margin) (m/s), i.e. 0.9 m/s on the
-    default 0.3–2 m/s spec. docs/calibration.md's speed-greedy reward reached ≈ 1 m/s with three of four bodies
-    upright and a 0.4–0.8 m/s band kept all four up at ≈ 0.5 m/s; a target between the two asks for speed
-    without rewarding the lunges that toppled the tallest body."""
+    default 0.3–2 m/s spec: between a speed-greedy reward and a narrow low band (docs/calibration.md), it asks for
+    speed without rewarding the lunges that topple tall bodies."""
     band_margin: float = 0.05
     """Reward band starts this far above the spec's v_min (m/s) in ``"band"`` mode, and v_target stays this far
     below v_max in ``"ramp"`` mode: a policy rewarded right at a band edge evaluates outside it half of the
     time."""
     band_width: float = 0.5
     """Width of the fully rewarded band (m/s) above its start (v_target in ``"ramp"`` mode), capped by
-    v_max − band_margin. docs/calibration.md: a 0.4 m/s-wide band bought stability across a group of bodies at a
-    quarter of the power of a speed-greedy reward."""
+    v_max − band_margin: wide enough that every body of a group finds a stable speed in it, at far less power than a
+    speed-greedy reward (docs/calibration.md)."""
     band_sigma: float = 0.25
     """Gaussian fall-off (m/s) of r_vel outside the rewarded band: r_vel = exp(−(d/σ)²), d = distance to it."""
     w_vel: float = 1.0
@@ -50,14 +49,14 @@ class RewardConfig:
     """w_smooth: weight of r_smooth = mean squared change of the action (actions in [−1, 1])."""
     w_increment: float = 0.0
     """Our addition, off by default: weight of r_increment = mean a² of the *sampled* action. The env only sees
-    the sampled action, so the penalty taxes the exploration noise itself (σ shrank 0.135 → 0.120 with
-    ent_coef = 0, measured) rather than the policy's drift; the parameter observations relative to their start
-    value (docs/cpg.md) are what lets a policy hold a limit cycle now. Set it > 0 to restore the old term."""
+    the sampled action, so the penalty taxes the exploration noise itself (it shrinks σ when ``ent_coef`` = 0)
+    rather than the policy's drift; off because the parameter observations relative to their start value
+    (docs/cpg.md) already let a policy hold a limit cycle. Set it > 0 to penalise the sampled action."""
     fall_penalty: float = 50.0
-    """r_fall: one-off penalty on the control step an env falls. It must exceed what a fall forfeits is not enough:
-    with γ = 0.99 the value of walking on in band is ≈ 1/(1 − γ) = 100 steps of r_vel, and with a penalty of 10 the
-    policy learned to lunge and fall within 1.1 s (measured); 50 (docs/calibration.md's value) plus the forfeited future
-    reward makes a fall cost more than any lunge gains."""
+    """r_fall: one-off penalty on the control step an env falls. A fall already forfeits the discounted future
+    reward (at most ≈ 1/(1 − γ) = 200 control steps of reward at the default γ = 0.995, less near the end of an
+    episode), which alone does not keep a policy from lunging for speed and falling; 50 (docs/calibration.md's value)
+    on top makes a fall cost more than a lunge gains."""
     lambda_v_final: float = 1.0
     """Final λ_v: weight of c_v = distance (m/s) of the smoothed velocity outside the spec band [v_min, v_max]."""
     lambda_p_final: float = 1.0
@@ -67,9 +66,9 @@ class RewardConfig:
     they do not dominate early exploration)."""
     alive_bonus: float = 0.5
     """Our addition: reward per control step while upright. The paper's terms are all penalties but r_vel, and
-    with the ramped violation penalties a slow-but-upright step could score below zero, which made falling
-    early the better deal (episodes shrank to 2–3 s, measured). A positive floor keeps survival worth more
-    than any penalty mix; it equals a fall penalty proportional to the remaining episode."""
+    with the ramped violation penalties a slow-but-upright step can score below zero, which makes falling early
+    the better deal. A positive floor keeps survival worth more than any penalty mix; it equals a fall penalty
+    proportional to the remaining episode."""
     violation_delay: float = 1.5
     """Seconds after a reset before c_v applies: the velocity moving average starts at 0 and needs about three
     time constants to reflect the gait's mean velocity."""

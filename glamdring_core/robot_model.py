@@ -44,9 +44,8 @@ def _v(a) -> str:
 
 #: Joint armature (kg·m²) written to MJCF: the reflected rotor inertia N²·J_rotor of a geared motor, which every
 #: real joint has. No catalogue source gives J_rotor, so we use MuJoCo Menagerie's Unitree Go2 value (0.01 kg·m²
-#: on every joint; GO-M8010-6, N = 6.33). Without it the 5 ms explicit step is unstable on short, light shanks
-#: (knee inertia ≈ 0.002 kg·m²): MuJoCo hit bad accelerations within 1 s of a trot on (0.12, 0.13) m legs, and
-#: 0.002 kg·m² already removed every one (measured). PyBullet has no armature; see docs/simulators.md.
+#: on every joint; GO-M8010-6, N = 6.33), because without it the 5 ms explicit step is unstable on short, light
+#: shanks (knee inertia ≈ 0.002 kg·m²). PyBullet has no armature; see docs/simulators.md.
 JOINT_ARMATURE: float = 0.01
 
 #: MuJoCo contact: soft-constraint time constant 0.02 s (≥ 2 × physics_dt at 5 ms) and damping ratio 1.

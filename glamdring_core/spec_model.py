@@ -84,8 +84,8 @@ class SearchSpec:
     """As-built re-ranking before Refine (ours; the paper ranks on the training-time evaluation, which every variant
     runs with the catalogue's strongest motor): each feasible variant is rebuilt with its *assigned* motors, its
     group policy evaluated on it zero-shot, and the variants feasible as built are refined in the order of the
-    objective on those metrics (the rest after them). ``false`` is the paper's order. Measured both ways in
-    docs/results.md: lighter assigned motors can triple a design's electrical CoT."""
+    objective on those metrics (the rest after them). ``false`` is the paper's order. On by default because the
+    assigned motors are lighter than the strongest one and can change a design's electrical CoT several-fold."""
     screen: int | None = None
     """Bodies screened zero-shot with the init policy before any training (ours, docs/synthesis.md § design search):
     N bodies spread over the admissible box, each priced with every catalogue motor set, and the K best (spread

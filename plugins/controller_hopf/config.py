@@ -75,22 +75,26 @@ class HopfConfig:
     init_s_hr: float = attrs.field(default=0.0, validator=_in(-1.5, 1.5))
     """Initial hip-roll scale (rad/unit). Ours: 0 (no lateral sway; the paper gives no initial scales)."""
     init_s_hp: float = attrs.field(default=0.25, validator=_in(-1.5, 1.5))
-    """Initial hip-pitch scale (rad/unit). Ours: 0.25 → ±0.29 rad of hip swing on the μ = 1 trot cycle
-    (radius 1.14, see docs/cpg.md). TODO: tune once the simulator can measure walking."""
+    """Initial hip-pitch scale (rad/unit) of a stand-alone controller. Ours: 0.25 → ±0.29 rad of hip swing on the
+    μ = 1 trot cycle (radius 1.14, see docs/cpg.md), a moderate stride for a mid-size leg. The training env replaces
+    it per body from a foot-stroke amplitude (``EnvConfig.init_stroke``), because a fixed joint-angle amplitude suits
+    only one leg length."""
     init_s_k: float = attrs.field(default=0.35, validator=_in(-1.5, 1.5))
-    """Initial knee scale (rad/unit). Ours: 0.35, the same sign as ``init_s_hp`` so the knee flexes while the leg
-    swings forward (docs/cpg.md § knee sign). TODO: tune once the simulator can measure walking."""
+    """Initial knee scale (rad/unit) of a stand-alone controller. Ours: 0.35, the same sign as ``init_s_hp`` so the
+    knee flexes while the leg swings forward (the opposite sign walks backwards, docs/cpg.md § knee sign). The
+    training env replaces it per body, as ``init_s_hp``."""
     increment_fraction: float = attrs.field(default=0.005, validator=_in(1e-6, 1.0))
     """Largest change of each parameter per control step, as a fraction of its range (|a| = 1 moves it by
-    this much). Ours: 0.5 % (docs/calibration.md: 1 % let the policy run to the range limits)."""
+    this much). Ours: 0.5 %, small enough that the policy does not run the parameters to their range limits
+    (docs/calibration.md)."""
     increment_scale: float = attrs.field(default=0.002, validator=_in(1e-6, 1.0))
     """Largest change of each joint-map scale s per control step (rad/unit). Ours: 0.002, i.e. 0.2 rad/unit per
-    second of full action. The range of s is 3 rad/unit but the useful values are 0.05–0.5; a range-fraction step
-    (0.015) random-walked s by ±0.1 in 3 s of exploration noise and toppled tall bodies (measured)."""
+    second of full action. The range of s is 3 rad/unit but the useful values are 0.05–0.5, so a range-fraction
+    step would let exploration noise random-walk s far enough in a few seconds to topple tall bodies."""
     increment_offset: float = attrs.field(default=0.005, validator=_in(1e-6, 1.0))
     """Largest change of each joint-map offset b per control step (rad). Ours: 0.005 rad (0.5 rad/s at full
-    action). A range fraction (0.02 rad for the 4 rad hip-pitch range) drifted the stance posture by ≈ 0.35 rad in
-    3 s under exploration noise (σ = 0.37) and made every body fall within 2–5 s (measured)."""
+    action): a range fraction (0.02 rad for the 4 rad hip-pitch range) would let exploration noise drift the stance
+    posture far enough in a few seconds to make bodies fall."""
     euler_dt: float = attrs.field(default=0.01, validator=_in(1e-5, 0.05))
     """Largest forward-Euler step (s). *Paper*: 100 Hz. A control period ``dt`` longer than this is split
     into equal substeps."""
@@ -116,7 +120,7 @@ class HopfConfig:
     · increment (clamped to the range; phases wrapped) and the parameter moves toward it by at most one increment
     per step, p ← clamp(p + clip(p* − p, −increment, increment)). Every step is still a bounded increment, but a
     constant action holds a parameter instead of ramping it, so exploration noise jitters the target rather
-    than random-walking the gait (docs/cpg.md, docs/results.md)."""
+    than random-walking the gait (docs/cpg.md)."""
     target_spread_increments: float = attrs.field(default=100.0, validator=_in(1.0, 1e6))
     """``"target"`` mode: |a| = 1 names a target this many full increments from the start value (ω ± 7 rad/s,
     μ ± 1.95, φ ± π, s ± 0.2 rad/unit, b ± 0.5 rad). Ours."""

@@ -177,8 +177,8 @@ class PybulletBackend(BatchBackend):
 
 #: Largest physics step (s) used in PyBullet. Bullet has no joint armature (MuJoCo gets the reflected rotor
 #: inertia, ``robot_model.JOINT_ARMATURE``), and without it the explicit 5 ms PD step is unstable on short, light
-#: shanks: (0.13, 0.15) m and (0.2, 0.24) m legs fell within seconds of the zero-increment trot at 5 ms and walked
-#: like MuJoCo at 2.5 ms (measured, docs/simulators.md). A coarser requested step is halved until it fits.
+#: shanks, while at 2.5 ms short legs walk as in MuJoCo (docs/simulators.md). A coarser requested step is halved
+#: until it fits.
 PYBULLET_MAX_DT = 0.0025
 
 
