@@ -124,7 +124,7 @@ def load_policy(directory: Path, weights: str = POLICY_WEIGHTS, meta_name: str =
     return policy, meta
 
 
-def return_stats(env) -> dict[str, Any]:
+def _return_stats(env) -> dict[str, Any]:
     """The running return statistics of a reward-normalising ``VecNormalize`` (for an exact checkpoint resume)."""
     rms = getattr(env, "ret_rms", None)
     if rms is None:
@@ -141,7 +141,7 @@ def restore_return_stats(env, meta: dict[str, Any]) -> None:
 
 def checkpoint_extra(model) -> dict[str, Any]:
     """What a checkpoint needs besides the weights for an exact resume: return statistics, adaptive rate."""
-    extra = return_stats(model.get_env())
+    extra = _return_stats(model.get_env())
     if getattr(model, "adaptive_lr", None) is not None:
         extra["learning_rate"] = model.adaptive_lr.value
     return extra

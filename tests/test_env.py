@@ -126,14 +126,10 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
 
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from glamdring_core.policy_io import _return_stats, restore_return_stats
+    from glamdring_core.ppo import make_ppo, wrap_for_training
     from glamdring_core.presets import PRESETS
-    from glamdring_core.training import (
-        _return_stats,
-        make_ppo,
-        restore_return_stats,
-        training_callbacks,
-        wrap_for_training,
-    )
+    from glamdring_core.training_callbacks import training_callbacks
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3 would put its /tmp/SB3-<date> folders
     cfg = PRESETS["smoke"]
