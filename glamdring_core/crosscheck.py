@@ -3,8 +3,8 @@
 The command is the Hopf CPG controller plugin at zero increments (the paper's initial ω = 5 rad/s, μ = 1, trot,
 and the env's initial joint-map scales), driven through the same training env in each backend. Compared
 quantities: standing height after :data:`SETTLE_SECONDS` of standing under PD, mean forward velocity (x displacement
-/ time) and mean per-actuator electrical power over the gait. Tolerances (:data:`TOLERANCES`) were measured on
-sampled variants (docs/simulators.md) and are the regression baseline.
+/ time) and mean per-actuator electrical power over the gait, each within :data:`TOLERANCES`, the regression
+baseline (docs/simulators.md explains the engines' gaps).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from glamdring_core.robot_model import RobotDescription
 SETTLE_SECONDS = 1.0
 """Standing time before measuring the standing height, and CPG settling time before measuring the gait (s)."""
 TOLERANCES = {"standing_height": 0.05, "velocity": 0.10, "mean_actuator_power": 0.35}
-"""standing height: relative (the issue's ±5 %); velocity: absolute m/s; power: relative. Measured gaps and why
-they are this wide (soft vs hard contacts, armature) in docs/simulators.md."""
+"""standing height: relative (±5 %); velocity: absolute m/s; power: relative. Wide enough for the engines' known
+differences (soft vs hard contacts, armature; docs/simulators.md)."""
 
 
 def run_engine(name: str, desc: RobotDescription, seconds: float, cfg: SimConfig | None = None) -> dict[str, float]:
