@@ -165,9 +165,11 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
 
     from glamdring_core.candidates import Context
     from glamdring_core.errors import GlamdringError
+    from glamdring_core.group_job import evaluate_job
+    from glamdring_core.policy_io import load_policy
     from glamdring_core.rundir import check_out_path, check_run_dir, write_json
     from glamdring_core.synthesis import group_job, stage_bounds, stage_candidates
-    from glamdring_core.training import evaluate_job, load_policy, train_group
+    from glamdring_core.training import train_group
 
     plugins.registry("simulator").get(backend)
     check_out_path(out)
@@ -207,8 +209,8 @@ def regenerate_report(directory: Path) -> list[Path]:
     """Rewrite ``report.md``, ``variants.png``, ``envelopes.png`` and (when the groups' ``training.json`` are
     there) ``training.png`` of a run directory from ``result.json``."""
     from glamdring_core import plots
-    from glamdring_core.actuators import load_catalog
     from glamdring_core.bundle import load_result
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.kinematics import JOINT_TYPES
     from glamdring_core.report import render_report
     from glamdring_core.results import chosen_refinement
@@ -256,11 +258,11 @@ def regenerate_report(directory: Path) -> list[Path]:
 
 def bounds(spec: Spec) -> Any:
     """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_core.morphology.LinkBounds`, m)."""
-    from glamdring_core.actuators import load_catalog
-    from glamdring_core.morphology import Body, compute_link_bounds
+    from glamdring_core.catalog_files import load_catalog
+    from glamdring_core.morphology import compute_link_bounds
 
     b = spec.body
-    return compute_link_bounds(Body(length=b.length, width=b.width, height=b.height, mass=b.mass),
+    return compute_link_bounds(b.to_body(),
                                load_catalog(spec.catalog.name), spec.task.payload_mass)
 
 
@@ -289,8 +291,8 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
     nominal, strongest ones). ``robot_model.to_mjcf(desc, standalone=True)`` / ``to_urdf(desc)`` write it."""
     import tempfile
 
-    from glamdring_core.actuators import load_catalog
     from glamdring_core.candidates import Context, robot_for, tuned_variant
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.morphology import Morphology
     from glamdring_core.robot_model import nominal_actuators
 
@@ -334,7 +336,7 @@ def figures(directory: str | Path) -> dict[str, Any]:
     """A run directory's figures as matplotlib ``Figure`` objects (variants, envelopes, training; no backend is
     chosen, nothing is written): ``figures(DIR)["variants"]`` shows inline in a notebook."""
     from glamdring_core import plots
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.kinematics import JOINT_TYPES
     from glamdring_core.results import chosen_refinement, group_training_logs
     from glamdring_core.training_log import plot_groups

@@ -117,9 +117,9 @@ class Prior:
 def load_prior(directory: str | Path) -> Prior:
     """A pretrain output directory (``prior.json`` + policy files), checked (:class:`BundleError` otherwise)."""
     from glamdring_core.manifest import verify_bundle
+    from glamdring_core.policy_io import load_policy
     from glamdring_core.rundir import read_json, refuse_nul
     from glamdring_core.schemas import PRIOR
-    from glamdring_core.training import load_policy
 
     refuse_nul(directory, "prior directory")
     d = Path(directory)
@@ -228,7 +228,7 @@ def round_bodies(spec: Any, bounds: Any, n: int, seed: int, round_index: int) ->
     body built as synthesis builds a variant (nominal motors, TunePD gains, stance pose)."""
     from glamdring_core import plugins
     from glamdring_core.kinematics import JOINT_TYPES
-    from glamdring_core.morphology import DEFAULT_RULES, Body, Morphology, stance_pose
+    from glamdring_core.morphology import DEFAULT_RULES, Morphology, stance_pose
     from glamdring_core.pd import tune_pd
     from glamdring_core.robot_model import build_robot, nominal_actuators
 
@@ -238,7 +238,7 @@ def round_bodies(spec: Any, bounds: Any, n: int, seed: int, round_index: int) ->
     payloads = rng.uniform(0.0, PAYLOAD_FRACTION_MAX * spec.body.nominal_mass, size=n)
     acts = nominal_actuators(spec.catalog.name)
     b = spec.body
-    trunk = Body(length=b.length, width=b.width, height=b.height, mass=b.mass)
+    trunk = b.to_body()
     robots = []
     for m, p in zip(morphs, payloads, strict=True):
         morph = Morphology(float(m.l_upper), float(m.l_lower))
@@ -255,28 +255,25 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     ``prior.json`` record."""
     from stable_baselines3.common.utils import set_random_seed
 
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.env import EnvConfig
-    from glamdring_core.morphology import Body, compute_link_bounds
+    from glamdring_core.group_job import GroupJob, make_env
+    from glamdring_core.morphology import compute_link_bounds
+    from glamdring_core.policy_io import (
+        CHECKPOINT_META,
+        CHECKPOINT_WEIGHTS,
+        load_weights_into,
+        read_policy_meta,
+        restore_return_stats,
+        save_policy,
+    )
+    from glamdring_core.ppo import make_ppo, set_torch_threads, wrap_for_training
     from glamdring_core.provenance import provenance
     from glamdring_core.reward import Band, RewardConfig
     from glamdring_core.rundir import RunLock, catalog_digest, check_out_path, clean_json, read_json, write_json
     from glamdring_core.schemas import PRETRAIN_SETTINGS, PRIOR
-    from glamdring_core.training import (
-        CHECKPOINT_META,
-        CHECKPOINT_WEIGHTS,
-        GroupJob,
-        load_weights_into,
-        make_env,
-        make_ppo,
-        read_policy_meta,
-        read_training_log,
-        restore_return_stats,
-        save_policy,
-        set_torch_threads,
-        training_callbacks,
-        wrap_for_training,
-    )
+    from glamdring_core.training import read_training_log
+    from glamdring_core.training_callbacks import training_callbacks
     from glamdring_core.training_log import TRAINING_LOG, TrainingLog, plot_training
 
     if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 10**9:
@@ -291,7 +288,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
             raise GlamdringError(f"{out}: holds a pretrain with other settings; use another --out or delete it")
         write_json(fp_path, settings)
         b = spec.body
-        box = compute_link_bounds(Body(length=b.length, width=b.width, height=b.height, mass=b.mass),
+        box = compute_link_bounds(b.to_body(),
                                   load_catalog(spec.catalog.name), 0.0)
         bounds = ((float(box.upper[0]), float(box.upper[1])), (float(box.lower[0]), float(box.lower[1])))
         t = spec.task

@@ -176,7 +176,8 @@ def test_each_candidate_keeps_its_own_best_checkpoint(screened_run):
 
 def test_variant_bests_are_kept_per_variant_not_per_group(monkeypatch, tmp_path):
     """A checkpoint that is worse for the group but better for one variant becomes that variant's best only."""
-    import glamdring_core.training as tr
+    import glamdring_core.group_job as gj
+    import glamdring_core.training_callbacks as tr
     from glamdring_core.presets import PRESETS
     from glamdring_core.reward import Band, RewardConfig
     from glamdring_core.training_log import TrainingLog
@@ -197,7 +198,7 @@ def test_variant_bests_are_kept_per_variant_not_per_group(monkeypatch, tmp_path)
         num_timesteps = 100
         policy = None
 
-    job = tr.GroupJob(group=0, robots=(None, None), band=Band(0.0, 5.0, 2000.0), cfg=PRESETS["smoke"],
+    job = gj.GroupJob(group=0, robots=(None, None), band=Band(0.0, 5.0, 2000.0), cfg=PRESETS["smoke"],
                       reward=RewardConfig(), out_dir=str(tmp_path), seed=0, objective="cot", variant_ids=(10, 11))
     sel = tr.Selector(job, TrainingLog(2))
     sel.evaluate(Model(), 1)

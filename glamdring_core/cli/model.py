@@ -13,16 +13,16 @@ from glamdring_core.errors import GlamdringError, SpecError
 
 
 def _description(spec_path: str, upper: float, lower: float, actuators: str | None):
-    from glamdring_core.robot_model import Body, build_robot, nominal_actuators
+    from glamdring_core.robot_model import build_robot, nominal_actuators
     from glamdring_core.spec import load_spec
 
     spec = load_spec(spec_path)
-    body = Body(length=spec.body.length, width=spec.body.width, height=spec.body.height, mass=spec.body.mass)
+    body = spec.body.to_body()
     payload = float(spec.task.payload_mass)
     catalog = spec.catalog.name
     acts = nominal_actuators(catalog)
     if actuators:
-        from glamdring_core.actuators import load_catalog
+        from glamdring_core.catalog_files import load_catalog
 
         names = [a.strip() for a in actuators.split(",")]
         if len(names) != 3:
@@ -34,14 +34,12 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
 
 def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
     """Why (l_upper, l_lower) is not a body the synthesis of SPEC could return, or None when it could."""
-    from glamdring_core.actuators import load_catalog
+    from glamdring_core.catalog_files import load_catalog
     from glamdring_core.morphology import Morphology, compute_link_bounds, is_admissible
-    from glamdring_core.robot_model import Body
     from glamdring_core.spec import load_spec
 
     spec = load_spec(spec_path)
-    body = Body(length=spec.body.length, width=spec.body.width, height=spec.body.height, mass=spec.body.mass)
-    box = compute_link_bounds(body, load_catalog(spec.catalog.name), float(spec.task.payload_mass))
+    box = compute_link_bounds(spec.body.to_body(), load_catalog(spec.catalog.name), float(spec.task.payload_mass))
     why = []
     if not box.upper[0] <= upper <= box.upper[1]:
         why.append(f"l_upper = {upper:g} m is outside [{box.upper[0]:.3f}, {box.upper[1]:.3f}] m")
