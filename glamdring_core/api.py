@@ -204,8 +204,8 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
 
 
 def regenerate_report(directory: Path) -> list[Path]:
-    """Rewrite ``report.md``, ``variants.png``, ``envelopes.png`` and (when the groups' ``training.json`` are
-    there) ``training.png`` of a run directory from ``result.json``."""
+    """Rewrite ``report.md``, ``report.html``, ``variants.png``, ``envelopes.png`` and (when the groups'
+    ``training.json`` are there) ``training.png`` of a run directory from ``result.json``."""
     from glamdring_core import plots
     from glamdring_core.actuators import load_catalog
     from glamdring_core.bundle import load_result
@@ -227,7 +227,7 @@ def regenerate_report(directory: Path) -> list[Path]:
     written = [
         plots.plot_variants(directory / "variants.png", result.variants, t["v_min"], t["v_max"], t["p_max"], selected),
         plots.plot_envelopes(directory / "envelopes.png", result.variants, acts, spec["catalog"]["margin"], selected,
-                             chosen_refinement(result)),
+                             chosen_refinement(result), catalog=catalog),
     ]
     if result.screen is not None and (directory / "front.json").is_file():
         from glamdring_core.front_plot import plot_pareto
@@ -251,6 +251,9 @@ def regenerate_report(directory: Path) -> list[Path]:
     media = tuple(name for name in ("gait.gif", "gait.mp4") if (directory / name).is_file())
     write_text(directory / "report.md", render_report(result, media))
     written.append(directory / "report.md")
+    from glamdring_core.report_html import write_html
+
+    written.append(write_html(result, directory))
     return written
 
 
@@ -331,7 +334,7 @@ def controller(directory: str | Path) -> Any:
 
 
 def figures(directory: str | Path) -> dict[str, Any]:
-    """A run directory's figures as matplotlib ``Figure`` objects (variants, envelopes, training; no backend is
+    """A run directory's figures as matplotlib ``Figure`` objects (variants, envelopes, training, gait; no backend is
     chosen, nothing is written): ``figures(DIR)["variants"]`` shows inline in a notebook."""
     from glamdring_core import plots
     from glamdring_core.actuators import load_catalog
@@ -351,9 +354,15 @@ def figures(directory: str | Path) -> dict[str, Any]:
     out = {
         "variants": plots.plot_variants(None, result.variants, t["v_min"], t["v_max"], t["p_max"], selected),
         "envelopes": plots.plot_envelopes(None, result.variants, acts, spec["catalog"]["margin"], selected,
-                                          chosen_refinement(result)),
+                                          chosen_refinement(result), catalog=catalog),
     }
     logs = group_training_logs(d)
     if logs:
         out["training"] = plot_groups(None, logs)
+    if result.gait is not None and (d / "policy.safetensors").exists():
+        from glamdring_core.bundle import gait_trace
+
+        _, trace = gait_trace(d)
+        out["gait"] = plots.plot_gait(None, trace, title=f"Selected design: nearest gait {result.gait.nearest} "
+                                                          f"(distance {result.gait.distance:.3f})")
     return out

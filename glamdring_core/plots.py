@@ -2,7 +2,7 @@
 matplotlib ``Figure`` objects (``path=None``). No matplotlib backend is chosen anywhere in glamdring.
 
 * ``envelopes.png`` — per joint type, every variant's logged operating points (|q̇|, max|τ|) over the torque–speed
-  envelopes of the chosen motors (solid) and the same envelopes shrunk by the margin (dashed).
+  envelope of its own assigned motor (solid, same colour) and the same envelope shrunk by the margin (dashed).
 * ``variants.png`` — mean velocity per variant against the band [v_min, v_max], and max per-actuator power against
   P_max; feasible variants coloured, the selected one starred.
 * ``gait.png`` — the selected design's oscillator outputs x_i(t) per leg and the resulting stance phases.
@@ -62,44 +62,76 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (
     return fig, fig.subplots(nrows, ncols, **subplot_kw)
 
 
+#: One colour per motor in ``envelopes.png`` (orange is the rated curve, crimson the selected design).
+MOTOR_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:cyan", "tab:olive", "tab:gray")
+
+
 def plot_envelopes(path: Path | None, variants: Sequence[Mapping[str, Any]], actuators: Mapping[str, Any], margin: float,
-                   selected: int | None = None, selected_points: Mapping[str, Any] | None = None) -> Any:
-    """Operating points of every variant over the chosen (or best available) motors' envelopes.
+                   selected: int | None = None, selected_points: Mapping[str, Any] | None = None,
+                   catalog: Any = None) -> Any:
+    """Operating points of the variants over torque–speed envelopes, per joint type.
+
+    With ``catalog`` each variant is drawn against *its own* assigned motor (its ``actuators`` names, looked up in
+    the catalogue): one envelope per motor in use, in that motor's colour, the variant's points in the same colour,
+    so a point above its own motor's envelope shows as such. Without it (or for a variant with no motor assigned)
+    points are drawn against ``actuators`` (the selected design's motors, or the best available), in grey.
 
     :param selected_points: the selected design's points after refinement (plotted as stars instead of its
         pre-refinement points)."""
-    fig, axes = subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
+    fig, axes = subplots(1, 3, figsize=(15, 5.6), constrained_layout=True)
     for ax, joint in zip(axes, JOINT_TYPES, strict=True):
-        act = actuators.get(joint)
-        top = 1.0
+        fallback = actuators.get(joint)
+        own: dict[str, Any] = {}  # motor name → actuator, in order of first use
+        if fallback is not None:
+            own[fallback.name] = fallback
+        groups: list[tuple[Mapping[str, Any], np.ndarray, Any]] = []
         for v in variants:
             source = selected_points if (selected_points is not None and v["index"] == selected) else v["envelope_points"]
             pts = np.asarray(source.get(joint, []), dtype=float).reshape(-1, 2)
+            name = (v.get("actuators") or {}).get(joint)
+            act = None
+            if catalog is not None and name:
+                try:
+                    act = own.setdefault(name, catalog.get(name))
+                except Exception:  # a motor that left the catalogue: drawn against the fallback
+                    act = None
+            groups.append((v, pts, act))
+        colour = {n: MOTOR_COLOURS[k % len(MOTOR_COLOURS)] for k, n in enumerate(own)}
+        top = 1.0
+        for v, pts, act in groups:
             if not len(pts):
                 continue
             top = max(top, pts[:, 0].max())
             sel = v["index"] == selected
-            ax.scatter(pts[:, 0], pts[:, 1], s=40 if sel else 10, marker="*" if sel else "o",
-                       color="crimson" if sel else ("tab:green" if v["feasible"] else "0.7"),
-                       zorder=3 if sel else 2, label=None)
-        if act is not None:
-            w = np.linspace(0, max(act.no_load_speed_model if hasattr(act, "no_load_speed_model") else top, top) * 1.05, 300)
+            c = "crimson" if sel else (colour[act.name] if act is not None else "0.6")
+            ax.scatter(pts[:, 0], pts[:, 1], s=60 if sel else 12, marker="*" if sel else ("o" if v["feasible"] else "x"),
+                       color=c, zorder=3 if sel else 2, linewidths=0.6 if sel else 1.0,
+                       edgecolors="k" if sel else None)
+        for k, (name, act) in enumerate(own.items()):
+            w = np.linspace(0, max(getattr(act, "no_load_speed_model", top), top) * 1.05, 300)
             tau = act.max_torque(w)
-            ax.plot(w, tau, color="tab:blue", lw=2, label=f"{act.name} envelope")
-            ax.plot(w, tau / (1 + margin), color="tab:blue", ls="--", lw=1, label=f"with {margin:.0%} margin")
-            ax.plot(w, act.rated_torque_at(w), color="tab:orange", lw=1, label="continuous (rated)")
+            first = k == 0 and fallback is not None
+            who = " (selected design)" if first and selected is not None else (" (fallback)" if first else "")
+            ax.plot(w, tau, color=colour[name], lw=2.2 if first else 1.4, label=f"{name} envelope{who}")
+            ax.plot(w, tau / (1 + margin), color=colour[name], ls="--", lw=1, label=None)
+            if first:
+                ax.plot(w, act.rated_torque_at(w), color="tab:orange", lw=1, label=f"{name} continuous (rated)")
+        ax.plot([], [], color="0.3", ls="--", lw=1, label=f"envelope with {margin:.0%} margin")
         ax.set_title(joint.replace("_", "-"))
         ax.set_xlabel("|q̇| (rad/s)")
         ax.set_ylabel("max |τ| (N·m)")
         ax.set_xlim(left=0)
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
-        ax.scatter([], [], color="tab:green", s=10, label="feasible variants")
-        ax.scatter([], [], color="0.7", s=10, label="infeasible variants")
+        ax.scatter([], [], color="0.3", s=12, marker="o", label="feasible variant (colour: its motor)")
+        ax.scatter([], [], color="0.3", s=12, marker="x", label="infeasible variant")
         if selected is not None:
-            ax.scatter([], [], color="crimson", marker="*", s=40, label="selected design (refined)")
-        ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle("Operating points over actuator torque–speed envelopes")
+            ax.scatter([], [], color="crimson", marker="*", s=60, edgecolors="k", linewidths=0.6,
+                       label="selected design (refined)")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
+    how = ("each variant against its own assigned motor" if catalog is not None
+           else "against the selected design's motors" if selected is not None else "against the strongest motors")
+    fig.suptitle(f"Operating points over actuator torque–speed envelopes ({how})")
     return finish(fig, path, dpi=110)
 
 
@@ -130,8 +162,9 @@ def plot_variants(path: Path | None, variants: Sequence[Mapping[str, Any]], v_mi
 
     handles = [Patch(color="tab:green", label="feasible"), Patch(color="tab:orange", label="upright, infeasible"),
                Patch(color="tab:red", label="fell")]
-    a1.legend(handles=handles + a1.get_legend_handles_labels()[0], fontsize=8, loc="upper right")
-    a2.legend(fontsize=8, loc="upper right")
+    a1.legend(handles=handles + a1.get_legend_handles_labels()[0], fontsize=8, loc="upper left",
+              bbox_to_anchor=(1.01, 1.0))  # beside the bars, never over them
+    a2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.suptitle("Variants: velocity band and power budget")
     return finish(fig, path, dpi=110)
 
@@ -148,7 +181,7 @@ def plot_gait(path: Path | None, trace: Mapping[str, np.ndarray], seconds: float
         a1.plot(t, ox[:n, leg], label=LEGS[leg])
         a2.fill_between(t, leg - 0.4, leg + 0.4, where=contacts[:n, leg], color="0.25", step="mid")
     a1.set_ylabel("cos θ_i (leg phase)")
-    a1.legend(ncol=4, fontsize=8)
+    a1.legend(ncol=4, fontsize=8, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False)  # above, off the curves
     a1.grid(alpha=0.3)
     a2.set_yticks(range(4), LEGS)
     a2.set_xlabel("time (s)")

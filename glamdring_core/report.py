@@ -8,8 +8,58 @@ from typing import Any
 from glamdring_core.result_record import RunResult
 
 
-def _f(x: Any, fmt: str = ".3f") -> str:
-    return "—" if x is None else format(x, fmt)
+def fmt(x: Any, spec: str = ".3f") -> str:
+    """``x`` formatted with ``spec``, ``—`` for None."""
+    return "—" if x is None else format(x, spec)
+
+
+_f = fmt
+
+
+def motors_text(actuators: dict[str, Any] | None) -> str:
+    """``hip_roll / hip_pitch / knee`` motor names (``—`` where none is assigned)."""
+    a = actuators or {}
+    return " / ".join(str(a.get(j) or "—") for j in ("hip_roll", "hip_pitch", "knee"))
+
+
+POLICY_HOW = {"group": "zero-shot (group policy kept)", "refined": "after warm-start fine-tuning",
+              "init": "zero-shot (init policy kept)"}
+"""How a refined design's policy came about (``policy_source``), in words."""
+
+
+def refinement_how(entry: dict[str, Any]) -> str:
+    """A refinement entry's policy path in words."""
+    return POLICY_HOW.get(entry.get("policy_source") or ("refined" if entry.get("fine_tuned") else "group"), "")
+
+
+def as_built(result: RunResult) -> dict[int, dict[str, Any]]:
+    """Per variant index, its evaluation *as built* — rebuilt with its assigned motors (their masses and envelopes)
+    in Refine or as a design-search finalist: ``velocity``, ``cot``, ``max_actuator_power``, ``feasible``,
+    ``actuators``, ``policy_source``. Variants that were never rebuilt are absent. A finalist's record wins over a
+    refinement entry (it is the one the choice compared); of several refinement entries the last feasible one."""
+    out: dict[int, dict[str, Any]] = {}
+    for r in result.refinement or []:
+        i = r.get("variant")
+        if not isinstance(i, int) or (i in out and out[i]["feasible"] and not r.get("feasible")):
+            continue
+        m = r.get("metrics") or {}
+        out[i] = {"velocity": m.get("velocity"), "cot": m.get("cot"), "max_actuator_power": m.get("max_actuator_power"),
+                  "feasible": bool(r.get("feasible")), "actuators": r.get("actuators"),
+                  "policy_source": r.get("policy_source") or ("refined" if r.get("fine_tuned") else "group")}
+    for f in result.finalists or []:
+        out[f["variant"]] = {"velocity": f.get("velocity"), "cot": f.get("cot"),
+                             "max_actuator_power": f.get("max_actuator_power"), "feasible": bool(f.get("feasible")),
+                             "actuators": f.get("actuators"), "policy_source": f.get("policy_source")}
+    return out
+
+
+VARIANTS_NOTE = ("Training-time columns: each variant evaluated after its group's training, with the motors it trained "
+                 "with (the paper's pipeline: the catalogue's strongest everywhere; a design search: its chosen set). "
+                 "*Assigned motors*: the set the variant was given afterwards. *As built*: the variant rebuilt with "
+                 "those motors (their masses and envelopes) and evaluated again in Refine — the numbers the selection "
+                 "compares, so a variant can win on its as-built CoT while its training-time CoT looks worse; "
+                 "“—” where a variant was never rebuilt.")
+"""What the variant table's two sets of columns mean (``report.md`` and ``report.html``)."""
 
 
 def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
@@ -18,7 +68,9 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
     spec = result.spec
     t = spec["task"]
     lines = ["# glamdring synthesis report", ""]
-    lines += [f"**Status: {result.status.upper()}** — {result.summary}", ""]
+    lines += [f"**Status: {result.status.upper()}** — {result.summary}", "",
+              "The same report as one self-contained page (figures and the gait video embedded): "
+              "[report.html](report.html).", ""]
     lines += ["## Specification", "",
               f"- velocity band: [{t['v_min']}, {t['v_max']}] m/s; payload {t['payload_mass']:.2f} kg; "
               f"power budget {t['p_max']} W per actuator; objective **{result.objective}**",
@@ -80,11 +132,10 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
         lines += ["## Refinement", ""]
         for r in result.refinement:
             verdict = "feasible" if r["feasible"] else "infeasible: " + "; ".join(x["message"] for x in r["reasons"])
-            how = {"group": "zero-shot (group policy kept)", "refined": "after warm-start fine-tuning",
-                   "init": "zero-shot (init policy kept)"}.get(
-                r.get("policy_source") or ("refined" if r.get("fine_tuned") else "group"), "")
-            lines.append(f"- variant {r['variant']} (rank {r['rank'] + 1}) with {r['actuators']}, {how}: v̄ = "
-                         f"{r['metrics']['velocity']:.3f} m/s, max power {r['metrics']['max_actuator_power']:.1f} W → {verdict}")
+            lines.append(f"- variant {r['variant']} (rank {r['rank'] + 1}) with motors {motors_text(r['actuators'])} "
+                         f"(hip roll / hip pitch / knee), {refinement_how(r)}: v̄ = {r['metrics']['velocity']:.3f} m/s, "
+                         f"CoT {_f(r['metrics'].get('cot'))}, max power {r['metrics']['max_actuator_power']:.1f} W "
+                         f"→ {verdict}")
         lines.append("")
     if result.training:
         lines += ["## Training", "",
@@ -102,16 +153,22 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
                          f"{_f(tg['fall_fraction_last20'], '.2f')} | {_f(tg['episode_seconds_last20'], '.1f')} | "
                          f"{_f(tg['velocity_last20'], '.2f')} | {_f(tg['power_last20'], '.1f')} | {sel} | {fs} |")
         lines += ["", "![training](training.png)", ""]
-    lines += ["## Variants", "",
-              "| # | group | l_u (m) | l_l (m) | v̄ (m/s) | upright | max P (W) | CoT | motors (hr / hp / k) | feasible | reasons |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    built = as_built(result)
+    lines += ["## Variants", "", VARIANTS_NOTE, "",
+              "| # | group | l_u (m) | l_l (m) | v̄ (m/s) | upright | max P (W) | CoT | assigned motors (hr / hp / k) "
+              "| feasible | as built: v̄ (m/s) | as built: CoT | as built: max P (W) | as built: feasible | reasons |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for v in result.variants:
         mm = v["metrics"]
-        a = v["actuators"]
+        b = built.get(v["index"])
+        motors = motors_text(v["actuators"])
+        if b is not None and b.get("actuators") and motors_text(b["actuators"]) != motors:
+            motors += f" (built: {motors_text(b['actuators'])})"
+        cols = (["—"] * 4 if b is None else
+                [_f(b["velocity"]), _f(b["cot"]), _f(b["max_actuator_power"], ".1f"), "✔" if b["feasible"] else "✘"])
         lines.append(f"| {v['index']} | {v['group']} | {v['link_lengths']['upper']:.3f} | {v['link_lengths']['lower']:.3f} | "
                      f"{mm['velocity']:.3f} | {'yes' if mm['upright'] else 'no'} | {mm['max_actuator_power']:.1f} | {_f(mm['cot'])} | "
-                     f"{a['hip_roll'] or '—'} / {a['hip_pitch'] or '—'} / {a['knee'] or '—'} | {'✔' if v['feasible'] else '✘'} | "
-                     f"{'; '.join(v['reasons'])} |")
+                     f"{motors} | {'✔' if v['feasible'] else '✘'} | {' | '.join(cols)} | {'; '.join(v['reasons'])} |")
     lines += ["", "## Plots", "", "![variants](variants.png)", "", "![envelopes](envelopes.png)", ""]
     if result.feasible:
         lines += ["![gait](gait.png)", ""]

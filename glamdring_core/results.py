@@ -1,4 +1,4 @@
-"""The result bundle of a synthesis: ``result.json``, robot files, policy files, plots and ``report.md``.
+"""The result bundle of a synthesis: ``result.json``, robot files, policy files, plots, ``report.md`` and ``report.html``.
 
 ``result.json`` keys (docs/synthesis.md § result bundle): ``status`` (``feasible``|``infeasible``), ``spec`` (resolved),
 ``design`` {``link_lengths`` {``upper``, ``lower``}, ``actuators`` {``hip_roll``, ``hip_pitch``, ``knee``}, ``cpg``},
@@ -31,7 +31,8 @@ if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
     from glamdring_core.evaluation import VariantMetrics
 
 BUNDLE_FILES = ("result.json", "robot.xml", "robot.urdf", "policy.zip", "policy.safetensors", "policy.json",
-                "policy.onnx", "envelopes.png", "variants.png", "gait.png", "training.png", "report.md")
+                "policy.onnx", "envelopes.png", "variants.png", "gait.png", "training.png", "report.md",
+                "report.html")
 
 
 def group_training_logs(out: Path) -> dict[int, dict[str, Any]]:
@@ -210,7 +211,7 @@ def onnx_metadata(meta: dict[str, Any], job: Any) -> dict[str, Any]:
 
 
 def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search: dict[str, Any] | None = None) -> Path:
-    """Write robot files, policy files, plots, ``report.md`` and finally ``result.json`` into ``ctx.out`` (with a
+    """Write robot files, policy files, plots, ``report.md``, ``report.html`` and finally ``result.json`` into ``ctx.out`` (with a
     design search also ``front.json`` and ``pareto.png``)."""
     from glamdring_core import plots
 
@@ -259,7 +260,8 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         strongest = ctx.catalog.strongest()
         acts_for_plot = {j: strongest for j in JOINT_TYPES}
     refined = chosen_refinement(result)
-    plots.plot_envelopes(out / "envelopes.png", result.variants, acts_for_plot, ctx.margin, selected, refined)
+    plots.plot_envelopes(out / "envelopes.png", result.variants, acts_for_plot, ctx.margin, selected, refined,
+                         catalog=ctx.catalog)
     t = ctx.spec.task
     plots.plot_variants(out / "variants.png", result.variants, t.v_min, t.v_max, t.p_max, selected)
     logs = group_training_logs(out)
@@ -268,8 +270,10 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
 
         plot_groups(out / "training.png", logs)
     from glamdring_core.report import render_report
+    from glamdring_core.report_html import write_html
 
     write_text(out / "report.md", render_report(result))
+    write_html(result, out)  # one self-contained page: the figures above embedded
     write_json(out / "result.json", result.to_dict())
     from glamdring_core.manifest import write_bundle_manifest
 

@@ -178,6 +178,17 @@ def summarise(log: dict[str, Any], fraction: float = 0.2) -> dict[str, Any]:
             "selected_velocity": sel.get("velocity"), "selected_upright": sel.get("upright")}
 
 
+def empty_reason(logs: dict[int, dict[str, Any]]) -> str:
+    """Why a learning-curve panel of ``training.png`` has no curve: no training episode finished (a curve is a
+    rolling mean over finished episodes), typically a smoke budget where no env fell or reached the time-out."""
+    updates = max((len(log.get("timesteps", [])) for log in logs.values()), default=0)
+    steps = max((log["timesteps"][-1] for log in logs.values() if log.get("timesteps")), default=0)
+    if not updates:
+        return "no PPO update was logged"
+    return (f"no training episode ended (by a fall\nor the time-out) in {updates} PPO update{'s' * (updates != 1)}\n"
+            f"({steps:,} env-steps): the curves average\nfinished episodes; this budget is too short")
+
+
 def plot_groups(path: Path | None, logs: dict[int, dict[str, Any]]) -> Any:
     """The bundle's ``training.png``: every group's learning curves (fall fraction, episode length, velocity,
     power) on shared axes, with each group's selected checkpoint marked."""
@@ -197,7 +208,11 @@ def plot_groups(path: Path | None, logs: dict[int, dict[str, Any]]) -> Any:
         ax.set_xlabel("PPO env-steps (millions)")
         ax.set_ylabel(LABELS[key])
         ax.grid(alpha=0.3)
+        if not any(x is not None for log in logs.values() for x in log.get(key, [])):
+            ax.text(0.5, 0.5, empty_reason(logs), transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                    wrap=True, color="0.3", bbox={"facecolor": "white", "edgecolor": "0.8"})
     axes[0].set_ylim(-0.02, 1.02)
-    axes[0].legend(fontsize=8)
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4, frameon=False)
     fig.suptitle("Training of each group (rolling window of finished episodes; dashed: selected checkpoint)")
     return finish(fig, None if path is None else Path(path), dpi=130)

@@ -69,16 +69,22 @@ def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float |
 
 @click.command("report")
 @click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False))
-@click.option("--format", "formats", type=click.Choice(["pdf", "svg"]), multiple=True,
-              help="Also write every figure in this vector format (repeatable); PNG is always written.")
+@click.option("--format", "formats", type=click.Choice(["html", "pdf", "svg"]), multiple=True,
+              help="html: the self-contained report.html (always rewritten with report.md; its path is printed); "
+                   "pdf, svg: also write every figure, the gait included, in that vector format (repeatable). PNG "
+                   "is always written.")
 @handle_errors
 def report(run_dir: str, formats: tuple[str, ...]) -> None:
-    """Regenerate report.md and every plot it links from the run directory's result.json."""
+    """Regenerate report.md, report.html (one self-contained page: figures and gait video embedded) and every plot
+    they show from the run directory's result.json."""
     from glamdring_core.api import figures, regenerate_report
 
-    for p in regenerate_report(Path(run_dir)):
+    written = regenerate_report(Path(run_dir))
+    for p in written:
         click.echo(str(p))
     for fmt in formats:
+        if fmt == "html":
+            continue  # regenerate_report wrote report.html (listed above)
         for name, fig in figures(Path(run_dir)).items():
             path = Path(run_dir) / f"{name}.{fmt}"
             finish(fig, path, dpi=fig.dpi)
@@ -96,7 +102,7 @@ def report(run_dir: str, formats: tuple[str, ...]) -> None:
 @handle_errors
 def render(run_dir: str, out: str | None, seconds: float, engine: str, as_json: bool) -> None:
     """Replay the selected design under its policy and write a video from a tracking camera (no display or GPU
-    needed). A video inside DIR is embedded in DIR/report.md."""
+    needed). A video inside DIR is embedded in DIR/report.html (and linked from DIR/report.md)."""
     from glamdring_core.api import regenerate_report
     from glamdring_core.render import render_bundle
 
