@@ -54,7 +54,8 @@ def plot_pareto(path: Path | None, front: Sequence[dict[str, Any]], result: Any)
         ax.grid(alpha=0.3)
         handles, labels = ax.get_legend_handles_labels()
         seen = dict(zip(labels, handles, strict=True))
-        ax.legend(seen.values(), seen.keys(), fontsize=7, loc="upper right", framealpha=0.85)
+        ax.legend(seen.values(), seen.keys(), fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2,
+                  frameon=False)  # below the axes: never over the front
     screen = result.screen or {}
     fig.suptitle(f"Design search: {len(rows)} body × motor sets meeting the spec over {screen.get('n', '?')} screened "
                  "bodies (screen: zero-shot estimates; finalists: as built after Refine)", fontsize=10)
