@@ -56,13 +56,14 @@ def _tiny_mp4(path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def page_bundle(feasible_bundle, tmp_path_factory) -> Path:
-    """A copy of the shared feasible bundle (read-only) with a tiny gait.mp4 and its report regenerated."""
-    from glamdring_core.api import regenerate_report
+    """A copy of the shared feasible bundle (read-only) with a tiny gait.mp4 and its report.html rewritten (only
+    the page: regenerating every figure replays the gait, which the CLI test below does once)."""
+    from glamdring_core.report_html import write_html
 
     d = tmp_path_factory.mktemp("html") / "run"
     shutil.copytree(feasible_bundle, d)
     _tiny_mp4(d / "gait.mp4")
-    regenerate_report(d)
+    write_html(load_result(d), d)
     return d
 
 
@@ -81,6 +82,23 @@ def test_report_md_reads_as_text(feasible_bundle):
     md = (feasible_bundle / "report.md").read_text()
     assert "{'hip_roll'" not in md  # the refinement line used to print a dict repr
     assert "as built: CoT" in md and "(report.html)" in md
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (apt-get install -y chromium); the page is "
+                                             "not rendered in a browser here")
+def test_chromium_loads_the_images_the_video_and_the_tables(page_bundle, tmp_path):
+    probe = tmp_path / "probe.html"
+    probe.write_text((page_bundle / "report.html").read_text().replace("</body>", PROBE + "</body>"))
+    n_images = (page_bundle / "report.html").read_text().count("<img ")
+    dom = subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                          "--virtual-time-budget=10000", "--dump-dom", probe.as_uri()],
+                         capture_output=True, text=True, timeout=180, check=False).stdout
+    found = re.search(r'<pre id="probe-verdict">(.*?)</pre>', dom)
+    assert found, "Chromium wrote no verdict: " + dom[-500:]
+    verdict = json.loads(found.group(1).replace("&quot;", '"'))
+    assert verdict["images"] == n_images >= 4 and verdict["images_ok"] == verdict["images"], verdict
+    assert verdict["video"].startswith("metadata:64x48"), verdict
+    assert verdict["tables"] >= 5, verdict
 
 
 def test_report_format_html_and_pdf(cli, page_bundle):
@@ -106,20 +124,3 @@ def test_an_infeasible_result_says_why(feasible_bundle, tmp_path):
                        reasons=["variant 0 failed after refinement: fell after 1.20 s"])
     page = render_html(bad, tmp_path)  # an empty directory: no figures, no video
     assert "INFEASIBLE" in page and "fell after 1.20 s" in page and "is not in this bundle" in page
-
-
-@pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (apt-get install -y chromium); the page is "
-                                             "not rendered in a browser here")
-def test_chromium_loads_the_images_the_video_and_the_tables(page_bundle, tmp_path):
-    probe = tmp_path / "probe.html"
-    probe.write_text((page_bundle / "report.html").read_text().replace("</body>", PROBE + "</body>"))
-    n_images = (page_bundle / "report.html").read_text().count("<img ")
-    dom = subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                          "--virtual-time-budget=10000", "--dump-dom", probe.as_uri()],
-                         capture_output=True, text=True, timeout=180, check=False).stdout
-    found = re.search(r'<pre id="probe-verdict">(.*?)</pre>', dom)
-    assert found, "Chromium wrote no verdict: " + dom[-500:]
-    verdict = json.loads(found.group(1).replace("&quot;", '"'))
-    assert verdict["images"] == n_images >= 4 and verdict["images_ok"] == verdict["images"], verdict
-    assert verdict["video"].startswith("metadata:64x48"), verdict
-    assert verdict["tables"] >= 5, verdict
