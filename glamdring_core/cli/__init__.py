@@ -195,9 +195,10 @@ def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | N
 
 
 #: Bundle files ``run --json`` lists under ``files`` when they exist (name → file).
-RUN_FILES = {"result": "result.json", "report": "report.md", "report_html": "report.html", "robot_mjcf": "robot.xml", "robot_urdf": "robot.urdf",
-             "policy_onnx": "policy.onnx", "policy_weights": "policy.safetensors", "policy_sb3": "policy.zip",
-             "video": "gait.mp4", "front": "front.json", "manifest": "manifest.json"}
+RUN_FILES = {"result": "result.json", "report": "report.md", "report_html": "report.html",
+             "robot_mjcf": "robot.xml", "robot_urdf": "robot.urdf", "policy_onnx": "policy.onnx",
+             "policy_weights": "policy.safetensors", "policy_sb3": "policy.zip", "video": "gait.mp4",
+             "front": "front.json", "manifest": "manifest.json"}
 
 
 def _run_json(outcome: Any) -> dict[str, Any]:
