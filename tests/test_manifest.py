@@ -304,7 +304,7 @@ NUMERIC_CASES = [
     (["crosscheck", SPEC, "--upper", "0.3", "--lower", "0.3", "--seconds", "nan"], "--seconds"),
     (["crosscheck", SPEC, "--upper", "0.3", "--lower", "0.3", "--seconds", "-1"], "--seconds"),
     (["crosscheck", SPEC, "--upper", "0.3", "--lower", "0.3", "--seconds", "1e9"], "--seconds"),
-    (["cpg", "trace", "--l-upper", "1e200"], "--l-upper"),
+    (["cpg", "trace", "--upper", "1e200"], "--upper"),
     (["cpg", "trace", "--seed", "-1"], "--seed"),
     (["cpg", "trace", "--seconds", "inf"], "--seconds"),
     (["cpg", "trace", "--every", "0"], "--every"),

@@ -80,15 +80,24 @@ def cpg() -> None:
 @click.option("--mu", type=bounded("cpg trace --mu"), default=1.0, show_default=True, help="squared amplitude μ, [0.1, 4]")
 @click.option("--gait", type=str, default="trot", show_default=True, help=f"phase pattern: {', '.join(GAIT_NAMES)}")
 @click.option("--seconds", type=bounded("cpg trace --seconds"), default=5.0, show_default=True, help="duration (s)")
-@click.option("--l-upper", type=bounded("cpg trace --l-upper"), default=0.3, show_default=True, help="upper link (m) for the stance pose")
-@click.option("--l-lower", type=bounded("cpg trace --l-lower"), default=0.3, show_default=True, help="lower link (m) for the stance pose")
+@click.option("--upper", "l_upper", type=bounded("cpg trace --upper"), default=0.3, show_default=True,
+              help="upper link l_upper (m) for the stance pose")
+@click.option("--l-upper", "l_upper_alias", type=bounded("cpg trace --upper"), default=None, hidden=True,
+              help="Old name of --upper.")
+@click.option("--lower", "l_lower", type=bounded("cpg trace --lower"), default=0.3, show_default=True,
+              help="lower link l_lower (m) for the stance pose")
+@click.option("--l-lower", "l_lower_alias", type=bounded("cpg trace --lower"), default=None, hidden=True,
+              help="Old name of --lower.")
 @click.option("--every", type=bounded("cpg trace --every"), default=1, show_default=True, help="keep every N-th sample in the output")
 @click.option("--seed", type=bounded("cpg trace --seed"), default=None, help="perturb the initial state with this seed (default: none)")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object")
 @click.option("--plot", "plot", type=click.Path(dir_okay=False, writable=True), default=None,
               help="write a PNG of the trace")
-def trace_cmd(omega, mu, gait, seconds, l_upper, l_lower, every, seed, as_json, plot) -> None:
+def trace_cmd(omega, mu, gait, seconds, l_upper, l_upper_alias, l_lower, l_lower_alias, every, seed, as_json,
+              plot) -> None:
     """Oscillator states and joint targets of the CPG alone, at fixed ω, μ and a canonical gait."""
+    l_upper = l_upper if l_upper_alias is None else l_upper_alias
+    l_lower = l_lower if l_lower_alias is None else l_lower_alias
     from glamdring_core import plugins
     from glamdring_core.controller import OpenLoopTrace
 

@@ -77,22 +77,26 @@ def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float |
               help="html: the self-contained report.html (always rewritten with report.md; its path is printed); "
                    "pdf, svg: also write every figure, the gait included, in that vector format (repeatable). PNG "
                    "is always written.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object: the files written ({\"files\": [...]}).")
 @handle_errors
-def report(run_dir: str, formats: tuple[str, ...]) -> None:
+def report(run_dir: str, formats: tuple[str, ...], as_json: bool) -> None:
     """Regenerate report.md, report.html (one self-contained page: figures and gait video embedded) and every plot
     they show from the run directory's result.json."""
     from glamdring_core.api import figures, regenerate_report
 
-    written = regenerate_report(Path(run_dir))
-    for p in written:
-        click.echo(str(p))
+    written = [str(p) for p in regenerate_report(Path(run_dir))]
     for fmt in formats:
         if fmt == "html":
             continue  # regenerate_report wrote report.html (listed above)
         for name, fig in figures(Path(run_dir)).items():
             path = Path(run_dir) / f"{name}.{fmt}"
             finish(fig, path, dpi=fig.dpi)
-            click.echo(str(path))
+            written.append(str(path))
+    if as_json:
+        echo_json({"files": [str(Path(p).resolve()) for p in written]})
+    else:
+        for p in written:
+            click.echo(p)
 
 
 @click.command("render")
