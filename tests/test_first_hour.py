@@ -163,3 +163,11 @@ def test_evaluate_runtime_option_and_its_old_name(cli, feasible_bundle):
     old = cli(["evaluate", str(feasible_bundle), "--policy", "torch", "--seconds", "0.5", "--json"])
     assert new.exit_code == old.exit_code == 0
     assert json.loads(new.output)["metrics"] == json.loads(old.output)["metrics"]
+
+
+def test_cpg_trace_takes_upper_and_lower_like_every_command(cli):
+    new = cli(["cpg", "trace", "--upper", "0.3", "--lower", "0.25", "--seconds", "0.3", "--json"])
+    old = cli(["cpg", "trace", "--l-upper", "0.3", "--l-lower", "0.25", "--seconds", "0.3", "--json"])
+    assert new.exit_code == old.exit_code == 0
+    assert json.loads(new.output) == json.loads(old.output)
+    assert "--l-upper" not in cli(["cpg", "trace", "--help"]).output
