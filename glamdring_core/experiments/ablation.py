@@ -12,7 +12,7 @@ import attrs
 import numpy as np
 
 from glamdring_core import schemas
-from glamdring_core.candidates import Context, robot_for, tuned_variant
+from glamdring_core.candidates import Context, robot_for, training_reward, tuned_variant
 from glamdring_core.catalog_files import load_catalog
 from glamdring_core.errors import GlamdringError
 from glamdring_core.evaluation import VariantMetrics
@@ -47,7 +47,6 @@ from glamdring_core.group_job import GroupJob
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import Morphology
 from glamdring_core.plots import finish, subplots
-from glamdring_core.reward import RewardConfig
 from glamdring_core.rundir import fingerprint, read_json, write_json, write_text
 from glamdring_core.spec import Spec
 from glamdring_core.synthesis import Outcome, stage_bounds, train_and_evaluate
@@ -61,8 +60,9 @@ def _baseline_fingerprint(spec: Spec, backend: str, motors: Mapping[str, str]) -
 def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: ExperimentOptions) -> GroupJob:
     """A fixed-geometry baseline (thigh = calf = :data:`GO2_LINK_LENGTH`) with fixed ``actuators``: TunePD, the
     stance pose, and a one-variant training job with the spec's preset budget, built and trained with the motors it
-    is judged with and started from the same init as the co-design (the spec's ``[training] init``: the shipped
-    prior by default), its link lengths observed over the same box. Writes ``out/baseline.json``; refuses a
+    is judged with, started from the same init as the co-design (the spec's ``[training] init``: the shipped
+    prior by default) and trained with the same reward (:func:`~glamdring_core.candidates.training_reward`), its
+    link lengths observed over the same box. Writes ``out/baseline.json``; refuses a
     directory that holds a baseline of another spec, backend or motor set."""
     out.mkdir(parents=True, exist_ok=True)
     ctx = Context(spec, out, load_catalog(spec.catalog.name), opts.backend, opts.executor, opts.workers, opts.progress)
@@ -83,7 +83,7 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
     if not meta_path.exists():
         write_json(meta_path, {"fingerprint": fp, "spec": spec.to_dict(), "backend": opts.backend,
                                "variant": variant.to_dict(), "actuators": names})
-    return GroupJob(group=0, robots=(robot,), band=ctx.band, cfg=spec.training_config, reward=RewardConfig(),
+    return GroupJob(group=0, robots=(robot,), band=ctx.band, cfg=spec.training_config, reward=training_reward(ctx),
                     out_dir=str(out), seed=spec.search.seed * 1000 + BASELINE_SEED_OFFSET, backend=opts.backend,
                     bounds=ctx.observation_bounds(bounds), progress=opts.progress,
                     catalog=spec.catalog.name, margin=spec.catalog.margin, objective=spec.task.objective,
