@@ -273,7 +273,9 @@ def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[An
     """The spec's Latin-hypercube variants as the paper's pipeline (``[search] screen = 0``) samples them:
     :class:`~glamdring_core.candidates.Variant` (link lengths m, group, PD gains with the nominal motors, stance
     pose), without writing anything. With a design search the trained variants are the screen's candidates instead
-    (``variants.json`` of a run)."""
+    (``variants.json`` of a run). A ``k`` that ``[search] group_size`` does not divide is grouped by their greatest
+    common divisor: groups only matter to training, not to the sample."""
+    import math
     import tempfile
 
     from glamdring_core.candidates import Context
@@ -282,6 +284,8 @@ def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[An
 
     k = None if k is None else check_api("sample", "k", k)
     seed = None if seed is None else check_api("sample", "seed", seed)
+    if k is not None and k % spec.search.group_size:
+        spec = attrs.evolve(spec, search=attrs.evolve(spec.search, group_size=math.gcd(k, spec.search.group_size)))
     s = _override(spec, seed=seed, k=k) if (k is not None or seed is not None) else spec
     with tempfile.TemporaryDirectory() as tmp:
         ctx = Context.create(s, Path(tmp))

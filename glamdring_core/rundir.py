@@ -275,7 +275,8 @@ def check_run_dir(out: Path, spec: Spec, backend: str) -> None:
             changed = (what_changed(before, inputs, spec.catalog.name) if isinstance(before, dict)
                        else f"a spec, backend, catalogue content ({spec.catalog.name}) or code version; "
                             "this directory does not record which")
-            raise GlamdringError(f"{out}: this run directory holds a different run — changed: {changed} "
+            raise GlamdringError(f"{out}: this run directory holds a run of a different spec, backend, catalogue "
+                                 f"or code — changed: {changed} "
                                  f"(fingerprint {old} ≠ {fp}); use another --out or delete it")
     else:
         write_json(path, {"fingerprint": fp, "inputs": inputs})
