@@ -176,8 +176,12 @@ def test_ray_executor_matches_local(cli, tmp_path):
 
 
 def test_other_spec_in_same_out_is_refused(cli, feasible_bundle, tmp_path):
-    res = cli(["run", str(bundled_spec("default")), "--preset", "smoke", "--out", str(feasible_bundle), "--quiet"])
-    assert res.exit_code == 2 and "different spec" in res.output
+    import shutil
+
+    other = tmp_path / "run"
+    shutil.copytree(feasible_bundle, other)  # the refusal takes the run directory's lock: not the shared bundle's
+    res = cli(["run", str(bundled_spec("default")), "--preset", "smoke", "--out", str(other), "--quiet"])
+    assert res.exit_code == 2 and "different spec" in res.output and "spec.task.v_min" in res.output
 
 
 def test_empty_design_space_is_an_infeasible_answer(cli, tmp_path):
