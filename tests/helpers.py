@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 #: A spec every body passes (wide band, loose power budget) at the smoke budget: a feasible bundle in seconds.
 PERMISSIVE = """
@@ -58,3 +59,18 @@ def exit_matches_status(exit_code: int, out: Path) -> dict:
     assert result["status"] in EXIT_CODES, result["status"]
     assert exit_code == EXIT_CODES[result["status"]], (exit_code, result["status"])
     return result
+
+
+def mutate_at(doc: Any, path: tuple, value: Any, delete: bool) -> Any:
+    """``doc`` (a parsed JSON document) with the node at ``path`` replaced by ``value`` — or, when ``delete`` and
+    its parent is a dict, removed; the empty path replaces the whole document."""
+    if not path:
+        return value
+    node = doc
+    for p in path[:-1]:
+        node = node[p]
+    if delete and isinstance(node, dict):
+        node.pop(path[-1], None)
+    else:
+        node[path[-1]] = value
+    return doc

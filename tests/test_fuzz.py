@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 from glamdring_core.cli import main
 from glamdring_core.presets import TrainingConfig
 from glamdring_core.spec import _SCHEMA
+from tests.helpers import mutate_at
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_CATALOG = REPO / "catalogs" / "default.toml"
@@ -131,19 +132,6 @@ def _paths(data: Any, prefix: tuple = (), depth: int = 4) -> list[tuple]:
     return out
 
 
-def _mutate(data: Any, path: tuple, value: Any, delete: bool) -> Any:
-    if not path:
-        return value
-    node = data
-    for p in path[:-1]:
-        node = node[p]
-    if delete and isinstance(node, dict):
-        node.pop(path[-1], None)
-    else:
-        node[path[-1]] = value
-    return data
-
-
 BUNDLE_FILES = ["result.json", "policy.json"]
 JSON_VALUES = st.one_of(st.none(), st.booleans(), st.integers(min_value=-(10**12), max_value=10**12),
                         st.floats(allow_nan=False, allow_infinity=False), st.text(max_size=8),
@@ -158,7 +146,7 @@ def _tampered_copy(bundle_src: Path, root: Path, names: list[str], depth: int, d
     name = data.draw(st.sampled_from(names))
     doc = json.loads((bundle / name).read_text())
     path = data.draw(st.sampled_from(_paths(doc, depth=depth)))
-    doc = _mutate(doc, path, data.draw(JSON_VALUES), data.draw(st.booleans()))
+    doc = mutate_at(doc, path, data.draw(JSON_VALUES), data.draw(st.booleans()))
     (bundle / name).write_text(json.dumps(doc))
     return root, bundle
 

@@ -27,6 +27,7 @@ from hypothesis import strategies as st
 from glamdring_core.cli import main
 from glamdring_core.errors import ArgumentError, BundleError, GlamdringError
 from glamdring_core.limits import API, CLI
+from tests.helpers import mutate_at
 
 settings.register_profile("ci", max_examples=40, derandomize=True, deadline=None,
                           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -199,17 +200,7 @@ def _paths(data: Any, prefix: tuple = (), depth: int = 3) -> list[tuple]:
 
 def _mutated(doc: Any, data: Any) -> Any:
     path = data.draw(st.sampled_from(_paths(doc)))
-    value, delete = data.draw(JSON_VALUES), data.draw(st.booleans())
-    if not path:
-        return value
-    node = doc
-    for p in path[:-1]:
-        node = node[p]
-    if delete and isinstance(node, dict):
-        node.pop(path[-1], None)
-    else:
-        node[path[-1]] = value
-    return doc
+    return mutate_at(doc, path, data.draw(JSON_VALUES), data.draw(st.booleans()))
 
 
 @given(data=st.data())
