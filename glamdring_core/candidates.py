@@ -167,8 +167,17 @@ def training_reward(ctx: Context) -> RewardConfig:
     return cfg
 
 
+def refine_schedule(ctx: Context) -> str:
+    """``"continue"`` or ``"restart"``: the spec's ``refine_schedule``, with ``"auto"`` resolved (continue in a
+    design search, whose candidates trained on the motors they are refined on; restart in the paper's pipeline)."""
+    chosen = ctx.spec.training_config.refine_schedule
+    if chosen == "auto":
+        return "continue" if ctx.spec.screen > 0 else "restart"
+    return chosen
+
+
 def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[str, Any], bounds: LinkBounds) -> GroupJob:
-    cfg = ctx.spec.training_config
+    cfg = attrs.evolve(ctx.spec.training_config, refine_schedule=refine_schedule(ctx))
     refined = tuned_variant(ctx, variant.index, Morphology(variant.l_upper, variant.l_lower), variant.group, actuators,
                             ctx.payload)
     robot = robot_for(ctx, refined, actuators=actuators)

@@ -139,6 +139,19 @@ def restore_return_stats(env, meta: dict[str, Any]) -> None:
         rms.mean, rms.var, rms.count = np.float64(saved["mean"]), np.float64(saved["var"]), float(saved["count"])
 
 
+def training_state(directory: Path) -> dict[str, Any]:
+    """The training state (return statistics, adaptive learning rate) a policy in ``directory`` was trained with:
+    from its own metadata, else from the last checkpoint of the training that produced it (``directory`` itself, or
+    the group directory above a per-variant best); empty when none is recorded."""
+    meta = read_policy_meta(directory) if (directory / POLICY_META).exists() else {}
+    if "return_rms" in meta:
+        return meta
+    for d in (directory, directory.parent):
+        if (d / CHECKPOINT_META).exists() and (d / CHECKPOINT_WEIGHTS).exists():
+            return read_policy_meta(d, CHECKPOINT_META)
+    return {}
+
+
 def checkpoint_extra(model) -> dict[str, Any]:
     """What a checkpoint needs besides the weights for an exact resume: return statistics, adaptive rate."""
     extra = _return_stats(model.get_env())

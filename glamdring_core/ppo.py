@@ -67,6 +67,25 @@ class AnnealedLR:
         return self.initial if frac is None else self.initial * (1.0 + frac * (self.final_fraction - 1.0))
 
 
+def hold_schedules_at_end(model, cfg: TrainingConfig) -> None:
+    """Fix ``model``'s learning rate at the value its annealing ends on (``cfg.lr_final_fraction`` of the rate;
+    the adaptive rate, when ``cfg.desired_kl`` sets one, keeps adapting): a warm-start fine-tuning that continues a
+    finished training (``cfg.refine_schedule = "continue"``)."""
+    if getattr(model, "adaptive_lr", None) is not None:
+        return
+    model.lr_schedule = ConstantLR(AnnealedLR(cfg.learning_rate, cfg.anneal_after, cfg.lr_final_fraction)(0.0))
+
+
+class ConstantLR:
+    """SB3 learning-rate schedule that always returns ``value`` (picklable, unlike a lambda, for ``policy.zip``)."""
+
+    def __init__(self, value: float) -> None:
+        self.value = value
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.value
+
+
 def exploration_cap(cfg: TrainingConfig, progress: float) -> float | None:
     """The log-std cap at ``progress`` ∈ [0, 1] of training, or None before ``cfg.anneal_after`` (no cap)."""
     frac = anneal_fraction(cfg.anneal_after, progress)

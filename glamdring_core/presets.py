@@ -101,6 +101,16 @@ class TrainingConfig:
     """Cap on the log std at the end of training when ``anneal_after`` < 1 (−2.3: σ ≈ 0.1, half the CPU recipe's
     initial 0.2). The CPU presets use −3.0 (σ ≈ 0.05) together with ``lr_final_fraction`` = 0.1
     (:data:`CPU_RECIPE`)."""
+    refine_schedule: str = attrs.field(default="auto",
+                                       validator=attrs.validators.in_(("auto", "continue", "restart")))
+    """How a warm-start fine-tuning (Refine) schedules its training (ours; the paper is silent). ``"continue"``: it
+    goes on in the state the group's training ended in — the annealed learning rate and exploration cap, the
+    return statistics of that training — so a converged gait is polished on its body rather than shaken loose by a
+    ten times larger step and a reset return scale. ``"restart"``: the learning rate and exploration cap run their
+    schedules again from the start over ``refine_timesteps``, as a fresh training would. ``"auto"`` (default):
+    ``"continue"`` in a design search, whose candidates were already trained with the motors they are refined on,
+    ``"restart"`` in the paper's pipeline (``screen = 0``), where Refine moves a policy trained on the nominal
+    motors onto lighter assigned ones (docs/synthesis.md measures both)."""
     torch_threads: int = 1
     """torch intra-op threads per training worker; 1, because the workers already run in parallel on the cores."""
 

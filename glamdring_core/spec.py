@@ -238,7 +238,7 @@ FLOAT_RANGES: dict[str, tuple[float, float, str]] = {
 }
 _ZERO_OK = {"ent_coef", "select_after", "anneal_after"}
 #: String training overrides and their allowed values.
-_CHOICES = {"action_mode": ("increment", "target")}
+_CHOICES = {"action_mode": ("increment", "target"), "refine_schedule": ("auto", "continue", "restart")}
 
 
 #: Most physics steps per control step (control_dt / physics_dt); the presets use 2.

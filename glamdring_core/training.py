@@ -35,12 +35,14 @@ from glamdring_core.policy_io import (
     read_policy_meta,
     restore_return_stats,
     save_policy,
+    training_state,
     write_sb3_zip,
 )
 from glamdring_core.ppo import (
     LR_BOUNDS,
     AdaptiveLR,
     AnnealedLR,
+    hold_schedules_at_end,
     make_ppo,
     set_torch_threads,
     wrap_for_training,
@@ -51,7 +53,7 @@ __all__ = [
     "POLICY_META", "POLICY_WEIGHTS", "AdaptiveLR", "AnnealedLR", "GroupJob", "build_policy", "evaluate_job",
     "load_policy", "load_state_dict", "load_weights_into", "make_env", "make_ppo", "policy_extra", "read_policy_meta",
     "read_training_log", "restore_return_stats", "save_policy", "set_torch_threads", "train_group", "variant_dir",
-    "wrap_for_training", "write_sb3_zip",
+    "hold_schedules_at_end", "training_state", "wrap_for_training", "write_sb3_zip",
 ]
 
 
@@ -75,7 +77,10 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     With checkpoint selection on (``cfg.select_every > 0``) the final policy is the best evaluated checkpoint
     (the last policy competes too); otherwise the last policy.
 
-    :param warm_start: a directory with ``policy.safetensors`` to start from (Refine's warm start).
+    :param warm_start: a directory with ``policy.safetensors`` to start from (Refine's warm start). With
+        ``cfg.refine_schedule = "continue"`` the fine-tuning keeps the state that policy's training ended in: λ at
+        their final value, the learning rate and exploration cap at the end of their annealing, the return
+        statistics of its training (:func:`~glamdring_core.policy_io.training_state`).
     :param timesteps: override of ``job.cfg.total_timesteps``.
     """
     from stable_baselines3.common.utils import set_random_seed
@@ -100,6 +105,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     elif job.init_dir is not None:
         start_from = (Path(job.init_dir), POLICY_WEIGHTS, POLICY_META)
     resumed = start_from is not None and start_from[0] == out
+    continuing = warm_start is not None and not resumed and job.cfg.refine_schedule == "continue"
     log = TrainingLog(len(job.robots))
     if start_from is not None:
         d, w, m = start_from
@@ -112,6 +118,14 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
                 model.adaptive_lr.value = float(meta["learning_rate"])
             if (out / TRAINING_LOG).exists():
                 log = read_training_log(out / TRAINING_LOG, len(job.robots), model.num_timesteps)
+        elif continuing:
+            assert warm_start is not None
+            state = training_state(warm_start)
+            restore_return_stats(env, state)
+            if model.adaptive_lr is not None and "learning_rate" in state:
+                model.adaptive_lr.value = float(state["learning_rate"])
+    if continuing:
+        hold_schedules_at_end(model, job.cfg)
     if not resumed:
         for stale in (BEST_WEIGHTS, BEST_META):  # a restarted training must not inherit an old best
             (out / stale).unlink(missing_ok=True)
@@ -122,7 +136,7 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     started = time.time()
     remaining = total - (model.num_timesteps if resumed else 0)
     if remaining > 0:
-        model.learn(total_timesteps=remaining, callback=training_callbacks(job, total, log, selector, job.progress),
+        model.learn(total_timesteps=remaining, callback=training_callbacks(job, total, log, selector, job.progress, at_end=continuing),
                     reset_num_timesteps=not resumed, tb_log_name="ppo")
     wall = time.time() - started
     if selector is not None:

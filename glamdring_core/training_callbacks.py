@@ -95,13 +95,13 @@ class ConstraintRamp(BaseCallback):
     """Sets λ_v(t), λ_P(t) on the env: a linear ramp from 0 to the final weights over ``ramp_fraction`` of ``total``
     env-steps."""
 
-    def __init__(self, reward_cfg: RewardConfig, total: int) -> None:
+    def __init__(self, reward_cfg: RewardConfig, total: int, at_end: bool = False) -> None:
         super().__init__()
-        self.reward_cfg, self.total = reward_cfg, total
+        self.reward_cfg, self.total, self.at_end = reward_cfg, total, at_end
 
     def _on_step(self) -> bool:
         reward_cfg = self.reward_cfg
-        frac = min(1.0, self.model.num_timesteps / max(1.0, reward_cfg.ramp_fraction * self.total))
+        frac = 1.0 if self.at_end else min(1.0, self.model.num_timesteps / max(1.0, reward_cfg.ramp_fraction * self.total))
         env: Any = self.training_env.unwrapped
         env.lambda_v = frac * reward_cfg.lambda_v_final
         env.lambda_p = frac * reward_cfg.lambda_p_final
@@ -179,9 +179,9 @@ class ExplorationAnneal(BaseCallback):
     learning-rate annealing (``cfg.lr_final_fraction``) over the same ``total``, however many ``learn`` calls
     make it up (``GlamdringPPO.schedule_timesteps``)."""
 
-    def __init__(self, cfg, total: int) -> None:
+    def __init__(self, cfg, total: int, at_end: bool = False) -> None:
         super().__init__()
-        self.cfg, self.total = cfg, total
+        self.cfg, self.total, self.at_end = cfg, total, at_end
 
     def _on_training_start(self) -> None:
         model: Any = self.model
@@ -191,7 +191,8 @@ class ExplorationAnneal(BaseCallback):
         return True
 
     def _on_rollout_start(self) -> None:
-        cap = exploration_cap(self.cfg, self.model.num_timesteps / max(1.0, float(self.total)))
+        progress = 1.0 if self.at_end else self.model.num_timesteps / max(1.0, float(self.total))
+        cap = exploration_cap(self.cfg, progress)
         log_std = getattr(self.model.policy, "log_std", None)
         if cap is not None and log_std is not None:
             import torch
@@ -200,9 +201,12 @@ class ExplorationAnneal(BaseCallback):
                 log_std.clamp_(max=cap)
 
 
-def training_callbacks(job: GroupJob, total: int, log, selector: Selector | None, progress: bool) -> list[BaseCallback]:
-    """The callbacks of one training of ``job`` over ``total`` env-steps, in the order SB3 calls them."""
-    callbacks: list[BaseCallback] = [ConstraintRamp(job.reward, total), Progress(job, total, log, selector, progress)]
+def training_callbacks(job: GroupJob, total: int, log, selector: Selector | None, progress: bool,
+                       at_end: bool = False) -> list[BaseCallback]:
+    """The callbacks of one training of ``job`` over ``total`` env-steps, in the order SB3 calls them; ``at_end``:
+    λ and the exploration cap held at their end-of-schedule values (a fine-tuning that continues a training)."""
+    callbacks: list[BaseCallback] = [ConstraintRamp(job.reward, total, at_end),
+                                     Progress(job, total, log, selector, progress)]
     if job.cfg.anneal_after < 1.0:
-        callbacks.append(ExplorationAnneal(job.cfg, total))
+        callbacks.append(ExplorationAnneal(job.cfg, total, at_end))
     return callbacks

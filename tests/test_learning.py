@@ -132,3 +132,46 @@ def test_group_training_writes_diagnostics_and_selects_a_checkpoint(tmp_path):
     assert meta["selected"]["timesteps"] == log["selected"]["timesteps"]
     best = max(log["selection"], key=lambda s: SelectionScore(*s["score"]))
     assert SelectionScore(*log["selected"]["score"]) == SelectionScore(*best["score"])
+
+
+def test_a_continued_fine_tuning_runs_at_the_end_of_the_schedules():
+    """``refine_schedule = "continue"``: the learning rate stays where its annealing ended (a tenth of it on the
+    CPU presets) instead of starting again at the full rate."""
+    import attrs
+
+    from glamdring_core.env import CPGVecEnv
+    from glamdring_core.presets import PRESETS
+    from glamdring_core.reward import Band
+    from glamdring_core.robot_model import build_robot
+    from glamdring_core.training import hold_schedules_at_end, make_ppo
+
+    cfg = attrs.evolve(PRESETS["smoke"], n_envs=4, n_steps=32, batch_size=64, lr_final_fraction=0.1)
+    model = make_ppo(CPGVecEnv([build_robot((0.3, 0.3))], cfg.n_envs, Band(0.3, 2.0, 100.0)), cfg, seed=0)
+    hold_schedules_at_end(model, cfg)
+    model.learn(cfg.n_envs * cfg.n_steps)  # the first update of the fine-tuning: SB3 would use the full rate
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(0.1 * cfg.learning_rate)
+    model.env.close()
+
+
+@pytest.mark.parametrize("schedule", ["continue", "restart"])
+def test_a_warm_started_fine_tuning_keeps_or_resets_the_return_statistics(tmp_path, schedule):
+    """Refine's warm start with ``"continue"`` carries the group's return statistics (their count goes on from the
+    group's); with ``"restart"`` they start from nothing, as in a fresh training."""
+    import attrs
+
+    from glamdring_core import api, synthesis
+    from glamdring_core.training import CHECKPOINT_META, read_policy_meta, train_group
+
+    spec = api.resolve_spec(synthesis.Path(__file__).resolve().parents[1] / "specs" / "default.toml", preset="smoke")
+    ctx = synthesis.Context.create(spec, tmp_path / "run")
+    bounds = synthesis.stage_bounds(ctx)
+    job = synthesis.group_job(ctx, 0, synthesis.stage_variants(ctx, bounds), bounds)
+    job = attrs.evolve(job, cfg=attrs.evolve(job.cfg, total_timesteps=2 * 512, select_every=0))
+    group = train_group(job)
+    group_count = read_policy_meta(group, CHECKPOINT_META)["return_rms"]["count"]
+    fine = attrs.evolve(job, out_dir=str(tmp_path / "fine"), cfg=attrs.evolve(job.cfg, refine_schedule=schedule))
+    count = read_policy_meta(train_group(fine, warm_start=group, timesteps=512), CHECKPOINT_META)["return_rms"]["count"]
+    if schedule == "continue":
+        assert count == pytest.approx(group_count + 512, abs=1.0)
+    else:
+        assert count == pytest.approx(512, abs=1.0)
