@@ -71,6 +71,11 @@ class Controller(Protocol):
 #: calls it once after construction so every body starts with the same foot excursion (``EnvConfig.init_stroke``).
 INITIAL_GAIT_HOOK = "set_initial_gait"
 
+#: Optional controller attribute (not part of :class:`Controller`): the names of the :meth:`Controller.params` entries
+#: that are angles wrapping at ±π (rad), e.g. the Hopf family's phase offsets ``phi``. Evaluation reports their
+#: circular time mean (the angle of the mean unit vector), since the arithmetic mean of +3 and −3 rad is 0, not π.
+ANGULAR_PARAMS = "angular_params"
+
 
 @runtime_checkable
 class ReferencePath(Protocol):

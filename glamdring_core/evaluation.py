@@ -14,6 +14,7 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core.controller import ANGULAR_PARAMS
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import G
 from glamdring_core.observation import DEFAULT_CONTROLLER
@@ -64,6 +65,15 @@ class VariantMetrics:
         """Max time-averaged power (W) among the four actuators of each joint type."""
         p = np.asarray(self.actuator_power).reshape(4, 3)
         return {j: float(p[:, i].max()) for i, j in enumerate(JOINT_TYPES)}
+
+
+def time_mean(samples: np.ndarray, angular: bool = False) -> np.ndarray:
+    """Mean over the first axis (time) of ``samples``; ``angular``: the circular mean, the angle (rad, in (−π, π])
+    of the mean unit vector, for parameters that wrap at ±π."""
+    x = np.asarray(samples, dtype=np.float64)
+    if angular:
+        return np.angle(np.exp(1j * x).mean(axis=0))
+    return x.mean(axis=0)
 
 
 def bin_operating_points(qd_abs: np.ndarray, tau_abs: np.ndarray, bin_width: float = SPEED_BIN) -> list[list[float]]:
@@ -167,6 +177,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
     qd = np.stack(qd_hist) if qd_hist else np.zeros((0, n, 12))
     tau = np.stack(tau_hist) if tau_hist else np.zeros((0, n, 12))
     phases = np.stack(phase_hist) if phase_hist else np.zeros((0, n, 4))
+    angular = set(getattr(env.cpg, ANGULAR_PARAMS, ()))
     results = []
     for i, robot in enumerate(robots):
         up_t = up_steps[i] * control_dt
@@ -185,8 +196,8 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
             points[jt] = bin_operating_points(a[ok], b[ok])
         valid_t = np.isfinite(qd[:, i, 0]) if qd.shape[0] else np.zeros(0, bool)
         phi = time_averaged_phase_matrix_of_phases(phases[valid_t, i]) if valid_t.any() else np.zeros((4, 4))
-        cpg = {k: np.mean(np.stack(vs)[valid_t, i], axis=0).tolist() if valid_t.any() else np.stack(vs)[0, i].tolist()
-               for k, vs in param_hist.items()}
+        cpg = {k: time_mean(np.stack(vs)[valid_t, i], k in angular).tolist() if valid_t.any()
+               else np.stack(vs)[0, i].tolist() for k, vs in param_hist.items()}
         results.append(VariantMetrics(
             velocity=v, upright=upright, upright_fraction=float(up_steps[i] / max(steps - settle, 1)),
             first_fall_time=None if upright else float((fall_step[i] + 1) * control_dt), actuator_power=tuple(map(float, p)),

@@ -175,3 +175,20 @@ def test_a_warm_started_fine_tuning_keeps_or_resets_the_return_statistics(tmp_pa
         assert count == pytest.approx(group_count + 512, abs=1.0)
     else:
         assert count == pytest.approx(512, abs=1.0)
+
+
+def test_reported_phase_offsets_are_circular_means():
+    """A phase offset that hovers around ±π (−2.95 and +3.1 rad, alternating) is reported near π, not near 0 as an
+    arithmetic mean would; the Hopf controller declares its ``phi`` angular."""
+    import numpy as np
+
+    from glamdring_controller_hopf.cpg import HopfCPG
+    from glamdring_core.controller import ANGULAR_PARAMS
+    from glamdring_core.evaluation import time_mean
+
+    samples = np.array([-2.95, 3.1] * 50)
+    assert abs(float(time_mean(samples))) < 0.1
+    circ = float(time_mean(samples, angular=True))
+    assert abs(abs(circ) - np.pi) < 0.15
+    assert float(time_mean(np.array([0.2, 0.4]), angular=True)) == pytest.approx(0.3, abs=1e-9)
+    assert "phi" in getattr(HopfCPG, ANGULAR_PARAMS)

@@ -63,6 +63,8 @@ class HopfCPG:
 
     action_dim: int = ACTION_DIM
     obs_dim: int = OBS_DIM
+    angular_params: tuple[str, ...] = ("phi",)
+    """The :meth:`params` that are angles (rad, wrapping at ±π): reported as circular time means."""
 
     def __init__(self, n_envs: int, stance, joint_low, joint_high, config: HopfConfig = HopfConfig(),
                  dt: float = 0.01, action_mode: str | None = None) -> None:
