@@ -13,7 +13,7 @@ uninterrupted run exactly.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -178,6 +178,18 @@ def group_jobs(ctx: Context, variants: list[Variant], bounds: LinkBounds) -> lis
     return [group_job(ctx, g, variants, bounds) for g in sorted({v.group for v in variants})]
 
 
+def run_group_jobs(executor: Any, jobs: Sequence[GroupJob], progress: bool) -> list[Any]:
+    """:func:`train_and_evaluate` of every job (each writes ``out_dir``), in job order, through ``executor``. An
+    executor whose tasks may run on other machines (``ships_results``, e.g. Ray) trains each job in a private
+    directory on its worker and ships the files back into ``out_dir``, each as it finishes
+    (:func:`glamdring_core.remote.run_shipped`); the others write ``out_dir`` themselves."""
+    if getattr(executor, "ships_results", False):
+        from glamdring_core.remote import run_shipped
+
+        return run_shipped(executor, train_and_evaluate, jobs, progress)
+    return executor.map(train_and_evaluate, list(jobs))
+
+
 def stage_train_and_evaluate(ctx: Context, variants: list[Variant], bounds: LinkBounds) -> list[VariantMetrics]:
     """Algorithm 1 lines 5–16: one PPO run per group (through the executor), then post-training rollouts.
 
@@ -187,12 +199,7 @@ def stage_train_and_evaluate(ctx: Context, variants: list[Variant], bounds: Link
     groups = sorted({v.group for v in variants})
     jobs = group_jobs(ctx, variants, bounds)
     executor = plugins.registry("executor").get(ctx.executor)(ctx.workers)
-    if getattr(executor, "ships_results", False):
-        from glamdring_core.remote import run_shipped
-
-        results = run_shipped(executor, train_and_evaluate, jobs, ctx.progress)
-    else:
-        results = executor.map(train_and_evaluate, jobs)
+    results = run_group_jobs(executor, jobs, ctx.progress)
     by_group = dict(zip(groups, results, strict=True))
     metrics: list[VariantMetrics] = []
     counters = {g: 0 for g in groups}

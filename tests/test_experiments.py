@@ -165,3 +165,52 @@ def test_unknown_experiment_and_misused_include(cli, tmp_path):
     assert cli(["experiment", "nope"]).exit_code == 2
     res = _smoke(cli, "payload", tmp_path / "p", "--include", str(tmp_path))
     assert res.exit_code == 2 and "--include" in res.output
+
+
+class _ElsewhereExecutor:
+    """Runs each task as a worker on another machine would: pickled, and with the experiment's ``--out`` directory
+    out of sight (renamed away) while it runs, so a task that reads or writes the run directory fails."""
+
+    name = "elsewhere"
+    ships_results = True
+    threads_per_task = None
+
+    def __init__(self, hidden: Path) -> None:
+        self.hidden, self.tasks = hidden, 0
+
+    def map(self, fn, items, on_result=None, on_progress=None):
+        import pickle
+
+        values = []
+        for i, item in enumerate(items):
+            task, arg = pickle.loads(pickle.dumps((fn, item)))
+            away = self.hidden.with_name(self.hidden.name + ".away")
+            self.hidden.rename(away)
+            try:
+                value = pickle.loads(pickle.dumps(task(arg)))
+            finally:
+                away.rename(self.hidden)
+            self.tasks += 1
+            if on_result is not None:
+                on_result(i, value)
+            values.append(value)
+        return values
+
+
+def test_the_payload_experiment_runs_on_workers_that_do_not_see_the_run_directory(tmp_path, monkeypatch):
+    """Group trainings and zero-shot evaluations travel as self-contained tasks and come back to the driver, which
+    writes them: the experiment runs on a cluster without a shared filesystem, as ``run`` does."""
+    from glamdring_core.experiments import common
+    from glamdring_core.experiments import payload as payload_mod
+
+    out = tmp_path / "pay"
+    executor = _ElsewhereExecutor(out)
+    for module in (common, payload_mod):
+        monkeypatch.setattr(module, "executor_for", lambda opts: executor)
+    res = payload_mod.run_payload(ExperimentOptions(out=out, preset="smoke", seeds=1, workers=1))
+    n_train, n_eval = len(TRAIN_PAYLOAD_FRACTIONS), len(EVAL_PAYLOAD_FRACTIONS)
+    assert executor.tasks == n_train + n_train * (n_eval - 1)  # one group per training; the own payload is not re-run
+    assert len(res.data["summary"]) == n_train * n_eval
+    for f in ("000", "025", "050"):
+        assert (out / f"train{f}pct" / "s0" / "groups" / "g00" / "policy.safetensors").exists()
+        assert (out / f"train{f}pct" / "s0" / "zeroshot" / "eval_115pct.json").exists()

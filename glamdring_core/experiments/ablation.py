@@ -49,7 +49,7 @@ from glamdring_core.morphology import Morphology
 from glamdring_core.plots import finish, subplots
 from glamdring_core.rundir import fingerprint, read_json, write_json, write_text
 from glamdring_core.spec import Spec
-from glamdring_core.synthesis import Outcome, stage_bounds, train_and_evaluate
+from glamdring_core.synthesis import Outcome, run_group_jobs, stage_bounds
 
 
 def _baseline_fingerprint(spec: Spec, backend: str, motors: Mapping[str, str]) -> str:
@@ -205,7 +205,7 @@ def run_ablation(opts: ExperimentOptions, specs: Sequence[str] = ABLATION_SPECS)
     todo = [p[4] for p in pending if not (Path(p[4].out_dir) / "evaluation.json").exists()]
     if todo:
         opts.say(f"training {len(todo)} fixed-geometry baseline(s)")
-        executor_for(opts).map(train_and_evaluate, todo)
+        run_group_jobs(executor_for(opts), todo, opts.progress)
     for name, seed, method, spec, job, acts in pending:
         records.append(_baseline_record(name, seed, method, spec, job, acts, out))
     specs = [spec_key(s) for s in specs]

@@ -87,6 +87,19 @@ def executor_for(opts: ExperimentOptions):
     return plugins.registry("executor").get(opts.executor)(opts.workers)
 
 
+def map_landing(opts: ExperimentOptions, fn: Callable[[Any], Any], items: Sequence[Any],
+                land: Callable[[int, Any], None]) -> None:
+    """``fn`` over ``items`` through the experiment's executor, whose workers need not see the driver's files;
+    ``land(i, value)`` writes each result on the driver — as each arrives with an executor that ships results
+    (Ray), so a crash keeps the finished ones; after all of them otherwise."""
+    executor = executor_for(opts)
+    if getattr(executor, "ships_results", False):
+        executor.map(fn, list(items), on_result=land)
+        return
+    for i, value in enumerate(executor.map(fn, list(items))):
+        land(i, value)
+
+
 def claim_dir(out: Path, name: str) -> None:
     """Mark ``out`` as holding experiment ``name``; refuse a directory that holds another experiment's tables."""
     from glamdring_core.rundir import check_out_path

@@ -20,6 +20,7 @@ from glamdring_core.experiments.common import (
     executor_for,
     experiment_spec,
     header,
+    map_landing,
     mean_std,
     options_dict,
     pct,
@@ -34,15 +35,18 @@ from glamdring_core.experiments.paper import (
 )
 from glamdring_core.feasibility import check_variant
 from glamdring_core.group_job import GroupJob
+from glamdring_core.morphology import LinkBounds
 from glamdring_core.plots import finish, subplots
 from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
 from glamdring_core.spec import Spec
-from glamdring_core.synthesis import group_jobs, stage_bounds, stage_variants, train_and_evaluate
+from glamdring_core.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
 
 
 @attrs.frozen
 class ZeroShotJob:
-    """Zero-shot evaluation of every variant of one training sub-run at ``eval_fraction`` × nominal mass."""
+    """Zero-shot evaluation of every variant of one training sub-run at ``eval_fraction`` × nominal mass. It carries
+    everything the evaluation reads — the variants, the link bounds and the bytes of each group's policy — so it
+    runs on a worker that does not see the run directory (a Ray cluster without a shared filesystem)."""
 
     spec: Spec
     run_dir: str
@@ -50,6 +54,10 @@ class ZeroShotJob:
     train_fraction: float
     eval_fraction: float
     path: str
+    variants: tuple[Variant, ...] = ()
+    bounds: LinkBounds | None = None
+    policies: dict[int, dict[str, bytes]] = attrs.field(factory=dict)
+    """Group → file name → content of its ``policy.safetensors`` and ``policy.json``."""
 
 
 def _verdict_row(ctx: Context, v: Variant, m: VariantMetrics) -> dict[str, Any]:
@@ -65,35 +73,47 @@ def _verdict_row(ctx: Context, v: Variant, m: VariantMetrics) -> dict[str, Any]:
 
 def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
     """Worker entry point (module level: picklable): rebuild every variant with the evaluation payload, keeping its
-    PD gains and nominal motors, and roll out its group's trained policy."""
+    PD gains and nominal motors, and roll out its group's trained policy. Writes nothing: the driver writes the
+    returned table to ``job.path``."""
+    import tempfile
+
     from glamdring_core.policy_io import load_policy
     from glamdring_core.ppo import set_torch_threads
+    from glamdring_core.rundir import write_bytes
 
-    path = Path(job.path)
-    if path.exists():
-        return read_json(path)
     spec = job.spec
     cfg = spec.training_config
     set_torch_threads(cfg.torch_threads)
     ctx = Context(spec, Path(job.run_dir), load_catalog(spec.catalog.name), job.backend, "local", 1, False)
-    bounds = stage_bounds(ctx)
-    variants = stage_variants(ctx, bounds)
+    bounds = job.bounds
+    assert bounds is not None, "a zero-shot job carries its link bounds"
     payload = job.eval_fraction * spec.body.nominal_mass
     rows = []
-    for g in sorted({v.group for v in variants}):
-        members = [v for v in variants if v.group == g]
-        policy, _ = load_policy(group_dir(ctx, g))
-        robots = [robot_for(ctx, v, payload=payload) for v in members]
-        metrics = evaluate_variants(robots, policy, ctx.band, eval_seconds=cfg.eval_seconds,
-                                    settle_seconds=cfg.settle_seconds, backend=job.backend,
-                                    bounds=(tuple(bounds.upper), tuple(bounds.lower)), seed=spec.search.seed * 1000 + g,
-                                    physics_dt=cfg.physics_dt, control_dt=cfg.control_dt,
-                                    action_mode=cfg.action_mode, controller=spec.controller.name)
-        rows += [_verdict_row(ctx, v, m) for v, m in zip(members, metrics, strict=True)]
-    data = {"train_fraction": job.train_fraction, "eval_fraction": job.eval_fraction, "payload": payload,
+    with tempfile.TemporaryDirectory(prefix="glamdring-zeroshot-") as tmp:
+        for g in sorted({v.group for v in job.variants}):
+            members = [v for v in job.variants if v.group == g]
+            here = Path(tmp) / f"g{g:02d}"
+            for name, data in job.policies[g].items():
+                write_bytes(here / name, data)
+            policy, _ = load_policy(here)
+            robots = [robot_for(ctx, v, payload=payload) for v in members]
+            metrics = evaluate_variants(robots, policy, ctx.band, eval_seconds=cfg.eval_seconds,
+                                        settle_seconds=cfg.settle_seconds, backend=job.backend,
+                                        bounds=(tuple(bounds.upper), tuple(bounds.lower)),
+                                        seed=spec.search.seed * 1000 + g, physics_dt=cfg.physics_dt,
+                                        control_dt=cfg.control_dt, action_mode=cfg.action_mode,
+                                        controller=spec.controller.name)
+            rows += [_verdict_row(ctx, v, m) for v, m in zip(members, metrics, strict=True)]
+    return {"train_fraction": job.train_fraction, "eval_fraction": job.eval_fraction, "payload": payload,
             "seed": spec.search.seed, "variants": rows}
-    write_json(path, data)
-    return data
+
+
+def _group_policies(ctx: Context, variants: Sequence[Variant]) -> dict[int, dict[str, bytes]]:
+    """The bytes of each group's trained policy files (what a zero-shot job ships to its worker)."""
+    from glamdring_core.remote import INIT_FILES
+
+    return {g: {name: (group_dir(ctx, g) / name).read_bytes() for name in INIT_FILES}
+            for g in sorted({v.group for v in variants})}
 
 
 def _zero_shot_path(run_dir: Path, fraction: float) -> Path:
@@ -107,7 +127,7 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
     each evaluation payload, and count/average the variants passing velocity+power and also the motor envelopes."""
     out = opts.out
     claim_dir(out, "payload")
-    runs: list[tuple[float, int, Context, list[Variant]]] = []
+    runs: list[tuple[float, int, Context, list[Variant], LinkBounds]] = []
     train_jobs: list[GroupJob] = []
     for f in train_fractions:
         for seed in opts.seed_list:
@@ -117,14 +137,14 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
             check_run_dir(ctx.out, ctx.spec, ctx.backend)
             bounds = stage_bounds(ctx)  # the synthesis stages up to training, batched over every run
             variants = stage_variants(ctx, bounds)
-            runs.append((f, seed, ctx, variants))
+            runs.append((f, seed, ctx, variants, bounds))
             train_jobs += group_jobs(ctx, variants, bounds)
     todo = [j for j in train_jobs if not (Path(j.out_dir) / "evaluation.json").exists()]
     if todo:
         opts.say(f"payload: training {len(todo)} group(s) at {len(train_fractions)} training payloads")
-        executor_for(opts).map(train_and_evaluate, todo)
+        run_group_jobs(executor_for(opts), todo, opts.progress)
     zs_jobs: list[ZeroShotJob] = []
-    for f, seed, ctx, variants in runs:
+    for f, seed, ctx, variants, bounds in runs:
         own = _zero_shot_path(ctx.out, f)
         if not own.exists():  # the training evaluation *is* the evaluation at the training payload
             own_rows = []
@@ -138,12 +158,13 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
         for e in eval_fractions:
             p = _zero_shot_path(ctx.out, e)
             if pct(e) != pct(f) and not p.exists():
-                zs_jobs.append(ZeroShotJob(ctx.spec, str(ctx.out), opts.backend, f, e, str(p)))
+                zs_jobs.append(ZeroShotJob(ctx.spec, str(ctx.out), opts.backend, f, e, str(p), tuple(variants),
+                                           bounds, _group_policies(ctx, variants)))
     if zs_jobs:
         opts.say(f"payload: {len(zs_jobs)} zero-shot evaluation(s)")
-        executor_for(opts).map(_zero_shot, zs_jobs)
+        map_landing(opts, _zero_shot, zs_jobs, lambda i, data: write_json(Path(zs_jobs[i].path), data))
     rows: list[dict[str, Any]] = []
-    for f, seed, ctx, _ in runs:
+    for f, seed, ctx, _, _ in runs:
         for e in eval_fractions:
             data = read_json(_zero_shot_path(ctx.out, e))
             for r in data["variants"]:
