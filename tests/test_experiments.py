@@ -111,6 +111,9 @@ def test_ablation_with_a_feasible_codesign_trains_its_motors_on_go2_geometry(tmp
                     '[search]\nK = 4\ngroup_size = 4\n[training]\npreset = "smoke"\n')
     res = run_ablation(ExperimentOptions(out=tmp_path / "abl", preset="smoke", seeds=1, workers=1), specs=(str(spec),))
     recs = {r["method"]: r for r in res.data["records"]}
+    for r in recs.values():  # what issue 28's table needs of every record
+        assert {"velocity", "cot", "cot_mechanical", "max_actuator_power", "feasible", "reasons"} <= set(r)
+        assert isinstance(r["reasons"], list) and (r["feasible"] or r["status"] == "n/a" or r["reasons"])
     assert recs["glamdring"]["status"] == "ok"
     assert recs["go2_glamdring_motor"]["status"] in ("ok", "fail")
     assert recs["go2_glamdring_motor"]["actuators"] == recs["glamdring"]["actuators"]

@@ -97,7 +97,8 @@ def _codesign_record(spec_name: str, seed: int, outcome: Outcome, run_dir: Path,
         m, d = r.metrics, r.design
         rec.update(status="ok", velocity=m.velocity, cot=m.cot, cot_mechanical=m.cot_mechanical, feasible=True,
                    policy_source=d.policy_source, max_actuator_power=m.max_actuator_power,
-                   upright=m.upright, fails=[], l_upper=d.link_lengths["upper"], l_lower=d.link_lengths["lower"],
+                   upright=m.upright, fails=[], reasons=[], l_upper=d.link_lengths["upper"],
+                   l_lower=d.link_lengths["lower"],
                    actuators=dict(d.actuators), phases=r.gait.phases)
     else:
         checks: set[str] = set()
@@ -105,8 +106,8 @@ def _codesign_record(spec_name: str, seed: int, outcome: Outcome, run_dir: Path,
         if fpath.exists():
             checks = {x["check"] for v in read_json(fpath) for x in v["reasons"]}
         rec.update(status="infeasible", velocity=None, cot=None, cot_mechanical=None, feasible=False,
-                   max_actuator_power=None, upright=None,
-                   fails=sorted(checks), l_upper=None, l_lower=None, actuators=None, phases=None)
+                   max_actuator_power=None, upright=None, fails=sorted(checks), reasons=list(r.reasons),
+                   l_upper=None, l_lower=None, actuators=None, phases=None)
     return rec
 
 
@@ -137,7 +138,8 @@ def _baseline_record(spec_name: str, seed: int, method: str, spec: Spec, job: Gr
             "status": "ok" if ok else "fail", "velocity": m.velocity, "cot": m.cot if ok else None,
             "raw_cot": m.cot, "cot_mechanical": m.cot_mechanical, "policy_source": source,
             "feasible": ok, "max_actuator_power": m.max_actuator_power, "upright": m.upright,
-            "fails": sorted({r.check for r in reasons}), "l_upper": GO2_LINK_LENGTH, "l_lower": GO2_LINK_LENGTH,
+            "fails": sorted({r.check for r in reasons}), "reasons": [r.message for r in reasons],
+            "l_upper": GO2_LINK_LENGTH, "l_lower": GO2_LINK_LENGTH,
             "actuators": {j: actuators[j].name for j in JOINT_TYPES}, "phases": list(m.phases)}
 
 
@@ -201,7 +203,8 @@ def run_ablation(opts: ExperimentOptions, specs: Sequence[str] = ABLATION_SPECS)
                 pending.append((name, seed, "go2_glamdring_motor", spec, job, chosen))
             else:
                 records.append({"spec": name, "seed": seed, "method": "go2_glamdring_motor", "status": "n/a",
-                                "velocity": None, "cot": None, "fails": [], "dir": None})
+                                "velocity": None, "cot": None, "cot_mechanical": None, "max_actuator_power": None,
+                                "feasible": None, "fails": [], "reasons": [], "dir": None})
     todo = [p[4] for p in pending if not (Path(p[4].out_dir) / "evaluation.json").exists()]
     if todo:
         opts.say(f"training {len(todo)} fixed-geometry baseline(s)")
@@ -246,8 +249,8 @@ def _write_ablation(opts: ExperimentOptions, specs: Sequence[str], records: list
         lines.append(f"| {SPEC_LABELS.get(r['spec'], r['spec'])} | {r['seed']} | {METHOD_LABELS[r['method']]} | {v} | {c} | "
                      f"{p} | {verdict} | {motors} |")
     write_text(out / "table.md", "\n".join(lines) + "\n")
-    fields = ["spec", "seed", "method", "status", "velocity", "cot", "raw_cot", "max_actuator_power", "upright", "fails",
-              "l_upper", "l_lower", "actuators", "dir"]
+    fields = ["spec", "seed", "method", "status", "feasible", "velocity", "cot", "raw_cot", "cot_mechanical",
+              "max_actuator_power", "upright", "fails", "reasons", "l_upper", "l_lower", "actuators", "dir"]
     write_csv(out / "ablation.csv", records, fields)
     data = {"experiment": "ablation", "options": options_dict(opts), "specs": list(specs), "records": records,
             "cells": cells, "paper": PAPER_ABLATION, "marks": FAIL_MARKS}
