@@ -22,12 +22,11 @@ from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.feasibility import check_with_actuators
 from glamdring_core.group_job import GroupJob, evaluate_job
 from glamdring_core.kinematics import JOINT_TYPES
-from glamdring_core.morphology import Body, LinkBounds, Morphology, stance_pose
-from glamdring_core.pd import tune_pd
+from glamdring_core.morphology import Body, LinkBounds, Morphology
 from glamdring_core.prior import InitChoice, Prior
 from glamdring_core.ranking import better_or_equal, score_with_actuators
 from glamdring_core.reward import Band, RewardConfig
-from glamdring_core.robot_model import RobotDescription, build_robot, nominal_actuators
+from glamdring_core.robot_model import RobotDescription, nominal_actuators
 from glamdring_core.rundir import read_json, write_json
 from glamdring_core.spec import Spec
 from glamdring_core.training import train_group
@@ -92,6 +91,13 @@ class Context:
         return self.spec.body.to_body()
 
     @property
+    def family(self) -> Any:
+        """The spec's robot family (:class:`~glamdring_core.robot_family.RobotFamily`, ``[robot] family``)."""
+        from glamdring_core import plugins
+
+        return plugins.registry("robot").get(self.spec.robot.family)
+
+    @property
     def payload(self) -> float:
         return self.spec.task.payload_mass
 
@@ -124,17 +130,17 @@ def robot_for(ctx: Context, v: Variant, actuators: Mapping[str, Any] | None = No
     else:
         acts = nominal_actuators(ctx.spec.catalog.name)
     st = v.stance
-    return build_robot(Morphology(v.l_upper, v.l_lower), ctx.body, acts, ctx.payload if payload is None else payload,
-                       pd=PDGains(kp=dict(v.kp), kd=dict(v.kd)),
-                       stance=(st["hip_roll"], st["hip_pitch"], st["knee"], st["height"]))
+    return ctx.family.build(Morphology(v.l_upper, v.l_lower), ctx.body, acts, ctx.payload if payload is None else payload,
+                            PDGains(kp=dict(v.kp), kd=dict(v.kd)),
+                            (st["hip_roll"], st["hip_pitch"], st["knee"], st["height"]))
 
 
 def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actuators: Mapping[str, Any],
                   payload: float, record_motors: bool = False) -> Variant:
     """TunePD (Algorithm 1 line 4) for one morphology: PD gains and stance pose (``record_motors``: the variant is
     built with ``actuators``, not the nominal motors)."""
-    pose = stance_pose(morph)
-    gains = tune_pd(morph, payload, ctx.body, {j: float(actuators[j].mass) for j in JOINT_TYPES})
+    pose = ctx.family.stance(morph)
+    gains = ctx.family.tune_pd(morph, payload, ctx.body, {j: float(actuators[j].mass) for j in JOINT_TYPES})
     return Variant(index, float(morph.l_upper), float(morph.l_lower), group, dict(gains.kp), dict(gains.kd), pose.to_dict(),
                    {j: actuators[j].name for j in JOINT_TYPES} if record_motors else None)
 

@@ -9,6 +9,7 @@ kind          registered object                           called by
 simulator     :class:`SimulatorFactory` → ``Backend``      env, evaluation, crosscheck
 controller    :class:`ControllerFactory` → ``Controller``  env, evaluation (gait phases), deploy docs
 painter       :class:`PainterFactory` → :class:`Painter`    render (software fallback), gym_env rgb_array
+robot         :class:`~glamdring_core.robot_family.RobotFamily`  synthesis (bounds, variants, PD, robot builds)
 sampler       :class:`Sampler`                             synthesis (stage_variants)
 objective     :class:`Objective`                           ranking (:func:`glamdring_core.ranking.rank`)
 catalog       :data:`CatalogSource`                        actuators.load_catalog
@@ -32,6 +33,8 @@ import numpy as np
 from glamdring_core.backend import Backend, SimConfig
 from glamdring_core.controller import Controller, check_controller
 from glamdring_core.kinematics import N_JOINTS, N_LEGS
+from glamdring_core.robot_family import RobotFamily as RobotFamily
+from glamdring_core.robot_family import check_robot_family as check_robot_family
 
 T = TypeVar("T")
 R = TypeVar("R")

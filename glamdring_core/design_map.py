@@ -90,10 +90,9 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
     source = map_policy(policy)
     out = check_out_path(out)
     ctx = Context.create(spec, out, backend)
-    from glamdring_core.morphology import compute_link_bounds
 
     try:
-        bounds = compute_link_bounds(ctx.body, ctx.catalog, ctx.payload)
+        bounds = ctx.family.link_bounds(ctx.body, ctx.catalog, ctx.payload)
     except EmptyDesignSpaceError as exc:
         raise GlamdringError(f"{spec.source}: nothing to map: {exc}") from None
     points = grid_points(bounds, grid)

@@ -1,7 +1,7 @@
 """Hook specifications: the contract between glamdring's core and its plugins.
 
-Every concrete capability (simulator backends, controller families, painters, morphology samplers, design objectives,
-actuator catalogues, executors) is contributed by a plugin through one of these ``register(...)`` callback hooks.
+Every concrete capability (simulator backends, controller families, painters, robot families, morphology samplers,
+design objectives, actuator catalogues, executors) is contributed by a plugin through one of these ``register(...)`` callback hooks.
 Built-in plugins use the very same ``glamdring`` entry-point group as third-party packages.
 
 A plugin module implements any subset of the hooks with :data:`hookimpl`::
@@ -79,6 +79,19 @@ def glamdring_register_painters(register: Register) -> None:
 # ---------------------------------------------------------------------------------------------------------
 # Design space and selection
 # ---------------------------------------------------------------------------------------------------------
+
+
+@hookspec
+def glamdring_register_robots(register: Register) -> None:
+    """Register robot families.
+
+    :param register: call ``register(name, family)`` once per family (:class:`glamdring_core.robot_family.
+        RobotFamily`): its design variables and their admissible box, admissibility, stance pose, PD tuning and the
+        robot description one design builds (what every simulator backend takes). A spec picks one with
+        ``[robot] family``; the built-in ``quadruped`` is the paper's box-trunk quadruped.
+
+    The return value of the hook is ignored; names must be unique across plugins.
+    """
 
 
 @hookspec

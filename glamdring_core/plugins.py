@@ -30,6 +30,7 @@ KINDS: dict[str, str] = {
     "simulator": "glamdring_register_simulators",
     "controller": "glamdring_register_controllers",
     "painter": "glamdring_register_painters",
+    "robot": "glamdring_register_robots",
     "sampler": "glamdring_register_samplers",
     "objective": "glamdring_register_objectives",
     "catalog": "glamdring_register_catalogs",
@@ -147,7 +148,8 @@ def registries(refresh: bool = False) -> dict[str, Registry]:
 
 
 def registry(kind: str) -> Registry:
-    """The registry of one kind (``simulator``, ``controller``, ``painter``, ``sampler``, ``objective``, ``catalog``, ``executor``)."""
+    """The registry of one kind (``simulator``, ``controller``, ``painter``, ``robot``, ``sampler``, ``objective``,
+    ``catalog``, ``executor``)."""
     if kind not in KINDS:
         raise PluginError(f"unknown plugin kind {kind!r}; kinds: {', '.join(KINDS)}")
     return registries()[kind]

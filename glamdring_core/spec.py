@@ -1,9 +1,10 @@
 """Synthesis specification: the TOML schema and its validating loader (the frozen attrs classes of a spec live in
 :mod:`glamdring_core.spec_model` and are re-exported here).
 
-A spec file has the tables ``[task]``, ``[catalog]``, ``[search]``, ``[body]``, ``[controller]`` and ``[training]``
+A spec file has the tables ``[task]``, ``[catalog]``, ``[search]``, ``[body]``, ``[robot]``, ``[controller]`` and
+``[training]``
 (all optional; every field has a documented default). Plugin names (``task.objective``, ``search.sampler``,
-``controller.name``) are checked against the registered plugins, listing the available ones. Every problem — bad
+``controller.name``, ``robot.family``) are checked against the registered plugins, listing the available ones. Every problem — bad
 TOML, unknown table or key (with a "did you mean"), wrong type, out-of-range value, inconsistent values, unknown
 plugin — raises one :class:`SpecError` naming the file, the ``table.key``, the value and what is allowed. Nothing is
 silently defaulted or coerced.
@@ -37,13 +38,14 @@ from glamdring_core.spec_model import (
     BodySpec,
     CatalogSpec,
     ControllerSpec,
+    RobotSpec,
     SearchSpec,
     Spec,
     TaskSpec,
     TrainingSpec,
 )
 
-__all__ = ["BodySpec", "CatalogSpec", "ControllerSpec", "SearchSpec", "Spec", "TaskSpec", "TrainingSpec"]
+__all__ = ["BodySpec", "CatalogSpec", "ControllerSpec", "RobotSpec", "SearchSpec", "Spec", "TaskSpec", "TrainingSpec"]
 
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -117,6 +119,12 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("height", "height", "float", _num(0.02, 1.0), "a number in [0.02, 1] m"),
             _Field("mass", "mass", "float", _num(0.1, 500.0), "a number in [0.1, 500] kg"),
             _Field("nominal_mass", "nominal_mass", "float", _num(0.1, 1000.0), "a number in [0.1, 1000] kg"),
+        ],
+    ),
+    "robot": (
+        RobotSpec,
+        [
+            _Field("family", "family", "str", lambda v: bool(v.strip()), "a registered robot family (e.g. quadruped)"),
         ],
     ),
     "controller": (
@@ -296,6 +304,7 @@ def spec_from_dict(data: dict[str, Any], file: str = "<spec>", check_plugins: bo
         controller=ControllerSpec(**tables.get("controller", {})),
         training=TrainingSpec(**tables.get("training", {})),
         source=file,
+        robot=RobotSpec(**tables.get("robot", {})),
     )
     _check_cross(spec)
     if check_plugins:
@@ -304,7 +313,8 @@ def spec_from_dict(data: dict[str, Any], file: str = "<spec>", check_plugins: bo
 
 
 #: Spec fields that name a plugin: field → plugin kind.
-PLUGIN_FIELDS = {"task.objective": "objective", "search.sampler": "sampler", "controller.name": "controller"}
+PLUGIN_FIELDS = {"task.objective": "objective", "search.sampler": "sampler", "controller.name": "controller",
+                 "robot.family": "robot"}
 
 
 def _check_registered(spec: Spec) -> None:
@@ -312,7 +322,7 @@ def _check_registered(spec: Spec) -> None:
     from glamdring_core import plugins
 
     values = {"task.objective": spec.task.objective, "search.sampler": spec.search.sampler,
-              "controller.name": spec.controller.name}
+              "controller.name": spec.controller.name, "robot.family": spec.robot.family}
     for field, kind in PLUGIN_FIELDS.items():
         names = plugins.registry(kind).names()
         if values[field] not in names:
@@ -438,6 +448,7 @@ def spec_to_toml_dict(spec: Spec) -> dict[str, Any]:
         "search": search,
         "body": attrs.asdict(spec.body),
         "controller": attrs.asdict(spec.controller),
+        "robot": attrs.asdict(spec.robot),
         "training": training,
     }
 

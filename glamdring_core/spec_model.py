@@ -112,6 +112,14 @@ class SearchSpec:
 
 
 @attrs.frozen
+class RobotSpec:
+    """Which registered robot family the design space is made of (``glamdring_core.robot_family``)."""
+
+    family: str = "quadruped"
+    """Registered robot family (``quadruped`` = the paper's box-trunk quadruped, its trunk from ``[body]``)."""
+
+
+@attrs.frozen
 class ControllerSpec:
     """Which registered controller family drives the joints."""
 
@@ -162,6 +170,7 @@ class Spec:
     controller: ControllerSpec = attrs.field(factory=ControllerSpec)
     training: TrainingSpec = attrs.field(factory=TrainingSpec)
     source: str = "<spec>"
+    robot: RobotSpec = attrs.field(factory=RobotSpec)
 
     @property
     def k(self) -> int:
@@ -186,6 +195,7 @@ class Spec:
             "search": {**attrs.asdict(self.search), "K": self.k, "screen": self.screen},
             "body": attrs.asdict(self.body),
             "controller": attrs.asdict(self.controller),
+            "robot": attrs.asdict(self.robot),
             "training": {"preset": self.training.preset, "init": self.training.init,
                          **attrs.asdict(self.training_config)},
         }

@@ -45,7 +45,6 @@ from glamdring_core.morphology import (
     EmptyDesignSpaceError,
     LinkBounds,
     Morphology,
-    compute_link_bounds,
 )
 from glamdring_core.prior import resolve_init
 from glamdring_core.provenance import provenance
@@ -85,7 +84,7 @@ def stage_bounds(ctx: Context) -> LinkBounds:
         if d["upper"][0] > d["upper"][1] or d["lower"][0] > d["lower"][1]:
             raise BundleError(f"{path}: each [lo, hi] must have lo ≤ hi; delete it to recompute the bounds")
         return LinkBounds(tuple(d["upper"]), tuple(d["lower"]))
-    bounds = compute_link_bounds(ctx.body, ctx.catalog, ctx.payload)
+    bounds = ctx.family.link_bounds(ctx.body, ctx.catalog, ctx.payload)
     write_json(path, bounds.to_dict())
     return bounds
 

@@ -33,6 +33,11 @@ def test_controller_contract(name):
     contracts.check_controller_factory(plugins.registry("controller").get(name))
 
 
+@pytest.mark.parametrize("name", _names("robot"))
+def test_robot_family_contract(name):
+    contracts.check_robot_family(plugins.registry("robot").get(name))
+
+
 @pytest.mark.parametrize("name", _names("sampler"))
 def test_sampler_contract(name):
     contracts.check_sampler(plugins.registry("sampler").get(name))

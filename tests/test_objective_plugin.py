@@ -40,7 +40,7 @@ def test_smoke_synthesis_ranked_by_the_example_objective(extra_entry_points, cli
 
 
 def test_unknown_objective_or_controller_is_refused_naming_the_field_and_the_available_names(cli, tmp_path):
-    for table, key in (("task", "objective"), ("controller", "name")):
+    for table, key in (("task", "objective"), ("controller", "name"), ("robot", "family")):
         spec = tmp_path / f"{table}.toml"
         spec.write_text(f'[{table}]\n{key} = "nope"\n')
         res = cli(["validate", str(spec)])
@@ -48,6 +48,7 @@ def test_unknown_objective_or_controller_is_refused_naming_the_field_and_the_ava
         assert f"{table}.{key} = 'nope'" in res.output and "unknown" in res.output
     assert "cot, payload, speed" in cli(["validate", str(tmp_path / "task.toml")]).output
     assert "one of hopf" in cli(["validate", str(tmp_path / "controller.toml")]).output
+    assert "quadruped" in cli(["validate", str(tmp_path / "robot.toml")]).output
     res = cli(["run", str(bundled_spec("default")), "--preset", "smoke", "--objective", "nope", "--out",
                str(tmp_path / "x")])
     assert res.exit_code == 2 and "task.objective = 'nope'" in res.output and not (tmp_path / "x").exists()

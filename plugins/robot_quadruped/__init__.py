@@ -1,0 +1,60 @@
+"""The built-in robot family ``quadruped``: the paper's box-trunk quadruped (``glamdring_core.morphology``,
+``glamdring_core.robot_description``).
+
+A solid-box trunk from the spec's ``[body]``, four legs FL, FR, RL, RR of hip-roll → hip-pitch → knee, thigh and
+shank cylinders whose lengths are the design variables, the foot a sphere at the shank's end; the admissible box
+from the catalogue's stall torques and the payload (the paper's bounds), the stance at 85 % of the leg's reach, PD
+gains from the leg's swing inertia.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from glamdring_core.hookspecs import hookimpl
+from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.robot_family import DesignVariable
+
+
+class QuadrupedFamily:
+    """The paper's quadruped as a :class:`~glamdring_core.robot_family.RobotFamily`."""
+
+    design_variables = (
+        DesignVariable("l_upper", "m", "thigh length: hip-pitch axis to knee axis"),
+        DesignVariable("l_lower", "m", "shank length: knee axis to foot centre"),
+    )
+    joint_types = JOINT_TYPES
+
+    def link_bounds(self, body: Any, catalog: Any, payload_mass: float) -> Any:
+        from glamdring_core.morphology import compute_link_bounds
+
+        return compute_link_bounds(body, catalog, payload_mass)
+
+    def admissible(self, l_upper: Any, l_lower: Any) -> np.ndarray:
+        from glamdring_core.morphology import DEFAULT_RULES, admissible_mask
+
+        return np.asarray(admissible_mask(l_upper, l_lower, DEFAULT_RULES), dtype=bool)
+
+    def stance(self, morph: Any) -> Any:
+        from glamdring_core.morphology import stance_pose
+
+        return stance_pose(morph)
+
+    def tune_pd(self, morph: Any, payload_mass: float, body: Any, actuator_masses: Mapping[str, float]) -> Any:
+        from glamdring_core.pd import tune_pd
+
+        return tune_pd(morph, payload_mass, body, actuator_masses)
+
+    def build(self, morph: Any, body: Any, actuators: Mapping[str, Any], payload_mass: float, pd: Any,
+              stance: tuple[float, float, float, float]) -> Any:
+        from glamdring_core.robot_description import build_robot
+
+        return build_robot(morph, body, actuators, payload_mass, pd=pd, stance=stance)
+
+
+@hookimpl
+def glamdring_register_robots(register):
+    register("quadruped", QuadrupedFamily())
