@@ -80,7 +80,7 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
     from glamdring_core.feasibility import check_variant
     from glamdring_core.gaits import classify
     from glamdring_core.kinematics import JOINT_TYPES
-    from glamdring_core.morphology import DEFAULT_RULES, EmptyDesignSpaceError, Morphology, admissible_mask
+    from glamdring_core.morphology import EmptyDesignSpaceError, Morphology
     from glamdring_core.robot_model import nominal_actuators
     from glamdring_core.rundir import check_out_path, write_json
 
@@ -96,7 +96,7 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
     except EmptyDesignSpaceError as exc:
         raise GlamdringError(f"{spec.source}: nothing to map: {exc}") from None
     points = grid_points(bounds, grid)
-    ok = admissible_mask(np.array([p[0] for p in points]), np.array([p[1] for p in points]), DEFAULT_RULES)
+    ok = ctx.family.admissible(np.array([p[0] for p in points]), np.array([p[1] for p in points]))
     acts = nominal_actuators(spec.catalog.name)
     robots = []
     for i, (u, ll) in enumerate(points):

@@ -32,7 +32,7 @@ from glamdring_core.actuator_model import Actuator
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.feasibility import Feasibility, Reason, check_with_actuators, summarise
 from glamdring_core.kinematics import JOINT_TYPES
-from glamdring_core.morphology import DEFAULT_RULES, LinkBounds, Morphology
+from glamdring_core.morphology import LinkBounds, Morphology
 from glamdring_core.motor_choice import Limits, MotorSetEstimate, best_motor_set, non_dominated, price_motor_sets
 from glamdring_core.robot_model import nominal_actuators
 from glamdring_core.rundir import read_json, write_json
@@ -117,7 +117,7 @@ def stage_screen(ctx: Context, bounds: LinkBounds, say: Callable[[str], None]) -
         rows = read_json(path, schemas.SCREEN)
     else:
         t0 = time.time()
-        morphs = screen_points(bounds, ctx.spec.screen, ctx.spec.search.seed, DEFAULT_RULES)
+        morphs = screen_points(bounds, ctx.spec.screen, ctx.spec.search.seed, ctx.family.rules)
         robots = [robot_for(ctx, tuned_variant(ctx, i, m, 0, nominal, ctx.payload)) for i, m in enumerate(morphs)]
         say(f"screen: {len(robots)} bodies zero-shot with "
             f"{'the init policy' if init_policy_dir(ctx) else 'the CPG initial parameters (scratch)'}")

@@ -34,10 +34,14 @@ class RobotFamily(Protocol):
 
     :ivar design_variables: the family's design variables, in the order of a design point ``(l_upper, l_lower)``.
     :ivar joint_types: the joint types of one leg, proximal first (the catalogue assigns one motor per type).
+    :ivar rules: the admissibility rules of its designs.
     """
 
     design_variables: tuple[DesignVariable, ...]
     joint_types: tuple[str, ...]
+    rules: Any
+    """The geometric admissibility rules (:class:`~glamdring_core.morphology.AdmissibilityRules`) the samplers and
+    the screen draw designs under; :meth:`admissible` applies them."""
 
     def link_bounds(self, body: Any, catalog: Any, payload_mass: float) -> Any:
         """The admissible box of the design variables (:class:`~glamdring_core.morphology.LinkBounds`, m) for this

@@ -41,7 +41,6 @@ from glamdring_core.feasibility import Feasibility, check_variant, check_with_ac
 from glamdring_core.group_job import GroupJob, evaluate_each, evaluate_job
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import (
-    DEFAULT_RULES,
     EmptyDesignSpaceError,
     LinkBounds,
     Morphology,
@@ -104,7 +103,7 @@ def stage_variants(ctx: Context, bounds: LinkBounds, proposed: list[Variant] | N
         write_json(path, [v.to_dict() for v in proposed])
         return proposed
     sampler = plugins.registry("sampler").get(ctx.spec.search.sampler)
-    morphs = sampler(bounds, ctx.spec.k, ctx.spec.search.seed, DEFAULT_RULES)
+    morphs = sampler(bounds, ctx.spec.k, ctx.spec.search.seed, ctx.family.rules)
     acts = nominal_actuators(ctx.spec.catalog.name)
     g = ctx.spec.search.group_size
     variants = [tuned_variant(ctx, i, Morphology(m.l_upper, m.l_lower), i // g, acts, ctx.payload)

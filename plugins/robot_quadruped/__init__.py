@@ -16,6 +16,7 @@ import numpy as np
 
 from glamdring_core.hookspecs import hookimpl
 from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.morphology import DEFAULT_RULES
 from glamdring_core.robot_family import DesignVariable
 
 
@@ -27,6 +28,7 @@ class QuadrupedFamily:
         DesignVariable("l_lower", "m", "shank length: knee axis to foot centre"),
     )
     joint_types = JOINT_TYPES
+    rules = DEFAULT_RULES
 
     def link_bounds(self, body: Any, catalog: Any, payload_mass: float) -> Any:
         from glamdring_core.morphology import compute_link_bounds
@@ -34,9 +36,9 @@ class QuadrupedFamily:
         return compute_link_bounds(body, catalog, payload_mass)
 
     def admissible(self, l_upper: Any, l_lower: Any) -> np.ndarray:
-        from glamdring_core.morphology import DEFAULT_RULES, admissible_mask
+        from glamdring_core.morphology import admissible_mask
 
-        return np.asarray(admissible_mask(l_upper, l_lower, DEFAULT_RULES), dtype=bool)
+        return np.asarray(admissible_mask(l_upper, l_lower, self.rules), dtype=bool)
 
     def stance(self, morph: Any) -> Any:
         from glamdring_core.morphology import stance_pose
