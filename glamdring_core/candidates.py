@@ -93,9 +93,9 @@ class Context:
     @property
     def family(self) -> Any:
         """The spec's robot family (:class:`~glamdring_core.robot_family.RobotFamily`, ``[robot] family``)."""
-        from glamdring_core import plugins
+        from glamdring_core.robot_family import family_for
 
-        return plugins.registry("robot").get(self.spec.robot.family)
+        return family_for(self.spec.robot, self.spec.source)
 
     @property
     def payload(self) -> float:

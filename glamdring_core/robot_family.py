@@ -12,6 +12,7 @@ them for the user (``design_variables``) and decides their box.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from typing import Any, Protocol, runtime_checkable
 
@@ -69,6 +70,24 @@ class RobotFamily(Protocol):
         simulator backend and writer takes) with these motors (joint type → actuator), payload (kg), gains and
         stance (hip_roll, hip_pitch, knee in rad, height in m)."""
         ...
+
+
+#: Optional family method (not part of :class:`RobotFamily`): ``configure(robot, spec_file)`` takes the spec's
+#: ``[robot]`` table (:class:`~glamdring_core.spec_model.RobotSpec`) and the spec file's path and returns the family
+#: configured for it (e.g. with the robot read from ``[robot] path``), raising
+#: :class:`~glamdring_core.errors.SpecError` for a table it cannot use. Families without it take no settings.
+CONFIGURE_HOOK = "configure"
+
+
+@functools.lru_cache(maxsize=16)
+def family_for(robot: Any, spec_file: str) -> Any:
+    """The registered family ``robot.family``, configured with the ``[robot]`` table when it takes settings
+    (:data:`CONFIGURE_HOOK`); cached, since configuring may read a robot file."""
+    from glamdring_core import plugins
+
+    family = plugins.registry("robot").get(robot.family)
+    configure = getattr(family, CONFIGURE_HOOK, None)
+    return family if configure is None else configure(robot, spec_file)
 
 
 def check_robot_family(family: Any) -> None:

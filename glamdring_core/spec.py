@@ -125,6 +125,11 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
         RobotSpec,
         [
             _Field("family", "family", "str", lambda v: bool(v.strip()), "a registered robot family (e.g. quadruped)"),
+            _Field("path", "path", "str", lambda v: bool(v.strip()), "a URDF or MJCF file (or pybullet_data:<path>)"),
+            _Field("thigh", "thigh", "str", lambda v: bool(v.strip()), "a glob pattern of the thigh links"),
+            _Field("calf", "calf", "str", lambda v: bool(v.strip()), "a glob pattern of the calf links"),
+            _Field("scale_min", "scale_min", "float", _num(0.1, 1.0), "a number in [0.1, 1] (fraction of the file's length)"),
+            _Field("scale_max", "scale_max", "float", _num(1.0, 5.0), "a number in [1, 5] (fraction of the file's length)"),
         ],
     ),
     "controller": (
@@ -328,6 +333,9 @@ def _check_registered(spec: Spec) -> None:
         if values[field] not in names:
             raise SpecError(spec.source, field, values[field], "one of " + ", ".join(names),
                             f"unknown {kind}" + _suggest(values[field], names))
+    from glamdring_core.robot_family import family_for
+
+    family_for(spec.robot, spec.source)  # a family that reads a robot file checks it here (SpecError)
 
 
 def _check_cross(spec: Spec) -> None:
@@ -448,7 +456,7 @@ def spec_to_toml_dict(spec: Spec) -> dict[str, Any]:
         "search": search,
         "body": attrs.asdict(spec.body),
         "controller": attrs.asdict(spec.controller),
-        "robot": attrs.asdict(spec.robot),
+        "robot": {k: v for k, v in attrs.asdict(spec.robot).items() if v is not None},
         "training": training,
     }
 

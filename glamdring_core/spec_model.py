@@ -116,7 +116,19 @@ class RobotSpec:
     """Which registered robot family the design space is made of (``glamdring_core.robot_family``)."""
 
     family: str = "quadruped"
-    """Registered robot family (``quadruped`` = the paper's box-trunk quadruped, its trunk from ``[body]``)."""
+    """Registered robot family (``quadruped`` = the paper's box-trunk quadruped, its trunk from ``[body]``;
+    ``file`` = a quadruped read from ``path``)."""
+    path: str | None = None
+    """``file`` family: the robot's URDF or MJCF file, relative to the spec file's folder, or
+    ``pybullet_data:<path>`` for a file that ships with PyBullet (e.g. ``pybullet_data:a1/a1.urdf``)."""
+    thigh: str | None = None
+    """``file`` family: a glob pattern naming each leg's thigh link (e.g. ``*_thigh``); default: common names."""
+    calf: str | None = None
+    """``file`` family: a glob pattern naming each leg's calf link (e.g. ``*_calf``); default: common names."""
+    scale_min: float = 0.6
+    """``file`` family: the smallest thigh or calf length, as a fraction of the file's own (the box's lower edge)."""
+    scale_max: float = 1.5
+    """``file`` family: the largest thigh or calf length, as a fraction of the file's own (the box's upper edge)."""
 
 
 @attrs.frozen
@@ -195,7 +207,7 @@ class Spec:
             "search": {**attrs.asdict(self.search), "K": self.k, "screen": self.screen},
             "body": attrs.asdict(self.body),
             "controller": attrs.asdict(self.controller),
-            "robot": attrs.asdict(self.robot),
+            "robot": {k: v for k, v in attrs.asdict(self.robot).items() if v is not None},
             "training": {"preset": self.training.preset, "init": self.training.init,
                          **attrs.asdict(self.training_config)},
         }
