@@ -34,10 +34,11 @@ ONNX_DOMAINS = ("", "ai.onnx")
 
 
 def expected_joints() -> list[str]:
-    """The 12 joint names glamdring writes, in order (FL, FR, RL, RR × hip_roll, hip_pitch, knee)."""
-    from glamdring_core.kinematics import JOINT_TYPES, LEGS
+    """The joint names glamdring writes for the built-in quadruped, in order:
+    :attr:`glamdring_core.layout.QUADRUPED.joint_names` (FL, FR, RL, RR × hip_roll, hip_pitch, knee)."""
+    from glamdring_core.layout import QUADRUPED
 
-    return [f"{leg}_{j}" for leg in LEGS for j in JOINT_TYPES]
+    return list(QUADRUPED.joint_names)
 
 
 def _read_xml(path: Path) -> Any:

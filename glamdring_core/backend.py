@@ -22,7 +22,7 @@ import attrs
 import numpy as np
 
 from glamdring_core.errors import FieldError
-from glamdring_core.kinematics import N_JOINTS
+from glamdring_core.layout import QUADRUPED, JointLayout
 from glamdring_core.robot_model import RobotDescription
 
 
@@ -73,7 +73,8 @@ class BatchState:
     """Preallocated batched readouts, refilled in place by every ``reset``/``step`` (n = n_envs).
 
     Velocities are in the body frame; ``base_pos`` is relative to the env's own spawn origin (x, y) and the ground
-    (z). Joint arrays are in joint order (leg-major FL, FR, RL, RR × [hip_roll, hip_pitch, knee]).
+    (z). Joint arrays are in the order of the robots' :class:`~glamdring_core.layout.JointLayout` (leg-major; for
+    the quadruped FL, FR, RL, RR × [hip_roll, hip_pitch, knee]); ``n_joints`` and ``n_legs`` are its counts.
     """
 
     base_lin_vel: np.ndarray  #: (n, 3) m/s, body frame
@@ -82,22 +83,23 @@ class BatchState:
     base_height: np.ndarray  #: (n,) m, trunk centre above the ground
     base_pos: np.ndarray  #: (n, 3) m
     base_quat: np.ndarray  #: (n, 4) world orientation (w, x, y, z)
-    q: np.ndarray  #: (n, 12) rad
-    qd: np.ndarray  #: (n, 12) rad/s
-    tau: np.ndarray  #: (n, 12) N·m applied at the last substep (after envelope clipping)
-    power: np.ndarray  #: (n, 12) W electrical per actuator, mean over the substeps of the last step
-    foot_contact: np.ndarray  #: (n, 4) bool
+    q: np.ndarray  #: (n, n_joints) rad
+    qd: np.ndarray  #: (n, n_joints) rad/s
+    tau: np.ndarray  #: (n, n_joints) N·m applied at the last substep (after envelope clipping)
+    power: np.ndarray  #: (n, n_joints) W electrical per actuator, mean over the substeps of the last step
+    foot_contact: np.ndarray  #: (n, n_legs) bool
     trunk_contact: np.ndarray  #: (n,) bool, trunk touches the ground
     fallen: np.ndarray  #: (n,) bool: tilt > fall_tilt or height < fraction × standing or trunk contact (or invalid)
     invalid: np.ndarray  #: (n,) bool: NaN/Inf or exploding state at this step; the env has been reset to stance
 
     @classmethod
-    def empty(cls, n: int) -> BatchState:
-        """Zero-filled arrays for ``n`` envs."""
+    def empty(cls, n: int, layout: JointLayout = QUADRUPED) -> BatchState:
+        """Zero-filled arrays for ``n`` envs of robots with joint layout ``layout``."""
         f = lambda *s: np.zeros(s, dtype=np.float64)  # noqa: E731
         b = lambda *s: np.zeros(s, dtype=bool)  # noqa: E731
-        st = cls(f(n, 3), f(n, 3), f(n, 3), f(n), f(n, 3), f(n, 4), f(n, 12), f(n, 12), f(n, 12), f(n, 12),
-                 b(n, 4), b(n), b(n), b(n))
+        nj, nl = layout.n_joints, layout.n_legs
+        st = cls(f(n, 3), f(n, 3), f(n, 3), f(n), f(n, 3), f(n, 4), f(n, nj), f(n, nj), f(n, nj), f(n, nj),
+                 b(n, nl), b(n), b(n), b(n))
         st.base_quat[:, 0] = 1.0
         st.projected_gravity[:, 2] = -1.0
         return st
@@ -105,7 +107,10 @@ class BatchState:
 
 @runtime_checkable
 class Backend(Protocol):
-    """What a simulator plugin's ``factory(robots, sim_config, seed)`` returns."""
+    """What a simulator plugin's ``factory(robots, sim_config, seed)`` returns.
+
+    ``n_joints`` and ``n_legs`` below are the counts of the robots' joint layout (:func:`robots_layout`).
+    """
 
     n_envs: int
     robots: list[RobotDescription]
@@ -119,11 +124,11 @@ class Backend(Protocol):
         ...
 
     def step(self, q_target: np.ndarray) -> BatchState:
-        """Advance one control step with joint targets ``q_target`` ((n, 12) float64, rad); returns :attr:`state`."""
+        """Advance one control step with joint targets ``q_target`` ((n, n_joints) float64, rad); returns :attr:`state`."""
         ...
 
     def set_gains(self, kp: np.ndarray, kd: np.ndarray) -> None:
-        """Replace the PD gains ((n, 12) or (12,) arrays, N·m/rad and N·m·s/rad)."""
+        """Replace the PD gains ((n, n_joints) or (n_joints,) arrays, N·m/rad and N·m·s/rad)."""
         ...
 
     def close(self) -> None:
@@ -155,9 +160,13 @@ class ActuatorBank:
     """
 
     def __init__(self, actuators: Sequence[Sequence[Any]]) -> None:
+        """:param actuators: per env, the actuator object of every joint in joint order (all rows the same length)."""
         n = len(actuators)
+        widths = {len(row) for row in actuators}
+        if len(widths) > 1:
+            raise FieldError("<sim>", "actuators", sorted(widths), "the same number of joints in every env")
         uniq: list[Any] = []
-        index = np.zeros((n, N_JOINTS), dtype=np.int64)
+        index = np.zeros((n, widths.pop() if widths else 0), dtype=np.int64)
         for i, row in enumerate(actuators):
             for j, act in enumerate(row):
                 for k, u in enumerate(uniq):
@@ -202,14 +211,14 @@ class ActuatorBank:
                 "resistance": pick(lambda u: float(u.terminal_resistance)), "regen": pick(lambda u: bool(u.regen))}
 
     def max_torque(self, qd: np.ndarray) -> np.ndarray:
-        """(n, 12) torque limit (N·m) at joint speeds ``qd`` (rad/s)."""
+        """(n, n_joints) torque limit (N·m) at joint speeds ``qd`` (rad/s)."""
         k = np.abs(qd) * self.inv_dw
         np.nan_to_num(k, copy=False, nan=ENVELOPE_TABLE_POINTS, posinf=ENVELOPE_TABLE_POINTS)
         idx = np.minimum(k.astype(np.int64) + 1, ENVELOPE_TABLE_POINTS)
         return self.table[self.row_offset + idx]
 
     def power(self, tau: np.ndarray, qd: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Mean electrical power (W) over the leading (substep) axis of ``tau``/``qd`` (S, n, 12), into ``out``."""
+        """Mean electrical power (W) over the leading (substep) axis of ``tau``/``qd`` (S, n, n_joints), into ``out``."""
         if len(self.unique) == 1:
             out[:] = np.asarray(self.unique[0].electrical_power(tau, qd)).mean(axis=0)
             return out
@@ -253,16 +262,25 @@ def quat_rotate_inverse(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------------------
 
 
+def robots_layout(robots: Sequence[Any]) -> JointLayout:
+    """The joint layout shared by ``robots`` (each one's ``layout``; :data:`~glamdring_core.layout.QUADRUPED` for a
+    description without one). A batch steps one joint array shape, so differing layouts are an error."""
+    layouts = {getattr(r, "layout", QUADRUPED) for r in robots}
+    if len(layouts) != 1:
+        raise FieldError("<sim>", "robots", sorted(str(x) for x in layouts), "robots of one joint layout per batch")
+    return layouts.pop()
+
+
 class BatchBackend:
     """Engine-independent part of a backend; engine plugins subclass it and implement the ``_engine_*`` methods.
 
     Subclass hooks (all vectorised over envs on the engine side as far as the engine allows):
 
-    * ``_engine_joint_state(q, qd)``: fill (n, 12) joint angles/speeds from the engine.
-    * ``_engine_step(tau)``: apply (n, 12) joint torques and advance every env one physics step.
+    * ``_engine_joint_state(q, qd)``: fill (n, n_joints) joint angles/speeds from the engine.
+    * ``_engine_step(tau)``: apply (n, n_joints) joint torques and advance every env one physics step.
     * ``_engine_base_state(pos, quat, lin_vel_world, ang_vel_world)``: fill base readouts (world frame, pos relative
       to each env's origin).
-    * ``_engine_contacts(foot, trunk)``: fill (n, 4) / (n,) contact flags.
+    * ``_engine_contacts(foot, trunk)``: fill (n, n_legs) / (n,) contact flags.
     * ``_engine_reset(idx, q, qd, base_pos, base_quat, lin_vel_world, ang_vel_world)``: write a state for envs idx.
     """
 
@@ -275,25 +293,29 @@ class BatchBackend:
         self.rng = np.random.default_rng(seed)
         self.invalid_count = 0
         n, S = self.n_envs, self.sim_config.substeps
-        self.state = BatchState.empty(n)
+        self.layout = robots_layout(self.robots)
+        """The joint layout every env's robot shares (:func:`robots_layout`)."""
+        self.state = BatchState.empty(n, self.layout)
         self.kp = np.stack([r.kp_vector() for r in self.robots])
         self.kd = np.stack([r.kd_vector() for r in self.robots])
         self.q_stance = np.stack([r.q_stance() for r in self.robots])
         self.limits = np.stack([r.limits_array() for r in self.robots])
         self.standing_height = np.array([r.standing_height for r in self.robots])
         self.bank = ActuatorBank([r.joint_actuators() for r in self.robots])
-        self._tau_buf = np.zeros((S, n, N_JOINTS))
-        self._qd_buf = np.zeros((S, n, N_JOINTS))
+        nj = self.layout.n_joints
+        self._tau_buf = np.zeros((S, n, nj))
+        self._qd_buf = np.zeros((S, n, nj))
         self._lin_w = np.zeros((n, 3))
         self._ang_w = np.zeros((n, 3))
-        self._err = np.zeros((n, N_JOINTS))
+        self._err = np.zeros((n, nj))
         self._cos_tilt = math.cos(self.sim_config.fall_tilt)
 
     # ----- contract -----
     def set_gains(self, kp: np.ndarray, kd: np.ndarray) -> None:
-        """Replace PD gains: (n, 12) or (12,) arrays (N·m/rad, N·m·s/rad)."""
-        self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (self.n_envs, N_JOINTS)).copy()
-        self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (self.n_envs, N_JOINTS)).copy()
+        """Replace PD gains: (n, n_joints) or (n_joints,) arrays (N·m/rad, N·m·s/rad)."""
+        shape = (self.n_envs, self.layout.n_joints)
+        self.kp = np.broadcast_to(np.asarray(kp, dtype=float), shape).copy()
+        self.kd = np.broadcast_to(np.asarray(kd, dtype=float), shape).copy()
 
     def reset(self, mask: np.ndarray | None = None, noise: float = 0.0, rng: np.random.Generator | None = None) -> BatchState:
         """Reset envs in ``mask`` (all if None) to stance, optionally perturbed; see :class:`Backend`."""
@@ -311,8 +333,8 @@ class BatchBackend:
     def step(self, q_target: np.ndarray) -> BatchState:
         """One control step of the clipped PD law; see :class:`Backend`."""
         qt = np.asarray(q_target, dtype=np.float64)
-        if qt.shape != (self.n_envs, N_JOINTS):
-            raise FieldError("<sim>", "q_target", qt.shape, f"an array of shape ({self.n_envs}, {N_JOINTS})")
+        if qt.shape != (self.n_envs, self.layout.n_joints):
+            raise FieldError("<sim>", "q_target", qt.shape, f"an array of shape ({self.n_envs}, {self.layout.n_joints})")
         st = self.state
         invalid = self._advance(qt)
         if invalid.any():

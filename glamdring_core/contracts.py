@@ -29,9 +29,8 @@ from typing import Any, Protocol, TypedDict, TypeVar, runtime_checkable
 
 import numpy as np
 
-from glamdring_core.backend import Backend, SimConfig
+from glamdring_core.backend import Backend, SimConfig, robots_layout
 from glamdring_core.controller import Controller, check_controller
-from glamdring_core.kinematics import N_JOINTS, N_LEGS
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -51,10 +50,12 @@ class SimulatorFactory(Protocol):
 
 
 def check_simulator(factory: SimulatorFactory, robots: Sequence[Any], seconds: float = 0.5) -> None:
-    """Build a batch, reset, hold the stance for ``seconds`` and check shapes, dtypes and finiteness."""
+    """Build a batch, reset, hold the stance for ``seconds`` and check shapes, dtypes and finiteness (joint arrays
+    ``(n, n_joints)`` and foot contacts ``(n, n_legs)`` of the robots' joint layout)."""
+    layout = robots_layout(robots)
     sim = factory(list(robots), SimConfig(), 0)
     try:
-        n = len(robots)
+        n, nj = len(robots), layout.n_joints
         for attr in ("n_envs", "state", "reset", "step", "set_gains", "close"):
             assert hasattr(sim, attr), f"backend lacks {attr!r}"
         assert sim.n_envs == n, f"n_envs {sim.n_envs} ≠ {n} robots"
@@ -63,13 +64,13 @@ def check_simulator(factory: SimulatorFactory, robots: Sequence[Any], seconds: f
         for _ in range(max(1, int(seconds / sim.sim_config.control_dt))):
             st = sim.step(target)
         shapes: list[tuple[str, tuple[int, ...]]] = [
-            ("q", (n, N_JOINTS)), ("qd", (n, N_JOINTS)), ("tau", (n, N_JOINTS)), ("power", (n, N_JOINTS)),
+            ("q", (n, nj)), ("qd", (n, nj)), ("tau", (n, nj)), ("power", (n, nj)),
             ("base_pos", (n, 3)), ("base_lin_vel", (n, 3)), ("projected_gravity", (n, 3))]
         for name, shape in shapes:
             a = np.asarray(getattr(st, name))
             assert a.shape == shape, f"state.{name} has shape {a.shape}, expected {shape}"
             assert np.all(np.isfinite(a)), f"state.{name} is not finite after holding the stance"
-        flags: list[tuple[str, tuple[int, ...]]] = [("foot_contact", (n, N_LEGS)), ("fallen", (n,))]
+        flags: list[tuple[str, tuple[int, ...]]] = [("foot_contact", (n, layout.n_legs)), ("fallen", (n,))]
         for name, shape in flags:
             a = np.asarray(getattr(st, name))
             assert a.shape == shape and a.dtype == bool, f"state.{name}: expected bool {shape}"

@@ -4,7 +4,8 @@ A controller family (registered with ``glamdring_register_controllers``) turns a
 joint-position targets for a batch of ``n`` robots. It keeps its own internal state (for a CPG: the oscillator
 states and the current, learned parameters) and exposes that state as an observation for the policy.
 
-Joint targets are in rad, shape ``(n, 12)``, leg-major in the order of :mod:`glamdring_core.kinematics`:
+Joint targets are in rad, shape ``(n, n_joints)``, leg-major in the order of the robot's
+:class:`~glamdring_core.layout.JointLayout`; for the built-in quadruped (:data:`~glamdring_core.layout.QUADRUPED`)
 ``[FL_hr, FL_hp, FL_k, FR_hr, FR_hp, FR_k, RL_hr, RL_hp, RL_k, RR_hr, RR_hp, RR_k]``.
 
 The built-in family is the paper's Hopf CPG (``"hopf"``, package ``glamdring_controller_hopf``, see
@@ -17,7 +18,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from glamdring_core.kinematics import N_JOINTS
+from glamdring_core.layout import QUADRUPED, JointLayout
 
 
 @runtime_checkable
@@ -48,7 +49,7 @@ class Controller(Protocol):
     def step(self, action: np.ndarray) -> np.ndarray:
         """Apply one action per env (shape ``(n_envs, action_dim)``, entries within the action bounds; values
         outside are clipped), advance the internal state by ``dt`` and return the joint targets (rad),
-        shape ``(n_envs, 12)``, leg-major FL, FR, RL, RR × [hr, hp, k]."""
+        shape ``(n_envs, n_joints)`` in joint-layout order (quadruped: FL, FR, RL, RR × [hr, hp, k])."""
         ...
 
     def observation(self) -> np.ndarray:
@@ -61,7 +62,7 @@ class Controller(Protocol):
         ...
 
     def leg_phases(self) -> np.ndarray:
-        """Each leg's position in its cycle (rad), shape ``(n_envs, 4)``, legs FL, FR, RL, RR: evaluation's
+        """Each leg's position in its cycle (rad), shape ``(n_envs, n_legs)`` in leg order (FL, FR, RL, RR): evaluation's
         time-averaged phase differences classify the gait (:mod:`glamdring_core.gaits`)."""
         ...
 
@@ -100,13 +101,14 @@ class OpenLoopTrace(Protocol):
         ...
 
 
-def check_controller(ctrl: Controller, steps: int = 5, seed: int = 0) -> None:
+def check_controller(ctrl: Controller, steps: int = 5, seed: int = 0, layout: JointLayout = QUADRUPED) -> None:
     """Contract check for a controller instance: shapes, dtypes, bounds, determinism of ``reset`` and finiteness.
 
-    Resets, steps ``steps`` random in-bound actions and one extreme action, resets a subset with a mask.
+    Resets, steps ``steps`` random in-bound actions and one extreme action, resets a subset with a mask. Joint
+    targets must be ``(n_envs, layout.n_joints)`` and leg phases ``(n_envs, layout.n_legs)``.
     Raises ``AssertionError`` naming the violated clause.
     """
-    n = ctrl.n_envs
+    n, nj, nl = ctrl.n_envs, layout.n_joints, layout.n_legs
     assert isinstance(ctrl, Controller), "object does not implement the Controller protocol"
     low, high = np.asarray(ctrl.action_low), np.asarray(ctrl.action_high)
     assert low.shape == high.shape == (ctrl.action_dim,), f"action bounds must have shape ({ctrl.action_dim},)"
@@ -118,14 +120,15 @@ def check_controller(ctrl: Controller, steps: int = 5, seed: int = 0) -> None:
     for _ in range(steps):
         a = rng.uniform(low, high, size=(n, ctrl.action_dim))
         q = ctrl.step(a)
-        assert q.shape == (n, N_JOINTS), f"step must return (n, {N_JOINTS}) joint targets, got {q.shape}"
+        assert q.shape == (n, nj), f"step must return (n, {nj}) joint targets, got {q.shape}"
         assert np.all(np.isfinite(q)), "joint targets must be finite"
     q = ctrl.step(np.tile(high, (n, 1)) * 10.0)
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(ctrl.observation())), "extreme action broke the state"
     for key, val in ctrl.params().items():
         assert np.asarray(val).shape[0] == n, f"params()[{key!r}] must have leading dimension n_envs"
     phases = np.asarray(ctrl.leg_phases())
-    assert phases.shape == (n, 4) and np.all(np.isfinite(phases)), f"leg_phases() must be finite (n, 4), got {phases.shape}"
+    assert phases.shape == (n, nl) and np.all(np.isfinite(phases)), \
+        f"leg_phases() must be finite (n, {nl}), got {phases.shape}"
     mask = np.zeros(n, dtype=bool)
     mask[0] = True
     ctrl.reset(mask, None)

@@ -31,10 +31,9 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.backend import ActuatorBank, SimConfig, quat_rotate, quat_rotate_inverse
+from glamdring_core.backend import ActuatorBank, SimConfig, quat_rotate, quat_rotate_inverse, robots_layout
 from glamdring_core.bundle import design_robot, evaluation_options, load_result
 from glamdring_core.errors import BundleError
-from glamdring_core.kinematics import N_JOINTS
 from glamdring_core.morphology import G
 from glamdring_core.observation import (
     DEFAULT_CONTROLLER,
@@ -57,9 +56,9 @@ class RobotState:
     """What the controller reads each control step (SI units; base velocities in the body frame)."""
 
     q: np.ndarray
-    """(12,) joint angles (rad)."""
+    """(n_joints,) joint angles (rad), in the robot's joint-layout order."""
     qd: np.ndarray
-    """(12,) joint speeds (rad/s)."""
+    """(n_joints,) joint speeds (rad/s)."""
     base_lin_vel: np.ndarray
     """(3,) trunk linear velocity in the trunk frame (m/s)."""
     base_ang_vel: np.ndarray
@@ -103,6 +102,8 @@ class Controller:
                  controller: str = DEFAULT_CONTROLLER, sim: SimConfig | None = None, env: EnvConfig | None = None,
                  settle_seconds: float = 1.0, eval_seconds: float = 10.0) -> None:
         self.robot = robot
+        self.layout = robots_layout([robot])
+        """The robot's joint layout: the length and order of every joint array the controller reads and writes."""
         self.settle_seconds = float(settle_seconds)
         """Settling time (s) :meth:`rollout` leaves out of its metrics by default: the bundle's, as evaluation did."""
         self.eval_seconds = float(eval_seconds)
@@ -217,8 +218,9 @@ class Controller:
             model = mujoco.MjModel.from_xml_path(str(xml_path))
         except ValueError as exc:
             raise BundleError(f"{xml_path}: MuJoCo cannot load it ({' '.join(str(exc).split())[:160]})") from None
-        if model.nu != N_JOINTS:
-            raise BundleError(f"{xml_path}: {model.nu} actuators, expected {N_JOINTS}")
+        nj = self.layout.n_joints
+        if model.nu != nj:
+            raise BundleError(f"{xml_path}: {model.nu} actuators, expected {nj}")
         model.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
         model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_NONE
         model.actuator_gainprm[:] = 0.0
@@ -247,9 +249,9 @@ class Controller:
         obs = self.observe(state)
         x0 = x_last = float(pos[0])
         fall_step, up_steps, mech = -1, 0, 0.0
-        electrical = np.zeros(N_JOINTS)
-        step_power = np.zeros((1, N_JOINTS))
-        tau_buf, qd_buf = np.zeros((substeps, 1, N_JOINTS)), np.zeros((substeps, 1, N_JOINTS))
+        electrical = np.zeros(nj)
+        step_power = np.zeros((1, nj))
+        tau_buf, qd_buf = np.zeros((substeps, 1, nj)), np.zeros((substeps, 1, nj))
         frames: list[np.ndarray] = [data.qpos.copy()] if record_every else []
         for t in range(steps):
             targets = self.act(obs)

@@ -19,7 +19,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from glamdring_core import fused_step, plugins
-from glamdring_core.backend import BatchState, SimConfig
+from glamdring_core.backend import BatchState, SimConfig, robots_layout
 from glamdring_core.controller import ReferencePath
 from glamdring_core.observation import (
     ANG_VEL_SCALE,
@@ -62,9 +62,11 @@ class CPGVecEnv(VecEnv):
         self.max_steps = int(round(self.env_cfg.episode_seconds / self.dt))
         self.rng = np.random.default_rng(seed)
 
+        self.layout = robots_layout(self.robots)
+        """The joint layout every robot of the env shares: the length and order of its joint arrays."""
         self.sim = plugins.registry("simulator").get(self.env_cfg.backend)(self.robots, self.sim_cfg, seed)
         self.cpg, self.stance_q = make_controller(self.robots, self.env_cfg)
-        self.stall = np.array([[r.actuators[j].stall_torque for j in ("hip_roll", "hip_pitch", "knee")] * 4 for r in self.robots])
+        self.stall = np.array([[a.stall_torque for a in r.joint_actuators()] for r in self.robots])
         norm = link_bounds_normaliser(bounds)
         self.links = np.array([norm(r.l_upper, r.l_lower) for r in self.robots], dtype=np.float32)
 
@@ -81,7 +83,7 @@ class CPGVecEnv(VecEnv):
         self.prev_action = np.zeros((n_envs, a), np.float64)
         self.steps = np.zeros(n_envs, np.int64)
         self.v_avg = np.zeros(n_envs)
-        self.p_avg = np.zeros((n_envs, 12))
+        self.p_avg = np.zeros((n_envs, self.layout.n_joints))
         self.prev_x = np.zeros(n_envs)
         self.ep_return = np.zeros(n_envs)
         self.ep_dist = np.zeros(n_envs)
@@ -92,7 +94,7 @@ class CPGVecEnv(VecEnv):
         self._actions: np.ndarray | None = None
         self.last_terms: dict[str, np.ndarray] = {}
         self.joint_targets = self.stance_q.copy()
-        """The joint targets (rad, (n, 12)) the controller gave on the last step."""
+        """The joint targets (rad, (n, n_joints)) the controller gave on the last step."""
         self._reward_band = self.band.reward_band(self.reward_cfg)
         self.fused = bool(fused and fused_step.AVAILABLE and isinstance(self.sim.state, BatchState))
         """Whether the env's own per-step work runs through :mod:`glamdring_core.fused_step`."""

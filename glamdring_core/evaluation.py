@@ -14,7 +14,7 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.layout import QUADRUPED, JointLayout
 from glamdring_core.morphology import G
 from glamdring_core.observation import DEFAULT_CONTROLLER
 from glamdring_core.reward import Band, RewardConfig
@@ -41,13 +41,13 @@ class VariantMetrics:
     phases: list[float]
     seconds: float
     mechanical_power: float = 0.0
-    """Time-averaged positive mechanical joint power Σ_j max(τ_j·q̇_j, 0) (W, all 12 joints, sampled at the control
+    """Time-averaged positive mechanical joint power Σ_j max(τ_j·q̇_j, 0) (W, all joints, sampled at the control
     rate while upright): what the paper's CoT counts; ``total_power`` is electrical (with copper loss)."""
     cot_mechanical: float | None = None
     """Mechanical cost of transport ``mechanical_power / (m g v̄)`` (comparable with the paper's 0.17–0.40);
     ``cot`` is the electrical one, which feasibility and the objectives use."""
     joint_stats: dict[str, list[float]] | None = None
-    """Per actuator (12, leg-major) time averages while upright, sampled at the control rate: ``tau_sq`` mean τ²
+    """Per actuator (n_joints, leg-major) time averages while upright, sampled at the control rate: ``tau_sq`` mean τ²
     (N²·m²), ``mech_pos`` mean max(τ·q̇, 0) (W) and ``mech`` mean τ·q̇ (W). They price the same gait on other motors
     (:mod:`glamdring_core.motor_choice`); None in evaluations written before they were logged."""
 
@@ -60,10 +60,13 @@ class VariantMetrics:
         d["actuator_power"] = tuple(d["actuator_power"])
         return cls(**d)
 
-    def power_by_joint_type(self) -> dict[str, float]:
-        """Max time-averaged power (W) among the four actuators of each joint type."""
-        p = np.asarray(self.actuator_power).reshape(4, 3)
-        return {j: float(p[:, i].max()) for i, j in enumerate(JOINT_TYPES)}
+    def power_by_joint_type(self, layout: JointLayout = QUADRUPED) -> dict[str, float]:
+        """Max time-averaged power (W) among the actuators of each joint type (one per leg), for the robot's joint
+        ``layout`` (the order of :attr:`actuator_power`)."""
+        p = np.asarray(self.actuator_power, dtype=float)
+        if p.shape != (layout.n_joints,):
+            raise ValueError(f"actuator_power has {p.size} entries, the layout {layout.n_joints} joints")
+        return {j: float(p[layout.columns(j)].max()) for j in layout.joint_types}
 
 
 def bin_operating_points(qd_abs: np.ndarray, tau_abs: np.ndarray, bin_width: float = SPEED_BIN) -> list[list[float]]:
@@ -109,11 +112,12 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
              settle_seconds: float = 1.0, backend: str = "mujoco", bounds=None, seed: int = 0,
              physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
              action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
-    from glamdring_core.backend import SimConfig
+    from glamdring_core.backend import SimConfig, robots_layout
     from glamdring_core.env import CPGVecEnv, EnvConfig
     from glamdring_core.gaits import time_averaged_phase_matrix_of_phases
 
-    n = len(robots)
+    n, layout = len(robots), robots_layout(robots)
+    nj, nl = layout.n_joints, layout.n_legs
     total_s = settle_seconds + eval_seconds
     env_cfg = EnvConfig(episode_seconds=total_s + 1.0, backend=backend, action_mode=action_mode,
                         init_joint_noise=0.0, randomize_phases=False, controller=controller)
@@ -127,11 +131,11 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
     x0 = np.zeros(n)
     x_last = env.state.base_pos[:, 0].copy()
     up_steps = np.zeros(n)
-    power_sum = np.zeros((n, 12))
+    power_sum = np.zeros((n, nj))
     mech_sum = np.zeros(n)
-    tau_sq_sum = np.zeros((n, 12))
-    mech_pos_sum = np.zeros((n, 12))
-    mech_joint_sum = np.zeros((n, 12))
+    tau_sq_sum = np.zeros((n, nj))
+    mech_pos_sum = np.zeros((n, nj))
+    mech_joint_sum = np.zeros((n, nj))
     qd_hist, tau_hist, phase_hist, xs, targets_hist, contacts = [], [], [], [], [], []
     param_hist: dict[str, list[np.ndarray]] = {}
     for t in range(steps):
@@ -164,9 +168,9 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
             targets_hist.append(env.joint_targets.copy())
             contacts.append(s.foot_contact.copy())
     env.close()
-    qd = np.stack(qd_hist) if qd_hist else np.zeros((0, n, 12))
-    tau = np.stack(tau_hist) if tau_hist else np.zeros((0, n, 12))
-    phases = np.stack(phase_hist) if phase_hist else np.zeros((0, n, 4))
+    qd = np.stack(qd_hist) if qd_hist else np.zeros((0, n, nj))
+    tau = np.stack(tau_hist) if tau_hist else np.zeros((0, n, nj))
+    phases = np.stack(phase_hist) if phase_hist else np.zeros((0, n, nl))
     results = []
     for i, robot in enumerate(robots):
         up_t = up_steps[i] * control_dt
@@ -177,14 +181,14 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
         mass = float(robot.total_mass)
         upright = bool(fall_step[i] < 0)
         points = {}
-        for j, jt in enumerate(JOINT_TYPES):
-            cols = [3 * leg + j for leg in range(4)]
+        for jt in layout.joint_types:
+            cols = layout.columns(jt)
             a = qd[:, i, cols].ravel()
             b = tau[:, i, cols].ravel()
             ok = np.isfinite(a) & np.isfinite(b)
             points[jt] = bin_operating_points(a[ok], b[ok])
         valid_t = np.isfinite(qd[:, i, 0]) if qd.shape[0] else np.zeros(0, bool)
-        phi = time_averaged_phase_matrix_of_phases(phases[valid_t, i]) if valid_t.any() else np.zeros((4, 4))
+        phi = time_averaged_phase_matrix_of_phases(phases[valid_t, i]) if valid_t.any() else np.zeros((nl, nl))
         cpg = {k: np.mean(np.stack(vs)[valid_t, i], axis=0).tolist() if valid_t.any() else np.stack(vs)[0, i].tolist()
                for k, vs in param_hist.items()}
         results.append(VariantMetrics(

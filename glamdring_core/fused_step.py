@@ -90,7 +90,7 @@ if AVAILABLE:
                prev_action, fallen, steps, dt, lambda_v, lambda_p, ramp, lo, w_vel, p_max, v_min, v_max, w_power,
                w_effort, w_smooth, w_increment, fall_penalty, violation_delay, alive_bonus, w_tilt, w_yaw, w_lateral,
                max_steps, terms, total, ep_return, ep_dist, ep_energy, timeout, dones):  # pragma: no cover - compiled
-        """The reward terms (12, n) and their sum, then the step's bookkeeping (``steps`` += 1, episode return,
+        """The reward terms (len(REWARD_TERMS), n) and their sum, then the step's bookkeeping (``steps`` += 1, episode return,
         distance and energy, time-outs and dones); ``gauss`` = exp(:func:`velocities`' argument)."""
         n = v_fwd.shape[0]
         nj = power.shape[1]
@@ -132,7 +132,7 @@ if AVAILABLE:
             terms[10, i] = -w_yaw * base_ang_vel[i, 2] ** 2
             terms[11, i] = -w_lateral * base_lin_vel[i, 1] ** 2
             r = 0.0
-            for k in range(12):
+            for k in range(terms.shape[0]):
                 r += terms[k, i]
             total[i] = r
             steps[i] += 1

@@ -14,11 +14,16 @@ This module owns the paper's gait analysis (§ "Gait-Like Coordination Emerges W
   paper's Table "Best match converged phase patterns" (see ``docs/gaits.md``);
 * time-averaged phase matrices from oscillator state histories, and the Monte-Carlo random baseline.
 
+The canonical gaits and their classification are the quadruped's (:data:`GAIT_LAYOUT`, four legs); the phase-matrix
+helpers and the time averages work for any number of legs and take it from their arrays' shapes (the legs are the
+last axis, in the robot's leg order, :class:`glamdring_core.layout.JointLayout`).
+
 All angles are in rad, relative phases in cycles (dimensionless).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 
@@ -26,8 +31,10 @@ import attrs
 import numpy as np
 
 from glamdring_core.errors import FieldError
+from glamdring_core.layout import QUADRUPED, JointLayout
 
-N_LEGS = 4
+#: The joint layout the canonical gaits are defined for: the quadruped's legs FL, FR, RL, RR.
+GAIT_LAYOUT: JointLayout = QUADRUPED
 
 #: Canonical gaits as relative phases (cycles) of FL, FR, RL, RR behind FL (the paper's § Gait-Like Coordination).
 CANONICAL_GAITS: Mapping[str, tuple[float, float, float, float]] = {
@@ -39,9 +46,31 @@ CANONICAL_GAITS: Mapping[str, tuple[float, float, float, float]] = {
 GAIT_NAMES: tuple[str, ...] = tuple(CANONICAL_GAITS)
 _GAIT_ARRAY = np.array([CANONICAL_GAITS[g] for g in GAIT_NAMES])  # (n_gaits, 4)
 
-#: Upper-triangle index pairs (i < j) of the 4×4 phase matrix, in the order used for the 6 free entries:
-#: (0,1), (0,2), (0,3), (1,2), (1,3), (2,3).
-UPPER = np.triu_indices(N_LEGS, 1)
+
+
+@functools.lru_cache(maxsize=16)
+def upper_indices(n_legs: int) -> tuple[np.ndarray, np.ndarray]:
+    """Upper-triangle index pairs (i < j) of an ``n_legs × n_legs`` phase matrix, row by row: the order of its
+    ``n_legs (n_legs − 1) / 2`` free entries. The arrays are shared (cached) and read-only."""
+    if n_legs < 1:
+        raise ValueError(f"a phase matrix needs at least one leg, got {n_legs}")
+    i, j = np.triu_indices(n_legs, 1)
+    i.flags.writeable = False
+    j.flags.writeable = False
+    return i, j
+
+
+def legs_of_upper(m: int) -> int:
+    """The number of legs ``n`` whose phase matrix has ``m = n (n − 1) / 2`` free upper entries."""
+    n = int(round((1.0 + math.sqrt(1.0 + 8.0 * m)) / 2.0))
+    if m < 0 or n * (n - 1) // 2 != m:
+        raise ValueError(f"{m} upper entries are not n (n − 1) / 2 for any number of legs n")
+    return n
+
+
+#: Upper-triangle index pairs (i < j) of the quadruped's 4×4 phase matrix, in the order used for the 6 free
+#: entries: (0,1), (0,2), (0,3), (1,2), (1,3), (2,3).
+UPPER = np.triu_indices(GAIT_LAYOUT.n_legs, 1)
 
 #: Tolerance (rad) on the leading zero of a phase row ``φ_00``: the diagonal of a phase matrix is 0 by definition.
 ROW_ZERO_TOL = 1e-6
@@ -84,27 +113,32 @@ def wrap_phase(angle):
 
 
 def skew_from_upper(upper) -> np.ndarray:
-    """The 4×4 skew-symmetric phase matrix (…, 4, 4) from its 6 upper entries (…, 6) in rad.
+    """The skew-symmetric phase matrix (…, n, n) from its ``n (n − 1) / 2`` upper entries (…, m) in rad, in
+    :func:`upper_indices` order (the quadruped: 6 entries → 4×4).
 
     The upper triangle is taken as given, the lower is its exact negation (``φ_ji = −φ_ij``), the diagonal 0.
     """
     u = np.asarray(upper, dtype=float)
-    phi = np.zeros(u.shape[:-1] + (N_LEGS, N_LEGS))
-    phi[..., UPPER[0], UPPER[1]] = u
-    phi[..., UPPER[1], UPPER[0]] = -u
+    n = legs_of_upper(u.shape[-1])
+    i, j = upper_indices(n)
+    phi = np.zeros(u.shape[:-1] + (n, n))
+    phi[..., i, j] = u
+    phi[..., j, i] = -u
     return phi
 
 
 def phase_matrix_from_relative_phases(relative_phases) -> np.ndarray:
-    """Phase matrix (…, 4, 4) in rad whose phase lock puts leg ``j`` ``p_j`` cycles behind leg 0.
+    """Phase matrix (…, n, n) in rad whose phase lock puts leg ``j`` ``p_j`` cycles behind leg 0, from relative
+    phases (…, n) of the ``n`` legs in leg order (the quadruped: FL, FR, RL, RR).
 
     ``φ_ij = wrap(2π (p_j − p_i))`` for ``i < j`` (in ``(−π, π]``) and ``φ_ji = −φ_ij``; hence
     ``φ_0j = wrap(2π p_j)`` and :func:`relative_phases` inverts this function.
     """
     p = np.asarray(relative_phases, dtype=float)
-    if p.shape[-1] != N_LEGS:
-        raise ValueError(f"relative phases need {N_LEGS} entries (FL, FR, RL, RR), got shape {p.shape}")
-    upper = wrap_phase(2.0 * math.pi * (p[..., UPPER[1]] - p[..., UPPER[0]]))
+    if p.ndim < 1 or p.shape[-1] < 1:
+        raise ValueError(f"relative phases need one entry per leg on the last axis, got shape {p.shape}")
+    i, j = upper_indices(p.shape[-1])
+    upper = wrap_phase(2.0 * math.pi * (p[..., j] - p[..., i]))
     return skew_from_upper(upper)
 
 
@@ -120,27 +154,30 @@ def canonical_phase_matrix(gait: str) -> np.ndarray:
 
 
 def phase_row_from_matrix(phi) -> np.ndarray:
-    """Leading row ``φ_0j`` (…, 4) in rad of phase matrices (…, 4, 4)."""
+    """Leading row ``φ_0j`` (…, n) in rad of phase matrices (…, n, n)."""
     m = np.asarray(phi, dtype=float)
-    if m.shape[-2:] != (N_LEGS, N_LEGS):
-        raise ValueError(f"a phase matrix must be 4×4, got shape {m.shape}")
+    if m.ndim < 2 or m.shape[-1] != m.shape[-2]:
+        raise ValueError(f"a phase matrix must be square (n × n legs), got shape {m.shape}")
     return m[..., 0, :].copy()
 
 
-def _as_row(phases, field: str = "phases") -> np.ndarray:
-    """A leading phase row (4,) in rad from a 4×4 matrix, a 4-row (first entry 0) or a 3-row (0 implied)."""
+def _as_row(phases, field: str = "phases", n_legs: int = GAIT_LAYOUT.n_legs) -> np.ndarray:
+    """A leading phase row (n_legs,) in rad from an n_legs × n_legs matrix, an n_legs-row (first entry 0) or an
+    (n_legs − 1)-row (0 implied); the quadruped's 4 legs by default."""
+    n = int(n_legs)
     try:
         a = np.asarray(phases, dtype=float)
     except (TypeError, ValueError):
-        raise FieldError("<input>", field, phases, "4 numbers in rad (leading row φ_0j) or a 4×4 matrix",
+        raise FieldError("<input>", field, phases, f"{n} numbers in rad (leading row φ_0j) or a {n}×{n} matrix",
                          "not numeric") from None
-    if a.shape == (N_LEGS, N_LEGS):
+    if a.shape == (n, n):
         a = a[0]
-    elif a.shape == (N_LEGS - 1,):
+    elif a.shape == (n - 1,):
         a = np.concatenate([[0.0], a])
-    elif a.shape != (N_LEGS,):
-        raise FieldError("<input>", field, phases, "4 numbers in rad (leading row φ_0j, first = 0), 3 numbers "
-                         "(φ_01, φ_02, φ_03) or a 4×4 phase matrix", f"wrong shape {a.shape}")
+    elif a.shape != (n,):
+        others = ", ".join(f"φ_0{k}" for k in range(1, n))
+        raise FieldError("<input>", field, phases, f"{n} numbers in rad (leading row φ_0j, first = 0), {n - 1} numbers "
+                         f"({others}) or a {n}×{n} phase matrix", f"wrong shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise FieldError("<input>", field, phases, "finite numbers in rad", "not finite")
     if abs(a[0]) > ROW_ZERO_TOL:
@@ -149,9 +186,10 @@ def _as_row(phases, field: str = "phases") -> np.ndarray:
     return a
 
 
-def relative_phases(phases) -> np.ndarray:
-    """Relative phases ``p_j = φ_0j / 2π mod 1`` (4,) in cycles from a leading row (rad) or a 4×4 matrix."""
-    row = _as_row(phases)
+def relative_phases(phases, n_legs: int = GAIT_LAYOUT.n_legs) -> np.ndarray:
+    """Relative phases ``p_j = φ_0j / 2π mod 1`` (n_legs,) in cycles from a leading row (rad) or an
+    n_legs × n_legs matrix (the quadruped's 4 legs by default)."""
+    row = _as_row(phases, n_legs=n_legs)
     p = np.mod(row / (2.0 * math.pi), 1.0)
     p[p >= 1.0] = 0.0  # mod can return 1.0 for tiny negative inputs
     return p
@@ -207,8 +245,9 @@ def random_baseline_distance(n: int = 100_000, seed: int = 0) -> float:
     if n < 1:
         raise FieldError("<input>", "n", n, "an integer ≥ 1", "too few samples")
     rng = np.random.default_rng(seed)
-    upper = rng.uniform(-math.pi, math.pi, size=(n, 6))
-    row = np.concatenate([np.zeros((n, 1)), upper[:, :3]], axis=1)
+    legs = GAIT_LAYOUT.n_legs
+    upper = rng.uniform(-math.pi, math.pi, size=(n, legs * (legs - 1) // 2))
+    row = np.concatenate([np.zeros((n, 1)), upper[:, :legs - 1]], axis=1)
     p = np.mod(row / (2.0 * math.pi), 1.0)
     return float(np.mean(np.min(gait_distances(p), axis=-1)))
 
@@ -221,27 +260,27 @@ def random_baseline_distance(n: int = 100_000, seed: int = 0) -> float:
 def time_averaged_phase_matrix(x, y) -> np.ndarray:
     """Time-averaged phase matrix (rad) from oscillator state histories.
 
-    :param x: in-phase states, shape (T, 4) or (T, n, 4) (time first, legs last).
+    :param x: in-phase states, shape (T, L) or (T, n, L) (time first, the L legs last in leg order).
     :param y: quadrature states, same shape.
-    :returns: (4, 4) or (n, 4, 4): the circular mean over time of the pairwise phase differences
+    :returns: (L, L) or (n, L, L): the circular mean over time of the pairwise phase differences
         ``θ_i − θ_j`` with ``θ = atan2(y, x)``, i.e. ``arg(mean_t exp(i(θ_i − θ_j)))``, wrapped into
         ``(−π, π]`` on the upper triangle; the lower triangle is its exact negation, the diagonal 0.
         This is the convention of the phase matrix ``φ_ij`` of the CPG.
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
-    if x.shape != y.shape or x.ndim not in (2, 3) or x.shape[-1] != N_LEGS:
-        raise ValueError(f"x and y must both have shape (T, 4) or (T, n, 4); got {x.shape} and {y.shape}")
+    if x.shape != y.shape or x.ndim not in (2, 3) or x.shape[-1] < 1:
+        raise ValueError(f"x and y must both have shape (T, legs) or (T, n, legs); got {x.shape} and {y.shape}")
     return time_averaged_phase_matrix_of_phases(np.arctan2(y, x))
 
 
 def time_averaged_phase_matrix_of_phases(theta) -> np.ndarray:
-    """:func:`time_averaged_phase_matrix` from leg phase histories ``theta`` (rad, shape (T, 4) or (T, n, 4)), as a
-    controller reports them (:meth:`glamdring_core.controller.Controller.leg_phases`)."""
+    """:func:`time_averaged_phase_matrix` from leg phase histories ``theta`` (rad, shape (T, L) or (T, n, L), the L
+    legs in leg order), as a controller reports them (:meth:`glamdring_core.controller.Controller.leg_phases`)."""
     theta = np.asarray(theta, dtype=float)
-    if theta.ndim not in (2, 3) or theta.shape[-1] != N_LEGS:
-        raise ValueError(f"theta must have shape (T, 4) or (T, n, 4); got {theta.shape}")
-    i, j = UPPER
+    if theta.ndim not in (2, 3) or theta.shape[-1] < 1:
+        raise ValueError(f"theta must have shape (T, legs) or (T, n, legs); got {theta.shape}")
+    i, j = upper_indices(theta.shape[-1])
     diff = theta[..., i] - theta[..., j]  # (T, [n,] 6)
     mean = np.mean(np.exp(1j * diff), axis=0)
     return skew_from_upper(wrap_phase(np.angle(mean)))
@@ -250,8 +289,9 @@ def time_averaged_phase_matrix_of_phases(theta) -> np.ndarray:
 def phase_coherence(x, y) -> np.ndarray:
     """Resultant length ∈ [0, 1] of each pairwise phase difference over time (1 = perfectly locked).
 
-    Same inputs as :func:`time_averaged_phase_matrix`; returns (6,) or (n, 6) in :data:`UPPER` order.
+    Same inputs as :func:`time_averaged_phase_matrix` (L legs); returns (m,) or (n, m), ``m = L (L − 1) / 2``, in
+    :func:`upper_indices` order.
     """
     theta = np.arctan2(np.asarray(y, dtype=float), np.asarray(x, dtype=float))
-    i, j = UPPER
+    i, j = upper_indices(theta.shape[-1])
     return np.abs(np.mean(np.exp(1j * (theta[..., i] - theta[..., j])), axis=0))

@@ -6,7 +6,8 @@ Conventions (SI, body frame x forward, y left, z up; Go2-style joint signs):
   → lower link of length ``l_lower`` along −z → foot. All joint angles 0 = leg straight down.
 * Positive hip-pitch swings the knee backward (rotation about +y); knee angles are ≤ 0 (the shank folds
   forward under the thigh, the knee points backward, as on Unitree Go2).
-* Legs are ordered FL, FR, RL, RR and joints leg-major: ``[FL_hr, FL_hp, FL_k, FR_hr, ...]`` (12 joints).
+* Legs are ordered FL, FR, RL, RR and joints leg-major: ``[FL_hr, FL_hp, FL_k, FR_hr, ...]``; the layout (leg and
+  joint names, counts, array order) is :data:`glamdring_core.layout.QUADRUPED`.
 """
 
 from __future__ import annotations
@@ -15,10 +16,12 @@ import math
 
 import numpy as np
 
-LEGS = ("FL", "FR", "RL", "RR")
-JOINT_TYPES = ("hip_roll", "hip_pitch", "knee")
-N_LEGS = 4
-N_JOINTS = 12
+from glamdring_core.layout import QUADRUPED
+
+#: The built-in quadruped's leg names (FL, FR, RL, RR): :attr:`glamdring_core.layout.QUADRUPED.legs`.
+LEGS: tuple[str, ...] = QUADRUPED.legs
+#: Its joint types (hip_roll, hip_pitch, knee): :attr:`glamdring_core.layout.QUADRUPED.joint_types`.
+JOINT_TYPES: tuple[str, ...] = QUADRUPED.joint_types
 
 
 def foot_position_sagittal(l_upper: float, l_lower: float, hip_pitch, knee):

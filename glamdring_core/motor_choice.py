@@ -37,6 +37,7 @@ from glamdring_core.actuator_model import Actuator, Catalog
 from glamdring_core.assignment import as_points
 from glamdring_core.evaluation import VariantMetrics
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
+from glamdring_core.layout import QUADRUPED
 from glamdring_core.morphology import G
 
 ASSIGNMENTS = ("objective", "cheapest")
@@ -115,7 +116,7 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
     stats = {k: np.asarray(v, dtype=float) for k, v in m.joint_stats.items()}
     acts = list(catalog)
     n_legs, n_act = len(LEGS), len(acts)
-    cols = {j: [3 * leg + i for leg in range(n_legs)] for i, j in enumerate(JOINT_TYPES)}
+    cols = {j: QUADRUPED.columns(j) for j in JOINT_TYPES}
     sim_power = np.asarray(m.actuator_power, dtype=float)
     combos = np.array(list(itertools.product(range(n_act), repeat=len(JOINT_TYPES))), dtype=int)  # (C, 3)
     motor_mass = np.array([a.mass for a in acts])

@@ -39,6 +39,7 @@ import numpy as np
 
 from glamdring_core.errors import FieldError
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
+from glamdring_core.layout import QUADRUPED, JointLayout
 from glamdring_core.morphology import (
     FOOT_MASS,
     FOOT_RADIUS,
@@ -161,11 +162,17 @@ class RobotDescription:
                 raise FieldError("<robot>", name, v, "a finite number > 0 (SI units)")
         if not (math.isfinite(self.payload_mass) and self.payload_mass >= 0):
             raise FieldError("<robot>", "payload_mass", self.payload_mass, "a finite number >= 0 kg")
-        for jt in JOINT_TYPES:
+        for jt in self.layout.joint_types:
             if jt not in self.actuators:
-                raise FieldError("<robot>", f"actuators.{jt}", None, f"an actuator for each of {JOINT_TYPES}")
+                raise FieldError("<robot>", f"actuators.{jt}", None, f"an actuator for each of {self.layout.joint_types}")
             if jt not in self.kp or jt not in self.kd:
                 raise FieldError("<robot>", f"kp/kd.{jt}", None, "a gain for each joint type")
+
+    # ----- layout -----
+    @property
+    def layout(self) -> JointLayout:
+        """The joint layout (legs, joints per leg, joint order): the built-in quadruped's, :data:`QUADRUPED`."""
+        return QUADRUPED
 
     # ----- geometry -----
     @property
@@ -185,28 +192,28 @@ class RobotDescription:
         return np.stack([np.zeros(4), s * self.hip_lateral_offset, np.zeros(4)], axis=1)
 
     def joint_names(self) -> list[str]:
-        """The 12 joint names, leg-major: ``FL_hip_roll, FL_hip_pitch, FL_knee, FR_...``."""
-        return [f"{leg}_{jt}" for leg in LEGS for jt in JOINT_TYPES]
+        """The joint names of :attr:`layout`, leg-major: ``FL_hip_roll, FL_hip_pitch, FL_knee, FR_...``."""
+        return list(self.layout.joint_names)
 
     def q_stance(self) -> np.ndarray:
-        """(12,) stance joint angles (rad)."""
-        return np.tile(np.asarray(self.stance, dtype=float), 4)
+        """(n_joints,) stance joint angles (rad): :attr:`stance` on every leg."""
+        return self.layout.tile(np.asarray(self.stance, dtype=float))
 
     def kp_vector(self) -> np.ndarray:
-        """(12,) proportional gains (N·m/rad) in joint order."""
-        return np.tile([float(self.kp[jt]) for jt in JOINT_TYPES], 4)
+        """(n_joints,) proportional gains (N·m/rad) in joint order."""
+        return np.asarray(self.layout.by_joint(self.kp), dtype=float)
 
     def kd_vector(self) -> np.ndarray:
-        """(12,) derivative gains (N·m·s/rad) in joint order."""
-        return np.tile([float(self.kd[jt]) for jt in JOINT_TYPES], 4)
+        """(n_joints,) derivative gains (N·m·s/rad) in joint order."""
+        return np.asarray(self.layout.by_joint(self.kd), dtype=float)
 
     def limits_array(self) -> np.ndarray:
-        """(12, 2) joint limits (rad) in joint order."""
-        return np.tile(np.array([self.joint_limits[jt] for jt in JOINT_TYPES], dtype=float), (4, 1))
+        """(n_joints, 2) joint limits (rad) in joint order."""
+        return np.array(self.layout.by_joint(self.joint_limits), dtype=float)
 
     def joint_actuators(self) -> list[Any]:
-        """The 12 actuator objects in joint order."""
-        return [self.actuators[jt] for _ in LEGS for jt in JOINT_TYPES]
+        """The actuator object of every joint, in joint order."""
+        return self.layout.by_joint(self.actuators)
 
     # ----- masses and inertias -----
     def _masses(self) -> dict[str, float]:

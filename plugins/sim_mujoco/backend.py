@@ -31,7 +31,6 @@ from glamdring_core.backend import (
     quat_rotate_inverse,
 )
 from glamdring_core.errors import FieldError
-from glamdring_core.kinematics import N_JOINTS
 from glamdring_core.robot_model import RobotDescription, to_mjcf
 from glamdring_sim_mujoco import fused
 
@@ -130,7 +129,7 @@ class MujocoBackend(BatchBackend):
         """Buffers and C addresses of the ``fused`` route (:mod:`glamdring_sim_mujoco.fused`)."""
         n, bank = self.n_envs, self.bank
         model = bank.power_model
-        if (model is None or self.nu != N_JOINTS or self.models[0].nsensordata < 5
+        if (model is None or self.nu != self.layout.n_joints or self.models[0].nsensordata < 5
                 or not hasattr(self.models[0], "_address")):
             self.route = "loop"  # an actuator with its own power law: the generic path computes it
             return

@@ -45,7 +45,6 @@ def _import_pybullet_quietly():
 pb = _import_pybullet_quietly()
 
 from glamdring_core.backend import BatchBackend, SimConfig  # noqa: E402 (after the quiet pybullet import)
-from glamdring_core.kinematics import LEGS  # noqa: E402
 from glamdring_core.robot_model import RobotDescription, to_urdf  # noqa: E402
 
 #: Lateral spacing of the envs' spawn points (m). Robots never collide with each other (collision filters), so
@@ -88,7 +87,7 @@ class PybulletBackend(BatchBackend):
         by_name = {inf[1].decode(): inf[0] for inf in info}
         link_by_name = {inf[12].decode(): inf[0] for inf in info}
         self.joints = [by_name[n] for n in names]
-        self.feet_links = [link_by_name[f"{leg}_shank"] for leg in LEGS]
+        self.feet_links = [link_by_name[f"{leg}_shank"] for leg in self.layout.legs]
         foot_of_link = {lk: k for k, lk in enumerate(self.feet_links)}
         self._foot_of_link = foot_of_link
         self._env_of_body = {b: i for i, b in enumerate(self.bodies)}
