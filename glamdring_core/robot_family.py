@@ -39,6 +39,8 @@ class RobotFamily(Protocol):
     """
 
     design_variables: tuple[DesignVariable, ...]
+    layout: Any
+    """The robot's joint layout (:class:`~glamdring_core.layout.JointLayout`: legs, joint types, joint names)."""
     joint_types: tuple[str, ...]
     rules: Any
     """The geometric admissibility rules (:class:`~glamdring_core.morphology.AdmissibilityRules`) the samplers and
@@ -105,6 +107,7 @@ def check_robot_family(family: Any) -> None:
     assert len(names) == 2 and len(set(names)) == 2, f"two distinct design variables expected, got {names}"
     assert all(v.unit and v.description for v in family.design_variables), "every design variable needs a unit and a description"
     assert family.joint_types and len(set(family.joint_types)) == len(family.joint_types), "joint types must be distinct"
+    assert tuple(family.layout.joint_types) == tuple(family.joint_types), "joint_types must be the layout's"
     body = Body()
     catalog = load_catalog("default")
     bounds = family.link_bounds(body, catalog, 0.0)
@@ -124,6 +127,7 @@ def check_robot_family(family: Any) -> None:
     assert desc.total_mass > 0, "a built robot must have a positive mass"
     model = mujoco.MjModel.from_xml_string(to_mjcf(desc, standalone=True))
     joints = desc.joint_names()
+    assert list(joints) == list(family.layout.joint_names), "the robot's joints must be the layout's, in its order"
     assert model.nu == len(joints), f"one actuator per joint expected ({model.nu} for {len(joints)} joints)"
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "stance") >= 0, "the MJCF needs a 'stance' keyframe"
     assert "<robot" in to_urdf(desc), "to_urdf must write a URDF robot"

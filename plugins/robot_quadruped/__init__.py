@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from glamdring_core.hookspecs import hookimpl
-from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.layout import QUADRUPED
 from glamdring_core.morphology import DEFAULT_RULES
 from glamdring_core.robot_family import DesignVariable
 
@@ -27,7 +27,8 @@ class QuadrupedFamily:
         DesignVariable("l_upper", "m", "thigh length: hip-pitch axis to knee axis"),
         DesignVariable("l_lower", "m", "shank length: knee axis to foot centre"),
     )
-    joint_types = JOINT_TYPES
+    layout = QUADRUPED
+    joint_types = QUADRUPED.joint_types
     rules = DEFAULT_RULES
 
     def link_bounds(self, body: Any, catalog: Any, payload_mass: float) -> Any:
