@@ -351,3 +351,36 @@ def test_not_a_leg_of_three(tmp_path):
     f = _edited_a1(tmp_path, "a1_2joints.urdf", fuse_knee)
     with pytest.raises(RobotFileError, match=r"a1_2joints\.urdf: the chain from the trunk at joint 'FL_hip_joint' has 2"):
         ImportedQuadruped.load(f)
+
+
+def test_gains_only_for_position_actuators(a1):
+    with pytest.raises(ValueError, match="standalone=True"):
+        a1.to_mjcf(kp={jt: 1.0 for jt in JOINT_TYPES})
+
+
+@pytest.mark.parametrize("which", ["a1", "mini"])
+def test_urdf_and_mjcf_are_the_same_bodies(which, request):
+    """MuJoCo reads the written URDF too: same bodies, masses, principal inertias, joint frames and axes as the MJCF."""
+    robot = request.getfixturevalue(which).scaled(0.23, 0.27)
+    mj = mujoco.MjModel.from_xml_string(robot.to_mjcf())
+    ur = mujoco.MjModel.from_xml_string(robot.to_urdf())
+    for leg in LEGS:
+        for part in ("hip", "thigh", "shank"):
+            a, b = mj.body(f"{leg}_{part}"), ur.body(f"{leg}_{part}")
+            assert b.mass[0] == pytest.approx(a.mass[0])
+            assert np.sort(b.inertia) == pytest.approx(np.sort(a.inertia), rel=1e-6, abs=1e-12)
+            assert b.pos == pytest.approx(a.pos) and b.ipos == pytest.approx(a.ipos, abs=1e-9)
+        for jt in JOINT_TYPES:
+            assert ur.joint(f"{leg}_{jt}").axis == pytest.approx(mj.joint(f"{leg}_{jt}").axis)
+            assert ur.joint(f"{leg}_{jt}").range == pytest.approx(mj.joint(f"{leg}_{jt}").range)
+    # (MuJoCo fuses a URDF's root link into the world; the trunk's mass is checked in PyBullet above)
+
+
+def test_massless_leg_link(tmp_path):
+    def strip(root):
+        link = next(el for el in root.findall("link") if el.get("name") == "RL_upper")
+        link.remove(link.find("inertial"))
+
+    f = _edited_a1(tmp_path, "a1_massless.urdf", strip)
+    with pytest.raises(RobotFileError, match=r"a1_massless\.urdf: leg RL: the thigh 'RL_upper' has no mass"):
+        ImportedQuadruped.load(f)

@@ -234,7 +234,7 @@ class ImportedQuadruped:
     :param path: the file. :param name: robot name. :param trunk_link: the trunk's name in the file.
     :param trunk: trunk inertial (links fixed to it merged), trunk frame. :param trunk_geoms: its collision shapes.
     :param legs: FL, FR, RL, RR. :param notes: what was dropped or defaulted while reading.
-    :param scale: (thigh, calf) length ratio to the file's legs (1, 1 as loaded).
+    :param scale: (thigh, calf) length ratio of leg FL to the file's (1, 1 as loaded).
     """
 
     path: Path
@@ -259,6 +259,9 @@ class ImportedQuadruped:
             → knee; default: chain order.
         :raises RobotFileError: the file is not a quadruped as described (the message names the file and what is
             missing or found).
+
+        The thigh's and calf's collision shapes are replaced by capsules right away (as :meth:`scaled` does), so
+        the feet are what touches the ground at any scale; trunk and hip shapes are the file's (meshes as boxes).
         """
         p = Path(path)
         if not p.is_file():
@@ -466,16 +469,20 @@ class ImportedQuadruped:
         """MJCF of the robot on a floor plane, :func:`glamdring_core.robot_model.to_mjcf`'s conventions.
 
         ``standalone=False``: ``motor`` actuators (gear 1, unlimited ctrl), what glamdring's backend drives with its
-        own PD law. ``standalone=True``: ``position`` actuators with ``kp``/``kd`` per joint type (default
-        :meth:`default_gains`), ``ctrlrange`` the joint range, ``forcerange`` ± the actuator's peak (or stall)
-        torque — ``actuators`` maps joint type → an object with ``peak_torque`` / ``stall_torque`` (N·m); without
-        it the file's effort limits, where given. The ``stance`` keyframe (both modes): trunk level at
-        :meth:`standing_height`, joints at ``stance`` (3 angles for every leg or 12, rad; default
-        :meth:`default_stance`), ``ctrl`` = the stance angles in standalone mode.
+        own PD law (``actuators`` unused, ``kp``/``kd`` refused). ``standalone=True``: ``position`` actuators with
+        ``kp``/``kd`` per joint type (N·m/rad, N·m·s/rad; default :meth:`default_gains`), ``ctrlrange`` the joint
+        range, ``forcerange`` ± the actuator's peak (or stall) torque — ``actuators`` maps joint type → an object
+        with ``peak_torque`` / ``stall_torque`` (N·m); without it the file's effort limits, where given.
+
+        The ``stance`` keyframe (both modes): trunk level at :meth:`standing_height`, joints at ``stance`` (3 angles
+        for every leg or 12, rad; default :meth:`default_stance`), ``ctrl`` = the stance angles in standalone mode.
 
         Friction ``friction`` (sliding) with MuJoCo's torsional/rolling defaults; time step ``timestep`` (s),
         Euler; joints with :data:`glamdring_core.robot_model.JOINT_ARMATURE`, no damping or friction loss.
         """
+        if not standalone and (kp is not None or kd is not None):
+            raise ValueError("kp/kd are the gains of standalone=True position actuators; the motor model's PD law "
+                             "is the backend's")
         q = self._stance_vector(stance)
         z0 = self.standing_height(q)
         tor, rol = MJ_TORSION_ROLL
@@ -857,6 +864,12 @@ def _build(path: Path, kind: str, links: dict[str, RawLink], notes: list[str], t
         thigh_in = Inertial.combine([inert_of(n) for n in thigh_grp])
         calf_in = Inertial.combine([inert_of(n) for n in calf_parts])
         hip_in = Inertial.combine([inert_of(n) for n in hip_grp])
+        shank_mass = calf_in.mass + (foot_inert.mass if foot_inert is not None else 0.0)
+        for part, link_name, m in (("hip", chain[0], hip_in.mass), ("thigh", thighs[lab], thigh_in.mass),
+                                   ("calf", calves[lab], shank_mass)):
+            if m <= 0:
+                raise _err(path, f"leg {lab}: the {part} {link_name!r} has no mass (no <inertial>); every moving "
+                                 "link needs one")
         legs.append(Leg(lab, (joints[0], joints[1], joints[2]), chain[0], thighs[lab], calves[lab], foot_link,
                         hip_in, thigh_in, calf_in, foot_inert, foot, radius,
                         tuple(g for n in hip_grp for g in geoms_of(n)),
