@@ -384,3 +384,32 @@ def test_massless_leg_link(tmp_path):
     f = _edited_a1(tmp_path, "a1_massless.urdf", strip)
     with pytest.raises(RobotFileError, match=r"a1_massless\.urdf: leg RL: the thigh 'RL_upper' has no mass"):
         ImportedQuadruped.load(f)
+
+
+def test_mujoco_ant_is_not_a_glamdring_quadruped(tmp_path):
+    """pybullet_data's MJCF ant: its free joint is commented out (no floating base); with it, legs of 2 joints."""
+    ant = DATA / "mjcf" / "ant.xml"
+    with pytest.raises(RobotFileError, match=r"ant\.xml: no floating base \(no body has a free joint\), so no trunk"):
+        ImportedQuadruped.load(ant)
+    text = ant.read_text()
+    free = re.sub(r"<!--(joint[^>]*type=\"free\"/)-->", r"<\1>", text)
+    assert free != text
+    f = tmp_path / "ant_free.xml"
+    f.write_text(free)
+    with pytest.raises(RobotFileError, match=r"ant_free\.xml: the chain from the trunk at joint 'hip_\d' has 2 revolute "
+                                             r"joint\(s\) \('hip_\d', 'ankle_\d'\); a leg needs 3"):
+        ImportedQuadruped.load(f)
+
+
+def test_missing_collision_mesh_is_dropped_and_noted(mini, tmp_path):
+    """The Mini Cheetah's collision meshes become bounding boxes; copied without its meshes/ they are dropped, noted."""
+    assert [g.kind for g in mini.trunk_geoms] == ["box"]
+    half = np.array(mini.trunk_geoms[0].size)
+    assert np.all(half > 0.04) and np.all(half < 0.2)  # a box around mini_body.obj, not a placeholder
+    f = tmp_path / "mini_cheetah.urdf"
+    f.write_text(MINI.read_text())
+    bare = ImportedQuadruped.load(f)
+    assert bare.trunk_geoms == ()
+    assert any("'meshes/mini_body.obj' not found, dropped" in n for n in bare.notes)
+    assert bare.total_mass == pytest.approx(mini.total_mass)
+    assert _stand_mujoco(mujoco.MjModel.from_xml_string(bare.to_mjcf(standalone=True))) > 0.6

@@ -167,12 +167,6 @@ class Leg:
         return math.atan2(-vt[0], -vt[2]), math.atan2(-vc[0], -vc[2])
 
 
-def _stretch(x: np.ndarray, origin: np.ndarray, u: np.ndarray, s: float) -> np.ndarray:
-    """Points stretched by ``s`` along unit ``u`` about ``origin`` (transverse coordinates kept)."""
-    d = x - origin
-    return origin + d + (s - 1.0) * (d @ u)[..., None] * u if d.ndim > 1 else origin + d + (s - 1.0) * float(d @ u) * u
-
-
 def scale_link_inertial(inert: Inertial, origin: np.ndarray, u: np.ndarray, s: float) -> Inertial:
     """A link stretched by ``s`` along its axis ``u`` from ``origin``, keeping its cross-section and linear density.
 
@@ -831,7 +825,7 @@ def _build(path: Path, kind: str, links: dict[str, RawLink], notes: list[str], t
         named = [n for n in fixed_kids if any(_match(n, p) for p in FOOT_PATTERNS)]
         foot_link: str | None = None
         foot_inert: Inertial | None = None
-        calf_parts = [n for n in calf_grp]
+        calf_parts = list(calf_grp)
         calf_geoms = [g for n in calf_grp for g in geoms_of(n)]
         if named or fixed_kids:
             cands = named or fixed_kids
