@@ -7,6 +7,7 @@ own format, which contains pickles) is written for SB3 users but never loaded by
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -58,12 +59,25 @@ def load_result(directory: str | Path) -> RunResult:
     return RunResult.load(directory)
 
 
+def _design_family(spec: Mapping[str, Any], source: str) -> Any:
+    """The robot family of a run's ``spec`` (``result.json``): its ``robot`` table (a run without one: the built-in
+    quadruped), configured as the run was."""
+    from glamdring_core.errors import GlamdringError
+    from glamdring_core.robot_family import family_for
+    from glamdring_core.spec_model import RobotSpec
+
+    table = dict(spec.get("robot") or {})
+    try:
+        return family_for(RobotSpec(**table), str(spec.get("source") or source))
+    except (TypeError, GlamdringError) as exc:
+        raise BundleError(f"{source}: the run's robot ({table}) cannot be rebuilt: {exc}") from None
+
+
 def design_robot(result: RunResult, payload: float | None = None, source: str = "result.json"):
     """The selected design's :class:`RobotDescription` rebuilt from ``result.json`` (catalogue motors by name)."""
     from glamdring_core.catalog_files import load_catalog
     from glamdring_core.morphology import Body, Morphology
     from glamdring_core.pd import PDGains
-    from glamdring_core.robot_model import build_robot
 
     design = result.design
     if not result.feasible or design is None:
@@ -74,11 +88,12 @@ def design_robot(result: RunResult, payload: float | None = None, source: str = 
         acts = {j: catalog.get(design.actuators[j]) for j in JOINT_TYPES}
         b = spec["body"]
         st = design.stance
-        return build_robot(Morphology(design.link_lengths["upper"], design.link_lengths["lower"]),
-                           Body(b["length"], b["width"], b["height"], b["mass"]), acts,
-                           spec["task"]["payload_mass"] if payload is None else payload,
-                           pd=PDGains(kp=dict(design.pd["kp"]), kd=dict(design.pd["kd"])),
-                           stance=(st["hip_roll"], st["hip_pitch"], st["knee"], st["height"]))
+        family = _design_family(spec, source)
+        return family.build(Morphology(design.link_lengths["upper"], design.link_lengths["lower"]),
+                            Body(b["length"], b["width"], b["height"], b["mass"]), acts,
+                            spec["task"]["payload_mass"] if payload is None else payload,
+                            PDGains(kp=dict(design.pd["kp"]), kd=dict(design.pd["kd"])),
+                            (st["hip_roll"], st["hip_pitch"], st["knee"], st["height"]))
     except (KeyError, TypeError) as exc:
         raise BundleError(f"{source}: malformed design ({exc!r})") from None
 

@@ -80,6 +80,8 @@ class PriorRanges:
     net_arch: tuple[int, ...]
     physics_dt: float
     control_dt: float
+    robot_family: str = "quadruped"
+    """The robot family the prior's bodies were built by (a prior record without it: the built-in quadruped)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = attrs.asdict(self)
@@ -95,7 +97,8 @@ class PriorRanges:
                        body={k: float(v) for k, v in d["body"].items()}, catalog=str(d["catalog"]),
                        catalog_digest=str(d["catalog_digest"]), controller=str(d["controller"]),
                        action_mode=str(d["action_mode"]), net_arch=tuple(int(x) for x in d["net_arch"]),
-                       physics_dt=float(d["physics_dt"]), control_dt=float(d["control_dt"]))
+                       physics_dt=float(d["physics_dt"]), control_dt=float(d["control_dt"]),
+                       robot_family=str(d.get("robot_family", "quadruped")))
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise BundleError(f"{source}: malformed prior ranges ({exc!r})"[:300]) from None
 
@@ -147,6 +150,9 @@ def incompatibilities(prior: Prior, spec: Any, bounds: Any) -> list[str]:
     from glamdring_core.rundir import catalog_digest
 
     r, why = prior.ranges, []
+    family = getattr(getattr(spec, "robot", None), "family", "quadruped")
+    if family != r.robot_family:
+        why.append(f"robot family {family!r} ≠ {r.robot_family!r} of the prior")
     body = attrs.asdict(spec.body)
     for key, value in r.body.items():
         if key in body and not _close(float(body[key]), value):

@@ -77,7 +77,8 @@ class RobotFamily(Protocol):
 #: Optional family method (not part of :class:`RobotFamily`): ``configure(robot, spec_file)`` takes the spec's
 #: ``[robot]`` table (:class:`~glamdring_core.spec_model.RobotSpec`) and the spec file's path and returns the family
 #: configured for it (e.g. with the robot read from ``[robot] path``), raising
-#: :class:`~glamdring_core.errors.SpecError` for a table it cannot use. Families without it take no settings.
+#: :class:`~glamdring_core.errors.SpecError` for a table it cannot use. Families without it take no settings; a
+#: family with it also gives ``contract_example``, a ``[robot]`` table the contract check configures it with.
 CONFIGURE_HOOK = "configure"
 
 
@@ -102,6 +103,11 @@ def check_robot_family(family: Any) -> None:
     from glamdring_core.morphology import Body, Morphology
     from glamdring_core.robot_model import nominal_actuators, to_mjcf, to_urdf
 
+    configure = getattr(family, CONFIGURE_HOOK, None)
+    if configure is not None:  # a family that takes settings is checked as configured by its own example
+        example = getattr(family, "contract_example", None)
+        assert example is not None, "a family with configure() must give a contract_example [robot] table"
+        family = configure(example, "<contract>")
     assert isinstance(family, RobotFamily), "object does not implement the RobotFamily protocol"
     names = [v.name for v in family.design_variables]
     assert len(names) == 2 and len(set(names)) == 2, f"two distinct design variables expected, got {names}"

@@ -80,6 +80,9 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
       floor ``contype=0 conaffinity=1``); ``condim=3``, sliding friction ``friction``, ``solref`` :data:`MJ_SOLREF`.
     * Sensors: ``touch`` on a site around each foot and around the trunk (contact flags).
     """
+    custom = getattr(desc, "mjcf", None)
+    if custom is not None:  # a robot family's own description writes itself (e.g. a robot read from a file)
+        return custom(friction=friction, timestep=timestep, standalone=standalone)
     inert = desc.body_inertias()
     masses = desc.body_masses()
     lim = desc.joint_limits
@@ -183,6 +186,9 @@ def to_urdf(desc: RobotDescription) -> str:
     (informational; the backend clips torques itself), ``damping=0 friction=0``. Collisions: trunk box and the foot
     sphere on each shank only. The base link's origin is the trunk centre.
     """
+    custom = getattr(desc, "urdf", None)
+    if custom is not None:
+        return custom()
     inert = desc.body_inertias()
     masses = desc.body_masses()
     lim = desc.joint_limits
