@@ -262,11 +262,10 @@ def regenerate_report(directory: Path) -> list[Path]:
 def bounds(spec: Spec) -> Any:
     """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_core.morphology.LinkBounds`, m)."""
     from glamdring_core.catalog_files import load_catalog
-    from glamdring_core.morphology import compute_link_bounds
+    from glamdring_core.robot_family import family_for
 
-    b = spec.body
-    return compute_link_bounds(b.to_body(),
-                               load_catalog(spec.catalog.name), spec.task.payload_mass)
+    return family_for(spec.robot, spec.source).link_bounds(spec.body.to_body(), load_catalog(spec.catalog.name),
+                                                           spec.task.payload_mass)
 
 
 def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[Any]:

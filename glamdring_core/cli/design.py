@@ -12,15 +12,17 @@ import click
 
 from glamdring_core.cli.common import echo_json, handle_errors
 from glamdring_core.cli.options import bounded
-from glamdring_core.morphology import LinkBounds, compute_link_bounds
+from glamdring_core.morphology import LinkBounds
 
 
 def spec_bounds(spec: Any) -> tuple[LinkBounds, Any]:
     """The admissible box 𝓛 of a spec and the catalogue it was computed from."""
     from glamdring_core.catalog_files import load_catalog
+    from glamdring_core.robot_family import family_for
 
     catalog = load_catalog(spec.catalog.name)
-    return compute_link_bounds(spec.body.to_body(), catalog, spec.task.payload_mass), catalog
+    family = family_for(spec.robot, spec.source)
+    return family.link_bounds(spec.body.to_body(), catalog, spec.task.payload_mass), catalog
 
 
 def spec_variants(spec: Any, k: int | None = None, seed: int | None = None) -> list[dict[str, Any]]:

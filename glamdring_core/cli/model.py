@@ -13,7 +13,7 @@ from glamdring_core.errors import GlamdringError, SpecError
 
 
 def _description(spec_path: str, upper: float, lower: float, actuators: str | None):
-    from glamdring_core.robot_model import build_robot, nominal_actuators
+    from glamdring_core.robot_model import nominal_actuators
     from glamdring_core.spec import load_spec
 
     spec = load_spec(spec_path)
@@ -29,23 +29,32 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
             raise SpecError("<cli>", "--actuators", actuators, "three catalogue names: hip_roll,hip_pitch,knee")
         cat = load_catalog(catalog)
         acts = dict(zip(("hip_roll", "hip_pitch", "knee"), (cat.get(n) for n in names), strict=True))
-    return build_robot((upper, lower), body, acts, payload)
+    from glamdring_core.morphology import Morphology
+    from glamdring_core.robot_family import family_for
+
+    family = family_for(spec.robot, spec.source)
+    morph = Morphology(upper, lower)
+    pd = family.tune_pd(morph, payload, body, {j: float(acts[j].mass) for j in family.joint_types})
+    return family.build(morph, body, acts, payload, pd, family.stance(morph).as_tuple())
 
 
 def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
     """Why (l_upper, l_lower) is not a body the synthesis of SPEC could return, or None when it could."""
     from glamdring_core.catalog_files import load_catalog
-    from glamdring_core.morphology import Morphology, compute_link_bounds, is_admissible
+    from glamdring_core.morphology import Morphology, is_admissible
     from glamdring_core.spec import load_spec
 
     spec = load_spec(spec_path)
-    box = compute_link_bounds(spec.body.to_body(), load_catalog(spec.catalog.name), float(spec.task.payload_mass))
+    from glamdring_core.robot_family import family_for
+
+    family = family_for(spec.robot, spec.source)
+    box = family.link_bounds(spec.body.to_body(), load_catalog(spec.catalog.name), float(spec.task.payload_mass))
     why = []
     if not box.upper[0] <= upper <= box.upper[1]:
         why.append(f"l_upper = {upper:g} m is outside [{box.upper[0]:.3f}, {box.upper[1]:.3f}] m")
     if not box.lower[0] <= lower <= box.lower[1]:
         why.append(f"l_lower = {lower:g} m is outside [{box.lower[0]:.3f}, {box.lower[1]:.3f}] m")
-    ok, reason = is_admissible(Morphology(upper, lower))
+    ok, reason = is_admissible(Morphology(upper, lower), family.rules)
     if not ok:
         why.append(reason)
     if not why:
