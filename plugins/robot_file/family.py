@@ -138,7 +138,8 @@ class FileFamily:
         bounds = LinkBounds((lo * r.thigh_length, hi * r.thigh_length), (lo * r.calf_length, hi * r.calf_length))
         u, ll = np.meshgrid(np.linspace(*bounds.upper, 9), np.linspace(*bounds.lower, 9))
         if not self.admissible(u, ll).any():
-            raise EmptyDesignSpaceError(f"{r.path.name}: no thigh/calf pair in {bounds} admits a stance inside the "
+            raise EmptyDesignSpaceError(bounds.upper[0], bounds.upper[1],
+                                        f"{r.path.name}: no thigh/calf pair of the box admits a stance inside the "
                                         "file's joint limits")
         return bounds
 
