@@ -237,7 +237,9 @@ class AsBuilt:
 def revisit(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics],
             bounds: LinkBounds, say: Callable[[str], None]) -> list[AsBuilt]:
     """Re-choose each trained candidate's motors on its trained gait; rebuild and re-evaluate a changed set
-    (:func:`glamdring_core.candidates.zero_shot`) until it stops changing (cached in ``revisit.json``)."""
+    (:func:`glamdring_core.candidates.zero_shot`) until it stops changing (cached in ``revisit.json``). A set
+    chosen on the estimate that the gait fails as built, where the set it was built with passes, is not taken: the
+    candidate keeps the motors it passes with."""
     from glamdring_core.candidates import zero_shot
     from glamdring_core.ranking import score_with_actuators
 
@@ -254,8 +256,14 @@ def revisit(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics]
                 break
             rounds += 1
             say(f"variant {v.index}: motors {built} → {s.best.actuators} on its trained gait; re-evaluating as built")
-            built = dict(s.best.actuators)
-            _, m = zero_shot(ctx, v.index, v, _acts(ctx, built), bounds)
+            new = dict(s.best.actuators)
+            _, m_new = zero_shot(ctx, v.index, v, _acts(ctx, new), bounds)
+            ok_now, _ = check_with_actuators(m, _acts(ctx, built), t.v_min, t.v_max, t.p_max, ctx.margin)
+            ok_new, why = check_with_actuators(m_new, _acts(ctx, new), t.v_min, t.v_max, t.p_max, ctx.margin)
+            if ok_now and not ok_new:  # the estimate chose a set the gait fails on as built: keep the one it passes
+                say(f"variant {v.index}: fails as built with {new} ({why[0].message}); keeping {built}")
+                break
+            built, m = new, m_new
         acts = _acts(ctx, built)
         ok, reasons = check_with_actuators(m, acts, t.v_min, t.v_max, t.p_max, ctx.margin)
         cost = 4 * sum(a.cost for a in acts.values())

@@ -278,3 +278,39 @@ def test_the_cot_design_search_pays_for_efficiency(tmp_path):
     paper = tmp_path / "paper.toml"
     paper.write_text(SCREEN_SPEC.replace("screen = 12", "screen = 0"))
     assert training_reward(SimpleNamespace(spec=load_spec(paper))).w_power == default.w_power
+
+
+@pytest.mark.parametrize("passes_as_built", [True, False])
+def test_the_revisit_takes_a_new_set_only_if_the_gait_passes_with_it(monkeypatch, screened_run, tmp_path,
+                                                                      passes_as_built):
+    """The re-pricing on the trained gait is an estimate: another set it picks is taken when the rebuilt candidate
+    still passes, and refused (the built set kept) when the candidate fails with it but passed with the old one."""
+    from types import SimpleNamespace
+
+    import attrs
+
+    import glamdring_core.candidates as candidates
+    import glamdring_core.design_search as ds
+    from glamdring_core.candidates import Context, Variant
+    from glamdring_core.spec import load_spec
+
+    m, built = _metrics(screened_run)
+    variant = Variant.from_dict(json.loads((screened_run / "variants.json").read_text())[0])
+    strongest = max(load_catalog("default").actuators, key=lambda a: a.stall_torque).name
+    other = {j: strongest for j in JOINT_TYPES}  # another set that covers this gait: the catalogue's strongest
+    if other == built:
+        other = {**built, "hip_roll": next(a.name for a in load_catalog("default").actuators if a.name != strongest)}
+    stalled = attrs.evolve(m, velocity=-0.05, upright=False, upright_fraction=0.3, first_fall_time=1.0, cot=None)
+    monkeypatch.setattr(ds, "price", lambda ctx, i, lu, ll, metrics, motors: SimpleNamespace(
+        best=None if motors == other else SimpleNamespace(actuators=other)))
+    monkeypatch.setattr(candidates, "zero_shot", lambda ctx, i, v, acts, bounds: (None, m if passes_as_built else stalled))
+    spec = load_spec(screened_run / "spec.resolved.toml")
+    ctx = Context.create(spec, tmp_path / "ctx")
+    bounds = LinkBounds(tuple(json.loads((screened_run / "bounds.json").read_text())["upper"]),
+                        tuple(json.loads((screened_run / "bounds.json").read_text())["lower"]))
+    said: list[str] = []
+    (got,) = ds.revisit(ctx, [variant], [m], bounds, said.append)
+    if passes_as_built:
+        assert got.actuators == other and got.rounds == 1
+    else:
+        assert got.actuators == built and got.feasible and "keeping" in said[-1]
