@@ -10,7 +10,7 @@ from typing import Any
 
 import click
 
-from glamdring_core.cli.common import echo_json, handle_errors
+from glamdring_core.cli.common import echo_json, handle_errors, spec_file
 from glamdring_core.cli.options import bounded
 from glamdring_core.morphology import LinkBounds
 
@@ -39,7 +39,7 @@ def spec_variants(spec: Any, k: int | None = None, seed: int | None = None) -> l
 
 
 @click.command("bounds")
-@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
+@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @handle_errors
 def bounds(spec_path: str, as_json: bool) -> None:
@@ -56,7 +56,7 @@ def bounds(spec_path: str, as_json: bool) -> None:
 
 
 @click.command("sample")
-@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False))
+@click.argument("spec_path", metavar="SPEC", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--k", "k", type=bounded("sample --k"), default=None, help="Number of variants (default: the spec's K).")
 @click.option("--seed", type=bounded("sample --seed"), default=None, help="Sampler seed (default: the spec's).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON array.")
