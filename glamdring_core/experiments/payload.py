@@ -155,11 +155,11 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
                              for v, m in zip(members, evals, strict=True)]
             write_json(own, {"train_fraction": f, "eval_fraction": f, "payload": ctx.payload, "seed": seed,
                              "variants": own_rows})
-        for e in eval_fractions:
-            p = _zero_shot_path(ctx.out, e)
-            if pct(e) != pct(f) and not p.exists():
-                zs_jobs.append(ZeroShotJob(ctx.spec, str(ctx.out), opts.backend, f, e, str(p), tuple(variants),
-                                           bounds, _group_policies(ctx, variants)))
+        pending = [e for e in eval_fractions if pct(e) != pct(f) and not _zero_shot_path(ctx.out, e).exists()]
+        policies = _group_policies(ctx, variants) if pending else {}  # read once per run, shared by its jobs
+        for e in pending:
+            zs_jobs.append(ZeroShotJob(ctx.spec, str(ctx.out), opts.backend, f, e, str(_zero_shot_path(ctx.out, e)),
+                                       tuple(variants), bounds, policies))
     if zs_jobs:
         opts.say(f"payload: {len(zs_jobs)} zero-shot evaluation(s)")
         map_landing(opts, _zero_shot, zs_jobs, lambda i, data: write_json(Path(zs_jobs[i].path), data))

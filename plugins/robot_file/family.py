@@ -176,7 +176,7 @@ class FileFamily:
         if payload_mass > 0:
             point = Inertial(float(payload_mass), robot.trunk.com.copy(), np.zeros((3, 3)))
             robot = attrs.evolve(robot, trunk=Inertial.combine([robot.trunk, point]))
-        centre, half = robot._trunk_box()
+        _, half = robot._trunk_box()
         leg = robot.legs[0]
         limits = {jt: (float(j.limits[0]), float(j.limits[1])) for jt, j in zip(QUADRUPED.joint_types, leg.joints,
                                                                                    strict=True)}
