@@ -74,3 +74,29 @@ def mutate_at(doc: Any, path: tuple, value: Any, delete: bool) -> Any:
     else:
         node[path[-1]] = value
     return doc
+
+
+def edited_a1(tmp_path: Path, name: str, edit) -> Path:
+    """A copy of PyBullet's Unitree A1 URDF named ``name`` in ``tmp_path``, after ``edit(root)`` changed its XML
+    tree (bad-robot-file tests)."""
+    import xml.etree.ElementTree as ET
+
+    import pybullet_data
+
+    root = ET.parse(Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf").getroot()
+    edit(root)
+    out = tmp_path / name
+    ET.ElementTree(root).write(out)
+    return out
+
+
+def drop_a1_leg(root, leg: str = "RR") -> None:
+    """``edited_a1`` edit: remove every link, joint and transmission of one leg."""
+    for el in list(root):
+        if el.tag in ("link", "joint", "transmission") and el.get("name", "").startswith(f"{leg}_"):
+            root.remove(el)
+
+
+def drop_a1_trunk(root) -> None:
+    """``edited_a1`` edit: remove the trunk link."""
+    root.remove(next(el for el in root.findall("link") if el.get("name") == "trunk"))

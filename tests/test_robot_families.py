@@ -4,7 +4,6 @@ not a quadruped is refused with the file and what is missing (exit 2, no traceba
 from __future__ import annotations
 
 import json
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
@@ -12,7 +11,7 @@ import numpy as np
 import pybullet_data
 import pytest
 
-from tests.helpers import exit_matches_status
+from tests.helpers import drop_a1_leg, drop_a1_trunk, edited_a1, exit_matches_status
 
 A1 = Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf"
 SPECS = Path(__file__).resolve().parents[1] / "specs"
@@ -25,24 +24,6 @@ def _spec(tmp_path: Path, robot: str, name: str = "s.toml") -> Path:
     return p
 
 
-def _a1_copy(tmp_path: Path, name: str, edit) -> Path:
-    root = ET.parse(A1).getroot()
-    edit(root)
-    out = tmp_path / name
-    ET.ElementTree(root).write(out)
-    return out
-
-
-def _drop_rr(root):
-    for el in list(root):
-        if el.tag in ("link", "joint", "transmission") and el.get("name", "").startswith("RR_"):
-            root.remove(el)
-
-
-def _drop_trunk(root):
-    root.remove(next(el for el in root.findall("link") if el.get("name") == "trunk"))
-
-
 @pytest.mark.parametrize("case, message", [
     ("three_legs", "a1_3legs.urdf: found 3 legs (FL, FR, RL), a quadruped needs 4"),
     ("no_trunk", "a1_notrunk.urdf: no trunk"),
@@ -52,9 +33,9 @@ def _drop_trunk(root):
 ])
 def test_a_robot_file_that_is_not_a_quadruped_exits_2_naming_file_and_what_is_missing(cli, tmp_path, case, message):
     if case == "three_legs":
-        robot = f'family = "file"\npath = "{_a1_copy(tmp_path, "a1_3legs.urdf", _drop_rr).name}"'
+        robot = f'family = "file"\npath = "{edited_a1(tmp_path, "a1_3legs.urdf", drop_a1_leg).name}"'
     elif case == "no_trunk":
-        robot = f'family = "file"\npath = "{_a1_copy(tmp_path, "a1_notrunk.urdf", _drop_trunk).name}"'
+        robot = f'family = "file"\npath = "{edited_a1(tmp_path, "a1_notrunk.urdf", drop_a1_trunk).name}"'
     elif case == "missing_links":
         robot = 'family = "file"\npath = "pybullet_data:a1/a1.urdf"\ncalf = "*_shin"'
     elif case == "no_file":

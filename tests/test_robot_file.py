@@ -16,6 +16,7 @@ import pytest
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
 from glamdring_core.robot_description import DEFAULT_JOINT_LIMITS, rod_inertia
 from glamdring_robot_file import ImportedQuadruped, Inertial, RobotFileError, scale_link_inertial
+from tests.helpers import drop_a1_leg, drop_a1_trunk, edited_a1
 
 DATA = Path(pybullet_data.getDataPath())
 A1 = DATA / "a1" / "a1.urdf"
@@ -285,30 +286,14 @@ def test_mjcf_round_trip(a1, tmp_path):
 # ------------------------------------------------------------------------------------------------ bad input
 
 
-def _edited_a1(tmp_path: Path, name: str, edit) -> Path:
-    root = ET.parse(A1).getroot()
-    edit(root)
-    out = tmp_path / name
-    ET.ElementTree(root).write(out)
-    return out
-
-
 def test_three_legs(tmp_path):
-    def drop_rr(root):
-        for el in list(root):
-            if el.tag in ("link", "joint", "transmission") and el.get("name", "").startswith("RR_"):
-                root.remove(el)
-
-    f = _edited_a1(tmp_path, "a1_3legs.urdf", drop_rr)
+    f = edited_a1(tmp_path, "a1_3legs.urdf", drop_a1_leg)
     with pytest.raises(RobotFileError, match=re.escape("a1_3legs.urdf: found 3 legs (FL, FR, RL), a quadruped needs 4")):
         ImportedQuadruped.load(f)
 
 
 def test_no_trunk(tmp_path):
-    def drop_trunk(root):
-        root.remove(next(el for el in root.findall("link") if el.get("name") == "trunk"))
-
-    f = _edited_a1(tmp_path, "a1_notrunk.urdf", drop_trunk)
+    f = edited_a1(tmp_path, "a1_notrunk.urdf", drop_a1_trunk)
     with pytest.raises(RobotFileError, match=r"a1_notrunk\.urdf: no trunk: link 'trunk' \(the parent of joints"):
         ImportedQuadruped.load(f)
 
@@ -318,7 +303,7 @@ def test_no_trunk(tmp_path):
         ET.SubElement(j, "parent", link="world")
         ET.SubElement(j, "child", link="trunk")
 
-    f = _edited_a1(tmp_path, "a1_fixed.urdf", fix_to_world)
+    f = edited_a1(tmp_path, "a1_fixed.urdf", fix_to_world)
     with pytest.raises(RobotFileError, match=r"a1_fixed\.urdf: no floating base: the root link 'world' holds 'anchor'"):
         ImportedQuadruped.load(f)
 
@@ -348,7 +333,7 @@ def test_not_a_leg_of_three(tmp_path):
             if j.get("name") == "FL_lower_joint":
                 j.set("type", "fixed")
 
-    f = _edited_a1(tmp_path, "a1_2joints.urdf", fuse_knee)
+    f = edited_a1(tmp_path, "a1_2joints.urdf", fuse_knee)
     with pytest.raises(RobotFileError, match=r"a1_2joints\.urdf: the chain from the trunk at joint 'FL_hip_joint' has 2"):
         ImportedQuadruped.load(f)
 
@@ -381,7 +366,7 @@ def test_massless_leg_link(tmp_path):
         link = next(el for el in root.findall("link") if el.get("name") == "RL_upper")
         link.remove(link.find("inertial"))
 
-    f = _edited_a1(tmp_path, "a1_massless.urdf", strip)
+    f = edited_a1(tmp_path, "a1_massless.urdf", strip)
     with pytest.raises(RobotFileError, match=r"a1_massless\.urdf: leg RL: the thigh 'RL_upper' has no mass"):
         ImportedQuadruped.load(f)
 
