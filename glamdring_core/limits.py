@@ -102,6 +102,7 @@ CLI: dict[str, Range] = {
     "map --grid": Range(2, 64, integer=True),
     "map --workers": _WORKERS,
     "experiment --seeds": Range(1, 1000, integer=True),
+    "experiment --k": Range(1, 1024, integer=True),
     "experiment --workers": _WORKERS,
 }
 

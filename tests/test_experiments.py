@@ -168,6 +168,24 @@ def test_unknown_experiment_and_misused_include(cli, tmp_path):
     assert cli(["experiment", "nope"]).exit_code == 2
     res = _smoke(cli, "payload", tmp_path / "p", "--include", str(tmp_path))
     assert res.exit_code == 2 and "--include" in res.output
+    res = _smoke(cli, "ablation", tmp_path / "a", "--k", "8")
+    assert res.exit_code == 2 and "--k" in res.output
+    res = _smoke(cli, "payload", tmp_path / "p", "--k", "0")
+    assert res.exit_code == 2 and "--k" in res.output
+
+
+def test_payload_k_is_the_number_of_variants_per_cell(cli, tmp_path):
+    """``--k K`` without ``--seeds`` is the paper's layout: one sub-run of K variants per training payload, so each
+    (training, evaluation) cell counts K designs."""
+    out = tmp_path / "pk"
+    res = cli(["experiment", "payload", "--preset", "smoke", "--k", "8", "--out", str(out), "--workers", "1",
+               "--quiet"])
+    assert res.exit_code == 0, res.output
+    data = json.loads((out / "payload.json").read_text())
+    assert data["options"]["k"] == 8 and data["options"]["seeds"] == 1
+    assert {c["n"] for c in data["summary"]} == {8}
+    assert all({"n_velocity_power", "n_envelope"} <= set(c) for c in data["summary"])
+    assert (out / "payload.png").read_bytes()[:8] == PNG_MAGIC
 
 
 class _ElsewhereExecutor:

@@ -15,7 +15,11 @@ from glamdring_core.presets import PRESETS
 @click.argument("name", type=click.Choice(["ablation", "payload", "gaits"]))
 @click.option("--preset", type=click.Choice(list(PRESETS)), default="quick", show_default=True,
               help="Training budget of every sub-run.")
-@click.option("--seeds", type=bounded("experiment --seeds"), default=3, show_default=True, help="Seeds 0…N−1 per setting.")
+@click.option("--seeds", type=bounded("experiment --seeds"), default=None,
+              help="Seeds 0…N−1 per setting (default 3; the payload test with --k: 1, the paper's one run of K).")
+@click.option("--k", "k", type=bounded("experiment --k"), default=None,
+              help="payload only: variants per training payload, the K of each sub-run (paper: 32; default the "
+                   "preset's K).")
 @click.option("--out", type=click.Path(file_okay=False), default=None, callback=nonempty_path,
               help="Output directory (default runs/<NAME>).")
 @click.option("--backend", default="mujoco", show_default=True, help="Simulator backend (mujoco|pybullet|...).")
@@ -28,7 +32,7 @@ from glamdring_core.presets import PRESETS
 @click.option("--quiet", is_flag=True, help="No progress display.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (files and summary).")
 @handle_errors
-def experiment(name: str, preset: str, seeds: int, out: str | None, backend: str, executor: str, workers: int | None,
+def experiment(name: str, preset: str, seeds: int | None, k: int | None, out: str | None, backend: str, executor: str, workers: int | None,
                include: tuple[str, ...], specs: tuple[str, ...], quiet: bool, as_json: bool) -> None:
     """Run experiment NAME (ablation | payload | gaits) into OUT: table.md, NAME.csv, NAME.json, NAME.png.
 
@@ -37,7 +41,9 @@ def experiment(name: str, preset: str, seeds: int, out: str | None, backend: str
     from glamdring_core.experiments import ExperimentOptions, run_experiment
 
     log = None if quiet or as_json else (lambda msg: click.echo(msg, err=True))
-    opts = ExperimentOptions(out=Path(out or Path("runs") / name), preset=preset, seeds=seeds, backend=backend,
+    if seeds is None:
+        seeds = 1 if name == "payload" and k is not None else 3
+    opts = ExperimentOptions(out=Path(out or Path("runs") / name), preset=preset, seeds=seeds, k=k, backend=backend,
                              executor=executor, workers=workers, progress=not (quiet or as_json), log=log)
     result = run_experiment(name, opts, include=[Path(p) for p in include], specs=specs)
     if as_json:

@@ -60,6 +60,8 @@ def run_experiment(name: str, opts: ExperimentOptions, include: Sequence[Path] =
                          "not used by " + name)
     plugins.registry("simulator").get(opts.backend)
     plugins.registry("executor").get(opts.executor)
+    if opts.k is not None and name != "payload":
+        raise FieldError("<cli>", "--k", opts.k, "only with the payload experiment", "not used by " + name)
     if specs and name != "ablation":
         raise FieldError("<cli>", "--spec", list(specs), "only with the ablation experiment", "not used by " + name)
     if name == "gaits":

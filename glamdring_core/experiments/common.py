@@ -28,6 +28,8 @@ class ExperimentOptions:
     out: Path = attrs.field(converter=Path)
     preset: str = "quick"
     seeds: int = 3
+    k: int | None = None
+    """Variants per setting (``--k``): the K of each sub-run; None → the preset's K."""
     backend: str = "mujoco"
     executor: str = "local"
     workers: int | None = None
@@ -63,9 +65,10 @@ def spec_key(name: str) -> str:
     return Path(name).stem if name.endswith(".toml") else name
 
 
-def experiment_spec(name: str, preset: str, seed: int, payload_fraction: float | None = None) -> Spec:
+def experiment_spec(name: str, preset: str, seed: int, payload_fraction: float | None = None,
+                    k: int | None = None) -> Spec:
     """A bundled spec (or a spec file ``*.toml``) with the experiment's preset and seed (and, for the payload
-    test, a payload fraction of ``body.nominal_mass``)."""
+    test, a payload fraction of ``body.nominal_mass``; with ``k``, K variants)."""
     path = Path(name) if name.endswith(".toml") else bundled_spec(name)
     if not path.exists():
         raise FieldError("<experiment>", "spec", name, "one of " + ", ".join(ABLATION_SPECS) + " or a spec .toml file",
@@ -76,6 +79,8 @@ def experiment_spec(name: str, preset: str, seed: int, payload_fraction: float |
     if payload_fraction is not None:
         data["task"].pop("payload", None)
         data["task"]["payload_fraction"] = float(payload_fraction)
+    if k is not None:
+        data["search"]["K"] = int(k)
     return spec_from_dict(data, str(path))
 
 
@@ -168,5 +173,5 @@ def header(name: str, opts: ExperimentOptions) -> str:
             f"`{opts.backend}`; every number is in `{name}.json`/`{name}.csv`._\n")
 
 def options_dict(opts: ExperimentOptions) -> dict[str, Any]:
-    return {"preset": opts.preset, "seeds": opts.seeds, "backend": opts.backend, "executor": opts.executor,
+    return {"preset": opts.preset, "seeds": opts.seeds, "k": opts.k, "backend": opts.backend, "executor": opts.executor,
             "workers": opts.workers}

@@ -131,7 +131,7 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
     train_jobs: list[GroupJob] = []
     for f in train_fractions:
         for seed in opts.seed_list:
-            spec = experiment_spec(spec_name, opts.preset, seed, payload_fraction=f)
+            spec = experiment_spec(spec_name, opts.preset, seed, payload_fraction=f, k=opts.k)
             ctx = Context.create(spec, out / f"train{pct(f):03d}pct" / f"s{seed}", opts.backend, opts.executor,
                                  opts.workers, opts.progress)
             check_run_dir(ctx.out, ctx.spec, ctx.backend)
