@@ -155,7 +155,17 @@ def evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend
             "settle_seconds": float(tr.get("settle_seconds", 1.0)), "backend": backend,
             "bounds": observation_bounds(result, meta, d), "seed": 0,
             "physics_dt": float(tr.get("physics_dt", 0.005)), "control_dt": float(tr.get("control_dt", 0.01)),
-            "action_mode": str(meta.get("action_mode", "increment")), "controller": bundle_controller(result, meta)}
+            "action_mode": str(meta.get("action_mode", "increment")), "controller": bundle_controller(result, meta),
+            "init_phases": bundle_initial_phases(result)}
+
+
+def bundle_initial_phases(result: RunResult) -> tuple[float, ...] | None:
+    """The start pattern of the bundle's controller (its spec's ``[controller] init_gait`` and search seed), or
+    None for the controller's own (trot, and every bundle whose spec does not say)."""
+    from glamdring_core.spec_model import ControllerSpec
+
+    gait = str((result.spec.get("controller") or {}).get("init_gait", "trot"))
+    return ControllerSpec(init_gait=gait).initial_phases(int(result.spec["search"]["seed"]))
 
 
 def gait_trace(directory: str | Path, seconds: float = 3.0) -> tuple[Any, dict[str, Any]]:

@@ -107,6 +107,12 @@ class Context:
         return Band(t.v_min, t.v_max, t.p_max)
 
     @property
+    def initial_phases(self) -> tuple[float, ...] | None:
+        """The controller's start pattern (``[controller] init_gait``, relative phases in cycles), or None for the
+        controller's own (trot)."""
+        return self.spec.controller.initial_phases(self.spec.search.seed)
+
+    @property
     def margin(self) -> float:
         return self.spec.catalog.margin
 
@@ -193,7 +199,7 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
                     seed=ctx.spec.search.seed * 1000 + 500 + candidate, backend=ctx.backend,
                     bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
                     catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
-                    env=EnvConfig(controller=ctx.spec.controller.name))
+                    env=EnvConfig(controller=ctx.spec.controller.name, init_phases=ctx.initial_phases))
 
 
 def refine_key(variant: int, actuators: Mapping[str, Actuator]) -> dict[str, Any]:

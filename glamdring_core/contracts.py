@@ -88,7 +88,9 @@ def check_simulator(factory: SimulatorFactory, robots: Sequence[Any], seconds: f
 
 class ControllerFactory(Protocol):
     """``factory(n_envs, stance, joint_low, joint_high, **options)``: stance and joint limits as ``(n, 3)``
-    arrays [hip_roll, hip_pitch, knee] in rad; ``options`` may carry ``action_mode``. Returns a
+    arrays [hip_roll, hip_pitch, knee] in rad; ``options`` may carry ``action_mode`` and ``initial_phases`` (the
+    start pattern of a CPG's phase offsets: one relative phase per leg, cycles behind the first; only passed when a
+    spec sets ``[controller] init_gait``, so a family without phase offsets may refuse it). Returns a
     :class:`~glamdring_core.controller.Controller`."""
 
     def __call__(self, n_envs: int, stance: np.ndarray, joint_low: np.ndarray, joint_high: np.ndarray,

@@ -148,7 +148,8 @@ class Controller:
         if not (d / "policy.onnx").is_file():
             raise BundleError(f"{d / 'policy.onnx'}: missing (the deployable actor of the bundle)")
         ctrl = cls(d / "policy.onnx", robot, opts["bounds"], action_mode=opts["action_mode"],
-                   controller=opts["controller"], sim=sim, settle_seconds=opts["settle_seconds"],
+                   controller=opts["controller"], sim=sim, env=EnvConfig(init_phases=opts["init_phases"]),
+                   settle_seconds=opts["settle_seconds"],
                    eval_seconds=opts["eval_seconds"])
         ctrl.joints = joint_layout(manifest)
         return ctrl

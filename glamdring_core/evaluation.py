@@ -121,7 +121,8 @@ def evaluate_with_trace(robots: Sequence[Any], policy, band: Band,
 def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_seconds: float = 10.0,
              settle_seconds: float = 1.0, backend: str = "mujoco", bounds=None, seed: int = 0,
              physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
-             action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
+             action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER,
+             init_phases: tuple[float, ...] | None = None) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
     from glamdring_core.backend import SimConfig, robots_layout
     from glamdring_core.env import CPGVecEnv, EnvConfig
     from glamdring_core.gaits import time_averaged_phase_matrix_of_phases
@@ -130,7 +131,8 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
     nj, nl = layout.n_joints, layout.n_legs
     total_s = settle_seconds + eval_seconds
     env_cfg = EnvConfig(episode_seconds=total_s + 1.0, backend=backend, action_mode=action_mode,
-                        init_joint_noise=0.0, randomize_phases=False, controller=controller)
+                        init_joint_noise=0.0, randomize_phases=False, controller=controller,
+                        init_phases=init_phases)
     env = CPGVecEnv(list(robots), n, band, RewardConfig(), env_cfg,
                     SimConfig(physics_dt=physics_dt, control_dt=control_dt), bounds=bounds, seed=seed)
     obs = env.reset()

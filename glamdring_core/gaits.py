@@ -44,6 +44,10 @@ CANONICAL_GAITS: Mapping[str, tuple[float, float, float, float]] = {
     "bound": (0.0, 0.0, 0.5, 0.5),
 }
 GAIT_NAMES: tuple[str, ...] = tuple(CANONICAL_GAITS)
+#: Phase patterns a controller may start from (``[controller] init_gait``): the canonical gaits and ``random``.
+INIT_GAITS: tuple[str, ...] = (*GAIT_NAMES, "random")
+#: Entropy mixed into the search seed for a ``random`` start, so its phases do not repeat another stream's draws.
+RANDOM_START_STREAM = 0x6A17
 _GAIT_ARRAY = np.array([CANONICAL_GAITS[g] for g in GAIT_NAMES])  # (n_gaits, 4)
 
 
@@ -151,6 +155,18 @@ def canonical_phase_matrix(gait: str) -> np.ndarray:
     if gait not in CANONICAL_GAITS:
         raise FieldError("<input>", "gait", gait, f"one of {', '.join(GAIT_NAMES)}", "unknown gait")
     return phase_matrix_from_relative_phases(CANONICAL_GAITS[gait])
+
+
+def initial_phases(init_gait: str, seed: int, n_legs: int = GAIT_LAYOUT.n_legs) -> tuple[float, ...]:
+    """Relative phases (cycles in [0, 1), first leg 0) of a start pattern ``init_gait`` (:data:`INIT_GAITS`): a
+    canonical gait's, or for ``random`` one uniform draw per further leg from ``seed`` (the same seed, the same
+    start)."""
+    if init_gait == "random":
+        rng = np.random.default_rng([int(seed), RANDOM_START_STREAM])
+        return (0.0, *(float(x) for x in rng.uniform(0.0, 1.0, n_legs - 1)))
+    if init_gait not in CANONICAL_GAITS:
+        raise FieldError("<input>", "init_gait", init_gait, "one of " + ", ".join(INIT_GAITS), "unknown start pattern")
+    return tuple(float(x) for x in CANONICAL_GAITS[init_gait])
 
 
 def phase_row_from_matrix(phi) -> np.ndarray:

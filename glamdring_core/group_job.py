@@ -24,7 +24,8 @@ def variant_dir(out_dir: str | Path, variant: int) -> Path:
 
 def policy_extra(job: GroupJob) -> dict[str, Any]:
     """The metadata a deployable policy of ``job`` carries besides its architecture."""
-    return {"group": job.group, "action_mode": job.cfg.action_mode, "controller": job.env.controller,
+    start = {} if job.env.init_phases is None else {"init_phases": list(job.env.init_phases)}
+    return {"group": job.group, "action_mode": job.cfg.action_mode, "controller": job.env.controller, **start,
             "init": job.init_dir,
             "observation_bounds": None if job.bounds is None else [list(b) for b in job.bounds]}
 
@@ -79,7 +80,7 @@ def evaluate_job(job: GroupJob, policy) -> list:
     return evaluate_variants(list(job.robots), policy, job.band, eval_seconds=cfg.eval_seconds,
                              settle_seconds=cfg.settle_seconds, backend=job.backend, bounds=job.bounds, seed=job.seed,
                              physics_dt=cfg.physics_dt, control_dt=cfg.control_dt, action_mode=cfg.action_mode,
-                             controller=job.env.controller)
+                             controller=job.env.controller, init_phases=job.env.init_phases)
 
 
 

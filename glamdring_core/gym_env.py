@@ -41,7 +41,7 @@ class CPGQuadrupedEnv(gym.Env):
     ``render_mode="rgb_array"``: :meth:`render` returns an (H, W, 3) frame from a camera following the trunk
     (MuJoCo backend; headless machines need ``MUJOCO_GL=egl`` or ``osmesa`` set before MuJoCo is imported).
     ``fused=False`` runs the numpy reference path instead of the JIT kernels (same numbers; the benchmark's naive
-    baseline).
+    baseline). ``init_phases``: the controller's start pattern (relative phases in cycles, one per leg; None: trot).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
@@ -49,7 +49,8 @@ class CPGQuadrupedEnv(gym.Env):
     def __init__(self, l_upper: float = 0.3, l_lower: float = 0.3, payload: float = 0.0, v_min: float = 0.3,
                  v_max: float = 2.0, p_max: float = 100.0, backend: str = "mujoco", episode_s: float = 10.0,
                  render_mode: str | None = None, *, robot: Any = None, bounds: Any = None,
-                 action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER, fused: bool = True) -> None:
+                 action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER, fused: bool = True,
+                 init_phases: Any = None) -> None:
         from glamdring_core.env import CPGVecEnv, EnvConfig
         from glamdring_core.errors import ArgumentError
         from glamdring_core.limits import check_api
@@ -79,7 +80,7 @@ class CPGQuadrupedEnv(gym.Env):
         self.robot = robot
         self._venv = CPGVecEnv([robot], 1, Band(v_min, v_max, p_max), bounds=bounds,
                                env=EnvConfig(episode_seconds=episode_s, backend=backend, action_mode=action_mode,
-                                             controller=controller), fused=fused)
+                                             controller=controller, init_phases=init_phases), fused=fused)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, self._venv.observation_space.shape, np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, self._venv.action_space.shape, np.float32)
         self._renderer: Any = None
@@ -108,7 +109,8 @@ class CPGQuadrupedEnv(gym.Env):
         t = s.task
         return cls(v_min=t.v_min, v_max=t.v_max, p_max=t.p_max, robot=robot,
                    bounds=(tuple(bounds.upper), tuple(bounds.lower)),
-                   action_mode=s.training_config.action_mode, controller=s.controller.name, **kwargs)
+                   action_mode=s.training_config.action_mode, controller=s.controller.name,
+                   init_phases=s.controller.initial_phases(s.search.seed), **kwargs)
 
     @classmethod
     def from_bundle(cls, directory: Any, **kwargs: Any) -> CPGQuadrupedEnv:
@@ -125,7 +127,8 @@ class CPGQuadrupedEnv(gym.Env):
         options = evaluation_options(d, result, read_policy_meta(d))
         t = result.spec["task"]
         return cls(v_min=t["v_min"], v_max=t["v_max"], p_max=t["p_max"], robot=robot, bounds=options["bounds"],
-                   action_mode=options["action_mode"], controller=options["controller"], **kwargs)
+                   action_mode=options["action_mode"], controller=options["controller"],
+                   init_phases=options["init_phases"], **kwargs)
 
     def render(self) -> np.ndarray | None:
         """An (H, W, 3) uint8 frame (``render_mode="rgb_array"``), camera following the trunk; None otherwise."""

@@ -71,6 +71,10 @@ class EnvConfig:
     A deviation from the paper's initial value: at ω = 5 rad/s (a 0.8 Hz trot) the zero-increment gait walks too
     slowly for PPO on a CPU budget to reach the default band's 0.3 m/s, while from 10 rad/s (docs/calibration.md's
     start too) it does (docs/env.md)."""
+    init_phases: tuple[float, ...] | None = attrs.field(
+        default=None, converter=lambda v: None if v is None else tuple(float(x) for x in v))
+    """Relative phases (cycles behind the first leg, one per leg) the controller's phase offsets start from, passed
+    as its ``initial_phases`` option (``[controller] init_gait``); None: the controller's own start (Hopf: trot)."""
 
 
 def link_bounds_normaliser(bounds: tuple[tuple[float, float], tuple[float, float]] | None):
@@ -131,7 +135,9 @@ def make_controller(robots: Sequence[Any], env: EnvConfig) -> tuple[Any, np.ndar
     stance = np.array([list(r.stance) for r in robots], dtype=np.float64)
     low = np.array([[r.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")] for r in robots])
     high = np.array([[r.joint_limits[j][1] for j in ("hip_roll", "hip_pitch", "knee")] for r in robots])
-    options = {} if env.action_mode == "increment" else {"action_mode": env.action_mode}
+    options: dict[str, Any] = {} if env.action_mode == "increment" else {"action_mode": env.action_mode}
+    if env.init_phases is not None:
+        options["initial_phases"] = tuple(env.init_phases)
     ctrl = plugins.registry("controller").get(env.controller)(len(robots), stance, low, high, **options)
     set_initial_gait = getattr(ctrl, INITIAL_GAIT_HOOK, None)
     if set_initial_gait is not None:

@@ -316,7 +316,8 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
             robots, _ = round_bodies(spec, box, cfg.n_envs, seed, r)
             return GroupJob(group=0, robots=robots, band=Band(t.v_min, t.v_max, t.p_max), cfg=cfg,
                             reward=RewardConfig(), out_dir=str(out), seed=int(seed) * 1000 + r, bounds=bounds,
-                            env=EnvConfig(controller=spec.controller.name), progress=progress,
+                            env=EnvConfig(controller=spec.controller.name,
+                                          init_phases=spec.controller.initial_phases(seed)), progress=progress,
                             catalog=spec.catalog.name, margin=spec.catalog.margin, objective="speed")
 
         model, env, log, resumed = None, None, TrainingLog(cfg.n_envs), False

@@ -32,6 +32,7 @@ from typing import Any
 import attrs
 
 from glamdring_core.errors import SpecError
+from glamdring_core.gaits import INIT_GAITS
 from glamdring_core.inputs import read_limited, short
 from glamdring_core.presets import MAX_LAYER_SIZE, MAX_LAYERS, PRESETS, TrainingConfig
 from glamdring_core.spec_model import (
@@ -136,6 +137,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
         ControllerSpec,
         [
             _Field("name", "name", "str", lambda v: bool(v.strip()), "a registered controller name (e.g. hopf)"),
+            _Field("init_gait", "init_gait", "str", lambda v: v in INIT_GAITS, "one of " + ", ".join(INIT_GAITS)),
         ],
     ),
     "training": (

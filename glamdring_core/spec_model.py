@@ -137,6 +137,18 @@ class ControllerSpec:
 
     name: str = "hopf"
     """Registered controller family (``hopf`` = the paper's Hopf CPG with the affine joint map)."""
+    init_gait: str = "trot"
+    """The phase pattern the controller's leg phase offsets start from (:func:`glamdring_core.gaits.initial_phases`):
+    a canonical gait (``walk``, ``trot``, ``pace``, ``bound``) or ``random`` (each leg's phase behind the first
+    drawn uniformly from the search seed). *Paper*: trot. The gait test starts from the others to tell a gait
+    that emerges from one that is kept (docs/experiments.md)."""
+
+    def initial_phases(self, seed: int) -> tuple[float, ...] | None:
+        """Relative phases (cycles behind the first leg, one per leg) the controller starts from, or None for the
+        controller's own start (the Hopf CPG's is trot, so a trot spec passes nothing)."""
+        from glamdring_core.gaits import initial_phases
+
+        return None if self.init_gait == "trot" else initial_phases(self.init_gait, seed)
 
 
 @attrs.frozen

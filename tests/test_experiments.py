@@ -7,6 +7,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from glamdring_core.experiments import (
@@ -18,7 +19,8 @@ from glamdring_core.experiments import (
     ablation_cell,
     run_ablation,
 )
-from glamdring_core.gaits import classify, random_baseline_distance
+from glamdring_core.experiments.paper import GAIT_SWEEP, GAIT_SWEEP_K
+from glamdring_core.gaits import CANONICAL_GAITS, circular_differences, classify, random_baseline_distance
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -142,10 +144,22 @@ def test_gaits_collects_every_sub_run_and_matches_the_paper_layout(cli, tmp_path
     res = _smoke(cli, "gaits", out, "--include", str(ablation_dir), "--include", str(payload_dir))
     assert res.exit_code == 0, res.output
     table, rows, data = _assert_outputs(out, "gaits")
-    # 3 syntheses × K=4 variants, 3 Go2+own-motor baselines (+ any (c)), 3 training payloads × 4 variants
+    # the gait test's own settings, 3 syntheses × K=4 variants, 3 Go2+own-motor baselines (+ any (c)),
+    # 3 training payloads × 4 variants
     n_c = sum(r["method"] == "go2_glamdring_motor" and r["status"] != "n/a"
               for r in json.loads((ablation_dir / "ablation.json").read_text())["records"])
-    assert len(rows) == 12 + 3 + n_c + 12
+    n_sweep = sum(GAIT_SWEEP_K if s.links is None else 1 for s in GAIT_SWEEP)
+    assert len(rows) == n_sweep + 12 + 3 + n_c + 12
+    assert [r["setting"] for r in data["sweep"]] == sorted(s.name for s in GAIT_SWEEP)
+    test = [d for d in data["designs"] if d["source"] == "gait test"]
+    assert {d["init_gait"] for d in test} == {"trot", "random", "pace", "bound"}
+    for d in test:  # each design's distance to its own start pattern, in the classifier's norm
+        start = np.asarray(d["start_phases"])
+        assert d["start_distance"] == pytest.approx(
+            float(np.linalg.norm(circular_differences(np.asarray(d["relative_phases"]), start))))
+        if d["init_gait"] != "random":
+            assert tuple(start) == CANONICAL_GAITS[d["init_gait"]]
+    assert "## The gait test" in table and "| random_s0 |" in table
     assert data["random_baseline"] == pytest.approx(random_baseline_distance(100_000, 0))
     assert f"{data['random_baseline']:.4f}" in table
     for g in ("Walk", "Trot", "Pace", "Bound"):

@@ -160,3 +160,52 @@ def test_cli_classify_text_and_errors():
         res = runner.invoke(gait_cli, ["classify", "--phases", bad])
         assert res.exit_code == 2, (bad, res.output)
         assert "phases" in res.output and "Traceback" not in res.output
+
+
+# ----- the controller's start pattern ([controller] init_gait) -----
+
+
+@pytest.mark.parametrize("start", ["pace", "bound", "walk", "random"])
+def test_a_zero_action_cpg_walks_the_start_pattern_it_is_given(start):
+    """``[controller] init_gait`` reaches the controller: a zero-action evaluation (the CPG's own limit cycle) locks
+    into the start pattern — the canonical gait, or for ``random`` the drawn phases — and not into trot."""
+    from glamdring_core.evaluation import evaluate_variants
+    from glamdring_core.gaits import initial_phases
+    from glamdring_core.reward import Band
+    from glamdring_core.robot_model import build_robot
+
+    start_phases = initial_phases(start, seed=3)
+    m = evaluate_variants([build_robot((0.3, 0.3))], None, Band(0.0, 10.0, 1e4), zero_action=True,
+                          eval_seconds=2.0, settle_seconds=0.5, init_phases=start_phases)[0]
+    got = relative_phases(m.phases)
+    assert np.max(np.abs(circular_differences(got, np.array(start_phases)))) < 0.02
+    if start != "random":
+        assert classify(m.phases).gait == start
+
+
+def test_a_random_start_is_drawn_from_the_seed_and_recorded_for_the_bundle():
+    from glamdring_core.bundle import bundle_initial_phases
+    from glamdring_core.gaits import initial_phases
+    from glamdring_core.spec_model import ControllerSpec
+
+    a, b = initial_phases("random", 0), initial_phases("random", 1)
+    assert a == initial_phases("random", 0) and a != b and a[0] == 0.0 and all(0 <= p < 1 for p in a)
+    assert ControllerSpec().initial_phases(0) is None  # trot: the controller's own start, nothing passed
+    assert ControllerSpec(init_gait="pace").initial_phases(5) == CANONICAL_GAITS["pace"]
+
+    class _Result:  # the two spec tables bundle_initial_phases reads
+        spec = {"controller": {"name": "hopf", "init_gait": "random"}, "search": {"seed": 1}}
+
+    assert bundle_initial_phases(_Result()) == b  # type: ignore[arg-type]
+    _Result.spec = {"controller": {"name": "hopf"}, "search": {"seed": 1}}  # a bundle written before the key
+    assert bundle_initial_phases(_Result()) is None
+
+
+def test_an_unknown_start_pattern_is_a_spec_error(tmp_path):
+    from glamdring_core.errors import SpecError
+    from glamdring_core.spec import load_spec
+
+    p = tmp_path / "s.toml"
+    p.write_text('[controller]\nname = "hopf"\ninit_gait = "gallop"\n')
+    with pytest.raises(SpecError, match=r"controller\.init_gait.*gallop.*random"):
+        load_spec(p)

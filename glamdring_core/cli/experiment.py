@@ -16,7 +16,8 @@ from glamdring_core.presets import PRESETS
 @click.option("--preset", type=click.Choice(list(PRESETS)), default="quick", show_default=True,
               help="Training budget of every sub-run.")
 @click.option("--seeds", type=bounded("experiment --seeds"), default=None,
-              help="Seeds 0…N−1 per setting (default 3; the payload test with --k: 1, the paper's one run of K).")
+              help="Seeds 0…N−1 per setting (default 3; the payload test with --k: 1, the paper's one run of K; the "
+                   "gait test's settings fix their own seeds).")
 @click.option("--k", "k", type=bounded("experiment --k"), default=None,
               help="payload only: variants per training payload, the K of each sub-run (paper: 32; default the "
                    "preset's K).")

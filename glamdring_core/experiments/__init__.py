@@ -9,8 +9,9 @@ the paper's numbers) and ``<name>.png``. Every training is a sub-run in its own 
   ``DIR/<spec>/s<seed>/go2_own_motor`` and ``.../go2_glamdring_motor`` (one fixed-geometry CPG training each);
 * ``payload``   — ``DIR/train<P>pct/s<seed>`` (a synthesis' training stages at payload P % of nominal mass) and
   ``.../zeroshot/eval_<Q>pct.json`` (the zero-shot evaluation of every variant at Q %);
-* ``gaits``     — reads every synthesis, baseline and payload sub-run under ``DIR`` (and ``--include`` folders);
-  runs the three ablation syntheses × seeds into ``DIR`` only when it finds none.
+* ``gaits``     — trains the gait test's settings (:data:`~glamdring_core.experiments.paper.GAIT_SWEEP`: a spec
+  sweep and start-pattern controls) into ``DIR/sweep/<setting>`` and classifies them with every synthesis, baseline
+  and payload sub-run under ``DIR`` and the ``--include`` folders.
 
 Definitions (also in ``docs/experiments.md``): mean ± std over seeds use the population std (``ddof = 0``);
 a design "passes velocity+power" when it stays upright, its mean velocity lies in [v_min, v_max] and every actuator's

@@ -46,6 +46,7 @@ from glamdring_core.feasibility import check_with_actuators
 from glamdring_core.group_job import GroupJob
 from glamdring_core.kinematics import JOINT_TYPES
 from glamdring_core.morphology import Morphology
+from glamdring_core.observation import EnvConfig
 from glamdring_core.plots import finish, subplots
 from glamdring_core.rundir import fingerprint, read_json, write_json, write_text
 from glamdring_core.spec import Spec
@@ -87,6 +88,7 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
                     out_dir=str(out), seed=spec.search.seed * 1000 + BASELINE_SEED_OFFSET, backend=opts.backend,
                     bounds=ctx.observation_bounds(bounds), progress=opts.progress,
                     catalog=spec.catalog.name, margin=spec.catalog.margin, objective=spec.task.objective,
+                    env=EnvConfig(controller=spec.controller.name, init_phases=ctx.initial_phases),
                     init_dir=None if ctx.prior is None else str(ctx.prior.directory))
 
 

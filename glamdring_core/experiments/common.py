@@ -66,9 +66,10 @@ def spec_key(name: str) -> str:
 
 
 def experiment_spec(name: str, preset: str, seed: int, payload_fraction: float | None = None,
-                    k: int | None = None) -> Spec:
+                    k: int | None = None, init: str | None = None) -> Spec:
     """A bundled spec (or a spec file ``*.toml``) with the experiment's preset and seed (and, for the payload
-    test, a payload fraction of ``body.nominal_mass``; with ``k``, K variants)."""
+    test, a payload fraction of ``body.nominal_mass``; with ``k``, K variants; with ``init``, that
+    ``[training] init``)."""
     path = Path(name) if name.endswith(".toml") else bundled_spec(name)
     if not path.exists():
         raise FieldError("<experiment>", "spec", name, "one of " + ", ".join(ABLATION_SPECS) + " or a spec .toml file",
@@ -81,6 +82,8 @@ def experiment_spec(name: str, preset: str, seed: int, payload_fraction: float |
         data["task"]["payload_fraction"] = float(payload_fraction)
     if k is not None:
         data["search"]["K"] = int(k)
+    if init is not None:
+        data["training"]["init"] = init
     return spec_from_dict(data, str(path))
 
 

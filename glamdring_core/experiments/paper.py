@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import attrs
+
 ABLATION_SPECS: tuple[str, ...] = ("default", "payload50", "power40w")
 """The bundled specs of the paper's Table "Ablation": default, +50 % payload (9.83 kg), 40 W per actuator."""
 SPEC_LABELS = {"default": "default", "payload50": "+50% payload", "power40w": "40 W"}
@@ -54,3 +56,41 @@ PAPER_GAITS: tuple[tuple[str, str, float, float, float, float, tuple[float, ...]
 )
 PAPER_RANDOM_BASELINE = 0.25
 """The paper's quoted random-phase baseline distance (cycles)."""
+
+
+@attrs.frozen
+class GaitSetting:
+    """One training of the gait test: a task (``v_min`` m/s, ``p_max`` W on the default spec), the start pattern of
+    the CPG's phases, where the policy starts (``prior`` | ``scratch``), the seed, and either the paper's K
+    Latin-hypercube bodies (``links`` None) or one fixed body (thigh, calf) in m."""
+
+    name: str
+    v_min: float
+    p_max: float
+    init_gait: str = "trot"
+    init: str = "prior"
+    seed: int = 0
+    links: tuple[float, float] | None = None
+
+
+GAIT_SWEEP_K = 4
+"""Bodies per gait-test setting (one training group of the paper's g_s = 4): 15 settings fit an hour on 2 cores."""
+PAPER_GAIT_PAIR = (0.538, 0.448)
+"""The body (thigh, calf in m) of the paper's Pace B and Bound B rows: one body that paced at 0.823 m/s and bounded
+at 1.186 m/s, so two velocity constraints on it test whether the band, not the body, picks the gait."""
+GAIT_SWEEP: tuple[GaitSetting, ...] = (
+    *(GaitSetting(f"v{v:g}_p{p:g}", v, p) for v in (0.3, 0.6, 1.0) for p in (40.0, 100.0)),
+    GaitSetting("pair_v0.8", 0.8, 100.0, links=PAPER_GAIT_PAIR),
+    GaitSetting("pair_v1.2", 1.2, 100.0, links=PAPER_GAIT_PAIR),
+    GaitSetting("v0.3_p100_scratch", 0.3, 100.0, init="scratch"),
+    GaitSetting("v1_p40_scratch", 1.0, 40.0, init="scratch"),
+    GaitSetting("random_s0", 0.3, 100.0, init_gait="random", seed=0),
+    GaitSetting("random_s1", 0.3, 100.0, init_gait="random", seed=1),
+    GaitSetting("random_scratch_s0", 0.3, 100.0, init_gait="random", init="scratch"),
+    GaitSetting("pace_start", 0.3, 100.0, init_gait="pace"),
+    GaitSetting("bound_start", 0.3, 100.0, init_gait="bound"),
+)
+"""The gait test (ours; the paper reports the gaits of its runs without a control): the paper's spec sweep
+v_min ∈ {0.3, 0.6, 1.0} m/s × P_max ∈ {40, 100} W from the prior, the paper's body pair at two velocity
+constraints, two of the sweep from scratch, and the controls — random start phases (from the prior and from
+scratch) and pace and bound starts — that tell a gait that emerges from a start that is kept."""

@@ -60,7 +60,9 @@ class ZeroShotJob:
     """Group → file name → content of its ``policy.safetensors`` and ``policy.json``."""
 
 
-def _verdict_row(ctx: Context, v: Variant, m: VariantMetrics) -> dict[str, Any]:
+def verdict_row(ctx: Context, v: Variant, m: VariantMetrics) -> dict[str, Any]:
+    """One variant's evaluation with its verdicts: ``velocity_power_ok`` (upright, in the band, every actuator
+    ≤ P_max) and ``envelope_ok`` (also some catalogue motor per joint type covers it: :func:`check_variant`)."""
     t = ctx.spec.task
     f = check_variant(m, t.v_min, t.v_max, t.p_max, ctx.catalog, ctx.margin)
     checks = sorted({r.check for r in f.reasons})
@@ -102,8 +104,8 @@ def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
                                         bounds=(tuple(bounds.upper), tuple(bounds.lower)),
                                         seed=spec.search.seed * 1000 + g, physics_dt=cfg.physics_dt,
                                         control_dt=cfg.control_dt, action_mode=cfg.action_mode,
-                                        controller=spec.controller.name)
-            rows += [_verdict_row(ctx, v, m) for v, m in zip(members, metrics, strict=True)]
+                                        controller=spec.controller.name, init_phases=ctx.initial_phases)
+            rows += [verdict_row(ctx, v, m) for v, m in zip(members, metrics, strict=True)]
     return {"train_fraction": job.train_fraction, "eval_fraction": job.eval_fraction, "payload": payload,
             "seed": spec.search.seed, "variants": rows}
 
@@ -124,14 +126,16 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
                 train_fractions: Sequence[float] = TRAIN_PAYLOAD_FRACTIONS,
                 eval_fractions: Sequence[float] = EVAL_PAYLOAD_FRACTIONS) -> ExperimentResult:
     """The paper's Figure "Payload robustness": train at each training payload, evaluate every variant zero-shot at
-    each evaluation payload, and count/average the variants passing velocity+power and also the motor envelopes."""
+    each evaluation payload, and count/average the variants passing velocity+power and also the motor envelopes.
+    Every group trains from scratch on the paper's K Latin-hypercube variants with the nominal motors, as the
+    paper's test does (no prior: the prior was pretrained over payloads, which is what the test measures)."""
     out = opts.out
     claim_dir(out, "payload")
     runs: list[tuple[float, int, Context, list[Variant], LinkBounds]] = []
     train_jobs: list[GroupJob] = []
     for f in train_fractions:
         for seed in opts.seed_list:
-            spec = experiment_spec(spec_name, opts.preset, seed, payload_fraction=f, k=opts.k)
+            spec = experiment_spec(spec_name, opts.preset, seed, payload_fraction=f, k=opts.k, init="scratch")
             ctx = Context.create(spec, out / f"train{pct(f):03d}pct" / f"s{seed}", opts.backend, opts.executor,
                                  opts.workers, opts.progress)
             check_run_dir(ctx.out, ctx.spec, ctx.backend)
@@ -151,7 +155,7 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
             for g in sorted({v.group for v in variants}):
                 members = [v for v in variants if v.group == g]
                 evals = read_json(group_dir(ctx, g) / "evaluation.json", schemas.EVALUATION)
-                own_rows += [_verdict_row(ctx, v, VariantMetrics.from_dict(m))
+                own_rows += [verdict_row(ctx, v, VariantMetrics.from_dict(m))
                              for v, m in zip(members, evals, strict=True)]
             write_json(own, {"train_fraction": f, "eval_fraction": f, "payload": ctx.payload, "seed": seed,
                              "variants": own_rows})

@@ -9,6 +9,7 @@ joint targets. Everything is vectorised over envs with numpy. Conventions: ``doc
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -29,7 +30,13 @@ from glamdring_controller_hopf.config import (
 from glamdring_controller_hopf.dynamics import euler_limit_cycle, euler_step, substeps
 from glamdring_controller_hopf.joint_map import joint_targets
 from glamdring_core.errors import FieldError
-from glamdring_core.gaits import UPPER, canonical_phase_matrix, skew_from_upper, wrap_phase
+from glamdring_core.gaits import (
+    UPPER,
+    canonical_phase_matrix,
+    phase_matrix_from_relative_phases,
+    skew_from_upper,
+    wrap_phase,
+)
 from glamdring_core.kinematics import JOINT_TYPES
 
 _FILE = "<controller>"
@@ -50,6 +57,15 @@ def _per_env(name: str, value, n: int) -> np.ndarray:
     return a.copy()
 
 
+def _start_matrix(relative_phases: Sequence[float]) -> np.ndarray:
+    """The phase matrix (4, 4) rad of the ``initial_phases`` option: one relative phase (cycles) per leg."""
+    p = np.asarray(relative_phases, dtype=float)
+    if p.shape != (N_OSC,) or not np.all(np.isfinite(p)):
+        raise FieldError(_FILE, "initial_phases", list(np.ravel(p)), f"{N_OSC} finite relative phases (cycles)",
+                         "wrong start pattern")
+    return phase_matrix_from_relative_phases(p)
+
+
 class HopfCPG:
     """Four coupled Hopf oscillators with an affine joint readout, for ``n_envs`` robots at once.
 
@@ -59,6 +75,9 @@ class HopfCPG:
     :param joint_high: (n, 3) or (3,) upper joint limits in rad.
     :param config: :class:`HopfConfig`.
     :param dt: control period in s (one :meth:`step`); split into Euler substeps of at most ``config.euler_dt``.
+    :param action_mode: replaces ``config.action_mode`` when given.
+    :param initial_phases: the start pattern of φ as one relative phase per leg (cycles behind FL); None: the
+        canonical ``config.init_gait``.
     """
 
     action_dim: int = ACTION_DIM
@@ -67,7 +86,8 @@ class HopfCPG:
     """The :meth:`params` that are angles (rad, wrapping at ±π): reported as circular time means."""
 
     def __init__(self, n_envs: int, stance, joint_low, joint_high, config: HopfConfig = HopfConfig(),
-                 dt: float = 0.01, action_mode: str | None = None) -> None:
+                 dt: float = 0.01, action_mode: str | None = None,
+                 initial_phases: Sequence[float] | None = None) -> None:
         if action_mode is not None:
             import attrs
 
@@ -127,7 +147,8 @@ class HopfCPG:
         p0 = np.zeros((n, ACTION_DIM))
         p0[:, I_OMEGA] = config.omega_init
         p0[:, I_MU] = config.mu_init
-        p0[:, I_PHI] = canonical_phase_matrix(config.init_gait)[UPPER]
+        p0[:, I_PHI] = (canonical_phase_matrix(config.init_gait) if initial_phases is None
+                        else _start_matrix(initial_phases))[UPPER]
         p0[:, I_S] = config.init_scales
         p0[:, I_B] = self.stance
         self._p0 = p0
