@@ -59,7 +59,8 @@ def bisect_margin(meets: Meets, upper: float, tolerance: float = TOLERANCE_KG,
     if not upper > 0 or not tolerance > 0 or points < 2:
         raise ValueError(f"bisect_margin needs upper > 0, tolerance > 0 and points ≥ 2, got {upper}, {tolerance}, "
                          f"{points}")
-    lo, hi, failed, n = 0.0, float(upper), (), 0
+    lo, hi, n = 0.0, float(upper), 0
+    failed: tuple[str, ...] = ()
     grid = list(np.linspace(0.0, hi, points))
     while True:
         verdicts = meets(grid)
