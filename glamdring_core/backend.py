@@ -377,6 +377,20 @@ class BatchBackend:
     def close(self) -> None:
         """Release engine resources (nothing by default)."""
 
+    def push(self, mask: np.ndarray, dv: np.ndarray) -> None:
+        """Add ``dv`` (n, 3) m/s, world frame, to the trunk velocity of the masked envs, keeping every other state:
+        an impulse of ``m·dv`` on the trunk (the randomised evaluation's pushes). Engine-independent: it rewrites
+        the state through the engine's reset method."""
+        idx = np.flatnonzero(np.asarray(mask, dtype=bool))
+        if idx.size == 0:
+            return
+        n, nj = self.n_envs, self.state.q.shape[1]
+        q, qd = np.empty((n, nj)), np.empty((n, nj))
+        pos, quat, lin, ang = np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 3)), np.empty((n, 3))
+        self._engine_joint_state(q, qd)
+        self._engine_base_state(pos, quat, lin, ang)
+        self._engine_reset(idx, q[idx], qd[idx], pos[idx], quat[idx], lin[idx] + np.asarray(dv)[idx], ang[idx])
+
     # ----- internals -----
     def _reset_idx(self, idx: np.ndarray, noise: float, rng: np.random.Generator) -> None:
         k = idx.size

@@ -103,8 +103,11 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, **options: Any)
     Keyword options (all optional): ``eval_seconds`` (10), ``settle_seconds`` (1), ``backend`` ("mujoco"),
     ``bounds``, ``seed`` (0), ``physics_dt`` (0.005 s), ``control_dt`` (0.01 s), ``zero_action`` (ignore the
     policy and hold the CPG's initial parameters: the zero-increment baseline), ``action_mode`` (the
-    controller's action mode the policy was trained with, ``TrainingConfig.action_mode``) and ``controller`` (the
-    registered controller family, :data:`~glamdring_core.observation.DEFAULT_CONTROLLER`).
+    controller's action mode the policy was trained with, ``TrainingConfig.action_mode``), ``controller`` (the
+    registered controller family, :data:`~glamdring_core.observation.DEFAULT_CONTROLLER`), ``init_phases`` (the
+    controller's start pattern), ``friction`` (ground friction coefficient, 1.0) and ``disturbance`` (an object
+    whose ``observe(obs)`` and ``act(actions)`` return what the policy sees and what the robot gets, and whose
+    ``before_step(env, t)`` may push the robots: :mod:`glamdring_core.robustness`).
     """
     return _rollout(robots, policy, band, trace=False, **options)[0]
 
@@ -122,7 +125,8 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
              settle_seconds: float = 1.0, backend: str = "mujoco", bounds=None, seed: int = 0,
              physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
              action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER,
-             init_phases: tuple[float, ...] | None = None) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
+             init_phases: tuple[float, ...] | None = None, friction: float = 1.0,
+             disturbance: Any = None) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
     from glamdring_core.backend import SimConfig, robots_layout
     from glamdring_core.env import CPGVecEnv, EnvConfig
     from glamdring_core.gaits import time_averaged_phase_matrix_of_phases
@@ -134,7 +138,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
                         init_joint_noise=0.0, randomize_phases=False, controller=controller,
                         init_phases=init_phases)
     env = CPGVecEnv(list(robots), n, band, RewardConfig(), env_cfg,
-                    SimConfig(physics_dt=physics_dt, control_dt=control_dt), bounds=bounds, seed=seed)
+                    SimConfig(physics_dt=physics_dt, control_dt=control_dt, friction=friction), bounds=bounds, seed=seed)
     obs = env.reset()
     steps = int(round(total_s / control_dt))
     settle = int(round(settle_seconds / control_dt))
@@ -151,7 +155,12 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
     qd_hist, tau_hist, phase_hist, xs, targets_hist, contacts = [], [], [], [], [], []
     param_hist: dict[str, list[np.ndarray]] = {}
     for t in range(steps):
+        if disturbance is not None:
+            obs = disturbance.observe(obs)
         act = np.zeros((n, env.action_dim)) if zero_action else policy_actions(policy, obs)
+        if disturbance is not None:
+            act = disturbance.act(act)
+            disturbance.before_step(env, t)
         env.step_async(act)
         obs, _, dones, _ = env.step_wait()
         s = env.state

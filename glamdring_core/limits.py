@@ -79,6 +79,8 @@ CLI: dict[str, Range] = {
     "train --seed": _SEED,
     "evaluate --payload": Range(0, 200, "kg"),
     "evaluate --seconds": Range(0.5, 600, "s"),
+    "evaluate --episodes": Range(1, 1024, integer=True),
+    "evaluate --seed": Range(0, 2**31 - 1, integer=True),
     "render --seconds": Range(0.5, 120, "s"),
     "model --upper": _LINK,
     "model --lower": _LINK,

@@ -51,16 +51,41 @@ def train(spec_path: str, group: int, preset: str | None, backend: str, out: str
               help="onnx: the shipped policy.onnx (what glamdring_core.deploy runs); torch: the weights as synthesis ran them.")
 @click.option("--policy", "policy_alias", type=click.Choice(["onnx", "torch"]), default=None, hidden=True,
               help="Old name of --runtime.")
+@click.option("--randomize", is_flag=True,
+              help="Randomised evaluation: --episodes rollouts with random friction, masses, motor strength, PD gains, "
+                   "latency, observation noise and pushes (ranges in the output; docs/robustness.md).")
+@click.option("--episodes", type=bounded("evaluate --episodes"), default=16, show_default=True,
+              help="Episodes of --randomize.")
+@click.option("--seed", type=bounded("evaluate --seed"), default=0, show_default=True,
+              help="Seed of the --randomize draws.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (metrics as in result.json).")
 @handle_errors
 def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float | None, policy_format: str,
-             policy_alias: str | None, as_json: bool) -> None:
-    """Re-evaluate a saved design in any engine; prints the same metrics as result.json."""
+             policy_alias: str | None, randomize: bool, episodes: int, seed: int, as_json: bool) -> None:
+    """Re-evaluate a saved design in any engine; prints the same metrics as result.json (with --randomize: the
+    success rate and spread over randomised episodes)."""
     policy_format = policy_alias or policy_format
     from glamdring_core import plugins
     from glamdring_core.bundle import evaluate_bundle
+    from glamdring_core.errors import FieldError
 
     plugins.registry("simulator").get(backend)
+    if randomize:
+        from glamdring_core.robustness import bundle_robustness
+
+        if payload is not None or seconds is not None:
+            raise FieldError("<cli>", "--payload" if payload is not None else "--seconds",
+                             payload if payload is not None else seconds, "not with --randomize",
+                             "the randomised evaluation draws the payload and uses the bundle's window")
+        rob = bundle_robustness(run_dir, backend, episodes, seed, policy_format)
+        if as_json:
+            echo_json(rob)
+            return
+        cot = "n/a" if rob["cot_median"] is None else f"{rob['cot_median']:.3f}"
+        click.echo(f"{backend}, {episodes} randomised episodes: success rate {rob['success_rate']:.2f}, "
+                   f"v̄ p10 {rob['velocity_p10']:.3f} / median {rob['velocity_median']:.3f} m/s, "
+                   f"peak actuator power p90 {rob['power_p90']:.1f} W, CoT median {cot}, falls {rob['falls']}")
+        return
     res = evaluate_bundle(run_dir, backend, payload, seconds, policy_format)
     if as_json:
         echo_json(res)

@@ -1,0 +1,68 @@
+"""Randomised evaluation (:mod:`glamdring_core.robustness`): pushes in both engines, the per-episode draws and the
+``glamdring evaluate --randomize`` report."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from glamdring_core import plugins
+from glamdring_core.backend import SimConfig
+from glamdring_core.robot_model import build_robot
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
+def test_a_push_changes_the_trunk_speed_by_its_delta_v_and_nothing_else(engine):
+    robot = build_robot((0.3, 0.3))
+    sim = plugins.registry("simulator").get(engine)([robot, robot], SimConfig(), 0)
+    try:
+        st = sim.reset()
+        stance = np.tile(robot.q_stance(), (2, 1))
+        for _ in range(50):
+            st = sim.step(stance)
+        q_before = st.q.copy()
+        sim.push(np.array([True, False]), np.array([[0.5, 0.0, 0.0], [0.5, 0.0, 0.0]]))
+        st = sim.step(stance)
+        world_vx = st.base_lin_vel[:, 0]  # the trunk stands level: body x ≈ world x
+        assert world_vx[0] == pytest.approx(0.5, abs=0.12)
+        assert abs(world_vx[1]) < 0.05
+        assert np.allclose(st.q, q_before, atol=0.05)  # the joints are not reset by the push
+    finally:
+        sim.close()
+
+
+def test_an_episode_robot_carries_its_draws():
+    from glamdring_core.robustness import episode_robot
+
+    robot = build_robot((0.3, 0.3), payload_mass=2.0)
+    draw = {"trunk_mass_scale": 1.1, "payload_scale": 0.9, "motor_strength": 0.9, "pd_gain_scale": 1.05}
+    r = episode_robot(robot, draw)
+    assert r.body_mass == pytest.approx(1.1 * robot.body_mass) and r.payload_mass == pytest.approx(1.8)
+    for j, a in robot.actuators.items():
+        assert r.actuators[j].peak_torque == pytest.approx(0.9 * a.peak_torque)
+        assert r.actuators[j].max_torque(0.0) == pytest.approx(0.9 * a.max_torque(0.0), rel=1e-6)
+        assert r.kp[j] == pytest.approx(1.05 * robot.kp[j]) and r.kd[j] == pytest.approx(1.05 * robot.kd[j])
+
+
+def test_evaluate_randomize_reports_the_success_rate_its_spread_and_the_ranges(cli, feasible_bundle):
+    res = cli(["evaluate", str(feasible_bundle), "--randomize", "--episodes", "4", "--json"])
+    assert res.exit_code == 0, res.output
+    rob = json.loads(res.output)
+    for key in ("success_rate", "velocity_p10", "velocity_median", "power_p90", "cot_median", "falls", "ranges"):
+        assert key in rob
+    assert rob["episodes"] == 4 and len(rob["runs"]) == 4
+    assert rob["success_rate"] == pytest.approx(np.mean([r["success"] for r in rob["runs"]]))
+    assert rob["velocity_p10"] <= rob["velocity_median"]
+    assert {"friction", "trunk_mass_scale", "motor_strength", "pd_gain_scale", "latency_steps", "obs_noise",
+            "push_speed"} <= set(rob["ranges"])
+    lo, hi = rob["ranges"]["friction"]
+    assert all(lo <= r["friction"] <= hi for r in rob["runs"])
+    again = json.loads(cli(["evaluate", str(feasible_bundle), "--randomize", "--episodes", "4", "--json"]).output)
+    assert again["runs"] == rob["runs"]  # the same seed draws the same episodes
+
+
+def test_randomize_refuses_a_payload_or_window_of_its_own(cli, feasible_bundle):
+    res = cli(["evaluate", str(feasible_bundle), "--randomize", "--payload", "3"])
+    assert res.exit_code == 2 and "--payload" in res.output and "--randomize" in res.output
