@@ -38,3 +38,23 @@ def test_crosscheck_cli_json():
         assert {"standing_height", "velocity", "mean_actuator_power"} <= set(data[engine])
     assert set(data["tolerances"]) == {"standing_height", "velocity", "mean_actuator_power"}
     assert isinstance(data["ok"], bool)
+
+
+def test_crosscheck_of_a_bundle_holds_the_engines_to_one_verdict(cli, feasible_bundle):
+    """``glamdring crosscheck DIR``: the smoke bundle's design and policy in both engines, side by side — the same
+    verdict, and velocity, CoT, peak power and the simulated payload margin within the documented tolerances."""
+    import json
+
+    from glamdring_core.bundle_crosscheck import BUNDLE_TOLERANCES, ENGINES
+
+    res = cli(["crosscheck", str(feasible_bundle), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    for engine in ENGINES:
+        for key in ("velocity", "cot", "payload_margin_sim", "payload_margin", "feasible", "reasons"):
+            assert key in data[engine], (engine, key)
+        assert data[engine]["payload_margin_search"]["evaluations"] > 0
+    assert data["verdicts_agree"] and data["mujoco"]["feasible"] == data["pybullet"]["feasible"]
+    for key, tol in BUNDLE_TOLERANCES.items():
+        assert data["gaps"][key] is not None and data["gaps"][key] <= tol, (key, data["gaps"][key])
+    assert cli(["crosscheck", str(feasible_bundle.parent / "nope.toml")]).exit_code == 2

@@ -116,16 +116,26 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
 
 
 @click.command("crosscheck")
-@click.argument("spec", type=click.Path(dir_okay=False), callback=spec_file)
-@click.option("--upper", type=bounded("crosscheck --upper"), required=True, help="Thigh length l_upper (m).")
-@click.option("--lower", type=bounded("crosscheck --lower"), required=True, help="Shank length l_lower (m).")
+@click.argument("spec", metavar="SPEC|DIR", type=click.Path(), callback=spec_file)
+@click.option("--upper", type=bounded("crosscheck --upper"), default=None, help="SPEC: thigh length l_upper (m).")
+@click.option("--lower", type=bounded("crosscheck --lower"), default=None, help="SPEC: shank length l_lower (m).")
 @click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names.")
 @click.option("--seconds", type=bounded("crosscheck --seconds"), default=5.0, show_default=True, help="Open-loop trot duration (s).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result dict as one JSON object.")
-def crosscheck_cmd(spec: str, upper: float, lower: float, actuators: str | None, seconds: float, as_json: bool) -> None:
-    """Run the same variant under the same open-loop trot in MuJoCo and PyBullet and compare."""
+def crosscheck_cmd(spec: str, upper: float | None, lower: float | None, actuators: str | None, seconds: float,
+                   as_json: bool) -> None:
+    """Compare MuJoCo and PyBullet. DIR (a result bundle): its design and policy in both engines — velocity, CoT,
+    power, both payload margins and the verdict side by side. SPEC with --upper/--lower: one variant under the same
+    open-loop trot."""
     from glamdring_core.crosscheck import crosscheck
 
+    if Path(spec).is_dir():
+        _crosscheck_bundle(spec, as_json)
+        return
+    if upper is None or lower is None:
+        fail(GlamdringError(f"crosscheck {spec}: a spec needs --upper and --lower (m); a result bundle directory "
+                            "needs neither"))
+        return
     try:
         res = crosscheck(_description(spec, upper, lower, actuators), seconds=seconds)
     except GlamdringError as exc:
@@ -141,3 +151,27 @@ def crosscheck_cmd(spec: str, upper: float, lower: float, actuators: str | None,
     for k in keys:
         click.echo(f"{k:<22}{res['mujoco'][k]:>12.4f}{res['pybullet'][k]:>12.4f}{res['tolerances'][k]:>12}")
     click.echo(f"ok: {res['ok']}")
+
+
+def _crosscheck_bundle(directory: str, as_json: bool) -> None:
+    """``glamdring crosscheck DIR``: the bundle's design in both engines (:mod:`glamdring_core.bundle_crosscheck`)."""
+    from glamdring_core.bundle_crosscheck import ENGINES, crosscheck_bundle
+
+    try:
+        res = crosscheck_bundle(directory)
+    except GlamdringError as exc:
+        fail(exc)
+        return
+    if as_json:
+        echo_json(res)
+        return
+
+    def cell(v: object) -> str:
+        return "n/a" if v is None else f"{v:.3f}" if isinstance(v, float) else str(v)
+
+    a, b = ENGINES
+    click.echo(f"{'quantity':<22}{a:>12}{b:>12}{'gap':>10}{'tolerance':>11}")
+    for k in ("velocity", "cot", "max_actuator_power", "payload_margin", "payload_margin_sim", "feasible"):
+        gap, tol = res["gaps"].get(k), res["tolerances"].get(k)
+        click.echo(f"{k:<22}{cell(res[a][k]):>12}{cell(res[b][k]):>12}{cell(gap):>10}{cell(tol):>11}")
+    click.echo(f"verdicts agree: {res['verdicts_agree']}")
