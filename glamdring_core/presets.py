@@ -111,6 +111,10 @@ class TrainingConfig:
     ``"continue"`` in a design search, whose candidates were already trained with the motors they are refined on,
     ``"restart"`` in the paper's pipeline (``screen = 0``), where Refine moves a policy trained on the nominal
     motors onto lighter assigned ones (docs/synthesis.md measures both)."""
+    verify_episodes: int = 16
+    """Randomised episodes of the chosen design's verification (:mod:`glamdring_core.verification`,
+    docs/robustness.md): 16 resolve a success rate to ±0.12 (one standard error at 0.5) for about a minute on one
+    core; 0 keeps only the simulated payload margin."""
     torch_threads: int = 1
     """torch intra-op threads per training worker; 1, because the workers already run in parallel on the cores."""
 
@@ -132,7 +136,7 @@ PRESETS: dict[str, TrainingConfig] = {
     # Tests: the whole pipeline in well under a minute; numbers are not meaningful.
     "smoke": TrainingConfig(
         total_timesteps=2048, n_envs=8, n_steps=64, batch_size=256, n_epochs=1, k=4, refine_timesteps=512,
-        eval_seconds=2.0, settle_seconds=0.5, episode_seconds=4.0, **CPU_RECIPE,
+        eval_seconds=2.0, settle_seconds=0.5, episode_seconds=4.0, verify_episodes=4, **CPU_RECIPE,
     ),
     # README main job: a real, small synthesis that ends in a walking design in ≤ 10 min on 2 CPU cores, with
     # CPU_RECIPE (the ``paper`` preset keeps the paper's increments). Its PPO batch (64 envs × 64 steps, 3 epochs of

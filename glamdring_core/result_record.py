@@ -112,6 +112,9 @@ class DesignMetrics:
     electrical (with copper loss), the one feasibility and the objectives use."""
     mechanical_power: float | None = None
     """Time-averaged positive mechanical joint power (W, all joints)."""
+    payload_margin_sim: float | None = None
+    """Extra payload (kg) up to which the design, simulated, still meets its spec (:mod:`glamdring_core.payload_sim`);
+    ``payload_margin`` is the quasi-static estimate. None in results written before it was measured."""
 
     @classmethod
     def from_dict(cls, d: Any, source: str) -> DesignMetrics:
@@ -125,13 +128,15 @@ class DesignMetrics:
                    upright=bool(_need(d, "upright", bool, src)),
                    power_by_joint_type=dict(d.get("power_by_joint_type") or {}),
                    cot_mechanical=_number(d, "cot_mechanical", src, optional=True),
-                   mechanical_power=_number(d, "mechanical_power", src, optional=True))
+                   mechanical_power=_number(d, "mechanical_power", src, optional=True),
+                   payload_margin_sim=_number(d, "payload_margin_sim", src, optional=True))
 
     def to_dict(self) -> dict[str, Any]:
         return {"velocity": self.velocity, "cot": self.cot, "cot_mechanical": self.cot_mechanical,
                 "mechanical_power": self.mechanical_power, "max_actuator_power": self.max_actuator_power,
                 "payload_margin": self.payload_margin, "total_mass": self.total_mass, "total_power": self.total_power,
-                "upright": self.upright, "power_by_joint_type": dict(self.power_by_joint_type)}
+                "upright": self.upright, "power_by_joint_type": dict(self.power_by_joint_type),
+                **({} if self.payload_margin_sim is None else {"payload_margin_sim": self.payload_margin_sim})}
 
 
 @attrs.frozen
@@ -193,6 +198,11 @@ class RunResult:
     metrics, motor cost and objective score (None without a screen)."""
     choice: str | None = None
     """One sentence: why the design won (design search), None otherwise."""
+    robustness: dict[str, Any] | None = None
+    """The chosen design's randomised evaluation (:func:`glamdring_core.robustness.randomized_evaluation`:
+    ``success_rate``, ``velocity_p10``, ``power_p90``, ``ranges``, …), None without one."""
+    payload_margin_search: dict[str, Any] | None = None
+    """How ``metrics.payload_margin_sim`` was found (:class:`glamdring_core.payload_sim.SimulatedMargin`)."""
 
     @property
     def feasible(self) -> bool:
@@ -209,6 +219,8 @@ class RunResult:
             "refinement": self.refinement, "variants": self.variants, "training": self.training,
             "wall_seconds": self.wall_seconds, "reasons": self.reasons, "provenance": self.provenance,
             "init": self.init, "screen": self.screen, "finalists": self.finalists, "choice": self.choice,
+            **({} if self.robustness is None else {"robustness": self.robustness}),
+            **({} if self.payload_margin_search is None else {"payload_margin_search": self.payload_margin_search}),
         }
 
     @classmethod
@@ -258,6 +270,9 @@ class RunResult:
             screen=data.get("screen") if isinstance(data.get("screen"), dict) else None,
             finalists=data.get("finalists") if isinstance(data.get("finalists"), list) else None,
             choice=data.get("choice") if isinstance(data.get("choice"), str) else None,
+            robustness=data.get("robustness") if isinstance(data.get("robustness"), dict) else None,
+            payload_margin_search=(data.get("payload_margin_search")
+                                   if isinstance(data.get("payload_margin_search"), dict) else None),
         )
 
     @classmethod

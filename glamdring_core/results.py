@@ -58,9 +58,11 @@ def _gait(phases: list[float]) -> dict[str, Any]:
 
 def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], metrics: Sequence[VariantMetrics],
                  verdicts: Sequence[Feasibility], ranked: list[int], refine_log: list[dict[str, Any]],
-                 chosen: Refined | None, summary: str, wall: float, search: dict[str, Any] | None = None) -> RunResult:
+                 chosen: Refined | None, summary: str, wall: float, search: dict[str, Any] | None = None,
+                 verification: dict[str, Any] | None = None) -> RunResult:
     """Assemble ``result.json`` from the stage outputs (``chosen``: the refined design, None when infeasible;
-    ``search``: the design search's stages, None for the paper's pipeline)."""
+    ``search``: the design search's stages, None for the paper's pipeline; ``verification``: the chosen design's
+    simulated payload margin and randomised evaluation, :func:`glamdring_core.verification.verify_design`)."""
     from glamdring_core.training_log import summarise as summarise_training
 
     objective_name = ctx.spec.task.objective
@@ -118,6 +120,10 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
             "payload_margin": payload_margin(m, acts, ctx.margin), "total_mass": m.total_mass,
             "total_power": m.total_power, "upright": m.upright, "power_by_joint_type": m.power_by_joint_type(),
         }
+        if verification is not None:
+            result["metrics"]["payload_margin_sim"] = verification["payload_margin_sim"]
+            result["payload_margin_search"] = verification["payload_margin_search"]
+            result["robustness"] = verification["robustness"]
         result["gait"] = _gait(m.phases)
         result["reasons"] = []
     else:

@@ -226,7 +226,7 @@ NET_ARCH_ALLOWED = f"a list of 1 to {MAX_LAYERS} integers in [1, {MAX_LAYER_SIZE
 INT_RANGES: dict[str, tuple[int, int]] = {
     "total_timesteps": (1, 10**9), "n_envs": (1, 256), "n_steps": (1, 8192), "batch_size": (1, 2**21),
     "n_epochs": (1, 100), "k": (1, 1024), "refine_timesteps": (1, 10**9), "select_every": (0, 100_000),
-    "torch_threads": (1, 64), "screen": (0, 4096),
+    "torch_threads": (1, 64), "screen": (0, 4096), "verify_episodes": (0, 1024),
 }
 #: Allowed range of every float training override: (lo, hi, allowed text). ``lo = 0`` is exclusive unless the key is
 #: in ``_ZERO_OK``. Time spans are capped at 600 s (an episode, an evaluation) and 60 s (settling); the physics step

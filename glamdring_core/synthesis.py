@@ -277,8 +277,13 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
                                                                                   search)
     else:
         chosen, ranked, verdicts, refine_log, summary = _paper_refine(ctx, variants, metrics, bounds, say)
+    verification = None
+    if chosen is not None:
+        from glamdring_core.verification import verify_design
+
+        verification = verify_design(ctx, chosen, spec.training_config.verify_episodes, say)
     result = results.build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary,
-                                  time.time() - t0, search)
+                                  time.time() - t0, search, verification)
     path = results.write_bundle(ctx, result, chosen, search)
     return Outcome(result.feasible, results.summary_text(result), path, result)
 
