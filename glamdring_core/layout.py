@@ -140,6 +140,24 @@ class JointLayout:
         """The flat list (length ``n_joints``) of ``values[joint type]`` for every joint, leg-major."""
         return [values[self.joint_type_of(i)] for i in range(self.n_joints)]
 
+    def leg_values(self, values: Any) -> tuple[Any, ...]:
+        """One leg's ``values[joint type]`` (length ``joints_per_leg``), in :attr:`leg_joints` order."""
+        return tuple(values[jt] for jt in self.leg_joints)
+
 
 #: The built-in quadruped: legs FL, FR, RL, RR; per leg hip-roll, hip-pitch, knee (12 joints).
 QUADRUPED = JointLayout(legs=("FL", "FR", "RL", "RR"), leg_joints=("hip_roll", "hip_pitch", "knee"))
+
+#: The built-in quadruped's joint types, proximal to distal (:attr:`QUADRUPED.leg_joints`): the keys of its per-joint-type
+#: tables (motors, gains, limits, stance angles) in the quadruped-specific modules.
+HIP_ROLL, HIP_PITCH, KNEE = QUADRUPED.leg_joints
+
+
+def joint_type_label(joint_type: str, sep: str = " ") -> str:
+    """A joint type in words for tables and reports: its ``_`` replaced by ``sep`` (``hip_roll`` → ``hip roll``)."""
+    return joint_type.replace("_", sep)
+
+
+def joint_type_abbrev(joint_type: str) -> str:
+    """A joint type's short column label: the first letter of each ``_``-separated word (``hip_roll`` → ``hr``)."""
+    return "".join(w[0] for w in joint_type.split("_") if w)
