@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from glamdring_core.errors import BundleError
+from glamdring_core.layout import QUADRUPED, JointLayout
 
 #: Longest link a bundle may describe (m): far above any admissible box (≈ 0.1–0.6 m).
 MAX_LINK = 5.0
@@ -26,10 +27,31 @@ _NUM_OR_NULL: dict[str, Any] = {"type": ["number", "null"]}
 _NONNEG: dict[str, Any] = {"type": "number", "minimum": 0}
 _LINK: dict[str, Any] = {"type": "number", "exclusiveMinimum": 0, "maximum": MAX_LINK}
 _INDEX: dict[str, Any] = {"type": "integer", "minimum": 0, "maximum": 1_000_000}
-_JOINT_TABLE: dict[str, Any] = {
-    "type": "object", "required": ["hip_roll", "hip_pitch", "knee"],
-    "properties": {j: {"type": "number", "minimum": 0, "maximum": 1e6} for j in ("hip_roll", "hip_pitch", "knee")},
-}
+
+
+def joint_table_schema(layout: JointLayout = QUADRUPED) -> dict[str, Any]:
+    """A joint type → gain table of ``layout`` (``kp`` N·m/rad or ``kd`` N·m·s/rad): every joint type, each in
+    [0, 1e6]."""
+    return {"type": "object", "required": list(layout.joint_types),
+            "properties": {j: {"type": "number", "minimum": 0, "maximum": 1e6} for j in layout.joint_types}}
+
+
+def stance_schema(layout: JointLayout = QUADRUPED) -> dict[str, Any]:
+    """A stance pose of ``layout``: joint type → angle in [−3.2, 3.2] rad for every joint type of a leg, and
+    ``height`` (hip → foot, m) in (0, 2 × :data:`MAX_LINK`]."""
+    angle = {"type": "number", "minimum": -3.2, "maximum": 3.2}
+    return {"type": "object", "required": [*layout.joint_types, "height"],
+            "properties": {**{j: dict(angle) for j in layout.joint_types},
+                           "height": {"type": "number", "exclusiveMinimum": 0, "maximum": 2 * MAX_LINK}}}
+
+
+def actuators_schema(layout: JointLayout = QUADRUPED) -> dict[str, Any]:
+    """A joint type → catalogue motor name table of ``layout``: every joint type, names of at most 200 characters."""
+    return {"type": "object", "required": list(layout.joint_types),
+            "additionalProperties": {"type": "string", "maxLength": 200}}
+
+
+_JOINT_TABLE: dict[str, Any] = joint_table_schema()
 
 BOUNDS: dict[str, Any] = {
     "type": "object", "required": ["upper", "lower"],
@@ -37,20 +59,14 @@ BOUNDS: dict[str, Any] = {
 }
 """``bounds.json``: the admissible link box ``{"upper": [lo, hi], "lower": [lo, hi]}`` (m)."""
 
-STANCE: dict[str, Any] = {
-    "type": "object", "required": ["hip_roll", "hip_pitch", "knee", "height"],
-    "properties": {"hip_roll": {"type": "number", "minimum": -3.2, "maximum": 3.2},
-                   "hip_pitch": {"type": "number", "minimum": -3.2, "maximum": 3.2},
-                   "knee": {"type": "number", "minimum": -3.2, "maximum": 3.2},
-                   "height": {"type": "number", "exclusiveMinimum": 0, "maximum": 2 * MAX_LINK}},
-}
+STANCE: dict[str, Any] = stance_schema()
+"""A stance pose of the built-in quadruped (:func:`stance_schema` of :data:`~glamdring_core.layout.QUADRUPED`)."""
 
 VARIANT: dict[str, Any] = {
     "type": "object", "required": ["index", "l_upper", "l_lower", "group", "kp", "kd", "stance"],
     "properties": {"index": _INDEX, "group": _INDEX, "l_upper": _LINK, "l_lower": _LINK, "kp": _JOINT_TABLE,
                    "kd": _JOINT_TABLE, "stance": STANCE,
-                   "actuators": {"oneOf": [{"type": "null"}, {"type": "object", "required": ["hip_roll", "hip_pitch", "knee"],
-                                                              "additionalProperties": {"type": "string", "maxLength": 200}}]}},
+                   "actuators": {"oneOf": [{"type": "null"}, actuators_schema()]}},
 }
 VARIANTS: dict[str, Any] = {"type": "array", "items": VARIANT, "minItems": 1, "maxItems": 1024}
 """``variants.json``: one entry per sampled variant (at least one; K ≤ 1024)."""
@@ -91,8 +107,7 @@ SCREEN: dict[str, Any] = {
     "type": "array", "maxItems": 4096,
     "items": {"type": "object", "required": ["upper", "lower", "actuators", "metrics"],
               "properties": {"upper": _LINK, "lower": _LINK, "index": _INDEX, "metrics": METRICS,
-                             "actuators": {"type": "object", "required": ["hip_roll", "hip_pitch", "knee"],
-                                           "additionalProperties": {"type": "string", "maxLength": 200}}}},
+                             "actuators": actuators_schema()}},
 }
 """``screen.json`` / ``screen_rebuilt.json``: one screened body each, its motors and zero-shot evaluation."""
 
@@ -205,8 +220,7 @@ RESULT_DESIGN: dict[str, Any] = {
         "variant": _INDEX,
         "link_lengths": {"type": "object", "required": ["upper", "lower"],
                          "properties": {"upper": _LINK, "lower": _LINK}},
-        "actuators": {"type": "object", "required": ["hip_roll", "hip_pitch", "knee"],
-                      "additionalProperties": {"type": "string", "maxLength": 200}},
+        "actuators": actuators_schema(),
         "actuator_cost_usd": _NONNEG,
         "pd": {"type": "object", "required": ["kp", "kd"], "properties": {"kp": _JOINT_TABLE, "kd": _JOINT_TABLE}},
         "stance": STANCE,
