@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from glamdring_core.layout import QUADRUPED, joint_type_abbrev, joint_type_label
 from glamdring_core.result_record import RunResult
 
 
@@ -17,9 +18,23 @@ _f = fmt
 
 
 def motors_text(actuators: dict[str, Any] | None) -> str:
-    """``hip_roll / hip_pitch / knee`` motor names (``—`` where none is assigned)."""
-    a = actuators or {}
-    return " / ".join(str(a.get(j) or "—") for j in ("hip_roll", "hip_pitch", "knee"))
+    """The motor names of a joint type → motor table, ``/``-separated in its order (``—`` where none is assigned)."""
+    return " / ".join(str(name or "—") for name in (actuators or {}).values()) or "—"
+
+
+def result_joint_types(result: RunResult) -> tuple[str, ...]:
+    """The run's joint types, in the order its motor tables list them (the first non-empty one of the design, the
+    variant rows, the finalists and the refinement log); the built-in quadruped's without any."""
+    tables = [result.design.actuators if result.design is not None else None]
+    tables += [r.get("actuators") for rows in (result.variants, result.finalists or [], result.refinement or [])
+               for r in rows]
+    return next((tuple(t) for t in tables if isinstance(t, dict) and t), QUADRUPED.joint_types)
+
+
+def joint_types_text(joint_types: Any, abbreviated: bool = False) -> str:
+    """Joint types in words (:func:`~glamdring_core.layout.joint_type_label`) or abbreviated
+    (:func:`~glamdring_core.layout.joint_type_abbrev`), ``/``-separated."""
+    return " / ".join(joint_type_abbrev(j) if abbreviated else joint_type_label(j) for j in joint_types)
 
 
 POLICY_HOW = {"group": "zero-shot (group policy kept)", "refined": "after warm-start fine-tuning",
@@ -67,6 +82,7 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
     an ``.mp4`` linked)."""
     spec = result.spec
     t = spec["task"]
+    jt_abbrev = joint_types_text(result_joint_types(result), abbreviated=True)
     lines = ["# glamdring synthesis report", ""]
     lines += [f"**Status: {result.status.upper()}** — {result.summary}", "",
               "The same report as one self-contained page (figures and the gait video embedded): "
@@ -89,9 +105,7 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
                   "| | value |", "|---|---|",
                   f"| upper leg (thigh) | {d.link_lengths['upper']:.3f} m |",
                   f"| lower leg (shank) | {d.link_lengths['lower']:.3f} m |",
-                  f"| hip-roll motor | {d.actuators['hip_roll']} |",
-                  f"| hip-pitch motor | {d.actuators['hip_pitch']} |",
-                  f"| knee motor | {d.actuators['knee']} |",
+                  *(f"| {joint_type_label(j, '-')} motor | {name} |" for j, name in d.actuators.items()),
                   f"| motor cost (12 units) | ${d.actuator_cost_usd:.0f} |",
                   f"| total mass | {m.total_mass:.2f} kg |", "",
                   "## Performance (after refinement, in simulation)", "",
@@ -118,13 +132,13 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
                   f"- as-built check: {sc['rebuilt']} bodies rebuilt with their chosen motors; first-pass CoT estimate "
                   f"error median {_f(err.get('cot_median_abs_rel'), '.1%')}, max {_f(err.get('cot_max_abs_rel'), '.1%')}"
                   f" ({err.get('fell_as_built', 0)} fell as built)", "",
-                  "| finalist | l_u (m) | l_l (m) | motors (hr / hp / k) | policy | v̄ (m/s) | CoT | CoT mech | max P (W) "
+                  f"| finalist | l_u (m) | l_l (m) | motors ({jt_abbrev}) | policy | v̄ (m/s) | CoT | CoT mech | max P (W) "
                   "| payload margin (kg) | cost (USD) | feasible |",
                   "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for f in result.finalists or []:
             a = f["actuators"]
             lines.append(f"| {f['variant']} | {f['link_lengths']['upper']:.3f} | {f['link_lengths']['lower']:.3f} | "
-                         f"{a['hip_roll']} / {a['hip_pitch']} / {a['knee']} | {f['policy_source']} | {f['velocity']:.3f} "
+                         f"{motors_text(a)} | {f['policy_source']} | {f['velocity']:.3f} "
                          f"| {_f(f['cot'])} | {_f(f['cot_mechanical'])} | {f['max_actuator_power']:.1f} | "
                          f"{_f(f['payload_margin'], '.1f')} | {f['cost_usd']:.0f} | {'✔' if f['feasible'] else '✘'} |")
         lines += ["", "![Pareto front: CoT vs velocity and motor cost](pareto.png)", ""]
@@ -133,7 +147,7 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
         for r in result.refinement:
             verdict = "feasible" if r["feasible"] else "infeasible: " + "; ".join(x["message"] for x in r["reasons"])
             lines.append(f"- variant {r['variant']} (rank {r['rank'] + 1}) with motors {motors_text(r['actuators'])} "
-                         f"(hip roll / hip pitch / knee), {refinement_how(r)}: v̄ = {r['metrics']['velocity']:.3f} m/s, "
+                         f"({joint_types_text(r['actuators'])}), {refinement_how(r)}: v̄ = {r['metrics']['velocity']:.3f} m/s, "
                          f"CoT {_f(r['metrics'].get('cot'))}, max power {r['metrics']['max_actuator_power']:.1f} W "
                          f"→ {verdict}")
         lines.append("")
@@ -155,7 +169,7 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
         lines += ["", "![training](training.png)", ""]
     built = as_built(result)
     lines += ["## Variants", "", VARIANTS_NOTE, "",
-              "| # | group | l_u (m) | l_l (m) | v̄ (m/s) | upright | max P (W) | CoT | assigned motors (hr / hp / k) "
+              f"| # | group | l_u (m) | l_l (m) | v̄ (m/s) | upright | max P (W) | CoT | assigned motors ({jt_abbrev}) "
               "| feasible | as built: v̄ (m/s) | as built: CoT | as built: max P (W) | as built: feasible | reasons |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for v in result.variants:

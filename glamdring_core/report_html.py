@@ -15,7 +15,15 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from glamdring_core.report import VARIANTS_NOTE, as_built, motors_text, refinement_how
+from glamdring_core.layout import joint_type_label
+from glamdring_core.report import (
+    VARIANTS_NOTE,
+    as_built,
+    joint_types_text,
+    motors_text,
+    refinement_how,
+    result_joint_types,
+)
 from glamdring_core.report import fmt as _f
 from glamdring_core.result_record import RunResult
 
@@ -138,8 +146,8 @@ def _design(result: RunResult) -> str:
         return ""
     design = _kv([("upper leg (thigh)", f"{d.link_lengths['upper']:.3f} m"),
                   ("lower leg (shank)", f"{d.link_lengths['lower']:.3f} m"),
-                  ("hip-roll motor", d.actuators["hip_roll"]), ("hip-pitch motor", d.actuators["hip_pitch"]),
-                  ("knee motor", d.actuators["knee"]), ("motor cost (12 units)", f"${d.actuator_cost_usd:.0f}"),
+                  *((f"{joint_type_label(j, '-')} motor", name) for j, name in d.actuators.items()),
+                  ("motor cost (12 units)", f"${d.actuator_cost_usd:.0f}"),
                   ("total mass", f"{m.total_mass:.2f} kg"), ("variant", d.variant),
                   ("policy", refinement_how({"policy_source": d.policy_source}) or d.policy_source or "—")])
     metrics = _kv([("mean forward velocity", f"{m.velocity:.3f} m/s"),
@@ -161,6 +169,7 @@ def _search(result: RunResult, directory: Path) -> str:
         return ""
     sc, err = result.screen, result.screen.get("estimate_error") or {}
     chosen = None if result.design is None else result.design.variant
+    abbrev = joint_types_text(result_joint_types(result), abbreviated=True)
     rows, rc = [], []
     for f in result.finalists or []:
         rows.append([f["variant"], f"{f['link_lengths']['upper']:.3f}", f"{f['link_lengths']['lower']:.3f}",
@@ -175,7 +184,7 @@ def _search(result: RunResult, directory: Path) -> str:
             f"motors; first-pass CoT estimate error median {_e(_f(err.get('cot_median_abs_rel'), '.1%'))}, max "
             f"{_e(_f(err.get('cot_max_abs_rel'), '.1%'))} ({err.get('fell_as_built', 0)} fell as built).</p>"
             "<p>Finalists, as built:</p>"
-            + _table(["finalist", "l_u (m)", "l_l (m)", "motors (hr / hp / k)", "policy", "v̄ (m/s)", "CoT", "CoT mech",
+            + _table(["finalist", "l_u (m)", "l_l (m)", f"motors ({abbrev})", "policy", "v̄ (m/s)", "CoT", "CoT mech",
                       "max P (W)", "payload margin (kg)", "cost (USD)", "feasible"], rows,
                      ["n", "n", "n", "", "", "n", "n", "n", "n", "n", "n", ""], rc)
             + _figure(directory, "pareto.png", "pareto.png — CoT against velocity and motor cost: every screened body "
@@ -191,7 +200,7 @@ def _refinement(result: RunResult) -> str:
         verdict = "feasible" if r["feasible"] else "infeasible: " + "; ".join(x["message"] for x in r["reasons"])
         m = r["metrics"]
         items.append(f"<li>variant {r['variant']} (rank {r['rank'] + 1}) with motors {_e(motors_text(r['actuators']))}"
-                     f" (hip roll / hip pitch / knee), {_e(refinement_how(r))}: v̄ = {m['velocity']:.3f} m/s, "
+                     f" ({_e(joint_types_text(r['actuators']))}), {_e(refinement_how(r))}: v̄ = {m['velocity']:.3f} m/s, "
                      f"CoT {_e(_f(m.get('cot')))}, max power {m['max_actuator_power']:.1f} W → {_e(verdict)}</li>")
     return '<h2 id="refinement">Refinement</h2><ul>' + "".join(items) + "</ul>"
 
@@ -199,6 +208,7 @@ def _refinement(result: RunResult) -> str:
 def _variants(result: RunResult) -> str:
     built = as_built(result)
     chosen = None if result.design is None else result.design.variant
+    abbrev = joint_types_text(result_joint_types(result), abbreviated=True)
     rows, rc = [], []
     for v in result.variants:
         mm, b = v["metrics"], built.get(v["index"])
@@ -211,7 +221,7 @@ def _variants(result: RunResult) -> str:
                      f"{mm['velocity']:.3f}", "yes" if mm["upright"] else "no", f"{mm['max_actuator_power']:.1f}",
                      _f(mm["cot"]), motors, "✔" if v["feasible"] else "✘", *cols, "; ".join(v["reasons"])])
         rc.append("sel" if v["index"] == chosen else "")
-    header = ["#", "group", "l_u (m)", "l_l (m)", "v̄ (m/s)", "upright", "max P (W)", "CoT", "assigned motors (hr / hp / k)",
+    header = ["#", "group", "l_u (m)", "l_l (m)", "v̄ (m/s)", "upright", "max P (W)", "CoT", f"assigned motors ({abbrev})",
               "feasible", "as built: v̄ (m/s)", "as built: CoT", "as built: max P (W)", "as built: feasible", "reasons"]
     classes = ["n", "n", "n", "n", "n", "", "n", "n", "", "", "n built", "n built", "n built", "built", ""]
     note = VARIANTS_NOTE.replace("*", "")

@@ -1,7 +1,7 @@
 """The result bundle of a synthesis: ``result.json``, robot files, policy files, plots, ``report.md`` and ``report.html``.
 
 ``result.json`` keys (docs/synthesis.md § result bundle): ``status`` (``feasible``|``infeasible``), ``spec`` (resolved),
-``design`` {``link_lengths`` {``upper``, ``lower``}, ``actuators`` {``hip_roll``, ``hip_pitch``, ``knee``}, ``cpg``},
+``design`` {``link_lengths`` {``upper``, ``lower``}, ``actuators`` {joint type → motor}, ``cpg``},
 ``metrics`` {``velocity``, ``cot``, ``max_actuator_power``, ``payload_margin``, ``total_mass``}, ``gait``
 {``phases``, ``nearest``, ``distance``}, ``variants`` (one entry per sampled variant), plus ``summary``, ``reasons``,
 ``refinement``, ``bounds``, ``backend``, ``wall_seconds``. ``design``/``metrics``/``gait`` are ``null`` when infeasible.
@@ -107,7 +107,7 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
             "actuators": {j: acts[j].name for j in JOINT_TYPES},
             "actuator_cost_usd": float(sum(4 * acts[j].cost for j in JOINT_TYPES)),
             "pd": {"kp": dict(robot.kp), "kd": dict(robot.kd)},
-            "stance": {"hip_roll": robot.stance[0], "hip_pitch": robot.stance[1], "knee": robot.stance[2],
+            "stance": {**{jt: robot.stance[i] for i, jt in enumerate(robot.layout.leg_joints)},
                        "height": robot.stance_height, "trunk_height": robot.standing_height},
             "cpg": m.cpg,
             "policy_source": chosen.policy_source,
@@ -186,8 +186,8 @@ def summary_text(result: RunResult) -> str:
     cot = f"{m.cot:.3f}" if m.cot is not None else "n/a"
     margin = f"{m.payload_margin:.1f}" if m.payload_margin is not None else "n/a"
     return (f"FEASIBLE design (variant {d.variant}): l_upper = {d.link_lengths['upper']:.3f} m, "
-            f"l_lower = {d.link_lengths['lower']:.3f} m; motors hip_roll={a['hip_roll']}, hip_pitch={a['hip_pitch']}, "
-            f"knee={a['knee']}\n  v̄ = {m.velocity:.3f} m/s, CoT = {cot}, max actuator power = "
+            f"l_lower = {d.link_lengths['lower']:.3f} m; motors {', '.join(f'{j}={n}' for j, n in a.items())}"
+            f"\n  v̄ = {m.velocity:.3f} m/s, CoT = {cot}, max actuator power = "
             f"{m.max_actuator_power:.1f} W, payload margin = {margin} kg, mass = {m.total_mass:.2f} kg; "
             f"gait ≈ {g.nearest} (distance {g.distance:.3f})\n  {result.summary}")
 
