@@ -93,7 +93,7 @@ def design_robot(result: RunResult, payload: float | None = None, source: str = 
                             Body(b["length"], b["width"], b["height"], b["mass"]), acts,
                             spec["task"]["payload_mass"] if payload is None else payload,
                             PDGains(kp=dict(design.pd["kp"]), kd=dict(design.pd["kd"])),
-                            (st["hip_roll"], st["hip_pitch"], st["knee"], st["height"]))
+                            (*family.layout.leg_values(st), st["height"]))
     except (KeyError, TypeError) as exc:
         raise BundleError(f"{source}: malformed design ({exc!r})") from None
 

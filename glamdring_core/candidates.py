@@ -129,10 +129,9 @@ def robot_for(ctx: Context, v: Variant, actuators: Mapping[str, Any] | None = No
         acts = {j: ctx.catalog.get(n) for j, n in v.actuators.items()}
     else:
         acts = nominal_actuators(ctx.spec.catalog.name)
-    st = v.stance
-    return ctx.family.build(Morphology(v.l_upper, v.l_lower), ctx.body, acts, ctx.payload if payload is None else payload,
-                            PDGains(kp=dict(v.kp), kd=dict(v.kd)),
-                            (st["hip_roll"], st["hip_pitch"], st["knee"], st["height"]))
+    st, family = v.stance, ctx.family
+    return family.build(Morphology(v.l_upper, v.l_lower), ctx.body, acts, ctx.payload if payload is None else payload,
+                        PDGains(kp=dict(v.kp), kd=dict(v.kd)), (*family.layout.leg_values(st), st["height"]))
 
 
 def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actuators: Mapping[str, Any],

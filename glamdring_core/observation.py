@@ -126,14 +126,16 @@ def make_controller(robots: Sequence[Any], env: EnvConfig) -> tuple[Any, np.ndar
     evaluation env (:class:`glamdring_core.env.CPGVecEnv`) and the deploy controller
     (:class:`glamdring_core.deploy.Controller`) both use."""
     from glamdring_core import plugins
+    from glamdring_core.backend import robots_layout
     from glamdring_core.controller import INITIAL_GAIT_HOOK
 
+    layout = robots_layout(robots)
     stance = np.array([list(r.stance) for r in robots], dtype=np.float64)
-    low = np.array([[r.joint_limits[j][0] for j in ("hip_roll", "hip_pitch", "knee")] for r in robots])
-    high = np.array([[r.joint_limits[j][1] for j in ("hip_roll", "hip_pitch", "knee")] for r in robots])
+    low = np.array([[lim[0] for lim in layout.leg_values(r.joint_limits)] for r in robots])
+    high = np.array([[lim[1] for lim in layout.leg_values(r.joint_limits)] for r in robots])
     options = {} if env.action_mode == "increment" else {"action_mode": env.action_mode}
     ctrl = plugins.registry("controller").get(env.controller)(len(robots), stance, low, high, **options)
     set_initial_gait = getattr(ctrl, INITIAL_GAIT_HOOK, None)
     if set_initial_gait is not None:
         set_initial_gait(env.init_stroke, np.array([r.stance_height for r in robots]), env.init_omega)
-    return ctrl, np.tile(stance, (1, 4))
+    return ctrl, np.tile(stance, (1, layout.n_legs))

@@ -251,7 +251,7 @@ def round_bodies(spec: Any, bounds: Any, n: int, seed: int, round_index: int) ->
         pose = stance_pose(morph)
         gains = tune_pd(morph, float(p), trunk, {j: float(acts[j].mass) for j in JOINT_TYPES})
         robots.append(build_robot(morph, trunk, acts, float(p), pd=gains,
-                                  stance=(pose.hip_roll, pose.hip_pitch, pose.knee, pose.height)))
+                                  stance=pose.as_tuple()))
     return tuple(robots), [float(p) for p in payloads]
 
 

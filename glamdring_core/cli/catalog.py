@@ -171,7 +171,10 @@ def _load_points(path: str) -> dict[str, np.ndarray]:
     except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise GlamdringError(f"{path}: not a valid UTF-8 JSON file ({short(str(exc), 120)})") from None
     if not isinstance(data, dict):
-        raise GlamdringError(f"{path}: expected an object {{\"hip_roll\": [[qd, tau], ...], \"hip_pitch\": ..., \"knee\": ...}}")
+        from glamdring_core.kinematics import JOINT_TYPES
+
+        raise GlamdringError(f"{path}: expected an object {{joint type: [[qd, tau], ...], ...}} over the joint types "
+                             f"{', '.join(JOINT_TYPES)}")
     try:
         return {k: act.as_points(v, what=f"{path}: {k}") for k, v in data.items()}
     except (TypeError, ValueError) as exc:

@@ -12,6 +12,7 @@ from glamdring_core.cli.common import fail
 from glamdring_core.cli.options import bounded
 from glamdring_core.errors import GlamdringError
 from glamdring_core.gaits import GAIT_NAMES, classify
+from glamdring_core.layout import QUADRUPED, joint_type_label
 from glamdring_core.plots import finish
 
 
@@ -46,21 +47,24 @@ def plot_trace(trace, path: str) -> None:
     """Write a PNG of the oscillator states and the joint targets of one trace."""
     from glamdring_core.plots import subplots
 
-    legs = ("FL", "FR", "RL", "RR")
+    layout = QUADRUPED  # the Hopf CPG's joint targets: the built-in quadruped's joints, leg-major
+    legs, nj = layout.legs, layout.joints_per_leg
     # distinct widths/dashes so legs that move together (e.g. FL and RR in a trot) stay visible
     styles = (("-", 3.0), ("-", 3.0), ("--", 1.4), (":", 1.8))
-    fig, axes = subplots(4, 1, figsize=(9, 10), sharex=True)
-    titles = ("oscillator state x (drives hip pitch and knee)", "hip-roll target (rad), from y",
-              "hip-pitch target (rad)", "knee target (rad)")
+    fig, axes = subplots(1 + nj, 1, figsize=(9, 10), sharex=True)
+    first, *rest = layout.leg_joints  # y drives a leg's first joint, x the others
+    titles = (f"oscillator state x (drives {' and '.join(joint_type_label(j) for j in rest)})",
+              f"{joint_type_label(first, '-')} target (rad), from y",
+              *(f"{joint_type_label(j, '-')} target (rad)" for j in rest))
     for i, leg in enumerate(legs):
-        ls, lw = styles[i]
+        ls, lw = styles[i % len(styles)]
         axes[0].plot(trace.t, trace.x[:, i], ls=ls, lw=lw, label=leg)
-        for j in range(3):
-            axes[j + 1].plot(trace.t, trace.targets[:, 3 * i + j], ls=ls, lw=lw, label=leg)
+        for j in range(nj):
+            axes[j + 1].plot(trace.t, trace.targets[:, nj * i + j], ls=ls, lw=lw, label=leg)
     for ax, title in zip(axes, titles, strict=True):
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0].legend(ncol=4, fontsize=8, loc="upper right")
+    axes[0].legend(ncol=len(legs), fontsize=8, loc="upper right")
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(f"Hopf CPG, {trace.gait}: ω = {trace.omega:g} rad/s, μ = {trace.mu:g} "
                  f"(measured {trace.measured_frequency():.3f} rad/s, r = {trace.measured_radius():.3f}); "

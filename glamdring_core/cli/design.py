@@ -12,6 +12,7 @@ import click
 
 from glamdring_core.cli.common import echo_json, handle_errors, spec_file
 from glamdring_core.cli.options import bounded
+from glamdring_core.layout import joint_type_abbrev
 from glamdring_core.morphology import LinkBounds
 
 
@@ -69,8 +70,12 @@ def sample(spec_path: str, k: int | None, seed: int | None, as_json: bool) -> No
     if as_json:
         echo_json(variants)
         return
-    click.echo(f"{'#':>3} {'l_upper':>8} {'l_lower':>8} {'kp_hp':>8} {'kd_hp':>7} {'hip_pitch':>9} {'knee':>7} {'h':>6}")
+    joint_types = list(variants[0]["pd"]["kp"]) if variants else []  # the robot's joint types, in its order
+    gains = [(f"{g}_{joint_type_abbrev(j)}", g, j) for g in ("kp", "kd") for j in joint_types]
+    click.echo(f"{'#':>3} {'l_upper':>8} {'l_lower':>8} " + " ".join(f"{h:>7}" for h, _, _ in gains) + " "
+               + " ".join(f"{j:>{max(7, len(j))}}" for j in joint_types) + f" {'h':>6}")
     for v in variants:
         ll, pd, st = v["link_lengths"], v["pd"], v["stance"]
-        click.echo(f"{v['index']:>3} {ll['upper']:>8.3f} {ll['lower']:>8.3f} {pd['kp']['hip_pitch']:>8.1f} "
-                   f"{pd['kd']['hip_pitch']:>7.2f} {st['hip_pitch']:>9.3f} {st['knee']:>7.3f} {st['height']:>6.3f}")
+        click.echo(f"{v['index']:>3} {ll['upper']:>8.3f} {ll['lower']:>8.3f} "
+                   + " ".join(f"{pd[g][j]:>7.1f}" if g == "kp" else f"{pd[g][j]:>7.2f}" for _, g, j in gains) + " "
+                   + " ".join(f"{st[j]:>{max(7, len(j))}.3f}" for j in joint_types) + f" {st['height']:>6.3f}")

@@ -20,19 +20,20 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
     body = spec.body.to_body()
     payload = float(spec.task.payload_mass)
     catalog = spec.catalog.name
+    from glamdring_core.morphology import Morphology
+    from glamdring_core.robot_family import family_for
+
+    family = family_for(spec.robot, spec.source)
     acts = nominal_actuators(catalog)
     if actuators:
         from glamdring_core.catalog_files import load_catalog
 
         names = [a.strip() for a in actuators.split(",")]
-        if len(names) != 3:
-            raise SpecError("<cli>", "--actuators", actuators, "three catalogue names: hip_roll,hip_pitch,knee")
+        jts = tuple(family.joint_types)
+        if len(names) != len(jts):
+            raise SpecError("<cli>", "--actuators", actuators, f"{len(jts)} catalogue names: {','.join(jts)}")
         cat = load_catalog(catalog)
-        acts = dict(zip(("hip_roll", "hip_pitch", "knee"), (cat.get(n) for n in names), strict=True))
-    from glamdring_core.morphology import Morphology
-    from glamdring_core.robot_family import family_for
-
-    family = family_for(spec.robot, spec.source)
+        acts = dict(zip(jts, (cat.get(n) for n in names), strict=True))
     morph = Morphology(upper, lower)
     pd = family.tune_pd(morph, payload, body, {j: float(acts[j].mass) for j in family.joint_types})
     return family.build(morph, body, acts, payload, pd, family.stance(morph).as_tuple())
@@ -67,7 +68,8 @@ def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
 @click.argument("spec", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--upper", type=bounded("model --upper"), required=True, help="Thigh length l_upper (m).")
 @click.option("--lower", type=bounded("model --lower"), required=True, help="Shank length l_lower (m).")
-@click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names (default: nominal = strongest).")
+@click.option("--actuators", default=None, help="Catalogue names, one per joint type of the robot, comma-separated in its joint order "
+              "(default: nominal = strongest).")
 @click.option("--format", "fmt", type=click.Choice(["mjcf", "urdf"]), default="mjcf", show_default=True,
               help="Robot file format: MuJoCo MJCF or URDF (PyBullet, ROS).")
 @click.option("--out", type=click.Path(dir_okay=False, writable=True), default=None, callback=nonempty_path,
@@ -119,7 +121,7 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
 @click.argument("spec", type=click.Path(dir_okay=False), callback=spec_file)
 @click.option("--upper", type=bounded("crosscheck --upper"), required=True, help="Thigh length l_upper (m).")
 @click.option("--lower", type=bounded("crosscheck --lower"), required=True, help="Shank length l_lower (m).")
-@click.option("--actuators", default=None, help="hip_roll,hip_pitch,knee catalogue names.")
+@click.option("--actuators", default=None, help="Catalogue names, one per joint type of the robot, comma-separated in its joint order.")
 @click.option("--seconds", type=bounded("crosscheck --seconds"), default=5.0, show_default=True, help="Open-loop trot duration (s).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result dict as one JSON object.")
 def crosscheck_cmd(spec: str, upper: float, lower: float, actuators: str | None, seconds: float, as_json: bool) -> None:

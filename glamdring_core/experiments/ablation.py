@@ -235,7 +235,7 @@ def _write_ablation(opts: ExperimentOptions, specs: Sequence[str], records: list
               "envelope and NA* fell (ours). [n/N]: only n of N seeds counted (the others infeasible or n/a). "
               "\"n/a\": (a) found no feasible design, so there is no co-design motor for (c). Paper: five seeds, "
               "K = 32, Isaac Lab / PhysX.", "", "## Per seed", "",
-              "| Spec | Seed | Method | v (m/s) | CoT | max P (W) | verdict | motors (hip_roll, hip_pitch, knee) |",
+              f"| Spec | Seed | Method | v (m/s) | CoT | max P (W) | verdict | motors ({', '.join(JOINT_TYPES)}) |",
               "|---|---|---|---|---|---|---|---|"]
     for r in records:
         v = f"{r['velocity']:.3f}" if r.get("velocity") is not None else "—"
