@@ -20,7 +20,7 @@ from glamdring_core.layout import QUADRUPED
 
 #: The built-in quadruped's leg names (FL, FR, RL, RR): :attr:`glamdring_core.layout.QUADRUPED.legs`.
 LEGS: tuple[str, ...] = QUADRUPED.legs
-#: Its joint types (hip_roll, hip_pitch, knee): :attr:`glamdring_core.layout.QUADRUPED.joint_types`.
+#: Its joint types, proximal to distal: :attr:`glamdring_core.layout.QUADRUPED.joint_types`.
 JOINT_TYPES: tuple[str, ...] = QUADRUPED.joint_types
 
 

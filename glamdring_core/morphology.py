@@ -27,6 +27,7 @@ from scipy.optimize import brentq
 
 from glamdring_core.errors import FieldError, GlamdringError
 from glamdring_core.kinematics import stance_angles
+from glamdring_core.layout import HIP_PITCH, HIP_ROLL, KNEE
 
 # ---------------------------------------------------------------------------------------------------------
 # Shared physical constants (also read by glamdring_core.robot_model)
@@ -399,7 +400,7 @@ class StancePose:
 
     def to_dict(self) -> dict[str, float]:
         """Plain floats: ``hip_roll``, ``hip_pitch``, ``knee`` (rad) and ``height`` (m, hip-pitch axis → foot centre)."""
-        return {"hip_roll": self.hip_roll, "hip_pitch": self.hip_pitch, "knee": self.knee, "height": self.height}
+        return {HIP_ROLL: self.hip_roll, HIP_PITCH: self.hip_pitch, KNEE: self.knee, "height": self.height}
 
     def __iter__(self) -> Iterator[float]:
         return iter(self.as_tuple())

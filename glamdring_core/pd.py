@@ -25,6 +25,7 @@ import numpy as np
 
 from glamdring_core.errors import FieldError
 from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_core.layout import HIP_PITCH, HIP_ROLL, KNEE
 from glamdring_core.morphology import (
     FOOT_MASS,
     LINK_LINEAR_DENSITY,
@@ -66,7 +67,7 @@ class PDConstants:
 
 @attrs.frozen
 class PDGains:
-    """Joint PD gains per joint type (``hip_roll``, ``hip_pitch``, ``knee``): ``kp`` in N·m/rad, ``kd`` in N·m·s/rad."""
+    """Joint PD gains per joint type (every one of :data:`JOINT_TYPES`): ``kp`` in N·m/rad, ``kd`` in N·m·s/rad."""
 
     kp: dict[str, float]
     kd: dict[str, float]
@@ -106,7 +107,7 @@ def leg_inertias(morph: Morphology, rules: AdmissibilityRules | None = None,
     """
     pose = stance_pose(morph, rules)
     lu, ll = morph.l_upper, morph.l_lower
-    hp, k = pose.hip_pitch, pose.knee
+    _, hp, k = pose.angles
     o = np.zeros(2)
     knee_pt = np.array([-lu * math.sin(hp), -lu * math.cos(hp)])  # (x, z)
     foot_pt = knee_pt + np.array([-ll * math.sin(hp + k), -ll * math.cos(hp + k)])
@@ -119,7 +120,7 @@ def leg_inertias(morph: Morphology, rules: AdmissibilityRules | None = None,
         return m * (((za + zb) / 2.0) ** 2 + (zb - za) ** 2 / 12.0)
 
     i_hr = rod_about_x(m_u, 0.0, knee_pt[1]) + rod_about_x(m_l, knee_pt[1], foot_pt[1]) + m_f * foot_pt[1] ** 2
-    return {"hip_roll": float(i_hr), "hip_pitch": float(i_hp), "knee": float(i_k)}
+    return {HIP_ROLL: float(i_hr), HIP_PITCH: float(i_hp), KNEE: float(i_k)}
 
 
 def total_mass(morph: Morphology, payload_mass: float, body: Body, actuator_masses: Mapping[str, float],
@@ -157,7 +158,7 @@ def tune_pd(morph: Morphology, payload_mass: float, body: Body, actuator_masses:
     leg = leg_inertias(morph, rules, constants)
     w = constants.omega_n
     i_eff = {jt: leg[jt] + i_sup for jt in JOINT_TYPES}
-    lever = morph.l_upper * math.sin(abs(pose.hip_pitch))
+    lever = morph.l_upper * math.sin(abs(pose.to_dict()[HIP_PITCH]))
     kp_static = m_sup * G * lever / constants.max_sag
     return PDGains(kp={jt: float(max(i_eff[jt] * w * w, kp_static)) for jt in JOINT_TYPES},
                    kd={jt: float(2.0 * constants.zeta * w * i_eff[jt]) for jt in JOINT_TYPES})

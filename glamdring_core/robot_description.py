@@ -39,7 +39,7 @@ import numpy as np
 
 from glamdring_core.errors import FieldError
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
-from glamdring_core.layout import QUADRUPED, JointLayout
+from glamdring_core.layout import HIP_PITCH, HIP_ROLL, KNEE, QUADRUPED, JointLayout
 from glamdring_core.morphology import (
     FOOT_MASS,
     FOOT_RADIUS,
@@ -65,9 +65,9 @@ HIP_INSET: float = MOTOR_RADIUS
 HIP_LATERAL_OFFSET: float = 0.08
 #: Joint limits (rad) per joint type, owned by :mod:`glamdring_core.morphology` (Go2-derived, see there).
 DEFAULT_JOINT_LIMITS: dict[str, tuple[float, float]] = {
-    "hip_roll": (float(HIP_ROLL_LIMITS[0]), float(HIP_ROLL_LIMITS[1])),
-    "hip_pitch": (float(HIP_PITCH_LIMITS[0]), float(HIP_PITCH_LIMITS[1])),
-    "knee": (float(KNEE_LIMITS[0]), float(KNEE_LIMITS[1])),
+    HIP_ROLL: (float(HIP_ROLL_LIMITS[0]), float(HIP_ROLL_LIMITS[1])),
+    HIP_PITCH: (float(HIP_PITCH_LIMITS[0]), float(HIP_PITCH_LIMITS[1])),
+    KNEE: (float(KNEE_LIMITS[0]), float(KNEE_LIMITS[1])),
 }
 
 #: Ground sliding friction coefficient default (dimensionless); the backend's SimConfig overrides it.
@@ -126,10 +126,10 @@ class RobotDescription:
     :param body_mass: trunk mass without motors and payload (kg).
     :param l_upper: thigh length, hip-pitch axis → knee (m). :param l_lower: shank length, knee → foot centre (m).
     :param payload_mass: rigid point mass at the trunk centre (kg).
-    :param actuators: joint type (``hip_roll``, ``hip_pitch``, ``knee``) → actuator object (``mass``,
+    :param actuators: joint type (each of :attr:`layout`'s) → actuator object (``mass``,
         ``max_torque(|ω|)``, ``electrical_power(τ, ω)``).
     :param kp: joint type → proportional gain (N·m/rad). :param kd: joint type → derivative gain (N·m·s/rad).
-    :param stance: (hip_roll, hip_pitch, knee) stance angles (rad), the same for every leg.
+    :param stance: one leg's stance angles (rad) in :attr:`layout` ``leg_joints`` order, the same for every leg.
     :param stance_height: hip-pitch axis → foot centre height in the stance pose (m).
     :param joint_limits: joint type → (lower, upper) (rad).
     """
@@ -192,7 +192,7 @@ class RobotDescription:
         return np.stack([np.zeros(4), s * self.hip_lateral_offset, np.zeros(4)], axis=1)
 
     def joint_names(self) -> list[str]:
-        """The joint names of :attr:`layout`, leg-major: ``FL_hip_roll, FL_hip_pitch, FL_knee, FR_...``."""
+        """The joint names of :attr:`layout`, leg-major (:attr:`~glamdring_core.layout.JointLayout.joint_names`)."""
         return list(self.layout.joint_names)
 
     def q_stance(self) -> np.ndarray:
@@ -217,8 +217,8 @@ class RobotDescription:
 
     # ----- masses and inertias -----
     def _masses(self) -> dict[str, float]:
-        m_hr = float(self.actuators["hip_roll"].mass)
-        m_hip = float(self.actuators["hip_pitch"].mass) + float(self.actuators["knee"].mass)
+        m_hr = float(self.actuators[HIP_ROLL].mass)
+        m_hip = float(self.actuators[HIP_PITCH].mass) + float(self.actuators[KNEE].mass)
         return {
             "trunk": self.body_mass + self.payload_mass + 4.0 * m_hr,
             "hip": m_hip,
@@ -248,7 +248,7 @@ class RobotDescription:
         Body frames: trunk at its centre; hip at the hip mount (COM at the hip-pitch axis); thigh at the hip-pitch
         axis (COM at −l_u/2 z); shank at the knee (composite COM of rod + foot).
         """
-        m_hr = float(self.actuators["hip_roll"].mass)
+        m_hr = float(self.actuators[HIP_ROLL].mass)
         m = self._masses()
         i_trunk = box_inertia(self.body_mass, self.body_length, self.body_width, self.body_height)
         for p in self.hip_mounts():
@@ -316,8 +316,8 @@ def build_robot(
     :param actuators: joint type → actuator; default :func:`nominal_actuators` (strongest catalogue unit).
     :param payload_mass: kg at the trunk centre.
     :param pd: an object with ``kp``/``kd`` dicts (joint type → gain); default :func:`glamdring_core.pd.tune_pd`.
-    :param stance: (hip_roll, hip_pitch, knee, height) — angles in rad, hip→foot height in m; default
-        :func:`default_stance`.
+    :param stance: one leg's stance angles (rad, :data:`~glamdring_core.layout.QUADRUPED` leg order), then the
+        hip→foot height (m); default :func:`default_stance`.
     """
     l_u, l_l = _link_lengths(morph)
     body = body if body is not None else Body()

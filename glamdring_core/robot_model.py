@@ -10,6 +10,7 @@ from __future__ import annotations
 from xml.sax.saxutils import quoteattr
 
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
+from glamdring_core.layout import HIP_PITCH, HIP_ROLL, KNEE
 from glamdring_core.robot_description import (
     DEFAULT_FRICTION,
     DEFAULT_JOINT_LIMITS,
@@ -129,15 +130,15 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
         com_s, i_s = inert[f"{leg}_shank"]
         lines += [
             f'      <body name="{leg}_hip" pos="{_v(mount)}">',
-            f'        <joint name="{leg}_hip_roll" type="hinge" axis="1 0 0" range="{_v(lim["hip_roll"])}"/>',
+            f'        <joint name="{leg}_{HIP_ROLL}" type="hinge" axis="1 0 0" range="{_v(lim[HIP_ROLL])}"/>',
             f'        <inertial pos="{_v(com_h)}" mass="{_f(masses[leg + "_hip"])}" diaginertia="{_v(i_h)}"/>',
             f'        <body name="{leg}_thigh" pos="{_v(off)}">',
-            f'          <joint name="{leg}_hip_pitch" type="hinge" axis="0 1 0" range="{_v(lim["hip_pitch"])}"/>',
+            f'          <joint name="{leg}_{HIP_PITCH}" type="hinge" axis="0 1 0" range="{_v(lim[HIP_PITCH])}"/>',
             f'          <inertial pos="{_v(com_t)}" mass="{_f(masses[leg + "_thigh"])}" diaginertia="{_v(i_t)}"/>',
             f'          <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_upper)}" size="{_f(desc.link_radius)}" contype="0" '
             f'group="1"{leg_look}/>',
             f'          <body name="{leg}_shank" pos="0 0 {_f(-desc.l_upper)}">',
-            f'            <joint name="{leg}_knee" type="hinge" axis="0 1 0" range="{_v(lim["knee"])}"/>',
+            f'            <joint name="{leg}_{KNEE}" type="hinge" axis="0 1 0" range="{_v(lim[KNEE])}"/>',
             f'            <inertial pos="{_v(com_s)}" mass="{_f(masses[leg + "_shank"])}" diaginertia="{_v(i_s)}"/>',
             f'            <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_lower)}" size="{_f(desc.link_radius * 0.8)}"'
             f' contype="0" group="1"{leg_look}/>',
@@ -233,8 +234,8 @@ def to_urdf(desc: RobotDescription) -> str:
                     f'<sphere radius="{_f(desc.foot_radius)}"/></geometry></collision>',
                 ]
             lines.append("  </link>")
-        lines += joint(f"{leg}_hip_roll", "trunk", f"{leg}_hip", mount, (1, 0, 0), "hip_roll")
-        lines += joint(f"{leg}_hip_pitch", f"{leg}_hip", f"{leg}_thigh", off, (0, 1, 0), "hip_pitch")
-        lines += joint(f"{leg}_knee", f"{leg}_thigh", f"{leg}_shank", (0, 0, -desc.l_upper), (0, 1, 0), "knee")
+        lines += joint(f"{leg}_{HIP_ROLL}", "trunk", f"{leg}_hip", mount, (1, 0, 0), HIP_ROLL)
+        lines += joint(f"{leg}_{HIP_PITCH}", f"{leg}_hip", f"{leg}_thigh", off, (0, 1, 0), HIP_PITCH)
+        lines += joint(f"{leg}_{KNEE}", f"{leg}_thigh", f"{leg}_shank", (0, 0, -desc.l_upper), (0, 1, 0), KNEE)
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
