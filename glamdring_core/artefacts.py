@@ -35,7 +35,7 @@ ONNX_DOMAINS = ("", "ai.onnx")
 
 def expected_joints() -> list[str]:
     """The joint names glamdring writes for the built-in quadruped, in order:
-    :attr:`glamdring_core.layout.QUADRUPED.joint_names` (FL, FR, RL, RR × hip_roll, hip_pitch, knee)."""
+    :attr:`glamdring_core.layout.QUADRUPED.joint_names` (every leg × every joint type, leg-major)."""
     from glamdring_core.layout import QUADRUPED
 
     return list(QUADRUPED.joint_names)

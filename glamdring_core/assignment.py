@@ -106,7 +106,7 @@ class Assignment:
 def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float = DEFAULT_MARGIN) -> Assignment:
     """Per joint type, the lowest-cost actuator that :func:`covers` its points (ties: lighter, then file order).
 
-    :param points_by_joint: joint type (``hip_roll``, ``hip_pitch``, ``knee``) → (n, 2) points (|q̇| rad/s, |τ| N·m).
+    :param points_by_joint: joint type (one of :data:`JOINT_TYPES`) → (n, 2) points (|q̇| rad/s, |τ| N·m).
         An empty point set is covered by the cheapest motor.
     """
     _check_margin(margin)

@@ -73,8 +73,8 @@ class BatchState:
     """Preallocated batched readouts, refilled in place by every ``reset``/``step`` (n = n_envs).
 
     Velocities are in the body frame; ``base_pos`` is relative to the env's own spawn origin (x, y) and the ground
-    (z). Joint arrays are in the order of the robots' :class:`~glamdring_core.layout.JointLayout` (leg-major; for
-    the quadruped FL, FR, RL, RR × [hip_roll, hip_pitch, knee]); ``n_joints`` and ``n_legs`` are its counts.
+    (z). Joint arrays are in the order of the robots' :class:`~glamdring_core.layout.JointLayout` (leg-major: every
+    joint type of the first leg, then of the next); ``n_joints`` and ``n_legs`` are its counts.
     """
 
     base_lin_vel: np.ndarray  #: (n, 3) m/s, body frame

@@ -87,9 +87,9 @@ def check_simulator(factory: SimulatorFactory, robots: Sequence[Any], seconds: f
 
 
 class ControllerFactory(Protocol):
-    """``factory(n_envs, stance, joint_low, joint_high, **options)``: stance and joint limits as ``(n, 3)``
-    arrays [hip_roll, hip_pitch, knee] in rad; ``options`` may carry ``action_mode``. Returns a
-    :class:`~glamdring_core.controller.Controller`."""
+    """``factory(n_envs, stance, joint_low, joint_high, **options)``: stance and joint limits as
+    ``(n, joints per leg)`` arrays, one column per joint type in the layout's leg order, in rad; ``options`` may
+    carry ``action_mode``. Returns a :class:`~glamdring_core.controller.Controller`."""
 
     def __call__(self, n_envs: int, stance: np.ndarray, joint_low: np.ndarray, joint_high: np.ndarray,
                  **options: Any) -> Controller: ...

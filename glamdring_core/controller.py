@@ -96,7 +96,7 @@ class OpenLoopTrace(Protocol):
     oscillators alone at fixed parameters and a canonical gait, for ``glamdring cpg trace``."""
 
     def default_stance(self, l_upper: float, l_lower: float) -> np.ndarray:
-        """The stance offsets [hip_roll, hip_pitch, knee] (rad) of a leg with these link lengths (m)."""
+        """The stance offsets (rad) of a leg with these link lengths (m), one per joint type in leg order."""
         ...
 
     def open_loop_targets(self, seconds: float, omega: float, mu: float, gait: str, *, stance: np.ndarray,

@@ -119,7 +119,7 @@ def payload_margin(m: VariantMetrics, actuators: Mapping[str, Any], margin: floa
 
 
 def summarise(verdicts: list[Feasibility]) -> str:
-    """One line: "0/32 variants feasible: 21 too slow, 9 over power on knee, 2 no motor covers knee ..." """
+    """One line: "0/32 variants feasible: 21 too slow, 9 over power on <joint type>, 2 no motor covers <joint type> ..." """
     n_ok = sum(v.feasible for v in verdicts)
     counts: Counter[str] = Counter()
     envelope_examples: dict[str, str] = {}

@@ -52,12 +52,12 @@ def glamdring_register_controllers(register: Register) -> None:
     """Register controller families.
 
     :param register: call ``register(name, factory)`` once per family (:class:`glamdring_core.contracts.
-        ControllerFactory`). ``factory(n_envs, stance, joint_low, joint_high, **options)`` (stance and limits as (n, 3)
-        arrays [hip_roll, hip_pitch, knee] in rad; ``options`` may carry ``action_mode``) returns an object
-        implementing :class:`glamdring_core.controller.Controller`: ``n_envs``, ``dt``, ``action_dim``,
-        ``action_low``/``action_high``, ``obs_dim``, ``reset(mask, rng)``, ``step(action) -> joint targets (n, 12)``,
-        ``observation()`` of its own state, ``params()`` and ``leg_phases() -> (n, 4)`` rad; optionally
-        ``set_initial_gait(stroke, heights, omega)``.
+        ControllerFactory`). ``factory(n_envs, stance, joint_low, joint_high, **options)`` (stance and limits as
+        (n, joints per leg) arrays, one column per joint type in the layout's leg order, in rad; ``options`` may
+        carry ``action_mode``) returns an object implementing :class:`glamdring_core.controller.Controller`:
+        ``n_envs``, ``dt``, ``action_dim``, ``action_low``/``action_high``, ``obs_dim``, ``reset(mask, rng)``,
+        ``step(action) -> joint targets (n, 12)``, ``observation()`` of its own state, ``params()`` and
+        ``leg_phases() -> (n, 4)`` rad; optionally ``set_initial_gait(stroke, heights, omega)``.
 
     The return value of the hook is ignored; names must be unique across plugins.
     """

@@ -61,12 +61,12 @@ class DesignRecord:
     link_lengths: dict[str, float]
     """``upper``, ``lower`` in m."""
     actuators: dict[str, str]
-    """Joint type (``hip_roll``, ``hip_pitch``, ``knee``) → catalogue motor name."""
+    """Joint type → catalogue motor name, in the robot layout's joint-type order."""
     actuator_cost_usd: float
     pd: dict[str, Any]
     """``kp`` (N·m/rad) and ``kd`` (N·m·s/rad) per joint type."""
     stance: dict[str, float]
-    """``hip_roll``, ``hip_pitch``, ``knee`` (rad) and ``height`` (m)."""
+    """Joint type → stance angle (rad), in the layout's leg order, then ``height`` (m)."""
     cpg: dict[str, Any]
     policy_source: str | None = None
     """Whose policy drives it: ``group``, ``refined`` or ``init`` (:class:`glamdring_core.candidates.Refined`)."""

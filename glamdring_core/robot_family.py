@@ -70,7 +70,7 @@ class RobotFamily(Protocol):
               stance: tuple[float, float, float, float]) -> Any:
         """The robot description of one design (:class:`~glamdring_core.robot_model.RobotDescription`, what every
         simulator backend and writer takes) with these motors (joint type → actuator), payload (kg), gains and
-        stance (hip_roll, hip_pitch, knee in rad, height in m)."""
+        stance (one leg's joint angles in :attr:`layout` ``leg_joints`` order in rad, then the height in m)."""
         ...
 
 
