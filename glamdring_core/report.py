@@ -115,7 +115,8 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
                   f"| cost of transport, mechanical (Σ max(τ·q̇, 0), the paper's) | {_f(m.cot_mechanical)} |",
                   f"| max per-actuator power | {m.max_actuator_power:.1f} W (budget {t['p_max']} W) |",
                   f"| total power | {m.total_power:.1f} W |",
-                  f"| payload margin | {_f(m.payload_margin, '.1f')} kg |",
+                  f"| payload margin (quasi-static estimate) | {_f(m.payload_margin, '.1f')} kg |",
+                  *_verification_rows(result, m),
                   f"| gait | nearest **{g.nearest}**, distance {g.distance:.3f} "
                   f"(relative phases {[round(p, 3) for p in g.relative_phases]}) |",
                   "", "CPG parameters (time-averaged): " + ", ".join(
@@ -197,3 +198,25 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
                   f"- versions: {versions}",
                   f"- Python {pv.get('python')} on {pv.get('platform')}, {pv.get('cpu_count')} CPUs", ""]
     return "\n".join(lines)
+
+
+def _verification_rows(result: RunResult, m: Any) -> list[str]:
+    """Report rows of the chosen design's verification (docs/robustness.md): simulated payload margin, randomised
+    success rate and spread, and the hottest motor's RMS torque against its rating."""
+    rows = []
+    if m.payload_margin_sim is not None:
+        search = result.payload_margin_search or {}
+        fails = ", ".join(search.get("failed_checks") or []) or "—"
+        rows.append(f"| payload margin (simulated) | {m.payload_margin_sim:.2f} kg "
+                    f"({'still meets the spec at the search bound' if search.get('censored') else 'then: ' + fails}) |")
+    rob = result.robustness
+    if rob:
+        rows.append(f"| randomised episodes (friction, masses, motors, gains, latency, noise, pushes) | "
+                    f"success {rob['success_rate']:.2f} of {rob['episodes']}, v̄ p10 {rob['velocity_p10']:.3f} m/s, "
+                    f"peak power p90 {rob['power_p90']:.1f} W, {rob['falls']} falls |")
+    heat = result.thermal or []
+    if heat:
+        w = max(heat, key=lambda r: r["tau_rms"] / r["rated_torque"])
+        rows.append(f"| hottest motor (continuous duty) | {w['actuator']} on {w['joint']}: RMS torque {w['tau_rms']:.1f} "
+                    f"of {w['rated_torque']:.1f} N·m rated, steady winding {w['steady_winding']:.0f} °C |")
+    return rows

@@ -203,6 +203,9 @@ class RunResult:
     ``success_rate``, ``velocity_p10``, ``power_p90``, ``ranges``, …), None without one."""
     payload_margin_search: dict[str, Any] | None = None
     """How ``metrics.payload_margin_sim`` was found (:class:`glamdring_core.payload_sim.SimulatedMargin`)."""
+    thermal: list[dict[str, Any]] | None = None
+    """Per actuator of the chosen design: RMS torque against the rated one and the two-node winding temperature
+    (:func:`glamdring_core.thermal.thermal_margins`, continuous duty), None without one."""
 
     @property
     def feasible(self) -> bool:
@@ -221,6 +224,7 @@ class RunResult:
             "init": self.init, "screen": self.screen, "finalists": self.finalists, "choice": self.choice,
             **({} if self.robustness is None else {"robustness": self.robustness}),
             **({} if self.payload_margin_search is None else {"payload_margin_search": self.payload_margin_search}),
+            **({} if self.thermal is None else {"thermal": self.thermal}),
         }
 
     @classmethod
@@ -273,6 +277,7 @@ class RunResult:
             robustness=data.get("robustness") if isinstance(data.get("robustness"), dict) else None,
             payload_margin_search=(data.get("payload_margin_search")
                                    if isinstance(data.get("payload_margin_search"), dict) else None),
+            thermal=data.get("thermal") if isinstance(data.get("thermal"), list) else None,
         )
 
     @classmethod

@@ -30,6 +30,19 @@ def evaluation_options(job: Any) -> dict[str, Any]:
             "action_mode": cfg.action_mode, "controller": job.env.controller, "init_phases": job.env.init_phases}
 
 
+def design_thermal(metrics: Any, actuators: Any, robot: Any) -> list[dict[str, Any]] | None:
+    """:func:`glamdring_core.thermal.thermal_margins` of an evaluation for continuous duty (None when the
+    evaluation logged no mean squared torques)."""
+    from glamdring_core.backend import robots_layout
+    from glamdring_core.thermal import thermal_margins
+
+    if metrics.joint_stats is None:
+        return None
+    layout = robots_layout([robot])
+    joint_of = [layout.leg_joints[i % layout.joints_per_leg] for i in range(layout.n_joints)]
+    return thermal_margins(metrics.joint_stats["tau_sq"], actuators, joint_of)
+
+
 def verify_design(ctx: Any, chosen: Any, episodes: int, say: Any = None) -> dict[str, Any]:
     """``payload_margin_sim`` (kg, with its search) and, when ``episodes`` > 0, the ``robustness`` report of the
     chosen design (its robot with the assigned motors and the policy that drives it), cached in
@@ -65,7 +78,8 @@ def verify_design(ctx: Any, chosen: Any, episodes: int, say: Any = None) -> dict
 
     margin = bisect_margin(meets, UPPER_FRACTION * robot.total_mass)
     report: dict[str, Any] = {"design": key, "payload_margin_sim": margin.margin,
-                              "payload_margin_search": margin.to_dict(), "robustness": None}
+                              "payload_margin_search": margin.to_dict(), "robustness": None,
+                              "thermal": design_thermal(chosen.metrics, chosen.actuators, robot)}
     if episodes > 0:
         report["robustness"] = randomized_evaluation(robot, policy, job.band, options, ctx.margin, episodes,
                                                      seed=ctx.spec.search.seed)
