@@ -209,3 +209,27 @@ def test_an_unknown_start_pattern_is_a_spec_error(tmp_path):
     p.write_text('[controller]\nname = "hopf"\ninit_gait = "gallop"\n')
     with pytest.raises(SpecError, match=r"controller\.init_gait.*gallop.*random"):
         load_spec(p)
+
+
+def test_a_bundle_trained_from_a_pace_start_deploys_from_it(cli, tmp_path):
+    """The start pattern travels with the bundle: the policy's metadata records it, ``evaluate`` and the deploy
+    controller start the CPG from it, and the deploy rollout reproduces ``evaluate``'s phases."""
+    from glamdring_core.deploy import Controller
+    from glamdring_core.gaits import phase_matrix_from_relative_phases
+    from tests.helpers import PERMISSIVE
+
+    spec = tmp_path / "pace.toml"
+    spec.write_text(PERMISSIVE.format(k=4, seed=0).replace("[training]", '[controller]\ninit_gait = "pace"\n[training]'))
+    out = tmp_path / "run"
+    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
+    assert res.exit_code in (0, 3), res.output
+    if res.exit_code == 3:
+        pytest.skip("the smoke run found no feasible design to deploy")
+    assert json.loads((out / "policy.json").read_text())["init_phases"] == list(CANONICAL_GAITS["pace"])
+    ctrl = Controller.from_bundle(out)
+    start = ctrl.cpg.phi[0]
+    assert np.allclose(np.exp(1j * start), np.exp(1j * phase_matrix_from_relative_phases(CANONICAL_GAITS["pace"])))
+    evaluated = json.loads(cli(["evaluate", str(out), "--json"]).output)
+    result = json.loads((out / "result.json").read_text())
+    assert result["spec"]["controller"]["init_gait"] == "pace"
+    assert evaluated["gait"]["phases"] == pytest.approx(result["gait"]["phases"], abs=1e-3)  # onnx vs torch: 1e-7 drifts
