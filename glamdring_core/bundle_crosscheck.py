@@ -29,7 +29,7 @@ def engine_report(directory: str | Path, backend: str, payload_margin: bool = Tr
     from glamdring_core.evaluation import evaluate_variants
     from glamdring_core.feasibility import check_with_actuators
     from glamdring_core.feasibility import payload_margin as quasi_static_margin
-    from glamdring_core.payload_sim import bundle_payload_margin
+    from glamdring_core.payload_sim import design_margin
     from glamdring_core.reward import Band
 
     d = Path(directory)
@@ -38,8 +38,8 @@ def engine_report(directory: str | Path, backend: str, payload_margin: bool = Tr
     t = spec["task"]
     robot = design_robot(result, None, str(d / "result.json"))
     policy, meta = load_bundle_policy(d)
-    m = evaluate_variants([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]),
-                          **evaluation_options(d, result, meta, backend))[0]
+    band, options = Band(t["v_min"], t["v_max"], t["p_max"]), evaluation_options(d, result, meta, backend)
+    m = evaluate_variants([robot], policy, band, **options)[0]
     ok, reasons = check_with_actuators(m, robot.actuators, t["v_min"], t["v_max"], t["p_max"],
                                        spec["catalog"]["margin"])
     out: dict[str, Any] = {
@@ -49,7 +49,9 @@ def engine_report(directory: str | Path, backend: str, payload_margin: bool = Tr
         "payload_margin": quasi_static_margin(m, robot.actuators, spec["catalog"]["margin"]),
         "feasible": bool(ok), "reasons": [r.to_dict() for r in reasons], "phases": list(m.phases)}
     if payload_margin:
-        sim = bundle_payload_margin(d, backend)
+        sim = design_margin(robot, lambda extra: design_robot(result, float(t["payload_mass"]) + extra,
+                                                              str(d / "result.json")),
+                            policy, band, options, spec["catalog"]["margin"])
         out["payload_margin_sim"] = sim.margin
         out["payload_margin_search"] = sim.to_dict()
     return out

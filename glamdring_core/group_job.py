@@ -76,11 +76,16 @@ def evaluate_job(job: GroupJob, policy) -> list:
     ``glamdring train`` all report, so they agree exactly."""
     from glamdring_core.evaluation import evaluate_variants
 
+    return evaluate_variants(list(job.robots), policy, job.band, **job_evaluation_options(job))
+
+
+def job_evaluation_options(job: GroupJob) -> dict[str, Any]:
+    """The :func:`~glamdring_core.evaluation.evaluate_variants` options of ``job``'s evaluation: its window,
+    backend, link box, seed, time steps, action mode, controller and start pattern."""
     cfg = job.cfg
-    return evaluate_variants(list(job.robots), policy, job.band, eval_seconds=cfg.eval_seconds,
-                             settle_seconds=cfg.settle_seconds, backend=job.backend, bounds=job.bounds, seed=job.seed,
-                             physics_dt=cfg.physics_dt, control_dt=cfg.control_dt, action_mode=cfg.action_mode,
-                             controller=job.env.controller, init_phases=job.env.init_phases)
+    return {"eval_seconds": cfg.eval_seconds, "settle_seconds": cfg.settle_seconds, "backend": job.backend,
+            "bounds": job.bounds, "seed": job.seed, "physics_dt": cfg.physics_dt, "control_dt": cfg.control_dt,
+            "action_mode": cfg.action_mode, "controller": job.env.controller, "init_phases": job.env.init_phases}
 
 
 

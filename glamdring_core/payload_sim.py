@@ -17,7 +17,7 @@ A design whose gait fails at some payload but walks again at a heavier one is ju
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -80,32 +80,38 @@ def bisect_margin(meets: Meets, upper: float, tolerance: float = TOLERANCE_KG,
         grid = list(np.linspace(lo, hi, points + 2)[1:-1])
 
 
+def design_margin(robot: Any, rebuild: Callable[[float], Any], policy: Any, band: Any, options: Mapping[str, Any],
+                  margin: float, tolerance: float = TOLERANCE_KG) -> SimulatedMargin:
+    """The simulated payload margin of ``robot`` driven by ``policy``: ``rebuild(extra)`` is the robot with ``extra``
+    kg more payload (its motors, gains and stance kept), evaluated with the
+    :func:`~glamdring_core.evaluation.evaluate_variants` ``options`` and judged against ``band`` with its assigned
+    motors and the envelope ``margin``."""
+    from glamdring_core.evaluation import evaluate_variants
+    from glamdring_core.feasibility import check_with_actuators
+
+    def meets(extra: Sequence[float]) -> list[tuple[bool, list[str]]]:
+        robots = [rebuild(float(e)) for e in extra]
+        out = []
+        for r, m in zip(robots, evaluate_variants(robots, policy, band, **options), strict=True):
+            ok, reasons = check_with_actuators(m, r.actuators, band.v_min, band.v_max, band.p_max, margin)
+            out.append((ok, sorted({x.check for x in reasons})))
+        return out
+
+    return bisect_margin(meets, UPPER_FRACTION * robot.total_mass, tolerance)
+
+
 def bundle_payload_margin(directory: str | Path, backend: str = "mujoco", policy_format: str = "onnx",
                           tolerance: float = TOLERANCE_KG) -> SimulatedMargin:
     """The simulated payload margin of a result bundle's design in ``backend``, evaluated as ``glamdring
     evaluate`` does (the bundle's policy, settings, assigned motors and spec)."""
     from glamdring_core.bundle import design_robot, evaluation_options, load_bundle_policy, load_result
-    from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.feasibility import check_with_actuators
     from glamdring_core.reward import Band
 
     d = Path(directory)
     result = load_result(d)
-    spec = result.spec
-    t = spec["task"]
-    base_payload = float(t["payload_mass"])
-    robot = design_robot(result, None, str(d / "result.json"))
+    t = result.spec["task"]
     policy, meta = load_bundle_policy(d, policy_format)
-    options = evaluation_options(d, result, meta, backend)
-    band = Band(t["v_min"], t["v_max"], t["p_max"])
-
-    def meets(extra: Sequence[float]) -> list[tuple[bool, list[str]]]:
-        robots = [design_robot(result, base_payload + float(e), str(d / "result.json")) for e in extra]
-        out = []
-        for r, m in zip(robots, evaluate_variants(robots, policy, band, **options), strict=True):
-            ok, reasons = check_with_actuators(m, r.actuators, t["v_min"], t["v_max"], t["p_max"],
-                                               spec["catalog"]["margin"])
-            out.append((ok, sorted({x.check for x in reasons})))
-        return out
-
-    return bisect_margin(meets, UPPER_FRACTION * robot.total_mass, tolerance)
+    return design_margin(design_robot(result, None, str(d / "result.json")),
+                         lambda extra: design_robot(result, float(t["payload_mass"]) + extra, str(d / "result.json")),
+                         policy, Band(t["v_min"], t["v_max"], t["p_max"]), evaluation_options(d, result, meta, backend),
+                         result.spec["catalog"]["margin"], tolerance)

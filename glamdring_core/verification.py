@@ -8,7 +8,6 @@ design they belong to (variant, motors, policy source), and a rerun of the same 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,14 +19,6 @@ VERIFICATION_FILE = "verification.json"
 def _key(chosen: Any) -> dict[str, Any]:
     return {"variant": int(chosen.variant), "policy_source": str(chosen.policy_source),
             "actuators": {j: a.name for j, a in chosen.actuators.items()}}
-
-
-def evaluation_options(job: Any) -> dict[str, Any]:
-    """The evaluation options of a refine or evaluation job: what its final evaluation used."""
-    cfg = job.cfg
-    return {"eval_seconds": cfg.eval_seconds, "settle_seconds": cfg.settle_seconds, "backend": job.backend,
-            "bounds": job.bounds, "seed": job.seed, "physics_dt": cfg.physics_dt, "control_dt": cfg.control_dt,
-            "action_mode": cfg.action_mode, "controller": job.env.controller, "init_phases": job.env.init_phases}
 
 
 def design_thermal(metrics: Any, actuators: Any, robot: Any) -> list[dict[str, Any]] | None:
@@ -47,9 +38,8 @@ def verify_design(ctx: Any, chosen: Any, episodes: int, say: Any = None) -> dict
     """``payload_margin_sim`` (kg, with its search) and, when ``episodes`` > 0, the ``robustness`` report of the
     chosen design (its robot with the assigned motors and the policy that drives it), cached in
     ``verification.json``."""
-    from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.feasibility import check_with_actuators
-    from glamdring_core.payload_sim import UPPER_FRACTION, bisect_margin
+    from glamdring_core.group_job import job_evaluation_options
+    from glamdring_core.payload_sim import design_margin
     from glamdring_core.policy_io import load_policy
     from glamdring_core.robustness import randomized_evaluation
     from glamdring_core.rundir import read_json, write_json
@@ -65,18 +55,9 @@ def verify_design(ctx: Any, chosen: Any, episodes: int, say: Any = None) -> dict
     job = chosen.job
     robot = job.robots[0]
     policy, _ = load_policy(chosen.policy_dir)
-    options = evaluation_options(job)
-    t = ctx.spec.task
-
-    def meets(extra: Sequence[float]) -> list[tuple[bool, list[str]]]:
-        robots = [attrs.evolve(robot, payload_mass=robot.payload_mass + float(e)) for e in extra]
-        out = []
-        for r, m in zip(robots, evaluate_variants(robots, policy, job.band, **options), strict=True):
-            ok, reasons = check_with_actuators(m, r.actuators, t.v_min, t.v_max, t.p_max, ctx.margin)
-            out.append((ok, sorted({x.check for x in reasons})))
-        return out
-
-    margin = bisect_margin(meets, UPPER_FRACTION * robot.total_mass)
+    options = job_evaluation_options(job)
+    margin = design_margin(robot, lambda extra: attrs.evolve(robot, payload_mass=robot.payload_mass + extra), policy,
+                           job.band, options, ctx.margin)
     report: dict[str, Any] = {"design": key, "payload_margin_sim": margin.margin,
                               "payload_margin_search": margin.to_dict(), "robustness": None,
                               "thermal": design_thermal(chosen.metrics, chosen.actuators, robot)}
