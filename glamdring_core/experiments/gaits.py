@@ -70,10 +70,9 @@ def run_sweep(opts: ExperimentOptions, settings: Sequence[GaitSetting] = GAIT_SW
     each finished group kept) and write each setting's classified designs to ``designs.json``."""
     import attrs
 
-    from glamdring_core.candidates import Context, group_dir, tuned_variant
-    from glamdring_core.evaluation import VariantMetrics
+    from glamdring_core.candidates import Context, tuned_variant
     from glamdring_core.experiments.common import executor_for
-    from glamdring_core.experiments.payload import verdict_row
+    from glamdring_core.experiments.payload import trained_rows
     from glamdring_core.morphology import Morphology
     from glamdring_core.prior import resolve_init
     from glamdring_core.robot_model import nominal_actuators
@@ -98,11 +97,7 @@ def run_sweep(opts: ExperimentOptions, settings: Sequence[GaitSetting] = GAIT_SW
         opts.say(f"gaits: training {len(todo)} group(s) of {len(settings)} settings")
         run_group_jobs(executor_for(opts), todo, opts.progress)
     for s, ctx, variants in runs:
-        rows = []
-        for g in sorted({v.group for v in variants}):
-            members = [v for v in variants if v.group == g]
-            evals = read_json(group_dir(ctx, g) / "evaluation.json", schemas.EVALUATION)
-            rows += [verdict_row(ctx, v, VariantMetrics.from_dict(m)) for v, m in zip(members, evals, strict=True)]
+        rows = trained_rows(ctx, variants)
         start = ctx.initial_phases or CANONICAL_GAITS["trot"]
         write_json(ctx.out / "designs.json", {"setting": attrs.asdict(s), "start_phases": list(start),
                                               "init_used": ctx.init.mode if ctx.init else "scratch",

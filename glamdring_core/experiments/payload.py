@@ -73,6 +73,16 @@ def verdict_row(ctx: Context, v: Variant, m: VariantMetrics) -> dict[str, Any]:
             "actuators": dict(f.assignment.actuators), "phases": list(m.phases)}
 
 
+def trained_rows(ctx: Context, variants: Sequence[Variant]) -> list[dict[str, Any]]:
+    """:func:`verdict_row` of every variant from its group's training evaluation (``evaluation.json``)."""
+    rows = []
+    for g in sorted({v.group for v in variants}):
+        members = [v for v in variants if v.group == g]
+        evals = read_json(group_dir(ctx, g) / "evaluation.json", schemas.EVALUATION)
+        rows += [verdict_row(ctx, v, VariantMetrics.from_dict(m)) for v, m in zip(members, evals, strict=True)]
+    return rows
+
+
 def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
     """Worker entry point (module level: picklable): rebuild every variant with the evaluation payload, keeping its
     PD gains and nominal motors, and roll out its group's trained policy. Writes nothing: the driver writes the
@@ -151,14 +161,8 @@ def run_payload(opts: ExperimentOptions, spec_name: str = PAYLOAD_SPEC,
     for f, seed, ctx, variants, bounds in runs:
         own = _zero_shot_path(ctx.out, f)
         if not own.exists():  # the training evaluation *is* the evaluation at the training payload
-            own_rows = []
-            for g in sorted({v.group for v in variants}):
-                members = [v for v in variants if v.group == g]
-                evals = read_json(group_dir(ctx, g) / "evaluation.json", schemas.EVALUATION)
-                own_rows += [verdict_row(ctx, v, VariantMetrics.from_dict(m))
-                             for v, m in zip(members, evals, strict=True)]
             write_json(own, {"train_fraction": f, "eval_fraction": f, "payload": ctx.payload, "seed": seed,
-                             "variants": own_rows})
+                             "variants": trained_rows(ctx, variants)})
         pending = [e for e in eval_fractions if pct(e) != pct(f) and not _zero_shot_path(ctx.out, e).exists()]
         policies = _group_policies(ctx, variants) if pending else {}  # read once per run, shared by its jobs
         for e in pending:
