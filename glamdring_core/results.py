@@ -191,15 +191,15 @@ def summary_text(result: RunResult) -> str:
         return "INFEASIBLE: " + " | ".join(result.reasons)
     a = d.actuators
     cot = f"{m.cot:.3f}" if m.cot is not None else "n/a"
-    margin = f"{m.payload_margin:.1f}" if m.payload_margin is not None else "n/a"
+    margin = f"{m.payload_margin:.1f} kg" if m.payload_margin is not None else "n/a"
     if m.payload_margin_sim is not None:
-        margin += f" quasi-static, {m.payload_margin_sim:.1f} simulated"
+        margin += f" quasi-static, {m.payload_margin_sim:.1f} kg simulated"
     rob = result.robustness
     robust = "" if not rob else f"; randomised: {rob['success_rate']:.2f} of {rob['episodes']} episodes meet the spec"
     return (f"FEASIBLE design (variant {d.variant}): l_upper = {d.link_lengths['upper']:.3f} m, "
             f"l_lower = {d.link_lengths['lower']:.3f} m; motors {', '.join(f'{j}={n}' for j, n in a.items())}"
             f"\n  v̄ = {m.velocity:.3f} m/s, CoT = {cot}, max actuator power = "
-            f"{m.max_actuator_power:.1f} W, payload margin = {margin} kg, mass = {m.total_mass:.2f} kg; "
+            f"{m.max_actuator_power:.1f} W, payload margin = {margin}, mass = {m.total_mass:.2f} kg; "
             f"gait ≈ {g.nearest} (distance {g.distance:.3f}){robust}\n  {result.summary}")
 
 
