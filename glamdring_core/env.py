@@ -33,6 +33,9 @@ from glamdring_core.observation import (
 )
 from glamdring_core.reward import Band, RewardConfig, compute_reward
 
+TRAINING_SETTLE_SECONDS = 1.0
+"""Seconds after a training episode's reset before its first push (the evaluation's settling period)."""
+
 
 class CPGVecEnv(VecEnv):
     """A batch of ``n_envs`` CPG-driven quadrupeds round-robin over ``robots`` (one group's variants).
@@ -98,6 +101,17 @@ class CPGVecEnv(VecEnv):
         self._reward_band = self.band.reward_band(self.reward_cfg)
         self.fused = bool(fused and fused_step.AVAILABLE and isinstance(self.sim.state, BatchState))
         """Whether the env's own per-step work runs through :mod:`glamdring_core.fused_step`."""
+        self.disturbance = None
+        """The training episodes' disturbances (:class:`glamdring_core.robustness.Disturbance`) when the env config
+        carries ``randomization``; None: nominal worlds."""
+        if self.env_cfg.randomization is not None:
+            from glamdring_core.observation import observation_layout
+            from glamdring_core.robustness import Disturbance
+
+            self.disturbance = Disturbance.for_training(
+                self.env_cfg.randomization, n_envs, observation_layout(int(self.cpg.obs_dim), a), self.dt,
+                int(round(TRAINING_SETTLE_SECONDS / self.dt)), np.random.default_rng([seed, 0xD157]),
+                self.sim.kp, self.sim.kd)
         if not fused:  # the numpy reference path in the controller and the engine too
             for part in (self.cpg, self.sim):
                 if isinstance(part, ReferencePath):
@@ -119,6 +133,8 @@ class CPGVecEnv(VecEnv):
         self.ep_return[mask] = 0.0
         self.ep_dist[mask] = 0.0
         self.ep_energy[mask] = 0.0
+        if self.disturbance is not None:
+            self.disturbance.reset(mask, self.sim)
 
     def _observe(self) -> np.ndarray:
         s = self.state
@@ -132,13 +148,21 @@ class CPGVecEnv(VecEnv):
     # ---------------------------------------------------------------------------------------------- VecEnv API
     def reset(self) -> np.ndarray:
         self._reset_envs(np.ones(self.num_envs, bool))
-        return self._observe().copy()
+        return self._policy_view(self._observe())
+
+    def _policy_view(self, obs: np.ndarray) -> np.ndarray:
+        """A copy of ``obs`` as the policy sees it (with the training disturbances' sensor noise)."""
+        return obs.copy() if self.disturbance is None else self.disturbance.observe(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
+        if self.disturbance is not None:
+            self._actions = self.disturbance.act(self._actions)
 
     def step_wait(self):
         action = self._actions
+        if self.disturbance is not None:
+            self.disturbance.before_step(self, self.steps)
         targets = self.cpg.step(action)
         self.joint_targets = targets
         s = self.sim.step(targets)
@@ -160,7 +184,7 @@ class CPGVecEnv(VecEnv):
                 }
             self._reset_envs(dones)
             obs = self._observe()
-        return obs.copy(), reward.astype(np.float32), dones, infos
+        return self._policy_view(obs), reward.astype(np.float32), dones, infos
 
     def _score(self, action: np.ndarray, s) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Velocities, reward and episode bookkeeping of one step (numpy); returns (reward, fallen, timeout, dones)."""

@@ -99,9 +99,11 @@ def make_env(job: GroupJob, n_envs: int | None = None, seed_offset: int = 0):
     """The training VecEnv of a job."""
     from glamdring_core.backend import SimConfig
     from glamdring_core.env import CPGVecEnv
+    from glamdring_core.robustness import RandomizationRanges
 
     sim = SimConfig(physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt)
     return CPGVecEnv(list(job.robots), n_envs or job.cfg.n_envs, job.band, job.reward,
                      attrs.evolve(job.env, episode_seconds=job.cfg.episode_seconds, backend=job.backend,
-                                  action_mode=job.cfg.action_mode), sim,
+                                  action_mode=job.cfg.action_mode,
+                                  randomization=RandomizationRanges() if job.cfg.randomize else None), sim,
                      bounds=job.bounds, seed=job.seed + seed_offset)

@@ -75,6 +75,9 @@ class EnvConfig:
         default=None, converter=lambda v: None if v is None else tuple(float(x) for x in v))
     """Relative phases (cycles behind the first leg, one per leg) the controller's phase offsets start from, passed
     as its ``initial_phases`` option (``[controller] init_gait``); None: the controller's own start (Hopf: trot)."""
+    randomization: Any = None
+    """A :class:`glamdring_core.robustness.RandomizationRanges` whose per-step disturbances (PD gains, latency,
+    observation noise, pushes) every training episode draws (``TrainingConfig.randomize``); None: nominal worlds."""
 
 
 def link_bounds_normaliser(bounds: tuple[tuple[float, float], tuple[float, float]] | None):

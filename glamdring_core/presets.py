@@ -115,6 +115,11 @@ class TrainingConfig:
     """Randomised episodes of the chosen design's verification (:mod:`glamdring_core.verification`,
     docs/robustness.md): 16 resolve a success rate to ±0.12 (one standard error at 0.5) for about a minute on one
     core; 0 keeps only the simulated payload margin."""
+    randomize: bool = False
+    """Domain randomisation in training (``[training] randomize``, ours; the paper trains on nominal worlds): every
+    training episode draws the PD-gain factor, the action latency, the observation noise and the pushes of
+    :class:`glamdring_core.robustness.RandomizationRanges`, as the randomised evaluation does, so the policy meets
+    the shoves it is judged under. Off by default: the paper's training (docs/robustness.md measures both)."""
     torch_threads: int = 1
     """torch intra-op threads per training worker; 1, because the workers already run in parallel on the cores."""
 

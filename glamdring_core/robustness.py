@@ -76,13 +76,14 @@ def episode_robot(robot: Any, draw: Mapping[str, float]) -> Any:
 
 class Disturbance:
     """The per-step disturbances of a batch of episodes: observation noise, action latency and pushes (the
-    ``disturbance`` option of :func:`glamdring_core.evaluation.evaluate_variants`)."""
+    ``disturbance`` option of :func:`glamdring_core.evaluation.evaluate_variants`), and in training
+    (:meth:`for_training`) each episode's PD-gain factor and latency redrawn at its reset."""
 
     def __init__(self, ranges: RandomizationRanges, latency: np.ndarray, obs_layout: Sequence[Mapping[str, Any]],
                  control_dt: float, settle_steps: int, rng: np.random.Generator) -> None:
         from glamdring_core.observation import ANG_VEL_SCALE, QD_SCALE
 
-        self.rng, self.latency = rng, np.asarray(latency, dtype=int)
+        self.ranges, self.rng, self.latency = ranges, rng, np.asarray(latency, dtype=int)
         n = self.latency.size
         scale = {"joint_velocities": QD_SCALE, "base_angular_velocity": ANG_VEL_SCALE}
         self._std: np.ndarray | None = None
@@ -94,12 +95,40 @@ class Disturbance:
                     self._std = np.zeros(int(last["start"] + last["size"]))
                 self._std[block["start"]:block["start"] + block["size"]] = std
         self._prev: np.ndarray | None = None
+        self._fresh = np.ones(n, dtype=bool)
         lo, hi = ranges.push_interval
         self._push_speed = ranges.push_speed
+        self._settle = int(settle_steps)
         self._interval = (int(round(lo / control_dt)), int(round(hi / control_dt)))
-        self._next_push = settle_steps + rng.integers(*self._interval, endpoint=True, size=n)
+        self._next_push = self._settle + rng.integers(*self._interval, endpoint=True, size=n)
         self.pushes = np.zeros(n, dtype=int)
         """Pushes each episode received (a push is a speed change, so its impulse m·Δv follows the robot's mass)."""
+        self._gains: tuple[np.ndarray, np.ndarray] | None = None
+
+    @classmethod
+    def for_training(cls, ranges: RandomizationRanges, n: int, obs_layout: Sequence[Mapping[str, Any]],
+                     control_dt: float, settle_steps: int, rng: np.random.Generator,
+                     kp: np.ndarray, kd: np.ndarray) -> Disturbance:
+        """The disturbances of ``n`` training envs whose nominal PD gains are ``kp``/``kd`` (n, n_joints): every
+        :meth:`reset` redraws the reset envs' gain factor, latency and push times."""
+        d = cls(ranges, np.zeros(n, dtype=int), obs_layout, control_dt, settle_steps, rng)
+        d._gains = (np.array(kp, dtype=float), np.array(kd, dtype=float))
+        return d
+
+    def reset(self, mask: np.ndarray, sim: Any) -> None:
+        """New episodes in the ``mask`` envs: fresh latency, first push after settling and (training) PD gains
+        of ``sim`` scaled by a fresh factor."""
+        idx = np.flatnonzero(mask)
+        if idx.size == 0:
+            return
+        lo, hi = self.ranges.latency_steps
+        self.latency[idx] = self.rng.integers(lo, hi, endpoint=True, size=idx.size)
+        self._fresh[idx] = True
+        self._next_push[idx] = self._settle + self.rng.integers(*self._interval, endpoint=True, size=idx.size)
+        if self._gains is not None:
+            g = self.rng.uniform(*self.ranges.pd_gain_scale, size=(idx.size, 1))
+            sim.kp[idx] = self._gains[0][idx] * g
+            sim.kd[idx] = self._gains[1][idx] * g
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
         if self._std is None:
@@ -107,11 +136,13 @@ class Disturbance:
         return (obs + self.rng.normal(0.0, 1.0, obs.shape) * self._std).astype(obs.dtype)
 
     def act(self, actions: np.ndarray) -> np.ndarray:
-        prev = actions if self._prev is None else self._prev
-        self._prev = actions.copy()
+        prev = actions if self._prev is None else np.where(self._fresh[:, None], actions, self._prev)
+        self._prev = np.array(actions, copy=True)
+        self._fresh[:] = False
         return np.where(self.latency[:, None] > 0, prev, actions)
 
-    def before_step(self, env: Any, t: int) -> None:
+    def before_step(self, env: Any, t: Any) -> None:
+        """Push the envs whose next push is due at step ``t`` (a scalar, or each env's step in its episode)."""
         due = self._next_push <= t
         if self._push_speed <= 0 or not due.any() or not hasattr(env.sim, "push"):
             return

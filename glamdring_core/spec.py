@@ -146,6 +146,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("preset", "preset", "str", lambda v: v in PRESETS, "one of " + ", ".join(PRESETS)),
             _Field("init", "init", "str", lambda v: bool(v.strip()),
                    '"prior", "scratch" or a path to a glamdring pretrain output'),
+            _Field("randomize", "randomize", "bool", lambda v: True, "true or false"),
         ],
     ),
 }

@@ -177,10 +177,13 @@ class TrainingSpec:
     """Where each group's policy starts: ``prior`` (the shipped morphology-conditioned prior, used when the spec lies
     inside its trained ranges, else scratch with a note; :mod:`glamdring_core.prior`), ``scratch`` (the paper's
     from-scratch training) or a path to a ``glamdring pretrain`` output directory."""
+    randomize: bool | None = None
+    """Domain randomisation in training (:attr:`TrainingConfig.randomize`); None: the preset's (off)."""
 
     def resolve(self) -> TrainingConfig:
-        """The preset's :class:`TrainingConfig` with the overrides applied."""
-        return attrs.evolve(PRESETS[self.preset], **self.overrides)
+        """The preset's :class:`TrainingConfig` with the overrides (and ``randomize``) applied."""
+        extra = {} if self.randomize is None else {"randomize": self.randomize}
+        return attrs.evolve(PRESETS[self.preset], **{**self.overrides, **extra})
 
 
 @attrs.frozen

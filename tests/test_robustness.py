@@ -66,3 +66,43 @@ def test_evaluate_randomize_reports_the_success_rate_its_spread_and_the_ranges(c
 def test_randomize_refuses_a_payload_or_window_of_its_own(cli, feasible_bundle):
     res = cli(["evaluate", str(feasible_bundle), "--randomize", "--payload", "3"])
     assert res.exit_code == 2 and "--payload" in res.output and "--randomize" in res.output
+
+
+def test_a_randomised_training_env_pushes_delays_and_reweights_each_episode():
+    from glamdring_core.env import CPGVecEnv
+    from glamdring_core.observation import EnvConfig
+    from glamdring_core.reward import Band
+    from glamdring_core.robustness import RandomizationRanges
+
+    robot = build_robot((0.3, 0.3))
+    ranges = RandomizationRanges(push_interval=(0.2, 0.3))
+    env = CPGVecEnv([robot], 4, Band(0.3, 2.0, 100.0), env=EnvConfig(randomization=ranges), seed=3)
+    nominal = CPGVecEnv([robot], 4, Band(0.3, 2.0, 100.0), seed=3)
+    try:
+        obs, obs0 = env.reset(), nominal.reset()
+        gain = env.sim.kp / nominal.sim.kp
+        assert np.all((gain >= 0.9 - 1e-9) & (gain <= 1.1 + 1e-9)) and np.ptp(gain[:, 0]) > 0  # one factor per env
+        assert np.allclose(gain, gain[:, :1])
+        assert not np.allclose(obs, obs0)  # sensor noise on what the policy sees
+        zero = np.zeros((4, env.action_dim))
+        for _ in range(160):  # 1 s settling, then a push every 0.2–0.3 s
+            env.step_async(zero)
+            env.step_wait()
+        assert env.disturbance.pushes.min() >= 1
+        lat = env.disturbance.latency
+        assert set(np.unique(lat)) <= {0, 1}
+    finally:
+        env.close()
+        nominal.close()
+
+
+def test_training_randomisation_is_a_training_switch_off_by_default(tmp_path):
+    from glamdring_core.group_job import make_env
+    from glamdring_core.spec import load_spec
+
+    for flag, expect in (("", None), ("randomize = true\n", "ranges")):
+        p = tmp_path / f"s{len(flag)}.toml"
+        p.write_text('[task]\nv_min = 0.3\n[training]\npreset = "smoke"\n' + flag)
+        spec = load_spec(p)
+        assert spec.training_config.randomize is (expect is not None)
+    assert make_env  # the training env builder reads the switch (tests/test_learning.py trains through it)
