@@ -362,9 +362,10 @@ def objective_assignment(ctx: Context, variants: list[Variant], metrics: list[Va
 
 
 def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics], bounds: LinkBounds,
-                   say: Callable[[str], None], search: dict[str, Any]) -> tuple:
+                   say: Callable[[str], None], search: dict[str, Any], gate: Any = None) -> tuple:
     """Design search after training: motor revisit, then Refine of the ``finalists`` best as built; the best
-    feasible finalist is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
+    feasible finalist (that the robustness ``gate`` accepts, :class:`~glamdring_core.verification.RobustnessGate`)
+    is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
     from glamdring_core.assignment import Assignment
     from glamdring_core.candidates import refine, refine_entry
     from glamdring_core.ranking import better_or_equal, score_with_actuators
@@ -389,14 +390,13 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
         done.append(rf)
         refine_log.append(refine_entry(rf, rank))
         write_json(ctx.out / "refine.json", refine_log)
-    feasible = [r for r in done if r.feasible]
-    chosen: Refined | None = None
-    for r in feasible:
-        acts = dict(r.actuators)
-        if chosen is None or not better_or_equal(
-                t.objective, score_with_actuators(t.objective, chosen.metrics, dict(chosen.actuators), ctx.margin,
-                                                  t.v_min, t.v_max),
-                score_with_actuators(t.objective, r.metrics, acts, ctx.margin, t.v_min, t.v_max)):
-            chosen = r
+    best_first: list[Refined] = []
+    for r in (r for r in done if r.feasible):  # insertion keeps the earlier finalist first on a tie
+        score = score_with_actuators(t.objective, r.metrics, dict(r.actuators), ctx.margin, t.v_min, t.v_max)
+        at = next((i for i, b in enumerate(best_first) if not better_or_equal(
+            t.objective, score_with_actuators(t.objective, b.metrics, dict(b.actuators), ctx.margin, t.v_min,
+                                              t.v_max), score)), len(best_first))
+        best_first.insert(at, r)
+    chosen = next((r for r in best_first if gate is None or gate.accepts(r)), None)
     search["finalists"] = done
     return chosen, order, verdicts, [a.metrics for a in as_built], refine_log, summary

@@ -214,6 +214,11 @@ def _verification_rows(result: RunResult, m: Any) -> list[str]:
         rows.append(f"| randomised episodes (friction, masses, motors, gains, latency, noise, pushes) | "
                     f"success {rob['success_rate']:.2f} of {rob['episodes']}, v̄ p10 {rob['velocity_p10']:.3f} m/s, "
                     f"peak power p90 {rob['power_p90']:.1f} W, {rob['falls']} falls |")
+    gate = result.robustness_gate
+    if gate:
+        tried = ", ".join(f"variant {c['variant']} {c['success_rate']:.2f}" for c in gate["checked"])
+        rows.append(f"| robust feasibility (task.robustness) | required {gate['required']:.2f} of {gate['episodes']} "
+                    f"episodes; checked: {tried or '—'} |")
     heat = result.thermal or []
     if heat:
         w = max(heat, key=lambda r: r["tau_rms"] / r["rated_torque"])

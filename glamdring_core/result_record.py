@@ -203,6 +203,9 @@ class RunResult:
     ``success_rate``, ``velocity_p10``, ``power_p90``, ``ranges``, …), None without one."""
     payload_margin_search: dict[str, Any] | None = None
     """How ``metrics.payload_margin_sim`` was found (:class:`glamdring_core.payload_sim.SimulatedMargin`)."""
+    robustness_gate: dict[str, Any] | None = None
+    """Robust feasibility (``[task] robustness``): ``required`` fraction, ``episodes`` and every refined design
+    ``checked`` (variant, success_rate, passed); None when the spec does not ask for it."""
     thermal: list[dict[str, Any]] | None = None
     """Per actuator of the chosen design: RMS torque against the rated one and the two-node winding temperature
     (:func:`glamdring_core.thermal.thermal_margins`, continuous duty), None without one."""
@@ -225,6 +228,7 @@ class RunResult:
             **({} if self.robustness is None else {"robustness": self.robustness}),
             **({} if self.payload_margin_search is None else {"payload_margin_search": self.payload_margin_search}),
             **({} if self.thermal is None else {"thermal": self.thermal}),
+            **({} if self.robustness_gate is None else {"robustness_gate": self.robustness_gate}),
         }
 
     @classmethod
@@ -278,6 +282,7 @@ class RunResult:
             payload_margin_search=(data.get("payload_margin_search")
                                    if isinstance(data.get("payload_margin_search"), dict) else None),
             thermal=data.get("thermal") if isinstance(data.get("thermal"), list) else None,
+            robustness_gate=data.get("robustness_gate") if isinstance(data.get("robustness_gate"), dict) else None,
         )
 
     @classmethod

@@ -59,10 +59,11 @@ def _gait(phases: list[float]) -> dict[str, Any]:
 def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], metrics: Sequence[VariantMetrics],
                  verdicts: Sequence[Feasibility], ranked: list[int], refine_log: list[dict[str, Any]],
                  chosen: Refined | None, summary: str, wall: float, search: dict[str, Any] | None = None,
-                 verification: dict[str, Any] | None = None) -> RunResult:
+                 verification: dict[str, Any] | None = None, gate: Any = None) -> RunResult:
     """Assemble ``result.json`` from the stage outputs (``chosen``: the refined design, None when infeasible;
     ``search``: the design search's stages, None for the paper's pipeline; ``verification``: the chosen design's
-    simulated payload margin and randomised evaluation, :func:`glamdring_core.verification.verify_design`)."""
+    simulated payload margin and randomised evaluation, :func:`glamdring_core.verification.verify_design`;
+    ``gate``: the robust-feasibility verdicts, :class:`glamdring_core.verification.RobustnessGate`)."""
     from glamdring_core.training_log import summarise as summarise_training
 
     objective_name = ctx.spec.task.objective
@@ -99,6 +100,8 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
     }
     if search is not None:
         result.update(search_record(ctx, variants, search, chosen))
+    if gate is not None and gate.record() is not None:
+        result["robustness_gate"] = gate.record()
     if chosen:
         idx, m, acts = chosen.variant, chosen.metrics, chosen.actuators
         v = variants[idx]
@@ -129,8 +132,10 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
         result["reasons"] = []
     else:
         reasons = [summary]
-        for r in refine_log:
+        for r in (r for r in refine_log if r["reasons"]):
             reasons.append(f"variant {r['variant']} failed after refinement: " + "; ".join(x["message"] for x in r["reasons"]))
+        if gate is not None:
+            reasons.extend(gate.reasons())
         if not ranked:
             reasons.append("no sampled variant passed every check (see variants[].reasons)")
         result["reasons"] = reasons

@@ -80,6 +80,8 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("payload_fraction", "payload_fraction", "float", _num(0.0, 5.0), "a number in [0, 5] (fraction of body.nominal_mass)"),
             _Field("p_max", "p_max", "float", _num(0.0, 10000.0, lo_open=True), "a number in (0, 10000] W per actuator"),
             _Field("objective", "objective", "str", lambda v: bool(v.strip()), "a registered objective name"),
+            _Field("robustness", "robustness", "float", _num(0.0, 1.0),
+                   "a fraction in [0, 1] of randomised episodes (0: off)"),
             _Field("max_cost_usd", "max_cost_usd", "float", _num(0.0, 1e7, lo_open=True),
                    "a number in (0, 1e7] USD (all 12 motors)"),
         ],
@@ -360,6 +362,9 @@ def _check_cross(spec: Spec) -> None:
         tc = spec.training.resolve()
     except (TypeError, ValueError) as exc:  # pragma: no cover - overrides are validated field by field
         raise SpecError(file, "training.overrides", spec.training.overrides, "TrainingConfig fields", str(exc)) from None
+    if spec.task.robustness and tc.verify_episodes == 0:
+        raise SpecError(file, "training.overrides.verify_episodes", 0,
+                        "an integer in [1, 1024] when task.robustness is set", "no randomised episodes to judge by")
     if tc.batch_size > tc.n_envs * tc.n_steps:
         raise SpecError(file, "training.overrides.batch_size", tc.batch_size,
                         f"an integer ≤ n_envs·n_steps = {tc.n_envs * tc.n_steps}", "minibatch larger than rollout")
@@ -451,6 +456,8 @@ def spec_to_toml_dict(spec: Spec) -> dict[str, Any]:
     task = {k: v for k, v in attrs.asdict(spec.task).items() if v is not None and k != "nominal_mass"}
     search = {("K" if k == "k" else k): v for k, v in attrs.asdict(spec.search).items() if v is not None}
     training: dict[str, Any] = {"preset": spec.training.preset, "init": spec.training.init}
+    if spec.training.randomize is not None:
+        training["randomize"] = spec.training.randomize
     if spec.training.overrides:
         training["overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in spec.training.overrides.items()}
     return {

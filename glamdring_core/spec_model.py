@@ -37,6 +37,10 @@ class TaskSpec:
     nominal_mass: float = 19.67
     max_cost_usd: float | None = None
     """Upper bound on the motors' cost (USD, all 12 motors); None = no bound. Applied where motors are chosen."""
+    robustness: float | None = None
+    """Robust feasibility (ours; the paper judges one nominal rollout): a refined design is feasible only when at
+    least this fraction of its randomised episodes (``TrainingConfig.verify_episodes`` of them,
+    :mod:`glamdring_core.robustness`) meets every check of the spec; None or 0: the nominal verdict alone."""
 
     @property
     def payload_mass(self) -> float:

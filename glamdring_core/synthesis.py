@@ -270,28 +270,33 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
         f"{spec.training_config.total_timesteps:,} steps per group ({spec.training.preset} preset)")
     metrics = stage_train_and_evaluate(ctx, variants, bounds)
     write_json(out / "evaluations.json", [m.to_dict() for m in metrics])
+    from glamdring_core.verification import RobustnessGate
+
+    gate = RobustnessGate(ctx, spec.task.robustness, spec.training_config.verify_episodes, say)
     if search is not None:
         from glamdring_core import design_search as ds
 
         chosen, ranked, verdicts, metrics, refine_log, summary = ds.search_refine(ctx, variants, metrics, bounds, say,
-                                                                                  search)
+                                                                                  search, gate)
     else:
-        chosen, ranked, verdicts, refine_log, summary = _paper_refine(ctx, variants, metrics, bounds, say)
+        chosen, ranked, verdicts, refine_log, summary = _paper_refine(ctx, variants, metrics, bounds, say, gate)
     verification = None
     if chosen is not None:
         from glamdring_core.verification import verify_design
 
         verification = verify_design(ctx, chosen, spec.training_config.verify_episodes, say)
     result = results.build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary,
-                                  time.time() - t0, search, verification)
+                                  time.time() - t0, search, verification, gate)
     path = results.write_bundle(ctx, result, chosen, search)
     return Outcome(result.feasible, results.summary_text(result), path, result)
 
 
 def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics], bounds: LinkBounds,
-                  say: Callable[[str], None]) -> tuple[Refined | None, list[int], list[Feasibility], list, str]:
+                  say: Callable[[str], None],
+                  gate: Any = None) -> tuple[Refined | None, list[int], list[Feasibility], list, str]:
     """Algorithm 1 lines 17–22: feasibility against the catalogue, ranking, (as-built re-ranking,) and Refine in
-    rank order until one candidate stays feasible."""
+    rank order until one candidate stays feasible (and, with ``[task] robustness``, passes the ``gate``:
+    :class:`~glamdring_core.verification.RobustnessGate`)."""
     spec = ctx.spec
     verdicts = stage_feasibility(ctx, metrics)
     if spec.search.assignment == "objective":
@@ -314,8 +319,11 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
         rf = refine(ctx, rank, variants[idx], acts, bounds)
         refine_log.append(refine_entry(rf, rank))
         write_json(ctx.out / "refine.json", refine_log)
-        if rf.feasible:
+        if rf.feasible and (gate is None or gate.accepts(rf)):
             return rf, ranked, verdicts, refine_log, summary
+        if rf.feasible:
+            say(f"variant {idx} is not robust enough; trying the next")
+            continue
         say(f"variant {idx} is no longer feasible after refinement: {'; '.join(r.message for r in rf.reasons)}; "
             "trying the next")
     return None, ranked, verdicts, refine_log, summary

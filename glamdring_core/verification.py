@@ -2,8 +2,12 @@
 evaluation (synthesis' last stage before the bundle; ``glamdring evaluate`` and ``crosscheck`` do the same on a
 bundle).
 
-The stage reruns nothing it already has: ``verification.json`` in the run directory records both results with the
-design they belong to (variant, motors, policy source), and a rerun of the same design reads them back.
+The stage reruns nothing it already has: ``verification.json`` in the run directory records both results of every
+design verified, with the design they belong to (variant, motors, policy source), and a rerun reads them back.
+
+With ``[task] robustness`` set, :class:`RobustnessGate` makes the randomised evaluation a feasibility check: a
+refined design is accepted only when that fraction of its episodes meets the spec, and the pipeline moves on to the
+next candidate otherwise.
 """
 
 from __future__ import annotations
@@ -46,10 +50,13 @@ def verify_design(ctx: Any, chosen: Any, episodes: int, say: Any = None) -> dict
 
     path = Path(ctx.out) / VERIFICATION_FILE
     key = {**_key(chosen), "episodes": int(episodes)}
+    done: list[dict[str, Any]] = []
     if path.exists():
         cached = read_json(path)
-        if cached.get("design") == key:
-            return cached
+        done = [d for d in cached.get("designs", [cached] if "design" in cached else []) if isinstance(d, dict)]
+        for d in done:
+            if d.get("design") == key:
+                return d
     if say is not None:
         say(f"verify: simulated payload margin and {episodes} randomised episodes of variant {chosen.variant}")
     job = chosen.job
@@ -64,5 +71,47 @@ def verify_design(ctx: Any, chosen: Any, episodes: int, say: Any = None) -> dict
     if episodes > 0:
         report["robustness"] = randomized_evaluation(robot, policy, job.band, options, ctx.margin, episodes,
                                                      seed=ctx.spec.search.seed)
-    write_json(path, report)
+    write_json(path, {"designs": [*done, report]})
     return report
+
+
+@attrs.define
+class RobustnessGate:
+    """Robust feasibility (``[task] robustness``): :meth:`accepts` a refined, nominally feasible design when at
+    least ``required`` of its ``episodes`` randomised episodes meet the spec (always, when ``required`` is None or
+    0); ``checked`` records every verdict for ``result.json``."""
+
+    ctx: Any
+    required: float | None
+    episodes: int
+    say: Any = None
+    checked: list[dict[str, Any]] = attrs.field(factory=list)
+
+    @property
+    def active(self) -> bool:
+        return bool(self.required)
+
+    def accepts(self, rf: Any) -> bool:
+        if not self.active or not rf.feasible:
+            return bool(rf.feasible)
+        report = verify_design(self.ctx, rf, self.episodes, self.say)
+        rate = float(report["robustness"]["success_rate"])
+        ok = rate >= float(self.required or 0.0)
+        self.checked.append({"variant": int(rf.variant), "success_rate": rate, "episodes": int(self.episodes),
+                             "passed": ok})
+        if self.say is not None:
+            self.say(f"robustness: variant {rf.variant} meets the spec in {rate:.0%} of {self.episodes} randomised "
+                     f"episodes ({'≥' if ok else '<'} the required {self.required:.0%})")
+        return ok
+
+    def record(self) -> dict[str, Any] | None:
+        """``result.json`` ``robustness_gate``: the required fraction, the episodes and every design checked."""
+        if not self.active:
+            return None
+        return {"required": float(self.required or 0.0), "episodes": int(self.episodes), "checked": list(self.checked)}
+
+    def reasons(self) -> list[str]:
+        """Why no design was accepted, one line per rejected design."""
+        return [f"variant {c['variant']} is feasible on the nominal rollout but meets the spec in only "
+                f"{c['success_rate']:.0%} of {c['episodes']} randomised episodes (task.robustness = "
+                f"{self.required})" for c in self.checked if not c["passed"]]

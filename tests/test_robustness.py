@@ -106,3 +106,25 @@ def test_training_randomisation_is_a_training_switch_off_by_default(tmp_path):
         spec = load_spec(p)
         assert spec.training_config.randomize is (expect is not None)
     assert make_env  # the training env builder reads the switch (tests/test_learning.py trains through it)
+
+
+def test_robust_feasibility_accepts_only_a_design_that_meets_the_spec_in_enough_randomised_episodes(cli, tmp_path):
+    from tests.helpers import PERMISSIVE
+
+    spec = tmp_path / "robust.toml"
+    spec.write_text(PERMISSIVE.format(k=4, seed=0).replace('objective = "speed"', 'objective = "speed"\nrobustness = 1.0'))
+    out = tmp_path / "run"
+    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
+    assert res.exit_code in (0, 1), res.output
+    result = json.loads((out / "result.json").read_text())
+    gate = result["robustness_gate"]
+    assert gate["required"] == 1.0 and gate["episodes"] == 4 and gate["checked"]
+    for c in gate["checked"]:
+        assert c["passed"] == (c["success_rate"] >= 1.0)
+    if result["status"] == "feasible":
+        assert result["robustness"]["success_rate"] >= 1.0
+        assert gate["checked"][-1]["passed"] and gate["checked"][-1]["variant"] == result["design"]["variant"]
+    else:
+        assert not any(c["passed"] for c in gate["checked"])
+        assert any("randomised episodes" in r and "task.robustness" in r for r in result["reasons"])
+    assert "robust feasibility" in (out / "report.md").read_text()
