@@ -71,7 +71,13 @@ def _read_xml(path: Path) -> Any:
 def mjcf_joints(path: Path) -> list[str]:
     """The hinge joints of an MJCF file, in document order (names; after :func:`_read_xml`'s checks)."""
     root, _ = _read_xml(path)
-    return [el.get("name", "") for el in root.iter("joint") if el.get("name") is not None]
+    return _hinges(root)
+
+
+def _hinges(root: Any) -> list[str]:
+    """Named joints of an MJCF tree other than the free trunk joint (``<freejoint>``, or ``<joint type="free">``
+    as MuJoCo's own writer spells it)."""
+    return [el.get("name", "") for el in root.iter("joint") if el.get("name") is not None and el.get("type") != "free"]
 
 
 def check_mjcf(path: str | Path, joints: list[str] | None = None) -> None:
@@ -82,7 +88,7 @@ def check_mjcf(path: str | Path, joints: list[str] | None = None) -> None:
     if root.tag != "mujoco":
         raise BundleError(f"{path}: root element <{root.tag}>, expected <mujoco>")
     want = list(joints) if joints is not None else expected_joints()
-    have = [el.get("name", "") for el in root.iter("joint") if el.get("name") is not None]
+    have = _hinges(root)
     if have != want:
         raise BundleError(f"{path}: joints {have[:4]}… ({len(have)}) differ from the bundle's layout {want[:4]}… "
                           f"({len(want)}); another robot's model?")

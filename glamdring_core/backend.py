@@ -51,6 +51,8 @@ class SimConfig:
     """Invalid when any joint or base angular speed exceeds this (rad/s): no catalogue motor reaches 50 rad/s."""
     explode_lin_speed: float = attrs.field(default=20.0, validator=_positive)
     """Invalid when the base linear speed exceeds this (m/s): a walking quadruped of this size never does."""
+    terrain: Any = None
+    """The ground (:class:`glamdring_core.terrain.Terrain`, ``[task] terrain``); None or flat: the plane."""
     reset_base_vel_scale: float = attrs.field(default=0.5, validator=_positive)
     """Reset noise: base linear velocity is uniform in ±``noise × scale`` m/s and angular in ±``noise × scale``
     rad/s per axis (``noise`` is the joint-angle noise in rad passed to ``reset``)."""
@@ -406,6 +408,11 @@ class BatchBackend:
         q = np.clip(q, lo, hi)
         pos = np.zeros((k, 3))
         pos[:, 2] = self.standing_height[idx]
+        terrain = self.sim_config.terrain
+        if noise > 0 and terrain is not None and not terrain.is_flat:
+            from glamdring_core.terrain import SPAWN_Y
+
+            pos[:, 1] = rng.uniform(-SPAWN_Y, SPAWN_Y, size=k)
         quat = np.zeros((k, 4))
         quat[:, 0] = 1.0
         self._engine_reset(idx, q, np.zeros_like(q), pos, quat, lin, ang)

@@ -144,7 +144,7 @@ class Controller:
         result = load_result(d)
         robot = design_robot(result, source=str(d / "result.json"))
         opts = evaluation_options(d, result, read_policy_meta(d))
-        sim = SimConfig(physics_dt=opts["physics_dt"], control_dt=opts["control_dt"])
+        sim = SimConfig(physics_dt=opts["physics_dt"], control_dt=opts["control_dt"], terrain=opts["terrain"])
         if not (d / "policy.onnx").is_file():
             raise BundleError(f"{d / 'policy.onnx'}: missing (the deployable actor of the bundle)")
         ctrl = cls(d / "policy.onnx", robot, opts["bounds"], action_mode=opts["action_mode"],

@@ -105,7 +105,8 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, **options: Any)
     policy and hold the CPG's initial parameters: the zero-increment baseline), ``action_mode`` (the
     controller's action mode the policy was trained with, ``TrainingConfig.action_mode``), ``controller`` (the
     registered controller family, :data:`~glamdring_core.observation.DEFAULT_CONTROLLER`), ``init_phases`` (the
-    controller's start pattern), ``friction`` (ground friction coefficient, 1.0) and ``disturbance`` (an object
+    controller's start pattern), ``friction`` (ground friction coefficient, 1.0), ``terrain`` (the ground,
+    :class:`~glamdring_core.terrain.Terrain`; None: flat) and ``disturbance`` (an object
     whose ``observe(obs)`` and ``act(actions)`` return what the policy sees and what the robot gets, and whose
     ``before_step(env, t)`` may push the robots: :mod:`glamdring_core.robustness`).
     """
@@ -126,7 +127,7 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
              physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
              action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER,
              init_phases: tuple[float, ...] | None = None, friction: float = 1.0,
-             disturbance: Any = None) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
+             disturbance: Any = None, terrain: Any = None) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
     from glamdring_core.backend import SimConfig, robots_layout
     from glamdring_core.env import CPGVecEnv, EnvConfig
     from glamdring_core.gaits import time_averaged_phase_matrix_of_phases
@@ -138,7 +139,8 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
                         init_joint_noise=0.0, randomize_phases=False, controller=controller,
                         init_phases=init_phases)
     env = CPGVecEnv(list(robots), n, band, RewardConfig(), env_cfg,
-                    SimConfig(physics_dt=physics_dt, control_dt=control_dt, friction=friction), bounds=bounds, seed=seed)
+                    SimConfig(physics_dt=physics_dt, control_dt=control_dt, friction=friction,
+                                                   terrain=terrain), bounds=bounds, seed=seed)
     obs = env.reset()
     steps = int(round(total_s / control_dt))
     settle = int(round(settle_seconds / control_dt))

@@ -65,6 +65,8 @@ class GroupJob:
     resume_checkpoint: bool = False
     """Continue from ``checkpoint.safetensors`` when present (``glamdring train``); otherwise an unfinished group
     restarts from scratch so a resumed synthesis reproduces an uninterrupted one exactly."""
+    terrain: Any = None
+    """The ground (:class:`glamdring_core.terrain.Terrain`) of training and every evaluation; None: flat."""
     variant_ids: tuple[int, ...] = ()
     """Global variant index of each robot. Non-empty: checkpoint selection also keeps each robot's own best checkpoint
     in :func:`variant_dir` (the design search's ``[search] checkpoint = "variant"``); empty: the group's only."""
@@ -85,7 +87,8 @@ def job_evaluation_options(job: GroupJob) -> dict[str, Any]:
     cfg = job.cfg
     return {"eval_seconds": cfg.eval_seconds, "settle_seconds": cfg.settle_seconds, "backend": job.backend,
             "bounds": job.bounds, "seed": job.seed, "physics_dt": cfg.physics_dt, "control_dt": cfg.control_dt,
-            "action_mode": cfg.action_mode, "controller": job.env.controller, "init_phases": job.env.init_phases}
+            "action_mode": cfg.action_mode, "controller": job.env.controller, "init_phases": job.env.init_phases,
+            "terrain": job.terrain}
 
 
 
@@ -101,7 +104,7 @@ def make_env(job: GroupJob, n_envs: int | None = None, seed_offset: int = 0):
     from glamdring_core.env import CPGVecEnv
     from glamdring_core.robustness import RandomizationRanges
 
-    sim = SimConfig(physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt)
+    sim = SimConfig(physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt, terrain=job.terrain)
     return CPGVecEnv(list(job.robots), n_envs or job.cfg.n_envs, job.band, job.reward,
                      attrs.evolve(job.env, episode_seconds=job.cfg.episode_seconds, backend=job.backend,
                                   action_mode=job.cfg.action_mode,

@@ -247,9 +247,10 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         acts_for_plot = dict(acts)
         robot = job.robots[0]
         from glamdring_core.robot_model import to_mjcf, to_urdf
+        from glamdring_core.terrain import mjcf_with_terrain
 
-        write_text(out / "robot.xml", to_mjcf(robot, friction=SimConfig().friction, timestep=job.cfg.physics_dt,
-                                              standalone=True))
+        write_text(out / "robot.xml", mjcf_with_terrain(
+            to_mjcf(robot, friction=SimConfig().friction, timestep=job.cfg.physics_dt, standalone=True), job.terrain))
         write_text(out / "robot.urdf", to_urdf(robot))
         from glamdring_core.onnx_export import export_actor
         from glamdring_core.policy_io import MAX_WEIGHTS_BYTES, POLICY_META, POLICY_WEIGHTS, load_policy, write_sb3_zip

@@ -45,6 +45,7 @@ from glamdring_core.spec_model import (
     TaskSpec,
     TrainingSpec,
 )
+from glamdring_core.terrain import KINDS as TERRAIN_KINDS
 
 __all__ = ["BodySpec", "CatalogSpec", "ControllerSpec", "RobotSpec", "SearchSpec", "Spec", "TaskSpec", "TrainingSpec"]
 
@@ -80,6 +81,12 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("payload_fraction", "payload_fraction", "float", _num(0.0, 5.0), "a number in [0, 5] (fraction of body.nominal_mass)"),
             _Field("p_max", "p_max", "float", _num(0.0, 10000.0, lo_open=True), "a number in (0, 10000] W per actuator"),
             _Field("objective", "objective", "str", lambda v: bool(v.strip()), "a registered objective name"),
+            _Field("terrain", "terrain", "str", lambda v: v in TERRAIN_KINDS, "one of " + ", ".join(TERRAIN_KINDS)),
+            _Field("terrain_rms", "terrain_rms", "float", _num(0.0, 0.2, lo_open=True), "a number in (0, 0.2] m"),
+            _Field("terrain_wavelength", "terrain_wavelength", "float", _num(0.1, 10.0),
+                   "a number in [0.1, 10] m"),
+            _Field("terrain_slope", "terrain_slope", "float", _num(-20.0, 20.0), "a number in [-20, 20] degrees"),
+            _Field("terrain_seed", "terrain_seed", "int", lambda v: 0 <= v < 2**32, "an integer in [0, 2^32)"),
             _Field("robustness", "robustness", "float", _num(0.0, 1.0),
                    "a fraction in [0, 1] of randomised episodes (0: off)"),
             _Field("max_cost_usd", "max_cost_usd", "float", _num(0.0, 1e7, lo_open=True),

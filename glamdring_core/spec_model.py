@@ -37,10 +37,32 @@ class TaskSpec:
     nominal_mass: float = 19.67
     max_cost_usd: float | None = None
     """Upper bound on the motors' cost (USD, all 12 motors); None = no bound. Applied where motors are chosen."""
+    terrain: str = "flat"
+    """The ground of training and evaluation (:mod:`glamdring_core.terrain`): ``flat`` (the paper's plane),
+    ``rough`` (a random heightfield of ``terrain_rms`` and ``terrain_wavelength``) or ``slope`` (``terrain_slope``
+    degrees uphill)."""
+    terrain_rms: float = 0.02
+    """RMS height (m) of ``rough`` ground (:attr:`glamdring_core.terrain.Terrain.rms`)."""
+    terrain_wavelength: float = 0.5
+    """Feature length (m) of ``rough`` ground (:attr:`glamdring_core.terrain.Terrain.wavelength`)."""
+    terrain_slope: float = 5.0
+    """Grade (degrees) of ``slope`` ground."""
+    terrain_seed: int = 0
+    """Seed of the ``rough`` surface (one ground for every search seed)."""
     robustness: float | None = None
     """Robust feasibility (ours; the paper judges one nominal rollout): a refined design is feasible only when at
     least this fraction of its randomised episodes (``TrainingConfig.verify_episodes`` of them,
     :mod:`glamdring_core.robustness`) meets every check of the spec; None or 0: the nominal verdict alone."""
+
+    @property
+    def ground(self) -> Any:
+        """The :class:`~glamdring_core.terrain.Terrain` of the spec, None on flat ground."""
+        from glamdring_core.terrain import Terrain
+
+        if self.terrain == "flat":
+            return None
+        return Terrain(self.terrain, rms=self.terrain_rms, wavelength=self.terrain_wavelength,
+                       slope=self.terrain_slope, seed=self.terrain_seed)
 
     @property
     def payload_mass(self) -> float:

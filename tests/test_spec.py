@@ -105,6 +105,16 @@ def test_round_trip():
     assert again == spec
 
 
+def test_robust_and_terrain_fields_survive_the_resolved_spec():
+    for name in ("robust", "rough"):
+        spec = load_spec(bundled_spec(name))
+        again = spec_from_dict(spec_to_toml_dict(spec), spec.source)
+        assert again == spec
+    robust = load_spec(bundled_spec("robust"))
+    assert robust.task.robustness == 0.9 and robust.training_config.randomize
+    assert load_spec(bundled_spec("rough")).task.ground is not None
+
+
 # -------------------------------------------------------------------------------------------------------------------
 # fuzz: random TOML-like documents give a Spec or a clean SpecError, nothing else
 # -------------------------------------------------------------------------------------------------------------------

@@ -32,6 +32,7 @@ from glamdring_core.backend import (
 )
 from glamdring_core.errors import FieldError
 from glamdring_core.robot_model import RobotDescription, to_mjcf
+from glamdring_core.terrain import compile_with_terrain
 from glamdring_sim_mujoco import fused
 
 #: Default stepping route (see module docstring and docs/performance.md): ``fused`` where numba imports.
@@ -46,8 +47,8 @@ _TIME_SENTINEL = 1000.0
 
 
 def compile_model(desc: RobotDescription, cfg: SimConfig) -> mujoco.MjModel:
-    """``MjModel`` of one description with the config's timestep, gravity and friction."""
-    m = mujoco.MjModel.from_xml_string(to_mjcf(desc, friction=cfg.friction, timestep=cfg.physics_dt))
+    """``MjModel`` of one description with the config's timestep, gravity, friction and terrain."""
+    m = compile_with_terrain(to_mjcf(desc, friction=cfg.friction, timestep=cfg.physics_dt), cfg.terrain)
     m.opt.gravity[:] = (0.0, 0.0, -cfg.gravity)
     names = desc.joint_names()
     for a in range(m.nu):  # actuator order must equal joint order (docs/calibration.md pitfall)

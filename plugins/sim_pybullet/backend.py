@@ -46,11 +46,26 @@ pb = _import_pybullet_quietly()
 
 from glamdring_core.backend import BatchBackend, SimConfig  # noqa: E402 (after the quiet pybullet import)
 from glamdring_core.robot_model import RobotDescription, to_urdf  # noqa: E402
+from glamdring_core.terrain import X_RANGE, Y_HALF  # noqa: E402
 
 #: Lateral spacing of the envs' spawn points (m). Robots never collide with each other (collision filters), so
 #: this only keeps them visually apart and the broadphase sparse.
 ENV_SPACING = 3.0
 _GROUP_PLANE, _GROUP_ROBOT = 1, 2
+
+
+def heightfield_args(terrain) -> dict:
+    """``createCollisionShape(GEOM_HEIGHTFIELD, ...)`` arguments of a terrain: PyBullet's rows run along x."""
+    h = terrain.heights()
+    return {"meshScale": [terrain.resolution, terrain.resolution, 1.0], "heightfieldData": h.ravel().tolist(),
+            "numHeightfieldRows": h.shape[1], "numHeightfieldColumns": h.shape[0]}
+
+
+def heightfield_position(terrain, y: float) -> list[float]:
+    """Base position of a terrain's heightfield body whose spawn line is at ``y``: PyBullet puts the shape's
+    origin at the centre of its bounding box, height included."""
+    h = terrain.heights()
+    return [(X_RANGE[0] + X_RANGE[1]) / 2, y, (float(h.min()) + float(h.max())) / 2]
 
 
 class PybulletBackend(BatchBackend):
@@ -68,6 +83,9 @@ class PybulletBackend(BatchBackend):
         pb.changeDynamics(self.plane, -1, lateralFriction=cfg.friction, restitution=0.0, rollingFriction=0.0,
                           spinningFriction=0.0, physicsClientId=c)
         pb.setCollisionFilterGroupMask(self.plane, -1, _GROUP_PLANE, _GROUP_ROBOT, physicsClientId=c)
+        terrain = cfg.terrain if cfg.terrain is not None and not cfg.terrain.is_flat else None
+        spacing = ENV_SPACING if terrain is None else 2 * Y_HALF + 1.0  # one terrain copy per env, side by side
+        self.grounds = [self.plane] + self._add_terrain(terrain, spacing)
         self._tmp = tempfile.TemporaryDirectory(prefix="glamdring_urdf_")
         paths: dict[int, str] = {}
         self.bodies: list[int] = []
@@ -78,7 +96,7 @@ class PybulletBackend(BatchBackend):
                 with open(path, "w") as fh:
                     fh.write(to_urdf(r))
                 paths[id(r)] = path
-            self.origins[i, 1] = ENV_SPACING * i
+            self.origins[i, 1] = spacing * i
             b = pb.loadURDF(paths[id(r)], basePosition=(0.0, self.origins[i, 1], r.standing_height),
                             flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
             self.bodies.append(b)
@@ -101,6 +119,25 @@ class PybulletBackend(BatchBackend):
             pb.setJointMotorControlArray(b, self.joints, pb.VELOCITY_CONTROL, forces=zeros, physicsClientId=c)
         self._nan_env = np.zeros(self.n_envs, dtype=bool)
         self.reset()
+
+    def _add_terrain(self, terrain, spacing: float) -> list[int]:
+        """One heightfield body of ``terrain`` under each env's spawn line (none on flat ground), with the plane
+        lowered beneath; returns their body ids."""
+        if terrain is None:
+            return []
+        c, cfg = self.cid, self.sim_config
+        pb.resetBasePositionAndOrientation(self.plane, [0.0, 0.0, terrain.plane_height], [0, 0, 0, 1],
+                                           physicsClientId=c)
+        shape = pb.createCollisionShape(pb.GEOM_HEIGHTFIELD, physicsClientId=c, **heightfield_args(terrain))
+        bodies = []
+        for i in range(self.n_envs):
+            b = pb.createMultiBody(0.0, shape, basePosition=heightfield_position(terrain, spacing * i),
+                                   physicsClientId=c)
+            pb.changeDynamics(b, -1, lateralFriction=cfg.friction, restitution=0.0, rollingFriction=0.0,
+                              spinningFriction=0.0, physicsClientId=c)
+            pb.setCollisionFilterGroupMask(b, -1, _GROUP_PLANE, _GROUP_ROBOT, physicsClientId=c)
+            bodies.append(b)
+        return bodies
 
     # ----- engine hooks -----
     def _engine_joint_state(self, q: np.ndarray, qd: np.ndarray) -> None:
@@ -134,15 +171,16 @@ class PybulletBackend(BatchBackend):
         foot[:] = False
         trunk[:] = False
         env_of, foot_of = self._env_of_body, self._foot_of_link
-        for cp in pb.getContactPoints(bodyA=self.plane, physicsClientId=self.cid):
-            i = env_of.get(cp[2])
-            if i is None or cp[9] <= 0.0:
-                continue
-            link = cp[4]
-            if link == -1:
-                trunk[i] = True
-            elif link in foot_of:
-                foot[i, foot_of[link]] = True
+        for ground in self.grounds:
+            for cp in pb.getContactPoints(bodyA=ground, physicsClientId=self.cid):
+                i = env_of.get(cp[2])
+                if i is None or cp[9] <= 0.0:
+                    continue
+                link = cp[4]
+                if link == -1:
+                    trunk[i] = True
+                elif link in foot_of:
+                    foot[i, foot_of[link]] = True
 
     def _engine_reset(self, idx, q, qd, pos, quat, lin_w, ang_w) -> None:
         c, js = self.cid, self.joints
