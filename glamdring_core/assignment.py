@@ -103,11 +103,21 @@ class Assignment:
         return {j: str(n) for j, n in self.actuators.items()}
 
 
-def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float = DEFAULT_MARGIN) -> Assignment:
-    """Per joint type, the lowest-cost actuator that :func:`covers` its points (ties: lighter, then file order).
+def runs_cool(actuator: Actuator, rms_torque: float | None) -> bool:
+    """Whether the actuator carries an RMS joint torque (N·m) continuously: ``rms ≤ rated_torque``, the torque
+    whose copper loss holds the winding at its limit in steady state (:mod:`glamdring_core.thermal`); True when
+    the RMS torque is unknown (None)."""
+    return rms_torque is None or rms_torque <= actuator.rated_torque
+
+
+def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float = DEFAULT_MARGIN,
+           rms_by_joint: Mapping[str, float] | None = None) -> Assignment:
+    """Per joint type, the lowest-cost actuator that :func:`covers` its points and :func:`runs_cool` at its RMS
+    torque (ties: lighter, then file order).
 
     :param points_by_joint: joint type (one of :data:`JOINT_TYPES`) → (n, 2) points (|q̇| rad/s, |τ| N·m).
         An empty point set is covered by the cheapest motor.
+    :param rms_by_joint: joint type → the largest RMS torque (N·m) among its actuators; None: peaks only.
     """
     _check_margin(margin)
     unknown = [j for j in points_by_joint if j not in JOINT_TYPES]
@@ -124,9 +134,18 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
     for joint in (j for j in JOINT_TYPES if j in points_by_joint):  # messages in JOINT_TYPES order
         p = as_points(points_by_joint[joint], what=f"points for {joint}")
         r = {a.name: coverage_ratio(a, p) for a in ranked}
-        pick = next((a for a in ranked if r[a.name] * (1.0 + margin) <= 1.0), None)
+        rms = None if rms_by_joint is None else rms_by_joint.get(joint)
+        pick = next((a for a in ranked if r[a.name] * (1.0 + margin) <= 1.0 and runs_cool(a, rms)), None)
         if pick is not None:
             chosen[joint], ratios[joint] = pick.name, r[pick.name]
+            continue
+        peak_ok = [a for a in ranked if r[a.name] * (1.0 + margin) <= 1.0]
+        if peak_ok and rms is not None:  # the peaks fit some motor, the continuous torque none of them
+            best = max(peak_ok, key=lambda a: a.rated_torque)
+            chosen[joint], ratios[joint] = None, r[best.name]
+            messages.append(f"no catalogue motor covers joint {joint} continuously: RMS torque {rms:.1f} N·m is "
+                            f"above the rated torque of every motor that covers its peaks (largest: {best.name}, "
+                            f"{best.rated_torque:.1f} N·m); it would overheat")
             continue
         best = min(ranked, key=lambda a: (r[a.name], -a.no_load_speed_model, a.cost))  # all-inf ties → fastest
         chosen[joint], ratios[joint] = None, r[best.name]

@@ -2,8 +2,9 @@
 
 A variant is feasible when (i) it stays upright for the whole evaluation, (ii) its mean forward velocity lies in
 [v_min, v_max], (iii) every actuator's time-averaged electrical power is ≤ P_max and (iv) for every joint type some
-catalogue actuator covers all its logged operating points with the margin. Every failed check is recorded with
-*how much* it failed by, so an infeasible answer explains itself.
+catalogue actuator covers all its logged operating points with the margin and carries the gait's RMS torque
+continuously (RMS ≤ rated torque: the winding stays below its limit, :mod:`glamdring_core.thermal`). Every failed
+check is recorded with *how much* it failed by, so an infeasible answer explains itself.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from glamdring_core.kinematics import JOINT_TYPES
 
 @attrs.frozen
 class Reason:
-    """One failed check: ``check`` ∈ {fell, too_slow, too_fast, power, envelope}, the joint type where it applies,
+    """One failed check: ``check`` ∈ {fell, too_slow, too_fast, power, envelope, thermal}, the joint type where it applies,
     the measured ``value``, the ``limit`` it violated, and a human sentence."""
 
     check: str
@@ -59,6 +60,17 @@ def joint_points(m: VariantMetrics, joint: str) -> np.ndarray:
     return np.asarray(m.operating_points.get(joint, []), dtype=float).reshape(-1, 2)
 
 
+def rms_by_joint_type(m: VariantMetrics) -> dict[str, float] | None:
+    """Per joint type the largest RMS joint torque (N·m) among its actuators over the evaluation; None when the
+    evaluation logged no mean squared torques."""
+    from glamdring_core.layout import QUADRUPED
+
+    if m.joint_stats is None:
+        return None
+    tau_sq = np.asarray(m.joint_stats["tau_sq"], dtype=float)
+    return {j: float(np.sqrt(max(tau_sq[QUADRUPED.columns(j)].max(), 0.0))) for j in JOINT_TYPES}
+
+
 def locomotion_reasons(m: VariantMetrics, v_min: float, v_max: float, p_max: float) -> list[Reason]:
     """The checks that do not depend on a motor: upright, velocity band, per-actuator power."""
     reasons: list[Reason] = []
@@ -79,17 +91,17 @@ def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, c
     """Run every check on one variant's metrics."""
     reasons = locomotion_reasons(m, v_min, v_max, p_max)
     points = {j: joint_points(m, j) for j in JOINT_TYPES}
-    assignment = assign(points, catalog, margin)
+    assignment = assign(points, catalog, margin, rms_by_joint_type(m))
     for joint, msg in zip([j for j in JOINT_TYPES if assignment.actuators[j] is None], assignment.messages, strict=True):
         speed, tau = assignment.binding.get(joint, (None, None))
-        reasons.append(Reason("envelope", msg, joint, tau, speed))
+        reasons.append(Reason("thermal" if "continuously" in msg else "envelope", msg, joint, tau, speed))
     return Feasibility(not reasons, tuple(reasons), assignment)
 
 
 def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min: float, v_max: float, p_max: float,
                          margin: float) -> tuple[bool, list[Reason]]:
     """Re-check a refined design against the *assigned* actuators (not the whole catalogue)."""
-    from glamdring_core.assignment import coverage_ratio, covers
+    from glamdring_core.assignment import coverage_ratio, covers, runs_cool
 
     reasons = locomotion_reasons(m, v_min, v_max, p_max)
     for joint in JOINT_TYPES:
@@ -98,6 +110,11 @@ def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min:
         if len(pts) and not covers(act, pts, margin):
             reasons.append(Reason("envelope", f"{act.name} no longer covers joint {joint} with {margin:.0%} margin "
                                               f"(demand/available {coverage_ratio(act, pts):.2f})", joint))
+    for joint, rms in (rms_by_joint_type(m) or {}).items():
+        act = actuators[joint]
+        if not runs_cool(act, rms):
+            reasons.append(Reason("thermal", f"{act.name} overheats on joint {joint}: RMS torque {rms:.1f} N·m > "
+                                             f"rated {act.rated_torque:.1f} N·m", joint, rms, act.rated_torque))
     return not reasons, reasons
 
 
@@ -127,6 +144,8 @@ def summarise(verdicts: list[Feasibility]) -> str:
         for r in v.reasons:
             if r.check == "power":
                 counts[f"over power on {r.joint}"] += 1
+            elif r.check == "thermal":
+                counts[f"overheats {r.joint}"] += 1
             elif r.check == "envelope":
                 key = f"no motor covers {r.joint}"
                 counts[key] += 1

@@ -14,6 +14,7 @@ is priced on any motor set A' (one catalogue motor per joint type) without simul
   evaluated set).
 * **Checks.** The spec's checks on the priced gait: velocity band and upright (unchanged), every joint type's
   highest actuator power ≤ P_max, every operating point (|q̇|, k·|τ|) inside the motor's envelope with the margin,
+  every actuator's RMS torque k·√⟨τ²⟩ at most the motor's rated torque (it runs cool, :mod:`glamdring_core.thermal`),
   and the motor cost (USD, 12 motors) ≤ ``task.max_cost_usd`` when the spec sets one.
 
 A set other than the evaluated one is an **estimate** (:attr:`MotorSetEstimate.estimated`): its masses move the gait
@@ -127,6 +128,7 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
     cost = n_legs * motor_cost[combos].sum(axis=1)
     power = np.zeros((len(combos), 12))
     covered = np.ones((len(combos), len(JOINT_TYPES)), dtype=bool)
+    cool = np.ones((len(combos), len(JOINT_TYPES)), dtype=bool)
     headroom = np.full(len(combos), np.inf)
     points = {j: as_points(m.operating_points.get(j, [])) for j in JOINT_TYPES}
     for t, j in enumerate(JOINT_TYPES):
@@ -137,11 +139,14 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
         ratio = np.array([_ratios(a, points[j]) for a in acts])  # (M, 3)
         c = combos[:, t]
         power[:, cols[j]] = correction * (k[:, None] * coef[c, 0] + (k * k)[:, None] * coef[c, 1])
+        rated = np.array([a.rated_torque for a in acts])
+        rms = float(np.sqrt(max(stats["tau_sq"][cols[j]].max(), 0.0)))
         covered[:, t] = np.maximum(k * ratio[c, 0], ratio[c, 1]) * (1.0 + limits.margin) <= 1.0
+        cool[:, t] = k * rms <= rated[c]
         headroom = np.minimum(headroom, ratio[c, 2] / k / (1.0 + limits.margin))
     by_type = np.stack([power[:, cols[j]].max(axis=1) for j in JOINT_TYPES], axis=1)  # (C, 3)
     in_band = limits.v_min <= m.velocity <= limits.v_max
-    ok: np.ndarray = np.all(covered, axis=1) & np.all(by_type <= limits.p_max, axis=1) & bool(m.upright and in_band)
+    ok: np.ndarray = np.all(covered, axis=1) & np.all(cool, axis=1) & np.all(by_type <= limits.p_max, axis=1) & bool(m.upright and in_band)
     if limits.max_cost_usd is not None:
         ok &= cost <= limits.max_cost_usd
     v = m.velocity
@@ -157,6 +162,8 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
             for t, j in enumerate(JOINT_TYPES):
                 if not covered[i, t]:
                     reasons.append(f"{chosen[j].name} does not cover {j} with {limits.margin:.0%} margin")
+                if not cool[i, t]:
+                    reasons.append(f"{chosen[j].name} overheats on {j} (RMS torque above its rating)")
                 if by_type[i, t] > limits.p_max:
                     reasons.append(f"over power on {j}: {by_type[i, t]:.1f} W > P_max = {limits.p_max:g} W")
             if limits.max_cost_usd is not None and cost[i] > limits.max_cost_usd:
@@ -207,6 +214,8 @@ def non_dominated(estimates: Sequence[MotorSetEstimate]) -> list[MotorSetEstimat
 def cheapest_covering(m: VariantMetrics, catalog: Catalog, margin: float) -> dict[str, str] | None:
     """The paper's rule: per joint type the cheapest motor covering its points (None when one is uncovered)."""
     from glamdring_core.assignment import assign
+    from glamdring_core.feasibility import rms_by_joint_type
 
-    a = assign({j: as_points(m.operating_points.get(j, [])) for j in JOINT_TYPES}, catalog, margin)
+    a = assign({j: as_points(m.operating_points.get(j, [])) for j in JOINT_TYPES}, catalog, margin,
+               rms_by_joint_type(m))
     return a.names() if a.ok else None

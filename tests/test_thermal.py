@@ -59,3 +59,45 @@ def test_a_gait_inside_the_peak_envelope_can_still_overheat_its_motor(motor):
     assert thermal_margins([tau ** 2], {"knee": motor}, joint_of, mission_seconds=10.0)[0]["ok"]
     # at the rated torque the motor runs forever
     assert thermal_margins([motor.rated_torque ** 2 * 0.99], {"knee": motor}, joint_of)[0]["ok"]
+
+
+def _held_torque_gait(tau: float, speed: float):
+    """VariantMetrics of a walk that holds ``tau`` on every knee at ``speed`` (the other joints idle)."""
+    from glamdring_core.evaluation import VariantMetrics
+    from glamdring_core.layout import QUADRUPED
+
+    tau_sq = np.zeros(12)
+    tau_sq[QUADRUPED.columns("knee")] = tau ** 2
+    return VariantMetrics(
+        velocity=0.8, upright=True, upright_fraction=1.0, first_fall_time=None, actuator_power=(10.0,) * 12,
+        max_actuator_power=10.0, total_power=120.0, cot=0.5, total_mass=24.0,
+        operating_points={"hip_roll": [[0.5, 1.0]], "hip_pitch": [[0.5, 1.0]], "knee": [[speed, tau]]}, cpg={},
+        phases=[0.0, 0.5, 0.5, 0.0], seconds=10.0,
+        joint_stats={"tau_sq": tau_sq.tolist(), "mech_pos": [1.0] * 12, "mech": [1.0] * 12})
+
+
+def test_a_motor_that_would_overheat_is_never_assigned_and_its_design_is_infeasible():
+    """The same held-torque gait: the check with the assigned motor rejects it as ``thermal``, and every motor choice
+    (the paper's cheapest cover, the objective's priced sets) passes over the motor for one rated for the load."""
+    from glamdring_core.feasibility import check_variant, check_with_actuators
+    from glamdring_core.motor_choice import Limits, cheapest_covering, price_motor_sets
+
+    catalog = load_catalog("default")
+    motor = catalog.get("GO-M8010-6")  # twice its rating fits its peaks and a bigger motor's rating
+    tau, speed = 2.0 * motor.rated_torque, 1.0
+    assert covers(motor, np.array([[speed, tau]]), 0.15)
+    m = _held_torque_gait(tau, speed)
+    others = {"hip_roll": motor, "hip_pitch": motor}
+    ok, reasons = check_with_actuators(m, {**others, "knee": motor}, 0.3, 2.0, 100.0, 0.15)
+    assert not ok and [r.check for r in reasons] == ["thermal"] and "overheats" in reasons[0].message
+    knee = cheapest_covering(m, catalog, 0.15)
+    assert knee is not None and knee["knee"] != motor.name and catalog.get(knee["knee"]).rated_torque >= tau
+    assert check_variant(m, 0.3, 2.0, 100.0, catalog, 0.15).feasible
+    hot = _held_torque_gait(1.1 * max(a.rated_torque for a in catalog), 0.5)  # rated for by no motor at all
+    verdict = check_variant(hot, 0.3, 2.0, 100.0, catalog, 0.15)
+    assert not verdict.feasible and [r.check for r in verdict.reasons] == ["thermal"]
+    assert "overheat" in verdict.reasons[0].message
+    priced = price_motor_sets(m, {**others, "knee": motor}, catalog, Limits(0.3, 2.0, 100.0, 0.15))
+    assert priced and all(e.actuators["knee"] != motor.name for e in priced)
+    for est in priced:
+        assert catalog.get(est.actuators["knee"]).rated_torque >= tau * est.total_mass / m.total_mass
