@@ -156,7 +156,8 @@ def evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend
             "bounds": observation_bounds(result, meta, d), "seed": 0,
             "physics_dt": float(tr.get("physics_dt", 0.005)), "control_dt": float(tr.get("control_dt", 0.01)),
             "action_mode": str(meta.get("action_mode", "increment")), "controller": bundle_controller(result, meta),
-            "init_phases": bundle_initial_phases(result), "terrain": bundle_terrain(result)}
+            "init_phases": bundle_initial_phases(result), "terrain": bundle_terrain(result),
+            "excursion_seconds": float((result.spec.get("catalog") or {}).get("excursion_seconds", 0.0))}
 
 
 def bundle_terrain(result: RunResult) -> Any:

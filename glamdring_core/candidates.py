@@ -198,6 +198,7 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
                     seed=ctx.spec.search.seed * 1000 + 500 + candidate, backend=ctx.backend,
                     bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
                     catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
+                    excursion_seconds=ctx.spec.catalog.excursion_seconds,
                     env=EnvConfig(controller=ctx.spec.controller.name, init_phases=ctx.initial_phases),
                     terrain=ctx.spec.task.ground)
 

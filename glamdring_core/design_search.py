@@ -96,7 +96,8 @@ def _options(ctx: Context, bounds: LinkBounds) -> dict[str, Any]:
     return {"eval_seconds": cfg.eval_seconds, "settle_seconds": cfg.settle_seconds, "backend": ctx.backend,
             "bounds": ctx.observation_bounds(bounds), "seed": ctx.spec.search.seed * 1000, "physics_dt": cfg.physics_dt,
             "control_dt": cfg.control_dt, "action_mode": cfg.action_mode, "controller": ctx.spec.controller.name,
-            "init_phases": ctx.initial_phases, "terrain": ctx.spec.task.ground}
+            "init_phases": ctx.initial_phases, "terrain": ctx.spec.task.ground,
+            "excursion_seconds": ctx.spec.catalog.excursion_seconds}
 
 
 def init_policy_dir(ctx: Context) -> str | None:

@@ -91,6 +91,23 @@ def bin_operating_points(qd_abs: np.ndarray, tau_abs: np.ndarray, bin_width: flo
     return out
 
 
+def sustained_points(qd_abs: np.ndarray, tau_abs: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """(|q̇|, |τ|) time series (T, …) → the torque held over every ``window`` consecutive samples (the sliding
+    minimum of |τ|) paired with the fastest speed in that window (the sliding maximum of |q̇|, the conservative
+    side of a torque–speed envelope): a spike shorter than ``window`` samples is not an operating point. NaN
+    samples (after a fall) make their windows NaN. ``window`` = 1 returns the series unchanged."""
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    if window <= 1 or tau_abs.shape[0] == 0:
+        return qd_abs, tau_abs
+    w = min(int(window), tau_abs.shape[0])
+    bad = ~(np.isfinite(tau_abs) & np.isfinite(qd_abs))
+    t = minimum_filter1d(np.where(bad, -np.inf, tau_abs), w, axis=0, mode="nearest")
+    q = maximum_filter1d(np.where(bad, np.inf, qd_abs), w, axis=0, mode="nearest")
+    nan = ~np.isfinite(t) | ~np.isfinite(q)
+    return np.where(nan, np.nan, q), np.where(nan, np.nan, t)
+
+
 def policy_actions(policy, obs: np.ndarray) -> np.ndarray:
     """Deterministic actions of an SB3 policy (or model) for a batch of observations."""
     actions, _ = policy.predict(obs, deterministic=True)
@@ -106,7 +123,8 @@ def evaluate_variants(robots: Sequence[Any], policy, band: Band, **options: Any)
     controller's action mode the policy was trained with, ``TrainingConfig.action_mode``), ``controller`` (the
     registered controller family, :data:`~glamdring_core.observation.DEFAULT_CONTROLLER`), ``init_phases`` (the
     controller's start pattern), ``friction`` (ground friction coefficient, 1.0), ``terrain`` (the ground,
-    :class:`~glamdring_core.terrain.Terrain`; None: flat) and ``disturbance`` (an object
+    :class:`~glamdring_core.terrain.Terrain`; None: flat), ``excursion_seconds`` (envelope excursions this
+    short are not operating points, :func:`sustained_points`; 0) and ``disturbance`` (an object
     whose ``observe(obs)`` and ``act(actions)`` return what the policy sees and what the robot gets, and whose
     ``before_step(env, t)`` may push the robots: :mod:`glamdring_core.robustness`).
     """
@@ -127,7 +145,8 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
              physics_dt: float = 0.005, control_dt: float = 0.01, zero_action: bool = False,
              action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER,
              init_phases: tuple[float, ...] | None = None, friction: float = 1.0,
-             disturbance: Any = None, terrain: Any = None) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
+             disturbance: Any = None, terrain: Any = None,
+             excursion_seconds: float = 0.0) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
     from glamdring_core.backend import SimConfig, robots_layout
     from glamdring_core.env import CPGVecEnv, EnvConfig
     from glamdring_core.gaits import time_averaged_phase_matrix_of_phases
@@ -195,6 +214,8 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
     tau = np.stack(tau_hist) if tau_hist else np.zeros((0, n, nj))
     phases = np.stack(phase_hist) if phase_hist else np.zeros((0, n, nl))
     angular = set(getattr(env.cpg, ANGULAR_PARAMS, ()))
+    if excursion_seconds > 0:
+        qd, tau = sustained_points(qd, tau, int(excursion_seconds / control_dt + 1e-9) + 1)
     results = []
     for i, robot in enumerate(robots):
         up_t = up_steps[i] * control_dt

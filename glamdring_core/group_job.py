@@ -56,6 +56,8 @@ class GroupJob:
     catalog: str = "default"
     """Actuator catalogue (registered name or TOML path) that checkpoint selection checks motor coverage against."""
     margin: float = 0.15
+    excursion_seconds: float = 0.0
+    """Envelope excursions this short (s) are not operating points (``[catalog] excursion_seconds``)."""
     """Torque–speed envelope margin of the coverage check."""
     objective: str = "speed"
     """Design objective that breaks ties in checkpoint selection (:mod:`glamdring_core.selection`)."""
@@ -88,7 +90,7 @@ def job_evaluation_options(job: GroupJob) -> dict[str, Any]:
     return {"eval_seconds": cfg.eval_seconds, "settle_seconds": cfg.settle_seconds, "backend": job.backend,
             "bounds": job.bounds, "seed": job.seed, "physics_dt": cfg.physics_dt, "control_dt": cfg.control_dt,
             "action_mode": cfg.action_mode, "controller": job.env.controller, "init_phases": job.env.init_phases,
-            "terrain": job.terrain}
+            "terrain": job.terrain, "excursion_seconds": job.excursion_seconds}
 
 
 

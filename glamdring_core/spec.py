@@ -98,6 +98,8 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
         [
             _Field("name", "name", "str", lambda v: bool(v.strip()), "a registered catalogue name or a path to a .toml file"),
             _Field("margin", "margin", "float", _num(0.0, 1.0, hi_open=True), "a number in [0, 1) (0.15 = 15 %)"),
+            _Field("excursion_seconds", "excursion_seconds", "float", _num(0.0, 0.5),
+                   "a number in [0, 0.5] s (0: every sample counts)"),
         ],
     ),
     "search": (

@@ -82,6 +82,10 @@ class CatalogSpec:
     """A registered catalogue name (``glamdring catalog list``) or a path to a catalogue TOML file."""
     margin: float = 0.15
     """Safety margin on the torque–speed envelope: the paper's 15 %."""
+    excursion_seconds: float = 0.0
+    """Tolerance for brief excursions outside the peak envelope (ours; the paper checks every sample): a torque
+    counts as an operating point only when it is held longer than this (s). 0: every control-rate sample, the
+    paper's rule (:func:`glamdring_core.evaluation.sustained_points`)."""
 
 
 @attrs.frozen

@@ -136,6 +136,7 @@ def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBou
         reward=training_reward(ctx), out_dir=str(group_dir(ctx, group)), seed=ctx.spec.search.seed * 1000 + group,
         backend=ctx.backend, bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
         catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
+        excursion_seconds=ctx.spec.catalog.excursion_seconds,
         env=EnvConfig(controller=ctx.spec.controller.name, init_phases=ctx.initial_phases),
         init_dir=None if ctx.prior is None else str(ctx.prior.directory), terrain=ctx.spec.task.ground,
         variant_ids=tuple(v.index for v in members) if keeps_variant_checkpoints(ctx) else (),

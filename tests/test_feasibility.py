@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from glamdring_core import plugins, ranking
@@ -107,3 +108,31 @@ def test_binning_keeps_max_torque_per_speed_bin():
 
     pts = bin_operating_points(np.array([0.1, 0.2, 0.7, 3.0]), np.array([5.0, 7.0, 2.0, 1.0]))
     assert pts == [[0.2, 7.0], [0.7, 2.0], [3.0, 1.0]]
+
+
+def test_a_brief_torque_spike_is_not_an_operating_point_when_excursions_are_tolerated():
+    from glamdring_core.evaluation import sustained_points
+
+    tau = np.array([1, 1, 5, 1, 1, 3, 3, 3, 1, np.nan, np.nan], float)[:, None]
+    qd = np.arange(11, dtype=float)[:, None]
+    same_q, same_t = sustained_points(qd, tau, 1)
+    assert same_t is tau and same_q is qd  # window 1: every sample, the paper's rule
+    q2, t2 = sustained_points(qd, tau, 2)
+    assert np.nanmax(t2) == 3.0  # the one-sample spike of 5 is gone, the three-sample plateau of 3 stays
+    assert np.all(np.isnan(t2[-2:]))  # after the fall
+    assert np.all(q2[:-2] >= qd[:-2])  # paired with the fastest speed of the window
+
+
+def test_the_excursion_tolerance_only_lowers_the_logged_envelope():
+    from glamdring_core.evaluation import evaluate_variants
+    from glamdring_core.reward import Band
+    from glamdring_core.robot_model import build_robot
+
+    robot = build_robot((0.3, 0.3))
+    every, tolerant = (evaluate_variants([robot], None, Band(0.0, 5.0, 1e3), zero_action=True, eval_seconds=2.0,
+                                         excursion_seconds=s)[0] for s in (0.0, 0.05))
+    assert every.velocity == tolerant.velocity and every.actuator_power == tolerant.actuator_power
+    for j, pts in every.operating_points.items():
+        assert max(t for _, t in tolerant.operating_points[j]) <= max(t for _, t in pts) + 1e-12
+    assert any(max(t for _, t in tolerant.operating_points[j]) < max(t for _, t in pts)
+               for j, pts in every.operating_points.items())
