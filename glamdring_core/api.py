@@ -231,6 +231,9 @@ def regenerate_report(directory: Path) -> list[Path]:
         plots.plot_envelopes(directory / "envelopes.png", result.variants, acts, spec["catalog"]["margin"], selected,
                              chosen_refinement(result), catalog=catalog),
     ]
+    if result.robustness:
+        written.append(plots.plot_robustness(directory / "robustness.png", result.robustness, t["v_min"], t["v_max"],
+                                             t["p_max"]))
     if result.screen is not None and (directory / "front.json").is_file():
         from glamdring_core.front_plot import plot_pareto
         from glamdring_core.rundir import read_json

@@ -169,6 +169,50 @@ def plot_variants(path: Path | None, variants: Sequence[Mapping[str, Any]], v_mi
     return finish(fig, path, dpi=110)
 
 
+def plot_robustness(path: Path | None, report: Mapping[str, Any], v_min: float, v_max: float, p_max: float) -> Any:
+    """The randomised episodes of a design (:func:`glamdring_core.robustness.randomized_evaluation`): each
+    episode's velocity against its peak actuator power inside the band and the budget, and the outcome by the
+    number of pushes it received."""
+    runs = list(report["runs"])
+    vel = np.array([r["velocity"] for r in runs])
+    powr = np.array([r["max_actuator_power"] for r in runs])
+    ok = np.array([r["success"] for r in runs])
+    up = np.array([r["upright"] for r in runs])
+    pushes = np.array([r.get("pushes", 0) for r in runs], dtype=int)
+    fig, (a1, a2) = subplots(1, 2, figsize=(10.5, 4.2), constrained_layout=True,
+                             gridspec_kw={"width_ratios": [1.6, 1.0]})
+    a1.axvspan(v_min, v_max, color="tab:green", alpha=0.08, label=f"band [{v_min:g}, {v_max:g}] m/s")
+    a1.axhline(p_max, color="k", ls="--", lw=1, label=f"P_max = {p_max:g} W")
+    for mask, colour, marker, label in ((ok, "tab:green", "o", "meets the spec"),
+                                        (~ok & up, "tab:orange", "s", "upright, fails a check"),
+                                        (~up, "tab:red", "x", "fell")):
+        if mask.any():
+            a1.scatter(vel[mask], powr[mask], c=colour, marker=marker, s=28, label=f"{label} ({int(mask.sum())})")
+    a1.set_xlim(0.0, max(float(vel.max(initial=0.0)) * 1.15, v_min * 1.5, 0.1))
+    top = float(powr.max(initial=1.0))
+    a1.set_ylim(0.0, max(1.25 * top, min(1.05 * p_max, 3.0 * top)))  # P_max shown unless far above the data
+    a1.set_xlabel("mean forward velocity while upright (m/s)")
+    a1.set_ylabel("peak actuator power (W)")
+    a1.legend(fontsize=8, loc="best")
+    a1.grid(alpha=0.3)
+    counts = np.arange(pushes.max(initial=0) + 1)
+    good = np.array([(ok & (pushes == c)).sum() for c in counts])
+    bad = np.array([(~ok & (pushes == c)).sum() for c in counts])
+    a2.bar(counts, good, color="tab:green", label="meets the spec")
+    a2.bar(counts, bad, bottom=good, color="tab:red", label="fails")
+    a2.set_xlabel("pushes received")
+    a2.set_ylabel("episodes")
+    a2.set_xticks(counts)
+    from matplotlib.ticker import MaxNLocator
+
+    a2.yaxis.set_major_locator(MaxNLocator(integer=True))
+    a2.legend(fontsize=8)
+    a2.grid(alpha=0.3, axis="y")
+    fig.suptitle(f"Randomised episodes: {ok.mean():.0%} of {len(runs)} meet the spec "
+                 f"(friction, masses, motors, gains, latency, noise, pushes)")
+    return finish(fig, path, dpi=110)
+
+
 def plot_gait(path: Path | None, trace: Mapping[str, np.ndarray], seconds: float = 3.0, title: str = "") -> Any:
     """Each leg's cycle, cos θ_i(t) of the controller's leg phase, and the measured foot contacts (stance)."""
     dt = float(trace["dt"])

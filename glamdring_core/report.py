@@ -187,6 +187,8 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
     lines += ["", "## Plots", "", "![variants](variants.png)", "", "![envelopes](envelopes.png)", ""]
     if result.feasible:
         lines += ["![gait](gait.png)", ""]
+    if result.robustness:
+        lines += ["![randomised episodes](robustness.png)", ""]
     if media:
         lines += ["## Gait video", ""]
         lines += [f"![gait video]({m})" if m.endswith(".gif") else f"[{m}]({m}) — the design walking "

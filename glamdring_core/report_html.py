@@ -270,6 +270,9 @@ def render_html(result: RunResult, directory: str | Path, video_limit: int = MAX
         '<h2 id="video">The gait</h2>' + video_html(d, video_limit)
         + (_figure(d, "gait.png", "gait.png — each leg's phase cos θ_i(t) and the measured foot contacts.")
            if feasible else '<p class="note">No design was selected, so there is no gait.</p>'),
+        (_figure(d, "robustness.png", "robustness.png — the design's randomised episodes (docs/robustness.md): "
+                 "velocity against peak actuator power inside the band and the budget, and the outcome by the pushes "
+                 "each episode received.") if result.robustness else ""),
         _search(result, d),
         _variants(result),
         _figure(d, "variants.png", "variants.png — mean velocity per variant against the band, max per-actuator power "

@@ -264,11 +264,9 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         export_actor(policy, out / "policy.onnx", onnx_metadata(meta, job))
         write_json(out / "design_robot.json", {"variant": idx, "actuators": {j: acts[j].name for j in JOINT_TYPES}})
         from glamdring_core.evaluation import evaluate_with_trace
+        from glamdring_core.group_job import job_evaluation_options
 
-        _, trace = evaluate_with_trace([robot], policy, job.band, eval_seconds=3.0,
-                                       settle_seconds=job.cfg.settle_seconds, backend=job.backend, bounds=job.bounds,
-                                       seed=job.seed, physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt,
-                                       action_mode=job.cfg.action_mode)
+        _, trace = evaluate_with_trace([robot], policy, job.band, **{**job_evaluation_options(job), "eval_seconds": 3.0})
         g = result.gait
         assert g is not None
         plots.plot_gait(out / "gait.png", trace, title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})")
@@ -281,6 +279,8 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
                          catalog=ctx.catalog)
     t = ctx.spec.task
     plots.plot_variants(out / "variants.png", result.variants, t.v_min, t.v_max, t.p_max, selected)
+    if result.robustness:
+        plots.plot_robustness(out / "robustness.png", result.robustness, t.v_min, t.v_max, t.p_max)
     logs = group_training_logs(out)
     if logs:
         from glamdring_core.training_log import plot_groups
@@ -301,7 +301,7 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
 #: Files that describe a selected design; a rerun that ends infeasible removes them, so no stale robot or policy
 #: sits beside an infeasible ``result.json``.
 DESIGN_FILES = ("robot.xml", "robot.urdf", "policy.zip", "policy.safetensors", "policy.json", "policy.onnx",
-                "design_robot.json", "gait.png", "gait.pdf", "gait.svg", "gait.mp4", "gait.gif")
+                "design_robot.json", "gait.png", "gait.pdf", "gait.svg", "gait.mp4", "gait.gif", "robustness.png")
 
 
 def remove_design_files(out: Path) -> list[str]:

@@ -128,3 +128,11 @@ def test_robust_feasibility_accepts_only_a_design_that_meets_the_spec_in_enough_
         assert not any(c["passed"] for c in gate["checked"])
         assert any("randomised episodes" in r and "task.robustness" in r for r in result["reasons"])
     assert "robust feasibility" in (out / "report.md").read_text()
+
+
+def test_the_bundle_shows_its_randomised_episodes(feasible_bundle):
+    result = json.loads((feasible_bundle / "result.json").read_text())
+    assert result["robustness"]["episodes"] == len(result["robustness"]["runs"]) > 0
+    assert (feasible_bundle / "robustness.png").stat().st_size > 10_000
+    assert "robustness.png" in (feasible_bundle / "report.md").read_text()
+    assert "randomised episodes" in (feasible_bundle / "report.html").read_text()
