@@ -105,8 +105,8 @@ class CPGVecEnv(VecEnv):
         """The training episodes' disturbances (:class:`glamdring_core.robustness.Disturbance`) when the env config
         carries ``randomization``; None: nominal worlds."""
         if self.env_cfg.randomization is not None:
+            from glamdring_core.disturbance import Disturbance
             from glamdring_core.observation import observation_layout
-            from glamdring_core.robustness import Disturbance
 
             self.disturbance = Disturbance.for_training(
                 self.env_cfg.randomization, n_envs, observation_layout(int(self.cpg.obs_dim), a), self.dt,

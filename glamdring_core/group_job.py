@@ -103,8 +103,8 @@ def evaluate_each(job: GroupJob, policy) -> list:
 def make_env(job: GroupJob, n_envs: int | None = None, seed_offset: int = 0):
     """The training VecEnv of a job."""
     from glamdring_core.backend import SimConfig
+    from glamdring_core.disturbance import RandomizationRanges
     from glamdring_core.env import CPGVecEnv
-    from glamdring_core.robustness import RandomizationRanges
 
     sim = SimConfig(physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt, terrain=job.terrain)
     return CPGVecEnv(list(job.robots), n_envs or job.cfg.n_envs, job.band, job.reward,
