@@ -103,11 +103,12 @@ class Assignment:
         return {j: str(n) for j, n in self.actuators.items()}
 
 
-def runs_cool(actuator: Actuator, rms_torque: float | None) -> bool:
-    """Whether the actuator carries an RMS joint torque (N·m) continuously: ``rms ≤ rated_torque``, the torque
-    whose copper loss holds the winding at its limit in steady state (:mod:`glamdring_core.thermal`); True when
-    the RMS torque is unknown (None)."""
-    return rms_torque is None or rms_torque <= actuator.rated_torque
+def runs_cool(actuator: Actuator, rms_torque: float | None, margin: float = 0.0) -> bool:
+    """Whether the actuator carries an RMS joint torque (N·m) continuously: ``rms·(1+margin) ≤ rated_torque``, the
+    torque whose copper loss holds the winding at its limit in steady state (:mod:`glamdring_core.thermal`); True
+    when the RMS torque is unknown (None). Motor choice uses the envelope's margin, because Refine retunes the gait
+    on the chosen motors afterwards; the verdict with the assigned motors uses none (the rating is the limit)."""
+    return rms_torque is None or rms_torque * (1.0 + margin) <= actuator.rated_torque
 
 
 def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float = DEFAULT_MARGIN,
@@ -135,7 +136,7 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
         p = as_points(points_by_joint[joint], what=f"points for {joint}")
         r = {a.name: coverage_ratio(a, p) for a in ranked}
         rms = None if rms_by_joint is None else rms_by_joint.get(joint)
-        pick = next((a for a in ranked if r[a.name] * (1.0 + margin) <= 1.0 and runs_cool(a, rms)), None)
+        pick = next((a for a in ranked if r[a.name] * (1.0 + margin) <= 1.0 and runs_cool(a, rms, margin)), None)
         if pick is not None:
             chosen[joint], ratios[joint] = pick.name, r[pick.name]
             continue
@@ -143,9 +144,9 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
         if peak_ok and rms is not None:  # the peaks fit some motor, the continuous torque none of them
             best = max(peak_ok, key=lambda a: a.rated_torque)
             chosen[joint], ratios[joint] = None, r[best.name]
-            messages.append(f"no catalogue motor covers joint {joint} continuously: RMS torque {rms:.1f} N·m is "
-                            f"above the rated torque of every motor that covers its peaks (largest: {best.name}, "
-                            f"{best.rated_torque:.1f} N·m); it would overheat")
+            messages.append(f"no catalogue motor covers joint {joint} continuously: RMS torque {rms:.1f} N·m with "
+                            f"{margin:.0%} margin is above the rated torque of every motor that covers its peaks "
+                            f"(largest: {best.name}, {best.rated_torque:.1f} N·m); it would overheat")
             continue
         best = min(ranked, key=lambda a: (r[a.name], -a.no_load_speed_model, a.cost))  # all-inf ties → fastest
         chosen[joint], ratios[joint] = None, r[best.name]

@@ -14,7 +14,8 @@ is priced on any motor set A' (one catalogue motor per joint type) without simul
   evaluated set).
 * **Checks.** The spec's checks on the priced gait: velocity band and upright (unchanged), every joint type's
   highest actuator power ≤ P_max, every operating point (|q̇|, k·|τ|) inside the motor's envelope with the margin,
-  every actuator's RMS torque k·√⟨τ²⟩ at most the motor's rated torque (it runs cool, :mod:`glamdring_core.thermal`),
+  every actuator's RMS torque k·√⟨τ²⟩, with the margin, at most the motor's rated torque (it runs cool,
+  :func:`glamdring_core.assignment.runs_cool`),
   and the motor cost (USD, 12 motors) ≤ ``task.max_cost_usd`` when the spec sets one.
 
 A set other than the evaluated one is an **estimate** (:attr:`MotorSetEstimate.estimated`): its masses move the gait
@@ -142,7 +143,7 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
         rated = np.array([a.rated_torque for a in acts])
         rms = float(np.sqrt(max(stats["tau_sq"][cols[j]].max(), 0.0)))
         covered[:, t] = np.maximum(k * ratio[c, 0], ratio[c, 1]) * (1.0 + limits.margin) <= 1.0
-        cool[:, t] = k * rms <= rated[c]
+        cool[:, t] = k * rms * (1.0 + limits.margin) <= rated[c]  # the choice keeps the margin (runs_cool)
         headroom = np.minimum(headroom, ratio[c, 2] / k / (1.0 + limits.margin))
     by_type = np.stack([power[:, cols[j]].max(axis=1) for j in JOINT_TYPES], axis=1)  # (C, 3)
     in_band = limits.v_min <= m.velocity <= limits.v_max
