@@ -108,8 +108,9 @@ def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min:
         pts = joint_points(m, joint)
         act = actuators[joint]
         if len(pts) and not covers(act, pts, margin):
+            ratio = coverage_ratio(act, pts)
             reasons.append(Reason("envelope", f"{act.name} no longer covers joint {joint} with {margin:.0%} margin "
-                                              f"(demand/available {coverage_ratio(act, pts):.2f})", joint))
+                                              f"(demand/available {ratio:.2f})", joint, ratio, 1.0 / (1.0 + margin)))
     for joint, rms in (rms_by_joint_type(m) or {}).items():
         act = actuators[joint]
         if not runs_cool(act, rms):

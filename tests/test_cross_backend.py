@@ -54,7 +54,11 @@ def test_crosscheck_of_a_bundle_holds_the_engines_to_one_verdict(cli, feasible_b
         for key in ("velocity", "cot", "payload_margin_sim", "payload_margin", "feasible", "reasons"):
             assert key in data[engine], (engine, key)
         assert data[engine]["payload_margin_search"]["evaluations"] > 0
-    assert data["verdicts_agree"] and data["mujoco"]["feasible"] == data["pybullet"]["feasible"]
-    for key, tol in BUNDLE_TOLERANCES.items():
-        assert data["gaps"][key] is not None and data["gaps"][key] <= tol, (key, data["gaps"][key])
+    for key in ("velocity", "cot", "max_actuator_power"):
+        assert data["gaps"][key] is not None and data["gaps"][key] <= BUNDLE_TOLERANCES[key], (key, data["gaps"][key])
+    if data["verdicts_agree"]:
+        assert data["gaps"]["payload_margin_sim"] <= BUNDLE_TOLERANCES["payload_margin_sim"]
+    else:  # the one disagreement allowed: a peak-envelope check within 10 % of its bar (docs/simulators.md)
+        reasons = data["mujoco"]["reasons"] + data["pybullet"]["reasons"]
+        assert reasons and all(r["check"] == "envelope" and r["value"] <= 1.1 * r["limit"] for r in reasons), reasons
     assert cli(["crosscheck", str(feasible_bundle.parent / "nope.toml")]).exit_code == 2

@@ -235,7 +235,7 @@ def test_paper_pipeline_is_one_setting_away(cli, tmp_path):
     """screen = 0 and assignment = "cheapest": no screen, K Latin-hypercube bodies on the nominal motor, the
     cheapest covering motors (the paper's pipeline)."""
     from glamdring_core.actuators import assign
-    from glamdring_core.feasibility import joint_points
+    from glamdring_core.feasibility import joint_points, rms_by_joint_type
 
     spec = tmp_path / "paper.toml"
     spec.write_text(SCREEN_SPEC.replace("screen = 12", "screen = 0\nassignment = \"cheapest\""))
@@ -251,7 +251,8 @@ def test_paper_pipeline_is_one_setting_away(cli, tmp_path):
     catalog = load_catalog("default")
     for row in result["variants"]:
         m = VariantMetrics.from_dict({**json.loads((out / "evaluations.json").read_text())[row["index"]]})
-        expected = assign({j: joint_points(m, j) for j in JOINT_TYPES}, catalog, 0.15).actuators
+        expected = assign({j: joint_points(m, j) for j in JOINT_TYPES}, catalog, 0.15,
+                          rms_by_joint_type(m)).actuators
         assert row["actuators"] == expected
 
 
