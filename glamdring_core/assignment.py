@@ -90,6 +90,8 @@ class Assignment:
     binding: dict[str, tuple[float, float]] = attrs.field(factory=dict, hash=False)
     """Uncovered joint type → its binding operating point (|q̇| rad/s, |τ| N·m): the one farthest outside the
     best motor's envelope, as named in its message."""
+    overheating: tuple[str, ...] = attrs.field(default=(), hash=False)
+    """Uncovered joint types whose peaks some motor covers but whose RMS torque none carries (:func:`runs_cool`)."""
 
     @property
     def ok(self) -> bool:
@@ -132,6 +134,7 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
     ratios: dict[str, float] = {}
     messages: list[str] = []
     binding: dict[str, tuple[float, float]] = {}
+    overheating: list[str] = []
     for joint in (j for j in JOINT_TYPES if j in points_by_joint):  # messages in JOINT_TYPES order
         p = as_points(points_by_joint[joint], what=f"points for {joint}")
         r = {a.name: coverage_ratio(a, p) for a in ranked}
@@ -147,6 +150,7 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
             messages.append(f"no catalogue motor covers joint {joint} continuously: RMS torque {rms:.1f} N·m with "
                             f"{margin:.0%} margin is above the rated torque of every motor that covers its peaks "
                             f"(largest: {best.name}, {best.rated_torque:.1f} N·m); it would overheat")
+            overheating.append(joint)
             continue
         best = min(ranked, key=lambda a: (r[a.name], -a.no_load_speed_model, a.cost))  # all-inf ties → fastest
         chosen[joint], ratios[joint] = None, r[best.name]
@@ -154,7 +158,7 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
         if len(p):
             speed, tau = p[int(np.argmax(demand_ratios(best, p)))]
             binding[joint] = (float(speed), float(tau))
-    return Assignment(chosen, messages, ratios, binding)
+    return Assignment(chosen, messages, ratios, binding, tuple(overheating))
 
 
 def _infeasible_message(joint: str, points: np.ndarray, best: Actuator, margin: float) -> str:

@@ -156,23 +156,16 @@ def evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend
             "bounds": observation_bounds(result, meta, d), "seed": 0,
             "physics_dt": float(tr.get("physics_dt", 0.005)), "control_dt": float(tr.get("control_dt", 0.01)),
             "action_mode": str(meta.get("action_mode", "increment")), "controller": bundle_controller(result, meta),
-            "init_phases": bundle_initial_phases(result), "terrain": bundle_terrain(result),
-            "excursion_seconds": float((result.spec.get("catalog") or {}).get("excursion_seconds", 0.0))}
+            "init_phases": bundle_initial_phases(result), **_judged_on(result)}
 
 
-def bundle_terrain(result: RunResult) -> Any:
-    """The ground the bundle's design was trained and judged on (its spec's ``[task] terrain``), None if flat."""
-    from glamdring_core.spec_model import TaskSpec
-    from glamdring_core.terrain import KINDS
+def _judged_on(result: RunResult) -> dict[str, Any]:
+    """The ``terrain`` and ``excursion_seconds`` options of the bundle's spec (validated when ``result.json`` was
+    loaded; a spec written before these fields gets their defaults: flat ground, every sample)."""
+    from glamdring_core.spec import spec_from_resolved
 
-    t = result.spec.get("task") or {}
-    kind = t.get("terrain", "flat")
-    if kind not in KINDS:
-        raise BundleError(f"result.json: spec.task.terrain = {kind!r}: expected one of {', '.join(KINDS)}")
-    defaults = TaskSpec()
-    return TaskSpec(terrain=kind, **{k: type(getattr(defaults, k))(t[k]) for k in
-                                     ("terrain_rms", "terrain_wavelength", "terrain_slope", "terrain_seed")
-                                     if k in t}).ground
+    spec = spec_from_resolved(result.spec, "result.json")
+    return {"terrain": spec.task.ground, "excursion_seconds": spec.catalog.excursion_seconds}
 
 
 def bundle_initial_phases(result: RunResult) -> tuple[float, ...] | None:

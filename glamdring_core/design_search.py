@@ -369,7 +369,8 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
     from glamdring_core.assignment import Assignment
     from glamdring_core.candidates import refine, refine_entry
-    from glamdring_core.ranking import better_or_equal, score_with_actuators
+    from glamdring_core.ranking import rank as rank_items
+    from glamdring_core.ranking import score_with_actuators
 
     t = ctx.spec.task
     as_built = revisit(ctx, variants, metrics, bounds, say)
@@ -391,13 +392,11 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
         done.append(rf)
         refine_log.append(refine_entry(rf, rank))
         write_json(ctx.out / "refine.json", refine_log)
-    best_first: list[Refined] = []
-    for r in (r for r in done if r.feasible):  # insertion keeps the earlier finalist first on a tie
-        score = score_with_actuators(t.objective, r.metrics, dict(r.actuators), ctx.margin, t.v_min, t.v_max)
-        at = next((i for i, b in enumerate(best_first) if not better_or_equal(
-            t.objective, score_with_actuators(t.objective, b.metrics, dict(b.actuators), ctx.margin, t.v_min,
-                                              t.v_max), score)), len(best_first))
-        best_first.insert(at, r)
+    feasible = [r for r in done if r.feasible]
+    scored = [(k, score_with_actuators(t.objective, r.metrics, dict(r.actuators), ctx.margin, t.v_min, t.v_max))
+              for k, r in enumerate(feasible)]
+    ranked = rank_items(plugins.registry("objective").get(t.objective), scored)  # stable: earlier first on a tie
+    best_first = [feasible[k] for k in ranked] + [feasible[k] for k, s in scored if s is None]
     chosen = next((r for r in best_first if gate is None or gate.accepts(r)), None)
     search["finalists"] = done
     return chosen, order, verdicts, [a.metrics for a in as_built], refine_log, summary

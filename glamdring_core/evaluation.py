@@ -158,8 +158,8 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
                         init_joint_noise=0.0, randomize_phases=False, controller=controller,
                         init_phases=init_phases)
     env = CPGVecEnv(list(robots), n, band, RewardConfig(), env_cfg,
-                    SimConfig(physics_dt=physics_dt, control_dt=control_dt, friction=friction,
-                                                   terrain=terrain), bounds=bounds, seed=seed)
+                    SimConfig(physics_dt=physics_dt, control_dt=control_dt, friction=friction, terrain=terrain),
+                    bounds=bounds, seed=seed)
     obs = env.reset()
     steps = int(round(total_s / control_dt))
     settle = int(round(settle_seconds / control_dt))

@@ -94,7 +94,7 @@ def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, c
     assignment = assign(points, catalog, margin, rms_by_joint_type(m))
     for joint, msg in zip([j for j in JOINT_TYPES if assignment.actuators[j] is None], assignment.messages, strict=True):
         speed, tau = assignment.binding.get(joint, (None, None))
-        reasons.append(Reason("thermal" if "continuously" in msg else "envelope", msg, joint, tau, speed))
+        reasons.append(Reason("thermal" if joint in assignment.overheating else "envelope", msg, joint, tau, speed))
     return Feasibility(not reasons, tuple(reasons), assignment)
 
 

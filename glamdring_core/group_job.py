@@ -56,9 +56,9 @@ class GroupJob:
     catalog: str = "default"
     """Actuator catalogue (registered name or TOML path) that checkpoint selection checks motor coverage against."""
     margin: float = 0.15
+    """Torque–speed envelope margin of the coverage check."""
     excursion_seconds: float = 0.0
     """Envelope excursions this short (s) are not operating points (``[catalog] excursion_seconds``)."""
-    """Torque–speed envelope margin of the coverage check."""
     objective: str = "speed"
     """Design objective that breaks ties in checkpoint selection (:mod:`glamdring_core.selection`)."""
     init_dir: str | None = None

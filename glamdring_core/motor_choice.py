@@ -38,6 +38,7 @@ import numpy as np
 from glamdring_core.actuator_model import Actuator, Catalog
 from glamdring_core.assignment import as_points
 from glamdring_core.evaluation import VariantMetrics
+from glamdring_core.feasibility import rms_by_joint_type
 from glamdring_core.kinematics import JOINT_TYPES, LEGS
 from glamdring_core.layout import QUADRUPED
 from glamdring_core.morphology import G
@@ -132,6 +133,8 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
     cool = np.ones((len(combos), len(JOINT_TYPES)), dtype=bool)
     headroom = np.full(len(combos), np.inf)
     points = {j: as_points(m.operating_points.get(j, [])) for j in JOINT_TYPES}
+    rated = np.array([a.rated_torque for a in acts])
+    rms = rms_by_joint_type(m) or {}
     for t, j in enumerate(JOINT_TYPES):
         a0, b0 = _power_coefficients(built[j], stats, cols[j])
         model = a0 + b0
@@ -140,10 +143,8 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
         ratio = np.array([_ratios(a, points[j]) for a in acts])  # (M, 3)
         c = combos[:, t]
         power[:, cols[j]] = correction * (k[:, None] * coef[c, 0] + (k * k)[:, None] * coef[c, 1])
-        rated = np.array([a.rated_torque for a in acts])
-        rms = float(np.sqrt(max(stats["tau_sq"][cols[j]].max(), 0.0)))
         covered[:, t] = np.maximum(k * ratio[c, 0], ratio[c, 1]) * (1.0 + limits.margin) <= 1.0
-        cool[:, t] = k * rms * (1.0 + limits.margin) <= rated[c]  # the choice keeps the margin (runs_cool)
+        cool[:, t] = k * rms[j] * (1.0 + limits.margin) <= rated[c]  # the choice keeps the margin (runs_cool)
         headroom = np.minimum(headroom, ratio[c, 2] / k / (1.0 + limits.margin))
     by_type = np.stack([power[:, cols[j]].max(axis=1) for j in JOINT_TYPES], axis=1)  # (C, 3)
     in_band = limits.v_min <= m.velocity <= limits.v_max
@@ -215,7 +216,6 @@ def non_dominated(estimates: Sequence[MotorSetEstimate]) -> list[MotorSetEstimat
 def cheapest_covering(m: VariantMetrics, catalog: Catalog, margin: float) -> dict[str, str] | None:
     """The paper's rule: per joint type the cheapest motor covering its points (None when one is uncovered)."""
     from glamdring_core.assignment import assign
-    from glamdring_core.feasibility import rms_by_joint_type
 
     a = assign({j: as_points(m.operating_points.get(j, [])) for j in JOINT_TYPES}, catalog, margin,
                rms_by_joint_type(m))

@@ -100,8 +100,9 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
     }
     if search is not None:
         result.update(search_record(ctx, variants, search, chosen))
-    if gate is not None and gate.record() is not None:
-        result["robustness_gate"] = gate.record()
+    gate_record = None if gate is None else gate.record()
+    if gate_record is not None:
+        result["robustness_gate"] = gate_record
     if chosen:
         idx, m, acts = chosen.variant, chosen.metrics, chosen.actuators
         v = variants[idx]

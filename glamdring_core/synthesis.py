@@ -262,6 +262,8 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     except EmptyDesignSpaceError as exc:  # no admissible geometry at all: an infeasible answer, not bad input
         return _infeasible_without_variants(ctx, str(exc), time.time() - t0)
     say(f"link bounds: upper {bounds.upper[0]:.3f}–{bounds.upper[1]:.3f} m, lower {bounds.lower[0]:.3f}–{bounds.lower[1]:.3f} m")
+    if spec.task.ground is not None:
+        say(f"ground: {spec.task.ground.summary()}")
     init = resolve_init(spec, bounds)
     ctx = attrs.evolve(ctx, init=init)
     say(f"init: {init.note}")

@@ -59,9 +59,6 @@ class Terrain:
     def is_flat(self) -> bool:
         return self.kind == "flat"
 
-    def to_dict(self) -> dict[str, Any]:
-        return attrs.asdict(self)
-
     @property
     def shape(self) -> tuple[int, int]:
         """(rows along y, columns along x) of :meth:`heights`."""
@@ -102,6 +99,7 @@ class Terrain:
         return 0.0 if self.is_flat else float(self.heights().min()) - PLANE_CLEARANCE
 
     def summary(self) -> str:
+        """One line for the terminal: the kind and its parameters."""
         if self.kind == "rough":
             return f"rough (RMS {self.rms * 100:.1f} cm, features ≈ {self.wavelength:.2f} m, seed {self.seed})"
         if self.kind == "slope":
