@@ -13,8 +13,8 @@ import time
 import mujoco
 import numpy as np
 
-from glamdring_core.backend import SimConfig
-from glamdring_core.robot_model import build_robot
+from glamdring_core.sim.backend import SimConfig
+from glamdring_robot_quadruped.writers import build_robot
 from glamdring_sim_mujoco.backend import MujocoBackend, compile_model
 from glamdring_sim_pybullet.backend import PybulletBackend, pb
 

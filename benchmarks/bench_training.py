@@ -14,12 +14,12 @@ import pstats
 
 import common as c
 
-from glamdring_core.presets import PRESETS
+from glamdring_core.spec.presets import PRESETS
 
 
 def profile_env(steps: int, n_envs: int = 32, top: int = 20) -> None:
     """Print the ``top`` entries by own time of ``steps`` random-action steps of a ``CPGVecEnv`` of ``n_envs``."""
-    from glamdring_core.env import CPGVecEnv
+    from glamdring_core.env.vec_env import CPGVecEnv
 
     env = CPGVecEnv([c.default_robot()], n_envs, c.BAND)
     env.reset()

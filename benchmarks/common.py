@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from glamdring_core.backend import SimConfig
-from glamdring_core.reward import Band
+from glamdring_core.env.reward import Band
+from glamdring_core.sim.backend import SimConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "default.toml"
@@ -44,9 +44,9 @@ def rate(work: float, fn: Callable[[], Any]) -> float:
 
 def default_robot(links: tuple[float, float] = DEFAULT_LINKS):
     """The robot of ``CPGQuadrupedEnv(l_upper, l_lower)``: nominal actuators, tuned PD, analytic stance."""
-    from glamdring_core.morphology import Body, Morphology, stance_pose
-    from glamdring_core.pd import tune_pd
-    from glamdring_core.robot_model import build_robot, nominal_actuators
+    from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
+    from glamdring_robot_quadruped.pd import tune_pd
+    from glamdring_robot_quadruped.writers import build_robot, nominal_actuators
 
     morph = Morphology(*links)
     acts = nominal_actuators()
@@ -84,7 +84,7 @@ def drive(env, steps: int, seed: int = 0) -> Callable[[], None]:
 
 def env_collection(robot, n_envs: int, steps: int, cfg: SimConfig = SimConfig()) -> dict[str, float]:
     """Control and physics steps/s (summed over envs) of a :class:`CPGVecEnv` of ``n_envs`` under random actions."""
-    from glamdring_core.env import CPGVecEnv
+    from glamdring_core.env.vec_env import CPGVecEnv
 
     env = CPGVecEnv([robot], n_envs, BAND, sim=cfg)
     env.reset()
@@ -132,7 +132,7 @@ def naive_env(n_envs: int, fused: bool = False):
 def ppo_rate(env, cfg, updates: int, seed: int = 0) -> float:
     """End-to-end env-steps/s of SB3 PPO (``make_ppo`` over ``env`` wrapped as training wraps it, e.g. reward
     normalisation) over ``updates`` updates after one warm-up update."""
-    from glamdring_core.ppo import make_ppo, set_torch_threads, wrap_for_training
+    from glamdring_core.training.ppo import make_ppo, set_torch_threads, wrap_for_training
 
     set_torch_threads(cfg.torch_threads)
     env = wrap_for_training(env, cfg)
@@ -148,8 +148,8 @@ def ppo_split(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
     """Where PPO's time goes per env-step (µs): the env's ``step_wait``, the update (``train``) and the rest of the
     collection (policy forward, tensors, buffer, reward normalisation), over ``updates`` updates after a warm-up one;
     with the end-to-end rate and its ratio to the raw control-step rate measured just before."""
-    from glamdring_core.env import CPGVecEnv
-    from glamdring_core.ppo import make_ppo, set_torch_threads, wrap_for_training
+    from glamdring_core.env.vec_env import CPGVecEnv
+    from glamdring_core.training.ppo import make_ppo, set_torch_threads, wrap_for_training
 
     robot = default_robot()
     raw_control = raw_mujoco(robot, raw_steps) / SimConfig().substeps
@@ -186,7 +186,7 @@ def ppo_pair(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
     """PPO env-steps/s over the batched :class:`CPGVecEnv` and over the naive ``DummyVecEnv`` (same config, n_envs),
     and the raw control-step rate (bare ``mj_step`` loop / substeps, the mean of one measurement just before and one
     just after the batched run) with ``over_raw_control`` = batched / raw control rate."""
-    from glamdring_core.env import CPGVecEnv
+    from glamdring_core.env.vec_env import CPGVecEnv
 
     robot = default_robot()
     raw_before = raw_mujoco(robot, raw_steps)
@@ -201,8 +201,8 @@ def ppo_pair(cfg, updates: int, raw_steps: int = 100_000) -> dict[str, float]:
 def spec_group(spec, group: int, out: Path):
     """``(ctx, variants, job)`` of group ``group`` of a resolved ``spec``, as synthesis builds them (bounds and
     variants written under ``out``)."""
-    from glamdring_core.candidates import Context
-    from glamdring_core.synthesis import group_job, stage_bounds, stage_variants
+    from glamdring_core.pipeline.context import Context
+    from glamdring_core.pipeline.synthesis import group_job, stage_bounds, stage_variants
 
     ctx = Context.create(spec, out)
     bounds = stage_bounds(ctx)
@@ -224,11 +224,11 @@ def time_to(budget_s: float, criterion: Callable[[list], bool], chunk_updates: i
 
     ``seconds`` counts PPO training wall time only (evaluations excluded); ``None`` if not reached.
     """
-    from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.group_job import make_env
-    from glamdring_core.ppo import make_ppo, set_torch_threads, wrap_for_training
-    from glamdring_core.training_callbacks import training_callbacks
-    from glamdring_core.training_log import TrainingLog
+    from glamdring_core.evaluation.rollouts import evaluate_variants
+    from glamdring_core.training.callbacks import training_callbacks
+    from glamdring_core.training.group_job import make_env
+    from glamdring_core.training.log import TrainingLog
+    from glamdring_core.training.ppo import make_ppo, set_torch_threads, wrap_for_training
 
     with tempfile.TemporaryDirectory() as tmp:
         job = default_group_job(preset, Path(tmp))

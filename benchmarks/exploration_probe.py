@@ -43,9 +43,9 @@ def probe(spec_path: str, seed: int, group: int, run_dir: Path, steps: int, mode
     from common import spec_group
 
     from glamdring_core import api
-    from glamdring_core.group_job import make_env
-    from glamdring_core.policy_io import load_policy
-    from glamdring_core.spec import override
+    from glamdring_core.spec.loader import override
+    from glamdring_core.training.group_job import make_env
+    from glamdring_core.training.policy_files import load_policy
 
     with tempfile.TemporaryDirectory() as tmp:
         job = spec_group(override(api.load_spec(spec_path), seed=seed), group, Path(tmp) / "ctx")[2]

@@ -2,8 +2,8 @@
 
 For each search seed S and group G of a spec (K variants in groups of 4), train group G exactly as the synthesis
 does (same variants, PD gains, seed ``S·1000 + G``, checkpoint selection), with the configuration's overrides of
-:class:`~glamdring_core.presets.TrainingConfig` (``--train key=value``) and
-:class:`~glamdring_core.reward.RewardConfig` (``--reward key=value``), then evaluate its variants (10 s, MuJoCo)
+:class:`~glamdring_core.spec.presets.TrainingConfig` (``--train key=value``) and
+:class:`~glamdring_core.env.reward.RewardConfig` (``--reward key=value``), then evaluate its variants (10 s, MuJoCo)
 and check them against the catalogue. Prints one JSON document: per group, every variant's velocity, upright flag
 and feasibility, the fall fraction over the last 20 % of training and the time to quality (training seconds until
 a checkpoint evaluation has 3 of 4 variants upright at ≥ 0.5 m/s).
@@ -60,14 +60,14 @@ def time_to_quality(log: dict, n_variants: int = 4, need: int = QUALITY_VARIANTS
 def run_one(args: tuple) -> dict:
     spec_path, seed, group, k, preset, train_over, reward_over, zeta, out = args
     from glamdring_core import api
-    from glamdring_core.feasibility import check_variant
-    from glamdring_core.group_job import evaluate_job
-    from glamdring_core.policy_io import load_policy
-    from glamdring_core.spec import override
-    from glamdring_core.training import train_group
+    from glamdring_core.judge.feasibility import check_variant
+    from glamdring_core.spec.loader import override
+    from glamdring_core.training.group_job import evaluate_job
+    from glamdring_core.training.group_training import train_group
+    from glamdring_core.training.policy_files import load_policy
 
     if zeta is not None:
-        import glamdring_core.pd as pd
+        import glamdring_robot_quadruped.pd as pd
 
         pd.tune_pd.__defaults__ = (pd.PDConstants(zeta=zeta), None)
     spec = override(api.load_spec(spec_path), preset=preset, seed=seed, k=k)

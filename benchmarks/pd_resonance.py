@@ -22,10 +22,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def measure(omega: float, zeta: float, k: int = 8, seconds: float = 10.0, seed: int = 0) -> dict:
-    import glamdring_core.pd as pd
-    from glamdring_core import api, synthesis
-    from glamdring_core.backend import SimConfig
-    from glamdring_core.env import CPGVecEnv, EnvConfig
+    import glamdring_robot_quadruped.pd as pd
+    from glamdring_core import api
+    from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
+    from glamdring_core.pipeline import synthesis
+    from glamdring_core.sim.backend import SimConfig
 
     defaults = pd.tune_pd.__defaults__
     pd.tune_pd.__defaults__ = (pd.PDConstants(zeta=zeta), None)

@@ -22,7 +22,7 @@ from typing import Any
 
 import common as c
 
-from glamdring_core.presets import PRESETS
+from glamdring_core.spec.presets import PRESETS
 
 TARGETS = {"env_over_raw": 0.8, "ppo_over_naive": 5.0, "ppo_over_raw_control": 0.4, "time_to_walk_s": 300.0,
            "time_to_quality_s": 300.0, "peak_rss_mb": 2048.0}

@@ -21,11 +21,11 @@ import attrs
 
 
 def main() -> None:
-    from glamdring_core import design_search as ds
-    from glamdring_core.candidates import Context
-    from glamdring_core.prior import resolve_init
-    from glamdring_core.spec import load_spec
-    from glamdring_core.synthesis import stage_bounds
+    from glamdring_core.pipeline import design_search as ds
+    from glamdring_core.pipeline.context import Context
+    from glamdring_core.pipeline.synthesis import stage_bounds
+    from glamdring_core.spec.loader import load_spec
+    from glamdring_core.training.prior import resolve_init
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("spec", type=Path)

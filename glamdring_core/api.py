@@ -1,5 +1,5 @@
 """Python API mirroring the CLI. The CLI is a thin layer over these functions; they take and return attrs objects
-and raise :class:`glamdring_core.errors.GlamdringError` subclasses for bad input.
+and raise :class:`glamdring_core.base.errors.GlamdringError` subclasses for bad input.
 
 A notebook session (docs/api.md): ``spec = load_spec(...)``; ``bounds(spec)``; ``sample(spec)``;
 ``model(spec, 0.3, 0.3)``; ``run_synthesis(...)``; ``result = load_result(DIR)``; ``evaluate(DIR)``;
@@ -13,10 +13,10 @@ from typing import Any
 
 import attrs
 
-from glamdring_core import plugins
-from glamdring_core.limits import check_api
-from glamdring_core.rundir import write_json, write_text
-from glamdring_core.spec import Spec, load_spec, override
+from glamdring_core.base.atomic_io import write_json, write_text
+from glamdring_core.base.limits import check_api
+from glamdring_core.extend import registry as plugins
+from glamdring_core.spec.loader import Spec, load_spec, override
 
 __all__ = ["load_spec", "resolve_spec", "list_plugins", "resolve_run", "RunOptions", "run_synthesis",
            "train_one_group", "regenerate_report", "bounds", "sample", "model", "evaluate", "load_result", "figures",
@@ -46,7 +46,7 @@ class RunOptions:
     def executor_name(self, spec: Spec) -> str:
         """The executor of the run: this option, else the spec's, else ``ray`` when a Ray address is given, else
         ``local``. A Ray address on the command line with another executor raises :class:`GlamdringError`."""
-        from glamdring_core.errors import GlamdringError
+        from glamdring_core.base.errors import GlamdringError
 
         name = self.executor or spec.search.executor
         if name is None:
@@ -97,8 +97,8 @@ def list_plugins() -> dict[str, Any]:
 
 def resolve_run(spec: Spec, options: RunOptions) -> dict[str, Any]:
     """Resolve every plugin a run needs (unknown names raise with the available list) and check the numeric run
-    options against their ranges (:data:`glamdring_core.limits.CLI`) before any work starts."""
-    from glamdring_core.limits import CLI
+    options against their ranges (:data:`glamdring_core.base.limits.CLI`) before any work starts."""
+    from glamdring_core.base.limits import CLI
 
     for key, value in (("run --workers", options.workers), ("run --ray-cpus-per-task", options.ray_cpus_per_task),
                        ("run --ray-retries", options.ray_max_retries)):
@@ -120,7 +120,7 @@ def resolve_run(spec: Spec, options: RunOptions) -> dict[str, Any]:
 
 def prepare_run_dir(spec: Spec, options: RunOptions) -> Path:
     """Create the run directory and write the resolved spec (``spec.resolved.toml``) and run options into it."""
-    from glamdring_core.spec import dump_toml, spec_to_toml_dict
+    from glamdring_core.spec.loader import dump_toml, spec_to_toml_dict
 
     out = Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -132,10 +132,10 @@ def prepare_run_dir(spec: Spec, options: RunOptions) -> Path:
 def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
     """Run Algorithm 1 for ``spec``; returns an outcome with ``feasible`` and ``summary``.
 
-    The run directory is locked for the run (a second run on it fails at once, :class:`~glamdring_core.rundir.
+    The run directory is locked for the run (a second run on it fails at once, :class:`~glamdring_core.base.atomic_io.
     RunLock`) and its fingerprint is checked before anything is written into it."""
-    from glamdring_core.rundir import RunLock, check_out_path, check_run_dir
-    from glamdring_core.synthesis import synthesize
+    from glamdring_core.base.atomic_io import RunLock, check_out_path, check_run_dir
+    from glamdring_core.pipeline.synthesis import synthesize
 
     out = check_out_path(options.out)
     with RunLock(out):
@@ -163,13 +163,13 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     """Train group ``group`` of the spec's variants alone (resuming from its checkpoint) and evaluate its variants."""
     import time
 
-    from glamdring_core.candidates import Context
-    from glamdring_core.errors import GlamdringError
-    from glamdring_core.group_job import evaluate_job
-    from glamdring_core.policy_io import load_policy
-    from glamdring_core.rundir import check_out_path, check_run_dir, write_json
-    from glamdring_core.synthesis import group_job, stage_bounds, stage_candidates
-    from glamdring_core.training import train_group
+    from glamdring_core.base.atomic_io import check_out_path, check_run_dir, write_json
+    from glamdring_core.base.errors import GlamdringError
+    from glamdring_core.pipeline.context import Context
+    from glamdring_core.pipeline.synthesis import group_job, stage_bounds, stage_candidates
+    from glamdring_core.training.group_job import evaluate_job
+    from glamdring_core.training.group_training import train_group
+    from glamdring_core.training.policy_files import load_policy
 
     plugins.registry("simulator").get(backend)
     check_out_path(out)
@@ -177,7 +177,7 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     check_run_dir(ctx.out, ctx.spec, ctx.backend)
     bounds = stage_bounds(ctx)
     if spec.screen > 0:  # the design search's candidates are screened from the init policy, as `run` does
-        from glamdring_core.prior import resolve_init
+        from glamdring_core.training.prior import resolve_init
 
         ctx = attrs.evolve(ctx, init=resolve_init(spec, bounds))
     variants, _ = stage_candidates(ctx, bounds, lambda _: None)
@@ -185,7 +185,7 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     if group not in groups:
         raise GlamdringError(f"--group {group}: allowed 0..{groups[-1]} ({len(groups)} groups of {spec.search.group_size})")
     job = attrs.evolve(group_job(ctx, group, variants, bounds), resume_checkpoint=True)
-    from glamdring_core import manifest
+    from glamdring_core.bundle import manifest
 
     group_files = [f"groups/{Path(job.out_dir).name}/{n}" for n in manifest.SUB_ARTEFACTS]
     if manifest.read_manifest(ctx.out) is not None:  # a finished run: its group policies must be the ones it wrote
@@ -208,12 +208,12 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
 def regenerate_report(directory: Path) -> list[Path]:
     """Rewrite ``report.md``, ``report.html``, ``variants.png``, ``envelopes.png`` and (when the groups'
     ``training.json`` are there) ``training.png`` of a run directory from ``result.json``."""
-    from glamdring_core import plots
-    from glamdring_core.bundle import load_result
-    from glamdring_core.catalog_files import load_catalog
-    from glamdring_core.kinematics import JOINT_TYPES
-    from glamdring_core.report import render_report
-    from glamdring_core.results import chosen_refinement
+    from glamdring_core.actuators.catalog import load_catalog
+    from glamdring_core.bundle.load import load_result
+    from glamdring_core.pipeline.bundle_writer import chosen_refinement
+    from glamdring_core.report import plots
+    from glamdring_core.report.markdown import render_report
+    from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
     result = load_result(directory)
     spec = result.spec
@@ -235,19 +235,19 @@ def regenerate_report(directory: Path) -> list[Path]:
         written.append(plots.plot_robustness(directory / "robustness.png", result.robustness, t["v_min"], t["v_max"],
                                              t["p_max"]))
     if result.screen is not None and (directory / "front.json").is_file():
-        from glamdring_core.front_plot import plot_pareto
-        from glamdring_core.rundir import read_json
-        from glamdring_core.schemas import FRONT
+        from glamdring_core.base.atomic_io import read_json
+        from glamdring_core.base.schemas import FRONT
+        from glamdring_core.report.front_plot import plot_pareto
 
         written.append(plot_pareto(directory / "pareto.png", read_json(directory / "front.json", FRONT), result))
-    from glamdring_core.results import group_training_logs
-    from glamdring_core.training_log import plot_groups
+    from glamdring_core.pipeline.bundle_writer import group_training_logs
+    from glamdring_core.training.log import plot_groups
 
     logs = group_training_logs(directory)
     if logs:
         written.append(plot_groups(directory / "training.png", logs))
     if result.gait is not None and (directory / "policy.safetensors").exists():
-        from glamdring_core.bundle import gait_trace
+        from glamdring_core.bundle.load import gait_trace
 
         _, trace = gait_trace(directory)
         g = result.gait
@@ -256,16 +256,16 @@ def regenerate_report(directory: Path) -> list[Path]:
     media = tuple(name for name in ("gait.gif", "gait.mp4") if (directory / name).is_file())
     write_text(directory / "report.md", render_report(result, media))
     written.append(directory / "report.md")
-    from glamdring_core.report_html import write_html
+    from glamdring_core.report.html import write_html
 
     written.append(write_html(result, directory))
     return written
 
 
 def bounds(spec: Spec) -> Any:
-    """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_core.morphology.LinkBounds`, m)."""
-    from glamdring_core.catalog_files import load_catalog
-    from glamdring_core.robot_family import family_for
+    """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_robot_quadruped.morphology.LinkBounds`, m)."""
+    from glamdring_core.actuators.catalog import load_catalog
+    from glamdring_core.robot.family import family_for
 
     return family_for(spec.robot, spec.source).link_bounds(spec.body.to_body(), load_catalog(spec.catalog.name),
                                                            spec.task.payload_mass)
@@ -273,16 +273,16 @@ def bounds(spec: Spec) -> Any:
 
 def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[Any]:
     """The spec's Latin-hypercube variants as the paper's pipeline (``[search] screen = 0``) samples them:
-    :class:`~glamdring_core.candidates.Variant` (link lengths m, group, PD gains with the nominal motors, stance
+    :class:`~glamdring_core.pipeline.context.Variant` (link lengths m, group, PD gains with the nominal motors, stance
     pose), without writing anything. With a design search the trained variants are the screen's candidates instead
     (``variants.json`` of a run). A ``k`` that ``[search] group_size`` does not divide is grouped by their greatest
     common divisor: groups only matter to training, not to the sample."""
     import math
     import tempfile
 
-    from glamdring_core.candidates import Context
-    from glamdring_core.spec import override as _override
-    from glamdring_core.synthesis import stage_bounds, stage_variants
+    from glamdring_core.pipeline.context import Context
+    from glamdring_core.pipeline.synthesis import stage_bounds, stage_variants
+    from glamdring_core.spec.loader import override as _override
 
     k = None if k is None else check_api("sample", "k", k)
     seed = None if seed is None else check_api("sample", "seed", seed)
@@ -295,15 +295,15 @@ def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[An
 
 
 def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | None = None) -> Any:
-    """The :class:`~glamdring_core.robot_model.RobotDescription` of one body of ``spec`` (link lengths in m),
+    """The :class:`~glamdring_robot_quadruped.writers.RobotDescription` of one body of ``spec`` (link lengths in m),
     with the spec's trunk and payload, PD gains tuned for the motors (catalogue names per joint type; default the
     nominal, strongest ones). ``robot_model.to_mjcf(desc, standalone=True)`` / ``to_urdf(desc)`` write it."""
     import tempfile
 
-    from glamdring_core.candidates import Context, robot_for, tuned_variant
-    from glamdring_core.catalog_files import load_catalog
-    from glamdring_core.morphology import Morphology
-    from glamdring_core.robot_model import nominal_actuators
+    from glamdring_core.actuators.catalog import load_catalog
+    from glamdring_core.pipeline.context import Context, robot_for, tuned_variant
+    from glamdring_robot_quadruped.morphology import Morphology
+    from glamdring_robot_quadruped.writers import nominal_actuators
 
     upper, lower = check_api("model", "upper", upper), check_api("model", "lower", lower)
 
@@ -318,8 +318,8 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
 
 
 def load_result(directory: str | Path) -> Any:
-    """A run directory's ``result.json`` as a typed :class:`~glamdring_core.result_record.RunResult`."""
-    from glamdring_core.bundle import load_result as _load
+    """A run directory's ``result.json`` as a typed :class:`~glamdring_core.bundle.record.RunResult`."""
+    from glamdring_core.bundle.load import load_result as _load
 
     return _load(directory)
 
@@ -328,15 +328,15 @@ def evaluate(directory: str | Path, backend: str = "mujoco", payload: float | No
              seconds: float | None = None, policy_format: str = "onnx") -> dict[str, Any]:
     """Re-evaluate a saved design in any engine (``glamdring evaluate``): the ``result.json`` metrics keys;
     ``policy_format`` ``onnx`` (the shipped actor) or ``torch``."""
-    from glamdring_core.bundle import evaluate_bundle
+    from glamdring_core.bundle.load import evaluate_bundle
 
     plugins.registry("simulator").get(backend)
     return evaluate_bundle(directory, backend, payload, seconds, policy_format)
 
 
 def controller(directory: str | Path) -> Any:
-    """The bundle's deployable :class:`~glamdring_core.deploy.Controller` (no torch needed)."""
-    from glamdring_core.deploy import Controller
+    """The bundle's deployable :class:`~glamdring_core.bundle.deploy.Controller` (no torch needed)."""
+    from glamdring_core.bundle.deploy import Controller
 
     return Controller.from_bundle(directory)
 
@@ -344,11 +344,11 @@ def controller(directory: str | Path) -> Any:
 def figures(directory: str | Path) -> dict[str, Any]:
     """A run directory's figures as matplotlib ``Figure`` objects (variants, envelopes, training, gait; no backend is
     chosen, nothing is written): ``figures(DIR)["variants"]`` shows inline in a notebook."""
-    from glamdring_core import plots
-    from glamdring_core.catalog_files import load_catalog
-    from glamdring_core.kinematics import JOINT_TYPES
-    from glamdring_core.results import chosen_refinement, group_training_logs
-    from glamdring_core.training_log import plot_groups
+    from glamdring_core.actuators.catalog import load_catalog
+    from glamdring_core.pipeline.bundle_writer import chosen_refinement, group_training_logs
+    from glamdring_core.report import plots
+    from glamdring_core.training.log import plot_groups
+    from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
     d = Path(directory)
     result = load_result(d)
@@ -368,7 +368,7 @@ def figures(directory: str | Path) -> dict[str, Any]:
     if logs:
         out["training"] = plot_groups(None, logs)
     if result.gait is not None and (d / "policy.safetensors").exists():
-        from glamdring_core.bundle import gait_trace
+        from glamdring_core.bundle.load import gait_trace
 
         _, trace = gait_trace(d)
         out["gait"] = plots.plot_gait(None, trace, title=f"Selected design: nearest gait {result.gait.nearest} "

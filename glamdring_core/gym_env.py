@@ -2,7 +2,7 @@
 
 ``import glamdring_core`` registers it; then ``gymnasium.make("glamdring/CPGQuadruped-v0", l_upper=0.3,
 l_lower=0.3)``. It is the same robot, CPG, observation and reward as the batched training env
-(:class:`glamdring_core.env.CPGVecEnv`) with one env; ``terminated`` on a fall, ``truncated`` at the episode length.
+(:class:`glamdring_core.env.vec_env.CPGVecEnv`) with one env; ``terminated`` on a fall, ``truncated`` at the episode length.
 
 Constructor kwargs:
 
@@ -18,8 +18,8 @@ Constructor kwargs:
 ``render_mode`` None     or ``"rgb_array"``
 ==============  =======  =====================================================
 
-Each numeric kwarg must be finite and inside its range (:data:`glamdring_core.limits.API`, docs/reliability.md):
-:class:`~glamdring_core.errors.ArgumentError` (a ``GlamdringError`` and a ``ValueError``) otherwise.
+Each numeric kwarg must be finite and inside its range (:data:`glamdring_core.base.limits.API`, docs/reliability.md):
+:class:`~glamdring_core.base.errors.ArgumentError` (a ``GlamdringError`` and a ``ValueError``) otherwise.
 """
 
 from __future__ import annotations
@@ -29,11 +29,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from glamdring_core.observation import DEFAULT_CONTROLLER
+from glamdring_core.env.observation import DEFAULT_CONTROLLER
 
 
 class CPGQuadrupedEnv(gym.Env):
-    """One CPG-driven quadruped; observation and action spaces as :class:`glamdring_core.env.CPGVecEnv`.
+    """One CPG-driven quadruped; observation and action spaces as :class:`glamdring_core.env.vec_env.CPGVecEnv`.
 
     Build it for the default body (the kwargs above), or for any body and motor set with :meth:`from_spec`
     (a spec's trunk, payload, catalogue, band and training action mode) or :meth:`from_bundle` (a synthesis'
@@ -51,13 +51,13 @@ class CPGQuadrupedEnv(gym.Env):
                  render_mode: str | None = None, *, robot: Any = None, bounds: Any = None,
                  action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER, fused: bool = True,
                  init_phases: Any = None) -> None:
-        from glamdring_core.env import CPGVecEnv, EnvConfig
-        from glamdring_core.errors import ArgumentError
-        from glamdring_core.limits import check_api
-        from glamdring_core.morphology import Body, Morphology, stance_pose
-        from glamdring_core.pd import tune_pd
-        from glamdring_core.reward import Band
-        from glamdring_core.robot_model import build_robot, nominal_actuators
+        from glamdring_core.base.errors import ArgumentError
+        from glamdring_core.base.limits import check_api
+        from glamdring_core.env.reward import Band
+        from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
+        from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
+        from glamdring_robot_quadruped.pd import tune_pd
+        from glamdring_robot_quadruped.writers import build_robot, nominal_actuators
 
         if render_mode not in (None, "rgb_array"):
             raise ArgumentError("render_mode", render_mode, "None or 'rgb_array'")
@@ -87,14 +87,14 @@ class CPGQuadrupedEnv(gym.Env):
 
     @classmethod
     def from_spec(cls, spec: Any, upper: float, lower: float, **kwargs: Any) -> CPGQuadrupedEnv:
-        """The env of one variant (``upper``, ``lower`` in m) of a spec (a path or a :class:`~glamdring_core.spec.
+        """The env of one variant (``upper``, ``lower`` in m) of a spec (a path or a :class:`~glamdring_core.spec.loader.
         Spec`): its trunk, payload, nominal motors of its catalogue, tuned PD, velocity band, power budget, link box
         and training action mode."""
-        from glamdring_core.candidates import Context, robot_for, tuned_variant
-        from glamdring_core.morphology import Morphology
-        from glamdring_core.robot_model import nominal_actuators
-        from glamdring_core.spec import Spec, load_spec
-        from glamdring_core.synthesis import stage_bounds
+        from glamdring_core.pipeline.context import Context, robot_for, tuned_variant
+        from glamdring_core.pipeline.synthesis import stage_bounds
+        from glamdring_core.spec.loader import Spec, load_spec
+        from glamdring_robot_quadruped.morphology import Morphology
+        from glamdring_robot_quadruped.writers import nominal_actuators
 
         s = spec if isinstance(spec, Spec) else load_spec(spec)
         import tempfile
@@ -118,8 +118,8 @@ class CPGQuadrupedEnv(gym.Env):
         action mode), e.g. to run the bundle's ``policy.onnx`` in a gymnasium loop."""
         from pathlib import Path
 
-        from glamdring_core.bundle import design_robot, evaluation_options, load_result
-        from glamdring_core.training import read_policy_meta
+        from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
+        from glamdring_core.training.group_training import read_policy_meta
 
         d = Path(directory)
         result = load_result(d)
@@ -156,8 +156,8 @@ class CPGQuadrupedEnv(gym.Env):
                 import tempfile
                 from pathlib import Path
 
-                from glamdring_core.render import PyBulletPainter
-                from glamdring_core.robot_model import to_urdf
+                from glamdring_core.report.video import PyBulletPainter
+                from glamdring_robot_quadruped.writers import to_urdf
 
                 self._urdf_dir = tempfile.TemporaryDirectory()
                 urdf = Path(self._urdf_dir.name) / "robot.urdf"

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner, Result
 
-from glamdring_core import plugins
 from glamdring_core.cli import main
+from glamdring_core.extend import registry as plugins
 from tests.helpers import PERMISSIVE, tree_state
 
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from glamdring_core import plugins
 from glamdring_core.actuators import load_catalog, no_load_check
-from glamdring_core.errors import DuplicatePluginError
+from glamdring_core.base.errors import DuplicatePluginError
+from glamdring_core.extend import registry as plugins
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins" / "glamdring-acme-catalog"
 
@@ -30,7 +30,7 @@ def test_acme_not_registered_without_the_entry_point():
 
 def test_plugin_registering_default_again_is_a_duplicate(extra_entry_points, tmp_path):
     (tmp_path / "acme_dup_plugin.py").write_text(
-        "from glamdring_core.hookspecs import hookimpl\n\n"
+        "from glamdring_core.extend.hookspecs import hookimpl\n\n"
         "@hookimpl\n"
         "def glamdring_register_catalogs(register):\n"
         "    register('default', 'elsewhere.toml')\n"

@@ -18,7 +18,7 @@ from glamdring_core.actuators import (
     load_catalog,
     torque_headroom,
 )
-from glamdring_core.errors import CatalogError, GlamdringError, UnknownPluginError
+from glamdring_core.base.errors import CatalogError, GlamdringError, UnknownPluginError
 
 
 @pytest.fixture(scope="module")

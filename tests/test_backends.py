@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from glamdring_core.backend import Backend, BatchState, SimConfig
-from glamdring_core.errors import FieldError
-from glamdring_core.plugins import registry
-from glamdring_core.robot_model import build_robot
+from glamdring_core.base.errors import FieldError
+from glamdring_core.extend.registry import registry
+from glamdring_core.sim.backend import Backend, BatchState, SimConfig
+from glamdring_robot_quadruped.writers import build_robot
 
 SIMULATORS = registry("simulator").names()
 SHORT, MID, LONG = (0.118, 0.13), (0.3, 0.3), (0.52, 0.5)

@@ -11,9 +11,9 @@ import attrs
 import numpy as np
 import pytest
 
-from glamdring_core.errors import FieldError
-from glamdring_core.kinematics import foot_position_sagittal, hip_to_foot_distance
-from glamdring_core.morphology import (
+from glamdring_core.base.errors import FieldError
+from glamdring_robot_quadruped.kinematics import foot_position_sagittal, hip_to_foot_distance
+from glamdring_robot_quadruped.morphology import (
     FOOT_RADIUS,
     HIP_GIMBAL_RADIUS,
     KNEE_LIMITS,
@@ -155,7 +155,7 @@ def test_admissibility_rules():
 
 
 def test_bad_morphology_is_a_field_error():
-    from glamdring_core.errors import FieldError
+    from glamdring_core.base.errors import FieldError
 
     with pytest.raises(FieldError, match="l_upper"):
         Morphology(-0.1, 0.2)
@@ -173,12 +173,12 @@ def test_every_constant_is_documented():
 
 
 def test_bounds_cli_json():
-    pytest.importorskip("glamdring_core.spec")
+    pytest.importorskip("glamdring_core.spec.loader")
     pytest.importorskip("glamdring_core.actuators")
     from click.testing import CliRunner
 
     from glamdring_core.cli.design import bounds
-    from glamdring_core.spec import bundled_spec
+    from glamdring_core.spec.loader import bundled_spec
 
     r = CliRunner().invoke(bounds, [str(bundled_spec("default")), "--json"])
     assert r.exit_code == 0, r.output

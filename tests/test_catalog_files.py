@@ -16,8 +16,8 @@ from glamdring_core.actuators import (
     load_catalog_file,
     no_load_check,
 )
+from glamdring_core.base.errors import CatalogError
 from glamdring_core.cli.catalog import catalog as catalog_cli
-from glamdring_core.errors import CatalogError
 
 FIELDS = ("name", "vendor", "family", "gear_ratio", "kt", "kt_side", "resistance", "resistance_convention", "voltage",
           "efficiency", "i_max", "peak_torque", "rated_torque", "no_load_speed", "mass", "cost", "sources", "derived")

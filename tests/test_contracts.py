@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from glamdring_core import contracts, plugins
-from glamdring_core.robot_model import build_robot
+from glamdring_core.extend import contracts
+from glamdring_core.extend import registry as plugins
+from glamdring_robot_quadruped.writers import build_robot
 
 
 def _names(kind: str) -> list[str]:

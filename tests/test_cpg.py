@@ -13,10 +13,10 @@ from glamdring_controller_hopf import ACTION_DIM, OBS_DIM, HopfConfig, HopfCPG, 
 from glamdring_controller_hopf.config import HIP_ROLL_SIGN, I_PHI
 from glamdring_controller_hopf.dynamics import euler_limit_cycle, hopf_derivatives, locked_radius
 from glamdring_controller_hopf.trace import DEFAULT_JOINT_HIGH, DEFAULT_JOINT_LOW, measured_frequency
+from glamdring_core.base.errors import FieldError
 from glamdring_core.cli.cpg import cpg as cpg_cli
-from glamdring_core.controller import Controller, check_controller
-from glamdring_core.errors import FieldError
-from glamdring_core.gaits import (
+from glamdring_core.env.controller import Controller, check_controller
+from glamdring_core.env.gaits import (
     CANONICAL_GAITS,
     GAIT_NAMES,
     canonical_phase_matrix,
@@ -25,7 +25,7 @@ from glamdring_core.gaits import (
     time_averaged_phase_matrix,
     wrap_phase,
 )
-from glamdring_core.plugins import registry
+from glamdring_core.extend.registry import registry
 
 STANCE = default_stance()
 LOW, HIGH = np.array(DEFAULT_JOINT_LOW), np.array(DEFAULT_JOINT_HIGH)

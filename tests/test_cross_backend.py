@@ -1,6 +1,6 @@
 """Cross-engine regression: the same variant under the same open-loop CPG command agrees in MuJoCo and PyBullet.
 
-Pinned tolerances (glamdring_core.crosscheck.TOLERANCES, measured on seven sampled variants, docs/simulators.md):
+Pinned tolerances (glamdring_core.verify.open_loop_crosscheck.TOLERANCES, measured on seven sampled variants, docs/simulators.md):
 standing height ±5 %, mean forward velocity ±0.10 m/s, mean per-actuator power ±35 %.
 """
 
@@ -12,9 +12,9 @@ import pytest
 from click.testing import CliRunner
 
 from glamdring_core.cli import main
-from glamdring_core.crosscheck import TOLERANCES, crosscheck
-from glamdring_core.robot_model import build_robot
-from glamdring_core.spec import bundled_spec
+from glamdring_core.spec.loader import bundled_spec
+from glamdring_core.verify.open_loop_crosscheck import TOLERANCES, crosscheck
+from glamdring_robot_quadruped.writers import build_robot
 
 
 @pytest.mark.parametrize("legs", [(0.16, 0.18), (0.3, 0.3), (0.54, 0.5)])
@@ -45,7 +45,7 @@ def test_crosscheck_of_a_bundle_holds_the_engines_to_one_verdict(cli, feasible_b
     verdict, and velocity, CoT, peak power and the simulated payload margin within the documented tolerances."""
     import json
 
-    from glamdring_core.bundle_crosscheck import BUNDLE_TOLERANCES, ENGINES
+    from glamdring_core.verify.policy_crosscheck import BUNDLE_TOLERANCES, ENGINES
 
     res = cli(["crosscheck", str(feasible_bundle), "--json"])
     assert res.exit_code == 0, res.output

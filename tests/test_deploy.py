@@ -73,7 +73,7 @@ def test_deploy_controller_without_torch_matches_glamdring_evaluate(feasible_bun
     evaluated = _evaluated(cli, feasible_bundle)
     code = (
         "import json, sys\n"
-        "from glamdring_core.deploy import Controller\n"
+        "from glamdring_core.bundle.deploy import Controller\n"
         f"c = Controller.from_bundle({str(feasible_bundle)!r})\n"
         f"r = c.rollout({str(feasible_bundle / 'robot.xml')!r})\n"
         "assert 'torch' not in sys.modules and 'stable_baselines3' not in sys.modules, 'torch/SB3 imported'\n"
@@ -89,8 +89,8 @@ def test_deploy_controller_without_torch_matches_glamdring_evaluate(feasible_bun
 def test_rollout_matches_evaluate_on_the_quick_presets_window(feasible_bundle, cli, tmp_path):
     """A quick-preset-like bundle without an 8-minute quick run: the smoke bundle re-signed with the quick preset's
     evaluation window (1 s settling + 10 s; its action settings are the smoke preset's already)."""
-    from glamdring_core.deploy import Controller
-    from glamdring_core.presets import PRESETS
+    from glamdring_core.bundle.deploy import Controller
+    from glamdring_core.spec.presets import PRESETS
 
     quick, smoke = PRESETS["quick"], PRESETS["smoke"]
     assert (quick.action_mode, quick.physics_dt, quick.control_dt) == (smoke.action_mode, smoke.physics_dt,
@@ -112,7 +112,7 @@ def test_rollout_matches_evaluate_on_the_quick_presets_window(feasible_bundle, c
 
 def test_rollout_matches_evaluate_on_a_bundle_trained_from_scratch(cli, tmp_path):
     """The other initialisation: a smoke synthesis with ``[training] init = "scratch"`` (no prior)."""
-    from glamdring_core.deploy import Controller
+    from glamdring_core.bundle.deploy import Controller
     from tests.helpers import PERMISSIVE
 
     spec = tmp_path / "scratch.toml"
@@ -128,10 +128,10 @@ def test_the_env_and_the_deploy_controller_build_one_controller(feasible_bundle)
     """One controller setup (observation.make_controller) and one default family name for every entry point."""
     import inspect
 
-    from glamdring_core.bundle import bundle_controller, load_result
-    from glamdring_core.deploy import Controller
+    from glamdring_core.bundle.deploy import Controller
+    from glamdring_core.bundle.load import bundle_controller, load_result
+    from glamdring_core.env.observation import DEFAULT_CONTROLLER, EnvConfig
     from glamdring_core.gym_env import CPGQuadrupedEnv
-    from glamdring_core.observation import DEFAULT_CONTROLLER, EnvConfig
 
     ctrl = Controller.from_bundle(feasible_bundle)
     env = CPGQuadrupedEnv.from_bundle(feasible_bundle)

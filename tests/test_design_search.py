@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from glamdring_core.actuators import load_catalog
-from glamdring_core.evaluation import VariantMetrics
-from glamdring_core.feasibility import payload_margin
-from glamdring_core.kinematics import JOINT_TYPES
-from glamdring_core.morphology import DEFAULT_RULES, LinkBounds, admissible_mask
-from glamdring_core.motor_choice import Limits, best_motor_set, non_dominated, price_motor_sets
-from glamdring_core.pareto import pareto_mask
-from glamdring_core.screen import screen_points
+from glamdring_core.base.pareto import pareto_mask
+from glamdring_core.evaluation.rollouts import VariantMetrics
+from glamdring_core.judge.feasibility import payload_margin
+from glamdring_core.judge.motor_sets import Limits, best_motor_set, non_dominated, price_motor_sets
+from glamdring_core.pipeline.screen import screen_points
+from glamdring_robot_quadruped.kinematics import JOINT_TYPES
+from glamdring_robot_quadruped.morphology import DEFAULT_RULES, LinkBounds, admissible_mask
 
 SCREEN_SPEC = """
 [task]
@@ -159,7 +159,7 @@ def test_screened_synthesis_writes_front_pareto_and_finalists(screened_run):
 
 def test_each_candidate_keeps_its_own_best_checkpoint(screened_run):
     """``[search] checkpoint = "variant"`` (the default): every trained candidate has its own policy directory."""
-    from glamdring_core.training import load_policy, variant_dir
+    from glamdring_core.training.group_training import load_policy, variant_dir
 
     evaluations = json.loads((screened_run / "evaluations.json").read_text())
     for v in json.loads((screened_run / "variants.json").read_text()):
@@ -176,11 +176,11 @@ def test_each_candidate_keeps_its_own_best_checkpoint(screened_run):
 
 def test_variant_bests_are_kept_per_variant_not_per_group(monkeypatch, tmp_path):
     """A checkpoint that is worse for the group but better for one variant becomes that variant's best only."""
-    import glamdring_core.group_job as gj
-    import glamdring_core.training_callbacks as tr
-    from glamdring_core.presets import PRESETS
-    from glamdring_core.reward import Band, RewardConfig
-    from glamdring_core.training_log import TrainingLog
+    import glamdring_core.training.callbacks as tr
+    import glamdring_core.training.group_job as gj
+    from glamdring_core.env.reward import Band, RewardConfig
+    from glamdring_core.spec.presets import PRESETS
+    from glamdring_core.training.log import TrainingLog
 
     def metrics(velocity: float, cot: float) -> VariantMetrics:
         points = {j: [[1.0, 1.0], [-2.0, 3.0]] for j in JOINT_TYPES}
@@ -235,7 +235,7 @@ def test_paper_pipeline_is_one_setting_away(cli, tmp_path):
     """screen = 0 and assignment = "cheapest": no screen, K Latin-hypercube bodies on the nominal motor, the
     cheapest covering motors (the paper's pipeline)."""
     from glamdring_core.actuators import assign
-    from glamdring_core.feasibility import joint_points, rms_by_joint_type
+    from glamdring_core.judge.feasibility import joint_points, rms_by_joint_type
 
     spec = tmp_path / "paper.toml"
     spec.write_text(SCREEN_SPEC.replace("screen = 12", "screen = 0\nassignment = \"cheapest\""))
@@ -261,9 +261,9 @@ def test_the_cot_design_search_pays_for_efficiency(tmp_path):
     objective or the paper's pipeline (``screen = 0``) with the default ``w_power``."""
     from types import SimpleNamespace
 
-    from glamdring_core.candidates import training_reward
-    from glamdring_core.reward import RewardConfig
-    from glamdring_core.spec import load_spec
+    from glamdring_core.env.reward import RewardConfig
+    from glamdring_core.pipeline.context import training_reward
+    from glamdring_core.spec.loader import load_spec
 
     def weight(extra: str, objective: str = "cot") -> float:
         spec = tmp_path / f"s{abs(hash((extra, objective)))}.toml"
@@ -290,10 +290,10 @@ def test_the_revisit_takes_a_new_set_only_if_the_gait_passes_with_it(monkeypatch
 
     import attrs
 
-    import glamdring_core.candidates as candidates
-    import glamdring_core.design_search as ds
-    from glamdring_core.candidates import Context, Variant
-    from glamdring_core.spec import load_spec
+    import glamdring_core.pipeline.context as candidates
+    import glamdring_core.pipeline.design_search as ds
+    from glamdring_core.pipeline.context import Context, Variant
+    from glamdring_core.spec.loader import load_spec
 
     m, built = _metrics(screened_run)
     variant = Variant.from_dict(json.loads((screened_run / "variants.json").read_text())[0])

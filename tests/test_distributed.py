@@ -22,9 +22,9 @@ from tests.helpers import PERMISSIVE, stable_result
 
 ray = pytest.importorskip("ray")
 
+from glamdring_core.base.errors import GlamdringError  # noqa: E402
 from glamdring_core.builtin.executors import RayExecutor, RaySettings, TaskFailed  # noqa: E402
-from glamdring_core.errors import GlamdringError  # noqa: E402
-from glamdring_core.remote import Parcel, Shipped, ShippedTask, land  # noqa: E402
+from glamdring_core.training.remote import Parcel, Shipped, ShippedTask, land  # noqa: E402
 
 LOOPBACK = "127.0.0.1"
 K, SEED = 8, 5  # 2 groups of 4 at the smoke budget
@@ -202,9 +202,9 @@ def _write_files(job) -> str:
 
 
 def test_a_shipped_task_never_writes_into_the_run_directory(tmp_path):
-    from glamdring_core.presets import PRESETS
-    from glamdring_core.reward import Band, RewardConfig
-    from glamdring_core.training import GroupJob
+    from glamdring_core.env.reward import Band, RewardConfig
+    from glamdring_core.spec.presets import PRESETS
+    from glamdring_core.training.group_training import GroupJob
 
     run_dir = tmp_path / "run" / "groups" / "g03"
     job = GroupJob(group=3, robots=(), band=Band(0.1, 1.0, 100.0), cfg=PRESETS["smoke"], reward=RewardConfig(),
@@ -230,10 +230,10 @@ class _LosesGroupOne:
 
 
 def test_a_group_that_fails_for_good_is_one_line_and_leaves_the_finished_groups(tmp_path):
-    from glamdring_core.presets import PRESETS
-    from glamdring_core.remote import run_shipped
-    from glamdring_core.reward import Band, RewardConfig
-    from glamdring_core.training import GroupJob
+    from glamdring_core.env.reward import Band, RewardConfig
+    from glamdring_core.spec.presets import PRESETS
+    from glamdring_core.training.group_training import GroupJob
+    from glamdring_core.training.remote import run_shipped
 
     jobs = [GroupJob(group=g, robots=(), band=Band(0.1, 1.0, 100.0), cfg=PRESETS["smoke"], reward=RewardConfig(),
                      out_dir=str(tmp_path / "groups" / f"g{g:02d}"), seed=g) for g in (0, 1)]
@@ -247,7 +247,7 @@ def test_a_group_that_fails_for_good_is_one_line_and_leaves_the_finished_groups(
 
 @pytest.mark.parametrize("name", ["../escape", "/etc/passwd", "a/../../b", ""])
 def test_landing_refuses_paths_outside_the_group_directory(tmp_path, name):
-    from glamdring_core.errors import BundleError
+    from glamdring_core.base.errors import BundleError
 
     with pytest.raises(BundleError, match="not a path inside its group directory"):
         land(Shipped([], {name: b"x"}, "0"), tmp_path / "g00")
@@ -273,7 +273,7 @@ def test_ray_address_needs_the_ray_executor(cli, spec, tmp_path):
 
 def test_spec_keys_and_environment_choose_the_cluster(tmp_path, monkeypatch):
     from glamdring_core import api
-    from glamdring_core.spec import load_spec
+    from glamdring_core.spec.loader import load_spec
 
     p = tmp_path / "s.toml"
     p.write_text(PERMISSIVE.format(k=4, seed=0).replace("[search]", f'[search]\nray_address = "{LOOPBACK}:6390"\n'

@@ -6,9 +6,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from glamdring_core.env import CPGVecEnv, EnvConfig
-from glamdring_core.reward import Band, RewardConfig
-from glamdring_core.robot_model import build_robot
+from glamdring_core.env.reward import Band, RewardConfig
+from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
+from glamdring_robot_quadruped.writers import build_robot
 
 BAND = Band(0.3, 2.0, 100.0)
 
@@ -71,7 +71,7 @@ def test_reward_terms_and_fall_penalty(robots):
     assert {"reward_vel", "reward_power", "reward_effort", "reward_smooth", "reward_fall",
             "reward_velocity_violation", "reward_power_violation"} <= set(terms)
     assert rew[0] == pytest.approx(sum(float(v[0]) for v in terms.values()), rel=1e-5)
-    from glamdring_core.reward import compute_reward
+    from glamdring_core.env.reward import compute_reward
 
     kw = dict(v_forward=np.array([1.0]), v_forward_avg=np.array([1.0]), v_lateral=np.zeros(1), yaw_rate=np.zeros(1),
               projected_gravity=np.array([[0, 0, -1.0]]), power=np.zeros((1, 12)), power_avg=np.zeros((1, 12)),
@@ -87,7 +87,7 @@ def test_reward_terms_and_fall_penalty(robots):
 def test_ramp_velocity_reward_keeps_paying_up_to_the_target():
     """Defect 4 of the learning issue: the old band reward was flat from 0.35 to 0.85 m/s, so a policy had no
     reason to walk faster than v_min. The ramp pays in proportion up to v_target = v_min + 0.6 m/s."""
-    from glamdring_core.reward import compute_reward
+    from glamdring_core.env.reward import compute_reward
 
     def r_vel(cfg, v):
         n = len(v)
@@ -126,18 +126,18 @@ def test_ppo_trains_through_reward_normalisation_and_leaves_no_temp_folders(robo
 
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from glamdring_core.policy_io import _return_stats, restore_return_stats
-    from glamdring_core.ppo import make_ppo, wrap_for_training
-    from glamdring_core.presets import PRESETS
-    from glamdring_core.training_callbacks import training_callbacks
+    from glamdring_core.spec.presets import PRESETS
+    from glamdring_core.training.callbacks import training_callbacks
+    from glamdring_core.training.policy_files import _return_stats, restore_return_stats
+    from glamdring_core.training.ppo import make_ppo, wrap_for_training
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3 would put its /tmp/SB3-<date> folders
     cfg = PRESETS["smoke"]
     assert cfg.normalize_reward
     env = wrap_for_training(CPGVecEnv(robots[:2], 4, BAND), cfg)
     assert isinstance(env, VecNormalize) and not env.norm_obs and env.norm_reward
-    from glamdring_core.training import GroupJob
-    from glamdring_core.training_log import TrainingLog
+    from glamdring_core.training.group_training import GroupJob
+    from glamdring_core.training.log import TrainingLog
 
     model = make_ppo(env, cfg, seed=0)
     job = GroupJob(0, tuple(robots[:2]), BAND, cfg, RewardConfig(), str(tmp_path / "g"), 0, progress=False)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from glamdring_core.env.gaits import CANONICAL_GAITS, circular_differences, classify, random_baseline_distance
 from glamdring_core.experiments import (
     EVAL_PAYLOAD_FRACTIONS,
     METHODS,
@@ -20,7 +21,6 @@ from glamdring_core.experiments import (
     run_ablation,
 )
 from glamdring_core.experiments.paper import GAIT_SWEEP, GAIT_SWEEP_K
-from glamdring_core.gaits import CANONICAL_GAITS, circular_differences, classify, random_baseline_distance
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

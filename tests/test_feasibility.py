@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from glamdring_core import plugins, ranking
 from glamdring_core.actuators import load_catalog
-from glamdring_core.evaluation import VariantMetrics, bin_operating_points
-from glamdring_core.feasibility import check_variant, check_with_actuators, payload_margin, summarise
+from glamdring_core.evaluation.rollouts import VariantMetrics, bin_operating_points
+from glamdring_core.extend import registry as plugins
+from glamdring_core.judge import ranking
+from glamdring_core.judge.feasibility import check_variant, check_with_actuators, payload_margin, summarise
 
 CAT = load_catalog("default")
 
@@ -111,7 +112,7 @@ def test_binning_keeps_max_torque_per_speed_bin():
 
 
 def test_a_brief_torque_spike_is_not_an_operating_point_when_excursions_are_tolerated():
-    from glamdring_core.evaluation import sustained_points
+    from glamdring_core.evaluation.rollouts import sustained_points
 
     tau = np.array([1, 1, 5, 1, 1, 3, 3, 3, 1, np.nan, np.nan], float)[:, None]
     qd = np.arange(11, dtype=float)[:, None]
@@ -124,9 +125,9 @@ def test_a_brief_torque_spike_is_not_an_operating_point_when_excursions_are_tole
 
 
 def test_the_excursion_tolerance_only_lowers_the_logged_envelope():
-    from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.reward import Band
-    from glamdring_core.robot_model import build_robot
+    from glamdring_core.env.reward import Band
+    from glamdring_core.evaluation.rollouts import evaluate_variants
+    from glamdring_robot_quadruped.writers import build_robot
 
     robot = build_robot((0.3, 0.3))
     every, tolerant = (evaluate_variants([robot], None, Band(0.0, 5.0, 1e3), zero_action=True, eval_seconds=2.0,

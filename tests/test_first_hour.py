@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from glamdring_core.progress import LineWriter, progress_bar
+from glamdring_core.base.progress import LineWriter, progress_bar
 
 
 def _glamdring(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
@@ -60,7 +60,7 @@ def test_run_a_bundled_spec_by_name_with_json_and_a_small_log(tmp_path):
 
 
 def test_progress_in_a_log_is_a_line_now_and_then(monkeypatch, capsys):
-    import glamdring_core.progress as progress
+    import glamdring_core.base.progress as progress
 
     monkeypatch.setattr(progress, "is_terminal", lambda stream=None: False)
     bar = progress_bar(total=1000, desc="group 0", unit="step")
@@ -134,9 +134,9 @@ def test_model_outside_the_admissible_box_says_so(cli, tmp_path):
 def test_a_refused_resume_says_what_changed(tmp_path):
     import attrs
 
-    from glamdring_core.errors import GlamdringError
-    from glamdring_core.rundir import check_run_dir
-    from glamdring_core.spec import bundled_spec, load_spec
+    from glamdring_core.base.atomic_io import check_run_dir
+    from glamdring_core.base.errors import GlamdringError
+    from glamdring_core.spec.loader import bundled_spec, load_spec
 
     spec = load_spec(bundled_spec("default"))
     check_run_dir(tmp_path, spec, "mujoco")

@@ -14,12 +14,12 @@ import pytest
 pytest.importorskip("numba")
 
 from glamdring_controller_hopf.cpg import HopfCPG
-from glamdring_core.backend import SimConfig
-from glamdring_core.env import CPGVecEnv, EnvConfig
-from glamdring_core.morphology import Body, Morphology, stance_pose
-from glamdring_core.pd import tune_pd
-from glamdring_core.reward import Band, RewardConfig
-from glamdring_core.robot_model import build_robot, nominal_actuators
+from glamdring_core.env.reward import Band, RewardConfig
+from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
+from glamdring_core.sim.backend import SimConfig
+from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
+from glamdring_robot_quadruped.pd import tune_pd
+from glamdring_robot_quadruped.writers import build_robot, nominal_actuators
 from glamdring_sim_mujoco.backend import MujocoBackend
 
 BAND = Band(0.3, 2.0, 100.0)
@@ -118,10 +118,10 @@ def test_env_fused_matches_numpy(robots, mode, velocity_reward):
 
 
 def test_fused_env_and_lean_rollouts_train_the_same_policy(robots):
-    """Two PPO updates on the fused env with the lean rollout loop (glamdring_core.ppo_loop) and on the numpy env
+    """Two PPO updates on the fused env with the lean rollout loop (glamdring_core.training.collect) and on the numpy env
     with SB3's own loop, from the same seed: the same rollout buffer and the same weights."""
-    from glamdring_core.presets import PRESETS
-    from glamdring_core.training import make_ppo, wrap_for_training
+    from glamdring_core.spec.presets import PRESETS
+    from glamdring_core.training.group_training import make_ppo, wrap_for_training
 
     cfg = PRESETS["smoke"]
     runs = []

@@ -22,8 +22,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from glamdring_core.cli import main
-from glamdring_core.presets import TrainingConfig
-from glamdring_core.spec import _SCHEMA
+from glamdring_core.spec.loader import _SCHEMA
+from glamdring_core.spec.presets import TrainingConfig
 from tests.helpers import mutate_at
 
 REPO = Path(__file__).resolve().parents[1]

@@ -24,9 +24,9 @@ from click.testing import CliRunner
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from glamdring_core.base.errors import ArgumentError, BundleError, GlamdringError
+from glamdring_core.base.limits import API, CLI
 from glamdring_core.cli import main
-from glamdring_core.errors import ArgumentError, BundleError, GlamdringError
-from glamdring_core.limits import API, CLI
 from tests.helpers import mutate_at
 
 settings.register_profile("ci", max_examples=40, derandomize=True, deadline=None,
@@ -111,7 +111,7 @@ def test_tampered_artefact_bytes_fail_cleanly(feasible_bundle, tmp_path_factory,
         assert code == 2 and name in err, err
     assert _tree(root, bundle) == before
     assert time.process_time() - t0 < 60
-    from glamdring_core.deploy import Controller
+    from glamdring_core.bundle.deploy import Controller
 
     try:
         Controller.from_bundle(bundle).rollout(bundle / "robot.xml", seconds=0.2)
@@ -134,7 +134,7 @@ XML_INSERTS = st.one_of(
 
 @given(insert=XML_INSERTS, where=st.sampled_from(["<worldbody>", "<actuator>", "</mujoco>", "<sensor>", '"']))
 def test_mutated_robot_xml_is_refused_or_valid(feasible_bundle, tmp_path_factory, insert, where):
-    from glamdring_core.artefacts import check_mjcf
+    from glamdring_core.bundle.artefacts import check_mjcf
 
     path = tmp_path_factory.mktemp("xml") / "robot.xml"
     text = (feasible_bundle / "robot.xml").read_text()
@@ -156,8 +156,8 @@ def test_foreign_onnx_models_are_refused(tmp_path_factory, obs, act, in_name, ra
     import onnx
     from onnx import TensorProto, helper
 
-    from glamdring_core.artefacts import check_onnx
-    from glamdring_core.onnx_export import OnnxActor
+    from glamdring_core.bundle.artefacts import check_onnx
+    from glamdring_core.bundle.onnx_export import OnnxActor
 
     shape_in: list[Any] = ["b", obs] + [1] * (rank - 2) if rank >= 2 else [obs]
     inp = helper.make_tensor_value_info(in_name, TensorProto.FLOAT, shape_in)
@@ -205,7 +205,7 @@ def _mutated(doc: Any, data: Any) -> Any:
 
 @given(data=st.data())
 def test_tampered_priors_load_or_fail_cleanly(tmp_path_factory, data):
-    from glamdring_core.prior import load_prior, shipped_prior_dir
+    from glamdring_core.training.prior import load_prior, shipped_prior_dir
 
     d = tmp_path_factory.mktemp("prior") / "p"
     shutil.copytree(shipped_prior_dir(), d)
@@ -231,7 +231,7 @@ def test_tampered_priors_load_or_fail_cleanly(tmp_path_factory, data):
 def test_tampered_checkpoint_metadata_is_checked(tmp_path_factory, data):
     from stable_baselines3.common.running_mean_std import RunningMeanStd
 
-    from glamdring_core.training import CHECKPOINT_META, read_policy_meta, restore_return_stats
+    from glamdring_core.training.group_training import CHECKPOINT_META, read_policy_meta, restore_return_stats
 
     d = tmp_path_factory.mktemp("ckpt")
     meta = {"obs_dim": 77, "action_dim": 14, "net_arch": [128, 128], "num_timesteps": 4096,
@@ -316,7 +316,7 @@ API_FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sample
 @given(seconds=API_FLOATS, settle=st.one_of(st.none(), API_FLOATS), every=st.one_of(st.none(), st.integers(-5, 5)))
 @settings(max_examples=int(os.environ.get("FUZZ_API_EXAMPLES", "25")))
 def test_rollout_arguments_are_bounded(feasible_bundle, seconds, settle, every):
-    from glamdring_core.deploy import Controller
+    from glamdring_core.bundle.deploy import Controller
 
     ctrl = Controller.from_bundle(feasible_bundle)
     t0 = time.process_time()

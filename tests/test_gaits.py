@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from glamdring_core.base.errors import FieldError
 from glamdring_core.cli.gait import gait as gait_cli
-from glamdring_core.errors import FieldError
-from glamdring_core.gaits import (
+from glamdring_core.env.gaits import (
     CANONICAL_GAITS,
     GAIT_NAMES,
     canonical_phase_matrix,
@@ -169,10 +169,10 @@ def test_cli_classify_text_and_errors():
 def test_a_zero_action_cpg_walks_the_start_pattern_it_is_given(start):
     """``[controller] init_gait`` reaches the controller: a zero-action evaluation (the CPG's own limit cycle) locks
     into the start pattern — the canonical gait, or for ``random`` the drawn phases — and not into trot."""
-    from glamdring_core.evaluation import evaluate_variants
-    from glamdring_core.gaits import initial_phases
-    from glamdring_core.reward import Band
-    from glamdring_core.robot_model import build_robot
+    from glamdring_core.env.gaits import initial_phases
+    from glamdring_core.env.reward import Band
+    from glamdring_core.evaluation.rollouts import evaluate_variants
+    from glamdring_robot_quadruped.writers import build_robot
 
     start_phases = initial_phases(start, seed=3)
     m = evaluate_variants([build_robot((0.3, 0.3))], None, Band(0.0, 10.0, 1e4), zero_action=True,
@@ -184,9 +184,9 @@ def test_a_zero_action_cpg_walks_the_start_pattern_it_is_given(start):
 
 
 def test_a_random_start_is_drawn_from_the_seed_and_recorded_for_the_bundle():
-    from glamdring_core.bundle import bundle_initial_phases
-    from glamdring_core.gaits import initial_phases
-    from glamdring_core.spec_model import ControllerSpec
+    from glamdring_core.bundle.load import bundle_initial_phases
+    from glamdring_core.env.gaits import initial_phases
+    from glamdring_core.spec.model import ControllerSpec
 
     a, b = initial_phases("random", 0), initial_phases("random", 1)
     assert a == initial_phases("random", 0) and a != b and a[0] == 0.0 and all(0 <= p < 1 for p in a)
@@ -202,8 +202,8 @@ def test_a_random_start_is_drawn_from_the_seed_and_recorded_for_the_bundle():
 
 
 def test_an_unknown_start_pattern_is_a_spec_error(tmp_path):
-    from glamdring_core.errors import SpecError
-    from glamdring_core.spec import load_spec
+    from glamdring_core.base.errors import SpecError
+    from glamdring_core.spec.loader import load_spec
 
     p = tmp_path / "s.toml"
     p.write_text('[controller]\nname = "hopf"\ninit_gait = "gallop"\n')
@@ -214,8 +214,8 @@ def test_an_unknown_start_pattern_is_a_spec_error(tmp_path):
 def test_a_bundle_trained_from_a_pace_start_deploys_from_it(cli, tmp_path):
     """The start pattern travels with the bundle: the policy's metadata records it, ``evaluate`` and the deploy
     controller start the CPG from it, and the deploy rollout reproduces ``evaluate``'s phases."""
-    from glamdring_core.deploy import Controller
-    from glamdring_core.gaits import phase_matrix_from_relative_phases
+    from glamdring_core.bundle.deploy import Controller
+    from glamdring_core.env.gaits import phase_matrix_from_relative_phases
     from tests.helpers import PERMISSIVE
 
     spec = tmp_path / "pace.toml"

@@ -108,7 +108,7 @@ def test_core_never_imports_the_cli():
 
 
 def test_core_never_imports_a_plugin():
-    """The core reaches plugins only through the registries (:mod:`glamdring_core.plugins`) and the contracts."""
+    """The core reaches plugins only through the registries (:mod:`glamdring_core.extend.registry`) and the contracts."""
     plugin_packages = ("glamdring_sim_", "glamdring_controller_", "glamdring_objective_")
     offenders = []
     for path in PACKAGE.rglob("*.py"):
@@ -129,7 +129,7 @@ def test_no_private_names_imported_across_modules():
 
 
 @pytest.mark.timeout(300)  # bounds the fresh process too (subprocess.run ends it when the test is stopped)
-@pytest.mark.parametrize("module", ["glamdring_core.synthesis", "glamdring_core.results", "glamdring_core.training",
+@pytest.mark.parametrize("module", ["glamdring_core.pipeline.synthesis", "glamdring_core.pipeline.bundle_writer", "glamdring_core.training.group_training",
                                     "glamdring_core.api", "glamdring_core.experiments"])
 def test_each_pipeline_module_imports_first(module):
     res = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True, text=True)

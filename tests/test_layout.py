@@ -7,12 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from glamdring_core import kinematics
-from glamdring_core.artefacts import expected_joints
-from glamdring_core.backend import ActuatorBank, BatchState, robots_layout
-from glamdring_core.errors import FieldError
-from glamdring_core.evaluation import VariantMetrics
-from glamdring_core.gaits import (
+from glamdring_core.base.errors import FieldError
+from glamdring_core.base.layout import QUADRUPED, JointLayout
+from glamdring_core.bundle.artefacts import expected_joints
+from glamdring_core.env.gaits import (
     UPPER,
     canonical_phase_matrix,
     legs_of_upper,
@@ -25,8 +23,10 @@ from glamdring_core.gaits import (
     time_averaged_phase_matrix_of_phases,
     upper_indices,
 )
-from glamdring_core.layout import QUADRUPED, JointLayout
-from glamdring_core.robot_model import build_robot
+from glamdring_core.evaluation.rollouts import VariantMetrics
+from glamdring_core.sim.backend import ActuatorBank, BatchState, robots_layout
+from glamdring_robot_quadruped import kinematics
+from glamdring_robot_quadruped.writers import build_robot
 
 HEXAPOD = JointLayout(legs=("L1", "R1", "L2", "R2", "L3", "R3"), leg_joints=("coxa", "femur", "tibia"))
 

@@ -6,10 +6,10 @@ import json
 
 import pytest
 
-from glamdring_core.evaluation import VariantMetrics
-from glamdring_core.selection import SelectionScore, score_checkpoint
-from glamdring_core.training import LR_BOUNDS, AdaptiveLR
-from glamdring_core.training_log import TrainingLog, plot_training
+from glamdring_core.evaluation.rollouts import VariantMetrics
+from glamdring_core.training.checkpoints import SelectionScore, score_checkpoint
+from glamdring_core.training.group_training import LR_BOUNDS, AdaptiveLR
+from glamdring_core.training.log import TrainingLog, plot_training
 
 
 def test_training_log_counts_falls_per_update_and_per_variant(tmp_path):
@@ -83,11 +83,11 @@ def test_annealed_schedule_spans_several_learn_calls():
     (prior rounds, benchmark chunks) must follow that one schedule, not restart or end it per call."""
     import attrs
 
-    from glamdring_core.env import CPGVecEnv
-    from glamdring_core.presets import PRESETS
-    from glamdring_core.reward import Band
-    from glamdring_core.robot_model import build_robot
-    from glamdring_core.training import AnnealedLR, make_ppo
+    from glamdring_core.env.reward import Band
+    from glamdring_core.env.vec_env import CPGVecEnv
+    from glamdring_core.spec.presets import PRESETS
+    from glamdring_core.training.group_training import AnnealedLR, make_ppo
+    from glamdring_robot_quadruped.writers import build_robot
 
     cfg = attrs.evolve(PRESETS["smoke"], n_envs=4, n_steps=32, batch_size=64, total_timesteps=1280,
                        lr_final_fraction=0.1)
@@ -112,8 +112,9 @@ def test_group_training_writes_diagnostics_and_selects_a_checkpoint(tmp_path):
     final policy is the best evaluated checkpoint."""
     import attrs
 
-    from glamdring_core import api, synthesis
-    from glamdring_core.training import BEST_WEIGHTS, read_policy_meta, train_group
+    from glamdring_core import api
+    from glamdring_core.pipeline import synthesis
+    from glamdring_core.training.group_training import BEST_WEIGHTS, read_policy_meta, train_group
 
     spec = api.resolve_spec(synthesis.Path(__file__).resolve().parents[1] / "specs" / "default.toml", preset="smoke")
     ctx = synthesis.Context.create(spec, tmp_path)
@@ -139,11 +140,11 @@ def test_a_continued_fine_tuning_runs_at_the_end_of_the_schedules():
     CPU presets) instead of starting again at the full rate."""
     import attrs
 
-    from glamdring_core.env import CPGVecEnv
-    from glamdring_core.presets import PRESETS
-    from glamdring_core.reward import Band
-    from glamdring_core.robot_model import build_robot
-    from glamdring_core.training import hold_schedules_at_end, make_ppo
+    from glamdring_core.env.reward import Band
+    from glamdring_core.env.vec_env import CPGVecEnv
+    from glamdring_core.spec.presets import PRESETS
+    from glamdring_core.training.group_training import hold_schedules_at_end, make_ppo
+    from glamdring_robot_quadruped.writers import build_robot
 
     cfg = attrs.evolve(PRESETS["smoke"], n_envs=4, n_steps=32, batch_size=64, lr_final_fraction=0.1)
     model = make_ppo(CPGVecEnv([build_robot((0.3, 0.3))], cfg.n_envs, Band(0.3, 2.0, 100.0)), cfg, seed=0)
@@ -159,8 +160,9 @@ def test_a_warm_started_fine_tuning_keeps_or_resets_the_return_statistics(tmp_pa
     group's); with ``"restart"`` they start from nothing, as in a fresh training."""
     import attrs
 
-    from glamdring_core import api, synthesis
-    from glamdring_core.training import CHECKPOINT_META, read_policy_meta, train_group
+    from glamdring_core import api
+    from glamdring_core.pipeline import synthesis
+    from glamdring_core.training.group_training import CHECKPOINT_META, read_policy_meta, train_group
 
     spec = api.resolve_spec(synthesis.Path(__file__).resolve().parents[1] / "specs" / "default.toml", preset="smoke")
     ctx = synthesis.Context.create(spec, tmp_path / "run")
@@ -183,8 +185,8 @@ def test_reported_phase_offsets_are_circular_means():
     import numpy as np
 
     from glamdring_controller_hopf.cpg import HopfCPG
-    from glamdring_core.controller import ANGULAR_PARAMS
-    from glamdring_core.evaluation import time_mean
+    from glamdring_core.env.controller import ANGULAR_PARAMS
+    from glamdring_core.evaluation.rollouts import time_mean
 
     samples = np.array([-2.95, 3.1] * 50)
     assert abs(float(time_mean(samples))) < 0.1

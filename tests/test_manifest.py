@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+from glamdring_core.base.errors import ArgumentError, BundleError, GlamdringError
+from glamdring_core.bundle.manifest import MANIFEST_FILE, ManifestError, ManifestWarning
 from glamdring_core.cli import main
-from glamdring_core.errors import ArgumentError, BundleError, GlamdringError
-from glamdring_core.manifest import MANIFEST_FILE, ManifestError, ManifestWarning
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = str(REPO / "specs" / "default.toml")
@@ -54,7 +54,7 @@ def legacy(bundle) -> Path:
 
 @pytest.fixture
 def prior(tmp_path) -> Path:
-    from glamdring_core.prior import shipped_prior_dir
+    from glamdring_core.training.prior import shipped_prior_dir
 
     d = tmp_path / "prior"
     shutil.copytree(shipped_prior_dir(), d)
@@ -90,7 +90,7 @@ def test_a_run_writes_a_manifest_of_every_artefact(feasible_bundle):
 @pytest.mark.timeout(60, func_only=True)  # every reader refuses before it simulates or renders anything
 @pytest.mark.parametrize("name", ["policy.onnx", "robot.xml", "result.json", "policy.safetensors"])
 def test_one_changed_byte_is_refused_by_every_reader(bundle, tmp_path, name):
-    from glamdring_core.deploy import Controller
+    from glamdring_core.bundle.deploy import Controller
     from glamdring_core.gym_env import CPGQuadrupedEnv
 
     flip_byte(bundle / name)
@@ -176,7 +176,7 @@ CONTENT_TAMPERS = {
 @pytest.mark.timeout(60, func_only=True)  # every reader refuses before it simulates or renders anything
 @pytest.mark.parametrize("case", list(CONTENT_TAMPERS))
 def test_content_checks_refuse_what_glamdring_never_writes(legacy, tmp_path, case):
-    from glamdring_core.deploy import Controller
+    from glamdring_core.bundle.deploy import Controller
 
     name, edit, needle = CONTENT_TAMPERS[case]
     edit(legacy / name)
@@ -189,7 +189,7 @@ def test_content_checks_refuse_what_glamdring_never_writes(legacy, tmp_path, cas
 
 
 def test_rollout_checks_the_robot_file_it_is_given(feasible_bundle, tmp_path):
-    from glamdring_core.deploy import Controller
+    from glamdring_core.bundle.deploy import Controller
 
     ctrl = Controller.from_bundle(feasible_bundle)
     bad = tmp_path / "robot.xml"
@@ -205,8 +205,8 @@ def test_rollout_checks_the_robot_file_it_is_given(feasible_bundle, tmp_path):
 
 
 def test_the_shipped_prior_matches_its_manifest():
-    from glamdring_core.manifest import check_all
-    from glamdring_core.prior import load_prior, shipped_prior_dir
+    from glamdring_core.bundle.manifest import check_all
+    from glamdring_core.training.prior import load_prior, shipped_prior_dir
 
     assert set(check_all(shipped_prior_dir())) == {"prior.json", "policy.json", "policy.safetensors"}
     load_prior(shipped_prior_dir())
@@ -231,7 +231,7 @@ PRIOR_TAMPERS = {
 @pytest.mark.parametrize("signed", [True, False])
 @pytest.mark.parametrize("case", list(PRIOR_TAMPERS))
 def test_tampered_priors_are_refused_by_init_and_map(prior, tmp_path, case, signed):
-    from glamdring_core.prior import load_prior
+    from glamdring_core.training.prior import load_prior
 
     name, fn, needle = PRIOR_TAMPERS[case]
     _edit(prior / name, fn)
@@ -248,7 +248,7 @@ def test_tampered_priors_are_refused_by_init_and_map(prior, tmp_path, case, sign
 def test_nan_weights_are_refused(prior):
     from safetensors.torch import load_file, save_file
 
-    from glamdring_core.prior import load_prior
+    from glamdring_core.training.prior import load_prior
 
     state = load_file(str(prior / "policy.safetensors"))
     state[next(iter(state))].view(-1)[0] = math.nan
@@ -260,8 +260,8 @@ def test_nan_weights_are_refused(prior):
 
 def _resumable(tmp_path: Path, prior: Path, checkpoint_edit) -> Path:
     """A pretrain --out that holds only a checkpoint (the shipped prior's weights) with ``checkpoint_edit``."""
-    from glamdring_core.prior import prior_spec
-    from glamdring_core.rundir import clean_json
+    from glamdring_core.base.atomic_io import clean_json
+    from glamdring_core.training.prior import prior_spec
 
     out = tmp_path / "pre"
     out.mkdir()
@@ -332,7 +332,7 @@ def test_evaluate_bounds_its_numbers(feasible_bundle, extra):
 
 
 def test_every_numeric_option_is_documented():
-    from glamdring_core.limits import API, CLI
+    from glamdring_core.base.limits import API, CLI
 
     doc = (REPO / "docs" / "reliability.md").read_text()
     for key, rng in {**CLI, **API}.items():
@@ -357,8 +357,8 @@ def test_api_entry_points_raise_library_errors(feasible_bundle):
 
     import glamdring_core  # noqa: F401  (registers the env)
     from glamdring_core import api
-    from glamdring_core.crosscheck import crosscheck
-    from glamdring_core.deploy import Controller
+    from glamdring_core.bundle.deploy import Controller
+    from glamdring_core.verify.open_loop_crosscheck import crosscheck
 
     ctrl = Controller.from_bundle(feasible_bundle)
     for kwargs in ({"seconds": 1e9}, {"seconds": math.nan}, {"seconds": -1.0}, {"seconds": 1.0, "settle_seconds": 1e9},
@@ -401,7 +401,7 @@ def test_model_out_onto_a_fifo_leaves_it_a_fifo(tmp_path):
 def test_writes_never_replace_special_files(tmp_path):
     import stat
 
-    from glamdring_core.rundir import write_text
+    from glamdring_core.base.atomic_io import write_text
 
     fifo = tmp_path / "F.png"
     os.mkfifo(fifo)
@@ -423,11 +423,11 @@ def test_nul_bytes_in_paths_are_one_line(tmp_path):
     spec = tmp_path / "spec.toml"
     spec.write_text('[catalog]\nname = "cat\\u0000.toml"\n')
     assert_one_line_error(*run_cli(["validate", str(spec)]), "NUL")
-    from glamdring_core.prior import load_prior
+    from glamdring_core.training.prior import load_prior
 
     with pytest.raises(BundleError, match="NUL"):
         load_prior("a\x00b")
     with pytest.raises(GlamdringError, match="NUL"):
-        from glamdring_core.rundir import write_text
+        from glamdring_core.base.atomic_io import write_text
 
         write_text(Path("a\x00b"), "x")

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from glamdring_core import contracts
-from glamdring_core.spec import bundled_spec
+from glamdring_core.extend import contracts
+from glamdring_core.spec.loader import bundled_spec
 from tests.helpers import exit_matches_status
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins" / "glamdring-speed-per-cost"

@@ -1,10 +1,10 @@
-"""The simulated payload margin (:mod:`glamdring_core.payload_sim`): the batched bisection on known thresholds."""
+"""The simulated payload margin (:mod:`glamdring_core.verify.payload_sim`): the batched bisection on known thresholds."""
 
 from __future__ import annotations
 
 import pytest
 
-from glamdring_core.payload_sim import bisect_margin
+from glamdring_core.verify.payload_sim import bisect_margin
 
 
 def _threshold(limit: float, calls: list[int]):

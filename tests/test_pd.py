@@ -7,9 +7,9 @@ import math
 
 import pytest
 
-from glamdring_core.errors import FieldError
-from glamdring_core.morphology import Body, Morphology, stance_pose
-from glamdring_core.pd import PDConstants, PDGains, leg_inertias, total_mass, tune_pd
+from glamdring_core.base.errors import FieldError
+from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
+from glamdring_robot_quadruped.pd import PDConstants, PDGains, leg_inertias, total_mass, tune_pd
 
 JT = ("hip_roll", "hip_pitch", "knee")
 GO2_MOTORS = {jt: 0.53 for jt in JT}

@@ -9,10 +9,11 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from glamdring_core import hookspecs, plugins
+from glamdring_core.base.errors import DuplicatePluginError, PluginError, UnknownPluginError
 from glamdring_core.cli import main
-from glamdring_core.errors import DuplicatePluginError, PluginError, UnknownPluginError
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.extend import hookspecs
+from glamdring_core.extend import registry as plugins
+from glamdring_core.extend.hookspecs import hookimpl
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "plugins.md"
 

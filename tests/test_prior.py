@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from glamdring_core.prior import PRIOR_FILE, load_prior, resolve_init, round_bodies
-from glamdring_core.spec import bundled_spec, load_spec, override
+from glamdring_core.spec.loader import bundled_spec, load_spec, override
+from glamdring_core.training.prior import PRIOR_FILE, load_prior, resolve_init, round_bodies
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -48,13 +48,13 @@ def test_pretrain_writes_a_loadable_prior_with_its_ranges(tiny_prior, cli, tmp_p
 
 
 def test_each_round_draws_new_bodies_and_payloads(tmp_path):
-    from glamdring_core.candidates import Context, robot_for, tuned_variant
-    from glamdring_core.morphology import Morphology
+    from glamdring_core.pipeline.context import Context, robot_for, tuned_variant
+    from glamdring_robot_quadruped.morphology import Morphology
 
     spec = load_spec(bundled_spec("default"))
     ctx = Context.create(spec, tmp_path)
-    from glamdring_core.morphology import compute_link_bounds
-    from glamdring_core.robot_model import nominal_actuators
+    from glamdring_robot_quadruped.morphology import compute_link_bounds
+    from glamdring_robot_quadruped.writers import nominal_actuators
 
     box = compute_link_bounds(ctx.body, ctx.catalog, 0.0)
     (a, pa), (b, pb) = round_bodies(spec, box, 8, 0, 0), round_bodies(spec, box, 8, 0, 1)
@@ -69,14 +69,14 @@ def test_each_round_draws_new_bodies_and_payloads(tmp_path):
 
 
 def test_init_resolves_prior_scratch_and_incompatible_specs(tiny_prior):
-    from glamdring_core.morphology import LinkBounds
+    from glamdring_robot_quadruped.morphology import LinkBounds
 
     spec = override(load_spec(bundled_spec("default")), init=str(tiny_prior))
     box = LinkBounds(load_prior(tiny_prior).ranges.upper, load_prior(tiny_prior).ranges.lower)
     assert resolve_init(spec, box).mode == "prior"
     assert resolve_init(override(spec, init="scratch"), box).mode == "scratch"
     paper = override(spec, preset="paper")  # increment action mode: not what the prior was trained with
-    from glamdring_core.errors import GlamdringError
+    from glamdring_core.base.errors import GlamdringError
 
     with pytest.raises(GlamdringError, match="action_mode"):
         resolve_init(paper, box)

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from glamdring_core.spec import bundled_spec
+from glamdring_core.spec.loader import bundled_spec
 
 
 @pytest.mark.slow

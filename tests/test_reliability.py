@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+from glamdring_core.base.atomic_io import atomic_path, read_json, refuse_symlinks, write_json
+from glamdring_core.base.errors import BundleError
 from glamdring_core.cli import main
-from glamdring_core.errors import BundleError
-from glamdring_core.rundir import atomic_path, read_json, refuse_symlinks, write_json
 from tests.helpers import PERMISSIVE
 
 REPO = Path(__file__).resolve().parents[1]
@@ -138,7 +138,7 @@ def test_sample_k_is_capped_and_memory_bounded(tmp_path):
     code, err = run_cli(["sample", str(REPO / "specs" / "default.toml"), "--k", "4096"])
     assert code == 2 and "Traceback" not in err
     from glamdring_core.builtin.samplers import MAX_K, latin_hypercube
-    from glamdring_core.morphology import LinkBounds
+    from glamdring_robot_quadruped.morphology import LinkBounds
 
     assert len(latin_hypercube(LinkBounds((0.2, 0.5), (0.2, 0.5)), MAX_K, 0)) == MAX_K
 
@@ -286,9 +286,9 @@ def test_wrongly_shaped_evaluation_cache_is_refused(bundle):
 
 def test_refine_directories_are_keyed_by_variant_and_motors(tmp_path):
     from glamdring_core.actuators import load_catalog
-    from glamdring_core.candidates import Context, _check_candidate, refine_dir, refine_key
-    from glamdring_core.kinematics import JOINT_TYPES
-    from glamdring_core.spec import load_spec
+    from glamdring_core.pipeline.context import Context, _check_candidate, refine_dir, refine_key
+    from glamdring_core.spec.loader import load_spec
+    from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
     ctx = Context.create(load_spec(REPO / "specs" / "default.toml"), tmp_path)
     cat = list(load_catalog("default"))
@@ -303,7 +303,7 @@ def test_refine_directories_are_keyed_by_variant_and_motors(tmp_path):
 
 
 def test_design_files_are_removed_when_the_run_ends_infeasible(bundle):
-    from glamdring_core.results import DESIGN_FILES, remove_design_files
+    from glamdring_core.pipeline.bundle_writer import DESIGN_FILES, remove_design_files
 
     removed = remove_design_files(bundle)
     assert "robot.xml" in removed and "policy.zip" in removed
@@ -343,7 +343,7 @@ def test_read_json_refuses_non_json(tmp_path, content):
 def test_debug_flag_shows_the_traceback(tmp_path):
     spec = tmp_path / "bad.toml"
     spec.write_text("[task]\nv_min = -1\n")
-    from glamdring_core.errors import SpecError
+    from glamdring_core.base.errors import SpecError
 
     with pytest.raises(SpecError):
         CliRunner().invoke(main, ["--debug", "validate", str(spec)], catch_exceptions=False)

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glamdring_core.bundle import load_result
-from glamdring_core.report_html import render_html, video_html
+from glamdring_core.bundle.load import load_result
+from glamdring_core.report.html import render_html, video_html
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
@@ -58,7 +58,7 @@ def _tiny_mp4(path: Path) -> None:
 def page_bundle(feasible_bundle, tmp_path_factory) -> Path:
     """A copy of the shared feasible bundle (read-only) with a tiny gait.mp4 and its report.html rewritten (only
     the page: regenerating every figure replays the gait, which the CLI test below does once)."""
-    from glamdring_core.report_html import write_html
+    from glamdring_core.report.html import write_html
 
     d = tmp_path_factory.mktemp("html") / "run"
     shutil.copytree(feasible_bundle, d)

@@ -65,10 +65,10 @@ def test_the_a1_spec_runs_and_its_robot_stands_in_plain_mujoco_and_evaluates_in_
     """``specs/a1.toml`` at the smoke budget: an honest verdict, every variant inside the A1's scaled box, each
     variant's robot (as the family builds it, with the position actuators of ``robot.xml``) standing from its
     ``stance`` keyframe in plain MuJoCo; a feasible bundle evaluates in PyBullet."""
-    from glamdring_core.candidates import Context
-    from glamdring_core.morphology import Morphology
-    from glamdring_core.robot_model import nominal_actuators, to_mjcf
-    from glamdring_core.spec import load_spec
+    from glamdring_core.pipeline.context import Context
+    from glamdring_core.spec.loader import load_spec
+    from glamdring_robot_quadruped.morphology import Morphology
+    from glamdring_robot_quadruped.writers import nominal_actuators, to_mjcf
 
     out = tmp_path / "A"
     res = cli(["run", str(SPECS / "a1.toml"), "--preset", "smoke", "--out", str(out), "--workers", "1", "--quiet"])

@@ -9,9 +9,9 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from glamdring_core.errors import FieldError
-from glamdring_core.kinematics import LEGS
-from glamdring_core.robot_model import RobotDescription, build_robot, to_mjcf, to_urdf
+from glamdring_core.base.errors import FieldError
+from glamdring_robot_quadruped.kinematics import LEGS
+from glamdring_robot_quadruped.writers import RobotDescription, build_robot, to_mjcf, to_urdf
 
 # 8 LHS-like link pairs in 𝓛 = [0.118, 0.54]² with aspect ≤ 1.27 (the 32-variant sampler version comes later).
 VARIANTS = [(0.118, 0.13), (0.2, 0.18), (0.25, 0.3), (0.3, 0.3), (0.35, 0.42), (0.45, 0.4), (0.52, 0.5), (0.54, 0.46)]

@@ -1,4 +1,4 @@
-"""Randomised evaluation (:mod:`glamdring_core.robustness`): pushes in both engines, the per-episode draws and the
+"""Randomised evaluation (:mod:`glamdring_core.verify.robustness`): pushes in both engines, the per-episode draws and the
 ``glamdring evaluate --randomize`` report."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from glamdring_core import plugins
-from glamdring_core.backend import SimConfig
-from glamdring_core.robot_model import build_robot
+from glamdring_core.extend import registry as plugins
+from glamdring_core.sim.backend import SimConfig
+from glamdring_robot_quadruped.writers import build_robot
 
 
 @pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
@@ -34,7 +34,7 @@ def test_a_push_changes_the_trunk_speed_by_its_delta_v_and_nothing_else(engine):
 
 
 def test_an_episode_robot_carries_its_draws():
-    from glamdring_core.robustness import episode_robot
+    from glamdring_core.verify.robustness import episode_robot
 
     robot = build_robot((0.3, 0.3), payload_mass=2.0)
     draw = {"trunk_mass_scale": 1.1, "payload_scale": 0.9, "motor_strength": 0.9, "pd_gain_scale": 1.05}
@@ -69,10 +69,10 @@ def test_randomize_refuses_a_payload_or_window_of_its_own(cli, feasible_bundle):
 
 
 def test_a_randomised_training_env_pushes_delays_and_reweights_each_episode():
-    from glamdring_core.env import CPGVecEnv
-    from glamdring_core.observation import EnvConfig
-    from glamdring_core.reward import Band
-    from glamdring_core.robustness import RandomizationRanges
+    from glamdring_core.env.observation import EnvConfig
+    from glamdring_core.env.reward import Band
+    from glamdring_core.env.vec_env import CPGVecEnv
+    from glamdring_core.verify.robustness import RandomizationRanges
 
     robot = build_robot((0.3, 0.3))
     ranges = RandomizationRanges(push_interval=(0.2, 0.3))
@@ -97,8 +97,8 @@ def test_a_randomised_training_env_pushes_delays_and_reweights_each_episode():
 
 
 def test_training_randomisation_is_a_training_switch_off_by_default(tmp_path):
-    from glamdring_core.group_job import make_env
-    from glamdring_core.spec import load_spec
+    from glamdring_core.spec.loader import load_spec
+    from glamdring_core.training.group_job import make_env
 
     for flag, expect in (("", None), ("randomize = true\n", "ranges")):
         p = tmp_path / f"s{len(flag)}.toml"

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from glamdring_core.errors import GlamdringError
-from glamdring_core.rundir import LOCK_FILE, RunLock
-from glamdring_core.spec import bundled_spec
+from glamdring_core.base.atomic_io import LOCK_FILE, RunLock
+from glamdring_core.base.errors import GlamdringError
+from glamdring_core.spec.loader import bundled_spec
 from tests.helpers import exit_matches_status
 
 DEFAULT_CATALOG = Path(__file__).resolve().parents[1] / "catalogs" / "default.toml"
@@ -31,7 +31,7 @@ def test_a_second_run_on_a_locked_directory_exits_2_at_once_naming_the_lock(cli,
     monkeypatch.setattr(fcntl, "flock", flock)
     out = tmp_path / "R"
     holder = subprocess.Popen([sys.executable, "-c", (
-        "import sys, time; from pathlib import Path; from glamdring_core.rundir import RunLock\n"
+        "import sys, time; from pathlib import Path; from glamdring_core.base.atomic_io import RunLock\n"
         f"l = RunLock(Path({str(out)!r})); l.__enter__(); print('locked', flush=True); time.sleep(3600)\n")],
         stdout=subprocess.PIPE, text=True)
     try:

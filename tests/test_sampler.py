@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
+from glamdring_core.base.errors import FieldError
 from glamdring_core.builtin.samplers import latin_hypercube
-from glamdring_core.errors import FieldError
-from glamdring_core.morphology import LinkBounds, Morphology, admissible_mask, is_admissible
+from glamdring_robot_quadruped.morphology import LinkBounds, Morphology, admissible_mask, is_admissible
 
 PAPER = LinkBounds(upper=(0.118, 0.540), lower=(0.118, 0.540))
 
@@ -49,7 +49,7 @@ def test_admissible_points_keep_their_lhs_coordinates():
     """With no rules the sampler is plain scipy LHS; with rules, admissible LHS points are kept as drawn."""
     from scipy.stats import qmc
 
-    from glamdring_core.morphology import AdmissibilityRules
+    from glamdring_robot_quadruped.morphology import AdmissibilityRules
 
     loose = AdmissibilityRules(max_aspect_ratio=np.inf, stance_height_fraction=0.75)
     plain = qmc.LatinHypercube(d=2, rng=np.random.default_rng(5)).random(16)
@@ -75,7 +75,7 @@ def test_stratification_wherever_the_rules_allow():
 def test_unpacks_as_pairs_and_registered_as_lhs():
     (lu, ll), = latin_hypercube(PAPER, 1, 0, None)
     assert PAPER.upper[0] <= lu <= PAPER.upper[1]
-    from glamdring_core.plugins import registry
+    from glamdring_core.extend.registry import registry
 
     assert registry("sampler").get("lhs") is latin_hypercube
 
@@ -85,19 +85,19 @@ def test_bad_arguments():
         latin_hypercube(PAPER, 0, 0, None)
     with pytest.raises(FieldError, match="search.seed"):
         latin_hypercube(PAPER, 4, -1, None)
-    from glamdring_core.errors import GlamdringError
+    from glamdring_core.base.errors import GlamdringError
 
     with pytest.raises(GlamdringError, match="no admissible"):
         latin_hypercube(LinkBounds(upper=(0.1, 0.2), lower=(0.3, 0.5)), 4, 0, None)
 
 
 def test_sample_cli_json():
-    pytest.importorskip("glamdring_core.spec")
+    pytest.importorskip("glamdring_core.spec.loader")
     pytest.importorskip("glamdring_core.actuators")
     from click.testing import CliRunner
 
     from glamdring_core.cli.design import sample
-    from glamdring_core.spec import bundled_spec
+    from glamdring_core.spec.loader import bundled_spec
 
     r = CliRunner().invoke(sample, [str(bundled_spec("default")), "--k", "6", "--seed", "3", "--json"])
     assert r.exit_code == 0, r.output

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from glamdring_core.errors import SpecError
-from glamdring_core.spec import Spec, bundled_spec, load_spec, override, spec_from_dict, spec_to_toml_dict
+from glamdring_core.base.errors import SpecError
+from glamdring_core.spec.loader import Spec, bundled_spec, load_spec, override, spec_from_dict, spec_to_toml_dict
 
 
 def write(tmp_path, text: str):
@@ -162,8 +162,8 @@ def test_fuzz_raw_text_only_spec_or_spec_error(tmp_path_factory, text):
     ("select_every = -3", "training.overrides.select_every = -3: out of range; allowed: an integer in [0, 100000]"),
 ])
 def test_learning_overrides_are_validated(tmp_path, line, message):
-    from glamdring_core.errors import SpecError
-    from glamdring_core.spec import load_spec
+    from glamdring_core.base.errors import SpecError
+    from glamdring_core.spec.loader import load_spec
 
     path = tmp_path / "s.toml"
     path.write_text(f'[training]\npreset = "smoke"\n[training.overrides]\n{line}\n')
@@ -172,7 +172,7 @@ def test_learning_overrides_are_validated(tmp_path, line, message):
 
 
 def test_learning_overrides_accept_their_edge_values(tmp_path):
-    from glamdring_core.spec import load_spec
+    from glamdring_core.spec.loader import load_spec
 
     path = tmp_path / "s.toml"
     path.write_text('[training]\npreset = "smoke"\n[training.overrides]\naction_mode = "increment"\nselect_every = 0\nselect_after = 0.0\n')

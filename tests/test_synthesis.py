@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glamdring_core.results import BUNDLE_FILES
-from glamdring_core.spec import bundled_spec
+from glamdring_core.pipeline.bundle_writer import BUNDLE_FILES
+from glamdring_core.spec.loader import bundled_spec
 from tests.helpers import PERMISSIVE, exit_matches_status, stable_result
 
 
@@ -72,8 +72,8 @@ def test_feasible_bundle_files_and_keys(feasible_bundle):
 
 
 def test_onnx_reproduces_sb3_actions(feasible_bundle):
-    from glamdring_core.onnx_export import onnx_actions
-    from glamdring_core.training import load_policy
+    from glamdring_core.bundle.onnx_export import onnx_actions
+    from glamdring_core.training.group_training import load_policy
 
     policy, meta = load_policy(feasible_bundle)
     obs = np.random.default_rng(0).normal(size=(64, meta["obs_dim"])).astype(np.float32)
@@ -200,8 +200,8 @@ def test_reselect_orders_candidates_by_their_as_built_objective(monkeypatch):
     the ones infeasible as built follow in their training-time order."""
     from types import SimpleNamespace
 
-    from glamdring_core import synthesis
-    from glamdring_core.evaluation import VariantMetrics
+    from glamdring_core.evaluation.rollouts import VariantMetrics
+    from glamdring_core.pipeline import synthesis
 
     cots = {0: 1.3, 1: 4.4, 2: 0.9, 3: 1.1}  # as-built CoT per variant; variant 3 over the power budget as built
 
@@ -217,7 +217,7 @@ def test_reselect_orders_candidates_by_their_as_built_objective(monkeypatch):
     monkeypatch.setattr(synthesis, "check_with_actuators",
                         lambda m, acts, v_min, v_max, p_max, margin: (m.max_actuator_power <= p_max, []))
     monkeypatch.setattr(synthesis, "score_with_actuators", lambda objective, m, acts, margin, v_min, v_max: m.cot)
-    from glamdring_core.spec import load_spec
+    from glamdring_core.spec.loader import load_spec
 
     spec = load_spec(bundled_spec("default"))
     catalog = SimpleNamespace(get=lambda name: name)

@@ -1,4 +1,4 @@
-"""Terrain (:mod:`glamdring_core.terrain`): one surface, the same height in both engines, in the bundle's robot.xml."""
+"""Terrain (:mod:`glamdring_core.sim.terrain`): one surface, the same height in both engines, in the bundle's robot.xml."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from glamdring_core.backend import SimConfig
-from glamdring_core.robot_model import build_robot, to_mjcf
-from glamdring_core.terrain import BLEND, FLAT_UNTIL, Terrain, mjcf_with_terrain
+from glamdring_core.sim.backend import SimConfig
+from glamdring_core.sim.terrain import BLEND, FLAT_UNTIL, Terrain, mjcf_with_terrain
+from glamdring_robot_quadruped.writers import build_robot, to_mjcf
 
 
 def _grid_points(t: Terrain, n: int = 40) -> list[tuple[float, float, float]]:
@@ -67,7 +67,7 @@ def test_pybullet_puts_the_ground_where_the_terrain_says(kind):
 
 @pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
 def test_a_robot_stands_on_rough_ground_in_both_engines(engine):
-    from glamdring_core import plugins
+    from glamdring_core.extend import registry as plugins
 
     robot = build_robot((0.3, 0.3))
     flat = plugins.registry("simulator").get(engine)([robot], SimConfig(), 0)

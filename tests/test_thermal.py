@@ -1,4 +1,4 @@
-"""Motor heating (:mod:`glamdring_core.thermal`): the two-node model, its calibration on the rated torque, and a gait
+"""Motor heating (:mod:`glamdring_core.actuators.thermal`): the two-node model, its calibration on the rated torque, and a gait
 that fits the peak envelope but overheats its motor."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from glamdring_core.assignment import covers
-from glamdring_core.catalog_files import load_catalog
-from glamdring_core.thermal import WINDING_MAX_C, ThermalModel, copper_loss, thermal_margins
+from glamdring_core.actuators.assignment import covers
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.actuators.thermal import WINDING_MAX_C, ThermalModel, copper_loss, thermal_margins
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +63,8 @@ def test_a_gait_inside_the_peak_envelope_can_still_overheat_its_motor(motor):
 
 def _held_torque_gait(tau: float, speed: float):
     """VariantMetrics of a walk that holds ``tau`` on every knee at ``speed`` (the other joints idle)."""
-    from glamdring_core.evaluation import VariantMetrics
-    from glamdring_core.layout import QUADRUPED
+    from glamdring_core.base.layout import QUADRUPED
+    from glamdring_core.evaluation.rollouts import VariantMetrics
 
     tau_sq = np.zeros(12)
     tau_sq[QUADRUPED.columns("knee")] = tau ** 2
@@ -79,8 +79,8 @@ def _held_torque_gait(tau: float, speed: float):
 def test_a_motor_that_would_overheat_is_never_assigned_and_its_design_is_infeasible():
     """The same held-torque gait: the check with the assigned motor rejects it as ``thermal``, and every motor choice
     (the paper's cheapest cover, the objective's priced sets) passes over the motor for one rated for the load."""
-    from glamdring_core.feasibility import check_variant, check_with_actuators
-    from glamdring_core.motor_choice import Limits, cheapest_covering, price_motor_sets
+    from glamdring_core.judge.feasibility import check_variant, check_with_actuators
+    from glamdring_core.judge.motor_sets import Limits, cheapest_covering, price_motor_sets
 
     catalog = load_catalog("default")
     motor = catalog.get("GO-M8010-6")  # twice its rating fits its peaks and a bigger motor's rating

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from importlib.resources import files
 
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.extend.hookspecs import hookimpl
 
 
 @hookimpl

@@ -6,7 +6,7 @@ the items must be picklable (module-level functions over attrs objects).
 
 An executor whose tasks may run on other machines says so with ``ships_results = True``; the synthesis then runs
 each group training in a private directory on its worker and gets the files back as bytes
-(:mod:`glamdring_core.remote`), so nothing needs a shared filesystem. The Ray executor joins an existing cluster
+(:mod:`glamdring_core.training.remote`), so nothing needs a shared filesystem. The Ray executor joins an existing cluster
 (:class:`RaySettings`, docs/distributed.md), re-runs tasks whose node died and relays progress from the tasks.
 """
 
@@ -26,8 +26,8 @@ from typing import Any
 
 import attrs
 
-from glamdring_core.errors import GlamdringError
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.base.errors import GlamdringError
+from glamdring_core.extend.hookspecs import hookimpl
 
 
 def die_with_parent(parent_pid: int, poll_seconds: float = 1.0) -> None:
@@ -312,7 +312,7 @@ class RayExecutor:
 
     name = "ray"
     ships_results = True
-    """Tasks may run on other machines: callers get their files back as bytes (:mod:`glamdring_core.remote`)."""
+    """Tasks may run on other machines: callers get their files back as bytes (:mod:`glamdring_core.training.remote`)."""
 
     def __init__(self, workers: int | None = None, settings: RaySettings | None = None) -> None:
         try:

@@ -29,9 +29,15 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import qmc
 
-from glamdring_core.errors import FieldError, GlamdringError
-from glamdring_core.hookspecs import hookimpl
-from glamdring_core.morphology import DEFAULT_RULES, AdmissibilityRules, LinkBounds, Morphology, admissible_mask
+from glamdring_core.base.errors import FieldError, GlamdringError
+from glamdring_core.extend.hookspecs import hookimpl
+from glamdring_robot_quadruped.morphology import (
+    DEFAULT_RULES,
+    AdmissibilityRules,
+    LinkBounds,
+    Morphology,
+    admissible_mask,
+)
 
 MAX_REDRAWS: int = 64
 """Uniform redraws tried inside a cell before falling back to one of its admissible probe points."""
@@ -70,7 +76,7 @@ def latin_hypercube(
     :param bounds: the admissible box 𝓛 (m).
     :param k: number of variants (≥ 1).
     :param seed: integer seed; the same seed gives the same variants.
-    :param rules: admissibility rules (default :data:`glamdring_core.morphology.DEFAULT_RULES`).
+    :param rules: admissibility rules (default :data:`glamdring_robot_quadruped.morphology.DEFAULT_RULES`).
     :returns: ``k`` :class:`Morphology` (each also unpacks as ``(l_upper, l_lower)``).
     :raises GlamdringError: when no admissible geometry exists in the box.
     """

@@ -12,6 +12,7 @@ from typing import Any
 import click
 
 from glamdring_core import __version__, api
+from glamdring_core.base.errors import GlamdringError
 from glamdring_core.cli.common import (
     GlamdringGroup,
     debugging,
@@ -23,9 +24,8 @@ from glamdring_core.cli.common import (
     spec_file,
     spec_files,
 )
-from glamdring_core.errors import GlamdringError
-from glamdring_core.presets import PRESETS
-from glamdring_core.spec import dropped_budget_overrides, dump_toml, spec_to_toml_dict
+from glamdring_core.spec.loader import dropped_budget_overrides, dump_toml, spec_to_toml_dict
+from glamdring_core.spec.presets import PRESETS
 
 
 @click.group(cls=GlamdringGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -92,15 +92,15 @@ def validate_cmd(spec_paths: tuple[str, ...], as_json: bool) -> None:
 
 def _validated(path: str) -> Any:
     """The spec at ``path`` after every check ``run`` makes before training."""
-    from glamdring_core.catalog_files import load_catalog
+    from glamdring_core.actuators.catalog import load_catalog
 
     spec = api.load_spec(path)
     load_catalog(spec.catalog.name)
     api.resolve_run(spec, api.RunOptions())
     init = spec.training.init
     if init not in ("prior", "scratch"):
-        from glamdring_core.errors import SpecError
-        from glamdring_core.prior import PRIOR_FILE
+        from glamdring_core.base.errors import SpecError
+        from glamdring_core.training.prior import PRIOR_FILE
 
         if not (Path(init) / PRIOR_FILE).is_file():
             raise SpecError(path, "training.init", init, '"prior", "scratch" or a glamdring pretrain output directory',
@@ -117,9 +117,9 @@ def _validated(path: str) -> Any:
 def init_cmd(path: str, template: str, force: bool) -> None:
     """Write a commented spec file to edit: every section with its units and defaults (a copy of a bundled spec).
     ``glamdring validate SPEC.toml`` checks it; ``glamdring run SPEC.toml`` runs it."""
+    from glamdring_core.base.atomic_io import write_text
     from glamdring_core.cli.common import bundled_spec_names
-    from glamdring_core.rundir import write_text
-    from glamdring_core.spec import bundled_spec
+    from glamdring_core.spec.loader import bundled_spec
 
     names = bundled_spec_names()
     if template not in names:

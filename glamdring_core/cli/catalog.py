@@ -10,10 +10,10 @@ import click
 import numpy as np
 
 from glamdring_core import actuators as act
+from glamdring_core.base.errors import GlamdringError
 from glamdring_core.cli.common import echo_json, handle_errors
 from glamdring_core.cli.options import bounded
-from glamdring_core.errors import GlamdringError
-from glamdring_core.plots import finish
+from glamdring_core.report.plots import finish
 
 _CATALOG_OPTION = click.option(
     "--catalog", "catalog_name", default="default", show_default=True, metavar="NAME|PATH",
@@ -114,7 +114,7 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
     it is) and save it as ``out`` (PNG, or PDF/SVG by suffix)."""
     import matplotlib
 
-    from glamdring_core.plots import subplots
+    from glamdring_core.report.plots import subplots
 
     fig, ax = subplots(figsize=(7.0, 3.6), dpi=200)
     colors = [matplotlib.colormaps["tab10"](i) for i in range(10)] + ["black"]
@@ -148,7 +148,7 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
 @handle_errors
 def plot_cmd(catalog_name: str, out_path: str, as_json: bool) -> None:
     """Plot every actuator's torque–speed envelope on one chart (PNG, or PDF/SVG by suffix)."""
-    from glamdring_core.plots import check_plot_path
+    from glamdring_core.report.plots import check_plot_path
 
     check_plot_path(out_path, "--out")
     cat = act.load_catalog(catalog_name)
@@ -160,7 +160,7 @@ def plot_cmd(catalog_name: str, out_path: str, as_json: bool) -> None:
 
 
 def _load_points(path: str) -> dict[str, np.ndarray]:
-    from glamdring_core.inputs import read_limited, short
+    from glamdring_core.base.inputs import read_limited, short
 
     try:
         data = json.loads(read_limited(path).decode("utf-8"))
@@ -171,7 +171,7 @@ def _load_points(path: str) -> dict[str, np.ndarray]:
     except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise GlamdringError(f"{path}: not a valid UTF-8 JSON file ({short(str(exc), 120)})") from None
     if not isinstance(data, dict):
-        from glamdring_core.kinematics import JOINT_TYPES
+        from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
         raise GlamdringError(f"{path}: expected an object {{joint type: [[qd, tau], ...], ...}} over the joint types "
                              f"{', '.join(JOINT_TYPES)}")

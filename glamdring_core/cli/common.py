@@ -10,8 +10,8 @@ from typing import Any
 
 import click
 
-from glamdring_core.errors import GlamdringError
-from glamdring_core.rundir import clean_json
+from glamdring_core.base.atomic_io import clean_json
+from glamdring_core.base.errors import GlamdringError
 
 EXIT_BAD_INPUT = 2
 EXIT_INFEASIBLE = 3
@@ -90,7 +90,7 @@ class GlamdringGroup(click.Group):
 
 def usage_error(exc: click.UsageError) -> None:
     """Print a click usage error (unknown option, missing argument, bad value) as one line, exit 2; a bad numeric
-    option is exactly the API's :class:`~glamdring_core.errors.ArgumentError` line."""
+    option is exactly the API's :class:`~glamdring_core.base.errors.ArgumentError` line."""
     from glamdring_core.cli.options import OptionError
 
     if isinstance(exc, OptionError):
@@ -103,7 +103,7 @@ def one_line_warnings() -> None:
     """Show glamdring's own warnings (e.g. a bundle without a manifest) as one ``warning: …`` line on stderr."""
     import warnings
 
-    from glamdring_core.manifest import ManifestWarning
+    from glamdring_core.bundle.manifest import ManifestWarning
 
     previous = warnings.showwarning
     if getattr(previous, "_glamdring", False):
@@ -175,7 +175,7 @@ def spec_file(ctx: click.Context, param: click.Parameter, value: str | None) -> 
         return value
     names = bundled_spec_names()
     if value in names:
-        from glamdring_core.spec import bundled_spec
+        from glamdring_core.spec.loader import bundled_spec
 
         return str(bundled_spec(value))
     raise click.BadParameter(f"{value!r} is neither a spec file nor a bundled spec name ({', '.join(names)}); "

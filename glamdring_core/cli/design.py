@@ -10,16 +10,16 @@ from typing import Any
 
 import click
 
+from glamdring_core.base.layout import joint_type_abbrev
 from glamdring_core.cli.common import echo_json, handle_errors, spec_file
 from glamdring_core.cli.options import bounded
-from glamdring_core.layout import joint_type_abbrev
-from glamdring_core.morphology import LinkBounds
+from glamdring_robot_quadruped.morphology import LinkBounds
 
 
 def spec_bounds(spec: Any) -> tuple[LinkBounds, Any]:
     """The admissible box 𝓛 of a spec and the catalogue it was computed from."""
-    from glamdring_core.catalog_files import load_catalog
-    from glamdring_core.robot_family import family_for
+    from glamdring_core.actuators.catalog import load_catalog
+    from glamdring_core.robot.family import family_for
 
     catalog = load_catalog(spec.catalog.name)
     family = family_for(spec.robot, spec.source)
@@ -45,7 +45,7 @@ def spec_variants(spec: Any, k: int | None = None, seed: int | None = None) -> l
 @handle_errors
 def bounds(spec_path: str, as_json: bool) -> None:
     """Print the admissible link-length box of SPEC (m)."""
-    from glamdring_core.spec import load_spec
+    from glamdring_core.spec.loader import load_spec
 
     box, catalog = spec_bounds(load_spec(spec_path))
     if as_json:
@@ -64,7 +64,7 @@ def bounds(spec_path: str, as_json: bool) -> None:
 @handle_errors
 def sample(spec_path: str, k: int | None, seed: int | None, as_json: bool) -> None:
     """Sample SPEC's link-length variants with their PD gains and stance pose."""
-    from glamdring_core.spec import load_spec
+    from glamdring_core.spec.loader import load_spec
 
     variants = spec_variants(load_spec(spec_path), k, seed)
     if as_json:

@@ -8,7 +8,7 @@ import click
 
 from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path
 from glamdring_core.cli.options import bounded
-from glamdring_core.presets import PRESETS
+from glamdring_core.spec.presets import PRESETS
 
 
 @click.command("experiment")

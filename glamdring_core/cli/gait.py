@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import click
 
+from glamdring_core.base.errors import FieldError, GlamdringError
 from glamdring_core.cli.common import echo_json, fail
-from glamdring_core.errors import FieldError, GlamdringError
-from glamdring_core.gaits import CANONICAL_GAITS, classify
+from glamdring_core.env.gaits import CANONICAL_GAITS, classify
 
 
 def parse_phases(text: str) -> list[float]:

@@ -1,5 +1,5 @@
 """The numeric option type of every ``glamdring`` command: finite, inside its documented range
-(:data:`glamdring_core.limits.CLI`), one line otherwise."""
+(:data:`glamdring_core.base.limits.CLI`), one line otherwise."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ from typing import Any
 
 import click
 
-from glamdring_core.limits import CLI, Range
+from glamdring_core.base.limits import CLI, Range
 
 
 class OptionError(click.BadParameter):
     """A bad numeric option: click's usage error (exit 2 under any click group) whose text is exactly the one line of
-    the :class:`~glamdring_core.errors.ArgumentError` the API raises for the same value."""
+    the :class:`~glamdring_core.base.errors.ArgumentError` the API raises for the same value."""
 
     def format_message(self) -> str:
         return self.message
@@ -31,7 +31,7 @@ class Bounded(click.ParamType):
         return "INTEGER" if self.rng.integer else "FLOAT"
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
-        from glamdring_core.errors import ArgumentError
+        from glamdring_core.base.errors import ArgumentError
 
         try:
             if isinstance(value, str):
@@ -49,5 +49,5 @@ class Bounded(click.ParamType):
 
 
 def bounded(key: str) -> Bounded:
-    """The option type of ``key`` (``"command --option"`` in :data:`glamdring_core.limits.CLI`)."""
+    """The option type of ``key`` (``"command --option"`` in :data:`glamdring_core.base.limits.CLI`)."""
     return Bounded(CLI[key], key.rsplit(" ", 1)[-1])

@@ -33,9 +33,9 @@ def pretrain(out: str, steps: int, seed: int, workers: int | None, coverage_grid
     zero-shot over the box (DIR/coverage/map.json, map.png) to show where it already walks."""
     from pathlib import Path
 
-    from glamdring_core.design_map import map_design_space
-    from glamdring_core.prior import pretrain as run_pretrain
-    from glamdring_core.prior import prior_spec
+    from glamdring_core.pipeline.design_map import map_design_space
+    from glamdring_core.training.prior import pretrain as run_pretrain
+    from glamdring_core.training.prior import prior_spec
 
     record = run_pretrain(out, steps, seed, progress=not quiet, command=shlex.join(["glamdring", *sys.argv[1:]]))
     if coverage_grid and not (Path(out) / "coverage" / "map.json").exists():
@@ -64,8 +64,9 @@ def map_cmd(spec_path: str, grid: int, policy: str, out: str, workers: int | Non
             as_json: bool) -> None:
     """Zero-shot evaluation of a policy over an N×N grid of (l_upper, l_lower) in SPEC's admissible box: where the
     task can be met, and which check fails elsewhere."""
-    from glamdring_core import api, plugins
-    from glamdring_core.design_map import map_design_space
+    from glamdring_core import api
+    from glamdring_core.extend import registry as plugins
+    from glamdring_core.pipeline.design_map import map_design_space
 
     spec = api.load_spec(spec_path)
     plugins.registry("simulator").get(backend)

@@ -9,8 +9,8 @@ import click
 
 from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
-from glamdring_core.plots import finish
-from glamdring_core.presets import PRESETS
+from glamdring_core.report.plots import finish
+from glamdring_core.spec.presets import PRESETS
 
 
 @click.command("train")
@@ -48,7 +48,7 @@ def train(spec_path: str, group: int, preset: str | None, backend: str, out: str
 @click.option("--payload", type=bounded("evaluate --payload"), default=None, help="Payload (kg) instead of the spec's.")
 @click.option("--seconds", type=bounded("evaluate --seconds"), default=None, help="Evaluation length (s).")
 @click.option("--runtime", "policy_format", type=click.Choice(["onnx", "torch"]), default="onnx", show_default=True,
-              help="onnx: the shipped policy.onnx (what glamdring_core.deploy runs); torch: the weights as synthesis ran them.")
+              help="onnx: the shipped policy.onnx (what glamdring_core.bundle.deploy runs); torch: the weights as synthesis ran them.")
 @click.option("--policy", "policy_alias", type=click.Choice(["onnx", "torch"]), default=None, hidden=True,
               help="Old name of --runtime.")
 @click.option("--randomize", is_flag=True,
@@ -65,13 +65,13 @@ def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float |
     """Re-evaluate a saved design in any engine; prints the same metrics as result.json (with --randomize: the
     success rate and spread over randomised episodes)."""
     policy_format = policy_alias or policy_format
-    from glamdring_core import plugins
-    from glamdring_core.bundle import evaluate_bundle
-    from glamdring_core.errors import FieldError
+    from glamdring_core.base.errors import FieldError
+    from glamdring_core.bundle.load import evaluate_bundle
+    from glamdring_core.extend import registry as plugins
 
     plugins.registry("simulator").get(backend)
     if randomize:
-        from glamdring_core.robustness import bundle_robustness
+        from glamdring_core.verify.robustness import bundle_robustness
 
         if payload is not None or seconds is not None:
             raise FieldError("<cli>", "--payload" if payload is not None else "--seconds",
@@ -140,7 +140,7 @@ def render(run_dir: str, out: str | None, seconds: float, engine: str, engine_al
     needed). A video inside DIR is embedded in DIR/report.html (and linked from DIR/report.md)."""
     engine = engine_alias or engine
     from glamdring_core.api import regenerate_report
-    from glamdring_core.render import render_bundle
+    from glamdring_core.report.video import render_bundle
 
     d = Path(run_dir)
     path = Path(out) if out else d / "gait.mp4"

@@ -25,8 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from glamdring_core import plugins
-from glamdring_core.errors import FieldError
+from glamdring_core.base.errors import FieldError
 from glamdring_core.experiments.ablation import ablation_cell, run_ablation
 from glamdring_core.experiments.common import ExperimentOptions, ExperimentResult, experiment_spec
 from glamdring_core.experiments.gaits import best_worst, collect_designs, run_gaits
@@ -40,6 +39,7 @@ from glamdring_core.experiments.paper import (
     TRAIN_PAYLOAD_FRACTIONS,
 )
 from glamdring_core.experiments.payload import run_payload
+from glamdring_core.extend import registry as plugins
 
 __all__ = ["ABLATION_SPECS", "EVAL_PAYLOAD_FRACTIONS", "EXPERIMENTS", "METHODS", "PAPER_ABLATION", "PAPER_GAITS",
            "PAPER_RANDOM_BASELINE", "TRAIN_PAYLOAD_FRACTIONS", "ExperimentOptions", "ExperimentResult", "ablation_cell",

@@ -11,11 +11,12 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core import schemas
-from glamdring_core.candidates import Context, robot_for, training_reward, tuned_variant
-from glamdring_core.catalog_files import load_catalog
-from glamdring_core.errors import GlamdringError
-from glamdring_core.evaluation import VariantMetrics
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.base import schemas
+from glamdring_core.base.atomic_io import fingerprint, read_json, write_json, write_text
+from glamdring_core.base.errors import GlamdringError
+from glamdring_core.env.observation import EnvConfig
+from glamdring_core.evaluation.rollouts import VariantMetrics
 from glamdring_core.experiments.common import (
     ExperimentOptions,
     ExperimentResult,
@@ -42,15 +43,14 @@ from glamdring_core.experiments.paper import (
     PAPER_ABLATION,
     SPEC_LABELS,
 )
-from glamdring_core.feasibility import check_with_actuators
-from glamdring_core.group_job import GroupJob
-from glamdring_core.kinematics import JOINT_TYPES
-from glamdring_core.morphology import Morphology
-from glamdring_core.observation import EnvConfig
-from glamdring_core.plots import finish, subplots
-from glamdring_core.rundir import fingerprint, read_json, write_json, write_text
-from glamdring_core.spec import Spec
-from glamdring_core.synthesis import Outcome, run_group_jobs, stage_bounds
+from glamdring_core.judge.feasibility import check_with_actuators
+from glamdring_core.pipeline.context import Context, robot_for, training_reward, tuned_variant
+from glamdring_core.pipeline.synthesis import Outcome, run_group_jobs, stage_bounds
+from glamdring_core.report.plots import finish, subplots
+from glamdring_core.spec.loader import Spec
+from glamdring_core.training.group_job import GroupJob
+from glamdring_robot_quadruped.kinematics import JOINT_TYPES
+from glamdring_robot_quadruped.morphology import Morphology
 
 
 def _baseline_fingerprint(spec: Spec, backend: str, motors: Mapping[str, str]) -> str:
@@ -62,7 +62,7 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
     """A fixed-geometry baseline (thigh = calf = :data:`GO2_LINK_LENGTH`) with fixed ``actuators``: TunePD, the
     stance pose, and a one-variant training job with the spec's preset budget, built and trained with the motors it
     is judged with, started from the same init as the co-design (the spec's ``[training] init``: the shipped
-    prior by default) and trained with the same reward (:func:`~glamdring_core.candidates.training_reward`), its
+    prior by default) and trained with the same reward (:func:`~glamdring_core.pipeline.context.training_reward`), its
     link lengths observed over the same box. Writes ``out/baseline.json``; refuses a
     directory that holds a baseline of another spec, backend or motor set."""
     out.mkdir(parents=True, exist_ok=True)
@@ -76,7 +76,7 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
             raise GlamdringError(f"{out}: this directory holds a baseline of a different spec, backend or motors "
                                  f"(fingerprint {old} ≠ {fp}); use another --out or delete it")
     bounds = stage_bounds(ctx)
-    from glamdring_core.prior import resolve_init
+    from glamdring_core.training.prior import resolve_init
 
     ctx = attrs.evolve(ctx, init=resolve_init(spec, bounds))
     variant = tuned_variant(ctx, 0, Morphology(GO2_LINK_LENGTH, GO2_LINK_LENGTH), 0, actuators, ctx.payload)
@@ -120,8 +120,8 @@ def _baseline_record(spec_name: str, seed: int, method: str, spec: Spec, job: Gr
     t = spec.task
     ok, reasons = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, spec.catalog.margin)
     if job.init_dir is not None:  # the co-design may keep its init policy as built; so may the baseline
-        from glamdring_core.candidates import evaluate_policy
-        from glamdring_core.ranking import better_or_equal, score_with_actuators
+        from glamdring_core.judge.ranking import better_or_equal, score_with_actuators
+        from glamdring_core.pipeline.context import evaluate_policy
 
         init_path = out / "init_evaluation.json"
         if not init_path.exists():

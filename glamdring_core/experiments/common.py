@@ -12,12 +12,12 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core import plugins
-from glamdring_core.errors import FieldError, GlamdringError
+from glamdring_core.base.atomic_io import read_json, write_json, write_text
+from glamdring_core.base.errors import FieldError, GlamdringError
 from glamdring_core.experiments.paper import ABLATION_SPECS, FAIL_MARKS
-from glamdring_core.rundir import read_json, write_json, write_text
-from glamdring_core.spec import Spec, bundled_spec, load_spec, spec_from_dict, spec_to_toml_dict
-from glamdring_core.synthesis import Outcome, synthesize
+from glamdring_core.extend import registry as plugins
+from glamdring_core.pipeline.synthesis import Outcome, synthesize
+from glamdring_core.spec.loader import Spec, bundled_spec, load_spec, spec_from_dict, spec_to_toml_dict
 
 
 @attrs.frozen
@@ -110,7 +110,7 @@ def map_landing(opts: ExperimentOptions, fn: Callable[[Any], Any], items: Sequen
 
 def claim_dir(out: Path, name: str) -> None:
     """Mark ``out`` as holding experiment ``name``; refuse a directory that holds another experiment's tables."""
-    from glamdring_core.rundir import check_out_path
+    from glamdring_core.base.atomic_io import check_out_path
 
     check_out_path(out)
     path = out / "experiment.json"

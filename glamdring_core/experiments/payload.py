@@ -9,10 +9,10 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core import schemas
-from glamdring_core.candidates import Context, Variant, group_dir, robot_for
-from glamdring_core.catalog_files import load_catalog
-from glamdring_core.evaluation import VariantMetrics, evaluate_variants
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.base import schemas
+from glamdring_core.base.atomic_io import check_run_dir, read_json, write_json, write_text
+from glamdring_core.evaluation.rollouts import VariantMetrics, evaluate_variants
 from glamdring_core.experiments.common import (
     ExperimentOptions,
     ExperimentResult,
@@ -33,13 +33,13 @@ from glamdring_core.experiments.paper import (
     TRAIN_PAYLOAD_FRACTIONS,
     VELOCITY_POWER_CHECKS,
 )
-from glamdring_core.feasibility import check_variant
-from glamdring_core.group_job import GroupJob
-from glamdring_core.morphology import LinkBounds
-from glamdring_core.plots import finish, subplots
-from glamdring_core.rundir import check_run_dir, read_json, write_json, write_text
-from glamdring_core.spec import Spec
-from glamdring_core.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
+from glamdring_core.judge.feasibility import check_variant
+from glamdring_core.pipeline.context import Context, Variant, group_dir, robot_for
+from glamdring_core.pipeline.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
+from glamdring_core.report.plots import finish, subplots
+from glamdring_core.spec.loader import Spec
+from glamdring_core.training.group_job import GroupJob
+from glamdring_robot_quadruped.morphology import LinkBounds
 
 
 @attrs.frozen
@@ -89,9 +89,9 @@ def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
     returned table to ``job.path``."""
     import tempfile
 
-    from glamdring_core.policy_io import load_policy
-    from glamdring_core.ppo import set_torch_threads
-    from glamdring_core.rundir import write_bytes
+    from glamdring_core.base.atomic_io import write_bytes
+    from glamdring_core.training.policy_files import load_policy
+    from glamdring_core.training.ppo import set_torch_threads
 
     spec = job.spec
     cfg = spec.training_config
@@ -122,7 +122,7 @@ def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
 
 def _group_policies(ctx: Context, variants: Sequence[Variant]) -> dict[int, dict[str, bytes]]:
     """The bytes of each group's trained policy files (what a zero-shot job ships to its worker)."""
-    from glamdring_core.remote import INIT_FILES
+    from glamdring_core.training.remote import INIT_FILES
 
     return {g: {name: (group_dir(ctx, g) / name).read_bytes() for name in INIT_FILES}
             for g in sorted({v.group for v in variants})}

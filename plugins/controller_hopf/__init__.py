@@ -10,8 +10,8 @@ from __future__ import annotations
 from glamdring_controller_hopf.config import ACTION_DIM, ACTION_NAMES, OBS_DIM, HopfConfig
 from glamdring_controller_hopf.cpg import HopfCPG
 from glamdring_controller_hopf.trace import CPGTrace, default_stance, measured_frequency, open_loop_targets
-from glamdring_core.gaits import canonical_phase_matrix
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.env.gaits import canonical_phase_matrix
+from glamdring_core.extend.hookspecs import hookimpl
 
 __all__ = [
     "ACTION_DIM", "ACTION_NAMES", "OBS_DIM", "HopfConfig", "HopfCPG", "CPGTrace", "open_loop_targets",

@@ -11,7 +11,7 @@ import math
 import attrs
 import numpy as np
 
-from glamdring_core.gaits import GAIT_NAMES
+from glamdring_core.env.gaits import GAIT_NAMES
 
 #: Number of oscillators (one per leg, FL, FR, RL, RR).
 N_OSC = 4

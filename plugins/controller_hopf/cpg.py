@@ -29,15 +29,15 @@ from glamdring_controller_hopf.config import (
 )
 from glamdring_controller_hopf.dynamics import euler_limit_cycle, euler_step, substeps
 from glamdring_controller_hopf.joint_map import joint_targets
-from glamdring_core.errors import FieldError
-from glamdring_core.gaits import (
+from glamdring_core.base.errors import FieldError
+from glamdring_core.env.gaits import (
     UPPER,
     canonical_phase_matrix,
     phase_matrix_from_relative_phases,
     skew_from_upper,
     wrap_phase,
 )
-from glamdring_core.kinematics import JOINT_TYPES
+from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
 _FILE = "<controller>"
 _IU = np.ascontiguousarray(UPPER[0], dtype=np.int64)
@@ -209,12 +209,12 @@ class HopfCPG:
             self._p0[m] = self._p[m]
 
     def use_reference_path(self) -> None:
-        """Step and observe through numpy from now on (:class:`glamdring_core.controller.ReferencePath`)."""
+        """Step and observe through numpy from now on (:class:`glamdring_core.env.controller.ReferencePath`)."""
         self.fused = False
 
     @staticmethod
     def default_stance(l_upper: float, l_lower: float) -> np.ndarray:
-        """:func:`glamdring_controller_hopf.trace.default_stance` (:class:`glamdring_core.controller.OpenLoopTrace`)."""
+        """:func:`glamdring_controller_hopf.trace.default_stance` (:class:`glamdring_core.env.controller.OpenLoopTrace`)."""
         from glamdring_controller_hopf.trace import default_stance
 
         return default_stance(l_upper, l_lower)
@@ -223,7 +223,7 @@ class HopfCPG:
     def open_loop_targets(seconds: float, omega: float, mu: float, gait: str, *, stance: np.ndarray,
                           rng: np.random.Generator | None):
         """:func:`glamdring_controller_hopf.trace.open_loop_targets` with the default config
-        (:class:`glamdring_core.controller.OpenLoopTrace`)."""
+        (:class:`glamdring_core.env.controller.OpenLoopTrace`)."""
         from glamdring_controller_hopf.trace import open_loop_targets
 
         return open_loop_targets(seconds, omega, mu, gait, stance=stance, rng=rng)

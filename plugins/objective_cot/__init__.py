@@ -1,10 +1,10 @@
 """Built-in design objectives: ``speed``, ``cot`` and ``payload`` (the paper's three).
 
-An objective (:class:`glamdring_core.contracts.Objective`) has a ``name``, a ``direction`` (``"max"`` or ``"min"``)
-and ``score(metrics)`` over a variant's :class:`glamdring_core.contracts.ObjectiveMetrics` (``velocity`` m/s, ``cot``,
+An objective (:class:`glamdring_core.extend.contracts.Objective`) has a ``name``, a ``direction`` (``"max"`` or ``"min"``)
+and ``score(metrics)`` over a variant's :class:`glamdring_core.extend.contracts.ObjectiveMetrics` (``velocity`` m/s, ``cot``,
 ``upright``, ``in_band``, ``payload_margin`` kg, ``max_actuator_power`` W, ``motor_cost`` USD, ``total_mass`` kg).
 ``score`` returns ``None`` where the objective is undefined; such a variant is never selected by that objective. The
-core ranks (:func:`glamdring_core.ranking.rank`).
+core ranks (:func:`glamdring_core.judge.ranking.rank`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 
 import attrs
 
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.extend.hookspecs import hookimpl
 
 
 @attrs.frozen

@@ -8,7 +8,7 @@ See :mod:`glamdring_robot_file.quadruped` for what is read from a file and how, 
 
 from __future__ import annotations
 
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.extend.hookspecs import hookimpl
 from glamdring_robot_file._parse import Geom, RobotFileError
 from glamdring_robot_file.quadruped import (
     DEFAULT_NAMING,

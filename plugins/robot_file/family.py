@@ -17,9 +17,14 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.errors import SpecError
-from glamdring_core.layout import QUADRUPED
-from glamdring_core.morphology import (
+from glamdring_core.base.errors import SpecError
+from glamdring_core.base.layout import QUADRUPED
+from glamdring_core.robot.family import DesignVariable
+from glamdring_core.spec.model import RobotSpec
+from glamdring_robot_file._parse import RobotFileError
+from glamdring_robot_file.quadruped import STANCE_HEIGHT_FRACTION, ImportedQuadruped
+from glamdring_robot_quadruped.description import RobotDescription
+from glamdring_robot_quadruped.morphology import (
     DEFAULT_RULES,
     AdmissibilityRules,
     EmptyDesignSpaceError,
@@ -27,11 +32,6 @@ from glamdring_core.morphology import (
     StancePose,
     admissible_mask,
 )
-from glamdring_core.robot_description import RobotDescription
-from glamdring_core.robot_family import DesignVariable
-from glamdring_core.spec_model import RobotSpec
-from glamdring_robot_file._parse import RobotFileError
-from glamdring_robot_file.quadruped import STANCE_HEIGHT_FRACTION, ImportedQuadruped
 
 #: ``[robot] path`` prefix naming a file that ships with PyBullet (``pybullet_data.getDataPath()``).
 PYBULLET_DATA = "pybullet_data:"
@@ -52,7 +52,7 @@ def resolve_path(value: str, spec_file: str) -> Path:
 
 @attrs.frozen(eq=False)
 class FileRobotDescription(RobotDescription):
-    """A :class:`~glamdring_core.robot_description.RobotDescription` whose geometry, masses and writers are those
+    """A :class:`~glamdring_robot_quadruped.description.RobotDescription` whose geometry, masses and writers are those
     of a robot file: ``imported`` is the scaled robot; the box fields hold its trunk's bounding box and mass."""
 
     imported: Any = None
@@ -70,19 +70,19 @@ class FileRobotDescription(RobotDescription):
         return float(self.imported.standing_height(self.stance))
 
     def mjcf(self, friction: float, timestep: float, standalone: bool) -> str:
-        """The MJCF :func:`glamdring_core.robot_model.to_mjcf` writes for this robot (same conventions)."""
+        """The MJCF :func:`glamdring_robot_quadruped.writers.to_mjcf` writes for this robot (same conventions)."""
         if standalone:
             return self.imported.to_mjcf(friction=friction, timestep=timestep, actuators=self.actuators,
                                          kp=dict(self.kp), kd=dict(self.kd), stance=self.stance, standalone=True)
         return self.imported.to_mjcf(friction=friction, timestep=timestep, stance=self.stance)
 
     def urdf(self) -> str:
-        """The URDF :func:`glamdring_core.robot_model.to_urdf` writes for this robot."""
+        """The URDF :func:`glamdring_robot_quadruped.writers.to_urdf` writes for this robot."""
         return self.imported.to_urdf(actuators=self.actuators)
 
 
 class FileFamily:
-    """The ``file`` family (:class:`~glamdring_core.robot_family.RobotFamily`); registered unconfigured, it is
+    """The ``file`` family (:class:`~glamdring_core.robot.family.RobotFamily`); registered unconfigured, it is
     configured from a spec's ``[robot]`` table by :meth:`configure`."""
 
     design_variables = (
@@ -99,7 +99,7 @@ class FileFamily:
 
     # ----- configuration
     def configure(self, spec: Any, spec_file: str) -> FileFamily:
-        """This family for the spec's ``[robot]`` table (:class:`~glamdring_core.spec_model.RobotSpec`): reads
+        """This family for the spec's ``[robot]`` table (:class:`~glamdring_core.spec.model.RobotSpec`): reads
         ``path``; :class:`SpecError` (exit 2) naming the file and what is missing when it is not a quadruped."""
         if not spec.path:
             raise SpecError(spec_file, "robot.path", None, "a URDF or MJCF file (or pybullet_data:<path>)",
@@ -160,7 +160,7 @@ class FileFamily:
     def tune_pd(self, morph: Any, payload_mass: float, body: Any, actuator_masses: Mapping[str, float]) -> Any:
         """The quadruped's PD rule on the scaled robot's own mass matrix in its stance (the motor masses are the
         file's, see the module docstring)."""
-        from glamdring_core.pd import PDGains
+        from glamdring_robot_quadruped.pd import PDGains
 
         kp, kd = self._scaled(morph).default_gains()
         return PDGains(kp=kp, kd=kd)

@@ -18,13 +18,13 @@
   patterns if given, and the axes: hip_roll along ±x, hip_pitch and knee along ±y (within :data:`AXIS_TOLERANCE_DEG`).
 
 The description is kept in the trunk frame at zero joint angles and in glamdring's joint convention
-(:mod:`glamdring_core.kinematics`): every axis is flipped to the +x / +y hemisphere, and :attr:`JointInfo.sign`
+(:mod:`glamdring_robot_quadruped.kinematics`): every axis is flipped to the +x / +y hemisphere, and :attr:`JointInfo.sign`
 records the flip (``q_glamdring = sign · q_file``), so the file's joint limits and angles map by that sign. Joints
 the file leaves unlimited (URDF ``continuous``) get glamdring's Go2-derived limits
-(:data:`glamdring_core.robot_description.DEFAULT_JOINT_LIMITS`).
+(:data:`glamdring_robot_quadruped.description.DEFAULT_JOINT_LIMITS`).
 
 Written models (:meth:`ImportedQuadruped.to_mjcf`, :meth:`ImportedQuadruped.to_urdf`) follow
-:mod:`glamdring_core.robot_model`: bodies ``trunk`` (free joint ``root``), ``{leg}_hip``, ``{leg}_thigh``,
+:mod:`glamdring_robot_quadruped.writers`: bodies ``trunk`` (free joint ``root``), ``{leg}_hip``, ``{leg}_thigh``,
 ``{leg}_shank``; joints ``{leg}_hip_roll``, ``{leg}_hip_pitch``, ``{leg}_knee`` leg-major; foot sphere geom
 ``{leg}_foot`` and touch site ``{leg}_foot_touch``; ``trunk_touch``; explicit inertials; no mesh file (trunk and hip
 collision meshes are bounding boxes, thigh and calf are primitives, see :meth:`ImportedQuadruped.scaled`); visual
@@ -47,26 +47,26 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from glamdring_core.kinematics import JOINT_TYPES, LEGS, stance_angles
-from glamdring_core.morphology import G
-from glamdring_core.pd import PDConstants
-from glamdring_core.robot_description import DEFAULT_JOINT_LIMITS, LINK_RADIUS
-from glamdring_core.robot_model import JOINT_ARMATURE, MJ_SOLREF, MJ_TORSION_ROLL
 from glamdring_robot_file._parse import Geom, RawLink, RobotFileError, mat_to_quat, parse_mjcf, parse_urdf
+from glamdring_robot_quadruped.description import DEFAULT_JOINT_LIMITS, LINK_RADIUS
+from glamdring_robot_quadruped.kinematics import JOINT_TYPES, LEGS, stance_angles
+from glamdring_robot_quadruped.morphology import G
+from glamdring_robot_quadruped.pd import PDConstants
+from glamdring_robot_quadruped.writers import JOINT_ARMATURE, MJ_SOLREF, MJ_TORSION_ROLL
 
 #: Default (thigh, calf) naming patterns, tried in order (``fnmatch``, case-insensitive); the last is glamdring's own.
 DEFAULT_NAMING: tuple[tuple[str, str], ...] = (("*_thigh", "*_calf"), ("*_upper", "*_lower"), ("thigh_*", "shank_*"),
                                               ("*_thigh", "*_shank"))
 #: Foot link name patterns preferred among the links fixed to the calf.
 FOOT_PATTERNS: tuple[str, ...] = ("*toe*", "*foot*")
-#: Foot sphere radius (m) where the file has none: glamdring's foot (:data:`glamdring_core.morphology.FOOT_RADIUS`).
+#: Foot sphere radius (m) where the file has none: glamdring's foot (:data:`glamdring_robot_quadruped.morphology.FOOT_RADIUS`).
 DEFAULT_FOOT_RADIUS: float = 0.02
 #: Largest angle (deg) between a joint axis and its expected ±x / ±y direction in the trunk frame.
 AXIS_TOLERANCE_DEG: float = 20.0
 #: Expected axis direction per joint type in the trunk frame (glamdring's convention).
 EXPECTED_AXES: dict[str, np.ndarray] = {"hip_roll": np.array([1.0, 0.0, 0.0]), "hip_pitch": np.array([0.0, 1.0, 0.0]),
                                         "knee": np.array([0.0, 1.0, 0.0])}
-#: Stance hip→foot height as a fraction of thigh + calf, as :func:`glamdring_core.morphology.stance_pose`.
+#: Stance hip→foot height as a fraction of thigh + calf, as :func:`glamdring_robot_quadruped.morphology.stance_pose`.
 STANCE_HEIGHT_FRACTION: float = 0.75
 
 
@@ -321,7 +321,7 @@ class ImportedQuadruped:
 
     def default_stance(self) -> np.ndarray:
         """(12,) stance angles (rad): each foot straight under its hip-pitch joint at
-        :data:`STANCE_HEIGHT_FRACTION` × (thigh + calf), knee bent backward (:func:`glamdring_core.kinematics.
+        :data:`STANCE_HEIGHT_FRACTION` × (thigh + calf), knee bent backward (:func:`glamdring_robot_quadruped.kinematics.
         stance_angles`), corrected for the file's zero pose and clipped to the joint limits."""
         q = []
         for leg in self.legs:
@@ -351,12 +351,12 @@ class ImportedQuadruped:
         return float(np.max(radii - feet[:, 2]))
 
     def default_gains(self, stance: Sequence[float] | np.ndarray | None = None) -> tuple[dict[str, float], dict[str, float]]:
-        """PD gains per joint type (kp N·m/rad, kd N·m·s/rad) by :func:`glamdring_core.pd.tune_pd`'s rule.
+        """PD gains per joint type (kp N·m/rad, kd N·m·s/rad) by :func:`glamdring_robot_quadruped.pd.tune_pd`'s rule.
 
         ``I_eff = I_leg + f_sup m_tot h²`` with ``I_leg`` the joint's diagonal of MuJoCo's mass matrix in the stance
         pose (the distal links' inertia about its axis) and ``h`` the hip→foot distance; ``kp = max(I_eff ω_n²,
         f_sup m_tot g l_thigh sin|θ_thigh| / max_sag)``, ``kd = 2 ζ ω_n I_eff`` (constants
-        :class:`glamdring_core.pd.PDConstants`), averaged over the legs.
+        :class:`glamdring_robot_quadruped.pd.PDConstants`), averaged over the legs.
         """
         c = PDConstants()
         q = self._stance_vector(stance)
@@ -396,7 +396,7 @@ class ImportedQuadruped:
         ratio with :func:`scale_link_inertial` (mass ∝ length, COM moved in proportion, inertia by the stretched
         second moments); the knee joint and everything below the thigh, and the foot (its mass and inertia not
         scaled), move along that axis. Collision geometry of thigh and calf: a capsule joint → joint / joint →
-        foot (radius :data:`glamdring_core.robot_description.LINK_RADIUS`; the calf's no wider than the foot so the
+        foot (radius :data:`glamdring_robot_quadruped.description.LINK_RADIUS`; the calf's no wider than the foot so the
         foot sphere touches first); the foot a sphere of its file radius.
         """
         for name, v in (("l_thigh", l_thigh), ("l_calf", l_calf)):
@@ -460,7 +460,7 @@ class ImportedQuadruped:
     def to_mjcf(self, friction: float = 1.0, timestep: float = 0.005, actuators: Mapping[str, Any] | None = None,
                 kp: Mapping[str, float] | None = None, kd: Mapping[str, float] | None = None,
                 stance: Sequence[float] | np.ndarray | None = None, standalone: bool = False) -> str:
-        """MJCF of the robot on a floor plane, :func:`glamdring_core.robot_model.to_mjcf`'s conventions.
+        """MJCF of the robot on a floor plane, :func:`glamdring_robot_quadruped.writers.to_mjcf`'s conventions.
 
         ``standalone=False``: ``motor`` actuators (gear 1, unlimited ctrl), what glamdring's backend drives with its
         own PD law (``actuators`` unused, ``kp``/``kd`` refused). ``standalone=True``: ``position`` actuators with
@@ -472,7 +472,7 @@ class ImportedQuadruped:
         for every leg or 12, rad; default :meth:`default_stance`), ``ctrl`` = the stance angles in standalone mode.
 
         Friction ``friction`` (sliding) with MuJoCo's torsional/rolling defaults; time step ``timestep`` (s),
-        Euler; joints with :data:`glamdring_core.robot_model.JOINT_ARMATURE`, no damping or friction loss.
+        Euler; joints with :data:`glamdring_robot_quadruped.writers.JOINT_ARMATURE`, no damping or friction loss.
         """
         if not standalone and (kp is not None or kd is not None):
             raise ValueError("kp/kd are the gains of standalone=True position actuators; the motor model's PD law "

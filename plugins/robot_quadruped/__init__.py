@@ -1,5 +1,5 @@
-"""The built-in robot family ``quadruped``: the paper's box-trunk quadruped (``glamdring_core.morphology``,
-``glamdring_core.robot_description``).
+"""The built-in robot family ``quadruped``: the paper's box-trunk quadruped (``glamdring_robot_quadruped.morphology``,
+``glamdring_robot_quadruped.description``).
 
 A solid-box trunk from the spec's ``[body]``, four legs FL, FR, RL, RR of hip-roll → hip-pitch → knee, thigh and
 shank cylinders whose lengths are the design variables, the foot a sphere at the shank's end; the admissible box
@@ -14,14 +14,14 @@ from typing import Any
 
 import numpy as np
 
-from glamdring_core.hookspecs import hookimpl
-from glamdring_core.layout import QUADRUPED
-from glamdring_core.morphology import DEFAULT_RULES
-from glamdring_core.robot_family import DesignVariable
+from glamdring_core.base.layout import QUADRUPED
+from glamdring_core.extend.hookspecs import hookimpl
+from glamdring_core.robot.family import DesignVariable
+from glamdring_robot_quadruped.morphology import DEFAULT_RULES
 
 
 class QuadrupedFamily:
-    """The paper's quadruped as a :class:`~glamdring_core.robot_family.RobotFamily`."""
+    """The paper's quadruped as a :class:`~glamdring_core.robot.family.RobotFamily`."""
 
     design_variables = (
         DesignVariable("l_upper", "m", "thigh length: hip-pitch axis to knee axis"),
@@ -32,28 +32,28 @@ class QuadrupedFamily:
     rules = DEFAULT_RULES
 
     def link_bounds(self, body: Any, catalog: Any, payload_mass: float) -> Any:
-        from glamdring_core.morphology import compute_link_bounds
+        from glamdring_robot_quadruped.morphology import compute_link_bounds
 
         return compute_link_bounds(body, catalog, payload_mass)
 
     def admissible(self, l_upper: Any, l_lower: Any) -> np.ndarray:
-        from glamdring_core.morphology import admissible_mask
+        from glamdring_robot_quadruped.morphology import admissible_mask
 
         return np.asarray(admissible_mask(l_upper, l_lower, self.rules), dtype=bool)
 
     def stance(self, morph: Any) -> Any:
-        from glamdring_core.morphology import stance_pose
+        from glamdring_robot_quadruped.morphology import stance_pose
 
         return stance_pose(morph)
 
     def tune_pd(self, morph: Any, payload_mass: float, body: Any, actuator_masses: Mapping[str, float]) -> Any:
-        from glamdring_core.pd import tune_pd
+        from glamdring_robot_quadruped.pd import tune_pd
 
         return tune_pd(morph, payload_mass, body, actuator_masses)
 
     def build(self, morph: Any, body: Any, actuators: Mapping[str, Any], payload_mass: float, pd: Any,
               stance: tuple[float, float, float, float]) -> Any:
-        from glamdring_core.robot_description import build_robot
+        from glamdring_robot_quadruped.description import build_robot
 
         return build_robot(morph, body, actuators, payload_mass, pd=pd, stance=stance)
 

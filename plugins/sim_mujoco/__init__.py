@@ -1,8 +1,8 @@
 """glamdring plugin ``sim_mujoco``: the MuJoCo batched backend (registered as simulator ``"mujoco"``).
 
 Each env has its own ``MjModel`` (shared between envs with the same :class:`RobotDescription` object) compiled from
-:func:`glamdring_core.robot_model.to_mjcf`, and the PD law + envelope clipping run in numpy over all envs at every
-physics substep (see :class:`glamdring_core.backend.BatchBackend`). Two stepping routes:
+:func:`glamdring_robot_quadruped.writers.to_mjcf`, and the PD law + envelope clipping run in numpy over all envs at every
+physics substep (see :class:`glamdring_core.sim.backend.BatchBackend`). Two stepping routes:
 
 * ``"rollout"``: one ``mujoco.rollout`` call per substep steps the whole batch from a batched state array
   (``nstep=1``); the state and sensor outputs are batched arrays, so reading q/q̇/contacts needs no per-env Python.
@@ -13,7 +13,7 @@ physics substep (see :class:`glamdring_core.backend.BatchBackend`). Two stepping
 
 from __future__ import annotations
 
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.extend.hookspecs import hookimpl
 
 
 def make_backend(robots, sim_config=None, seed: int = 0):

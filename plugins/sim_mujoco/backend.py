@@ -1,8 +1,8 @@
 """glamdring plugin ``sim_mujoco``: the MuJoCo batched backend (registered as simulator ``"mujoco"``).
 
 Each env has its own ``MjModel`` (shared between envs with the same :class:`RobotDescription` object) compiled from
-:func:`glamdring_core.robot_model.to_mjcf`; the PD law + envelope clipping run over all envs at every physics substep
-(see :class:`glamdring_core.backend.BatchBackend`). Three stepping routes:
+:func:`glamdring_robot_quadruped.writers.to_mjcf`; the PD law + envelope clipping run over all envs at every physics substep
+(see :class:`glamdring_core.sim.backend.BatchBackend`). Three stepping routes:
 
 * ``"fused"`` (default where numba imports): one JIT call per control step does the PD law, the envelope, every
   env's ``mj_step`` (through MuJoCo's C API) and the state read-back (:mod:`glamdring_sim_mujoco.fused`); the same
@@ -23,16 +23,16 @@ import mujoco
 import numpy as np
 from mujoco import rollout as _rollout
 
-from glamdring_core.backend import (
+from glamdring_core.base.errors import FieldError
+from glamdring_core.sim.backend import (
     ENVELOPE_TABLE_POINTS,
     BatchBackend,
     SimConfig,
     quat_rotate,
     quat_rotate_inverse,
 )
-from glamdring_core.errors import FieldError
-from glamdring_core.robot_model import RobotDescription, to_mjcf
-from glamdring_core.terrain import compile_with_terrain
+from glamdring_core.sim.terrain import compile_with_terrain
+from glamdring_robot_quadruped.writers import RobotDescription, to_mjcf
 from glamdring_sim_mujoco import fused
 
 #: Default stepping route (see module docstring and docs/performance.md): ``fused`` where numba imports.
@@ -59,7 +59,7 @@ def compile_model(desc: RobotDescription, cfg: SimConfig) -> mujoco.MjModel:
 
 
 class MujocoBackend(BatchBackend):
-    """MuJoCo implementation of :class:`glamdring_core.backend.Backend`.
+    """MuJoCo implementation of :class:`glamdring_core.sim.backend.Backend`.
 
     :param robots: one description per env. :param sim_config: physics settings. :param seed: reset-noise seed.
     :param route: ``"rollout"`` or ``"loop"``. :param nthread: rollout threads (route ``rollout`` only).
@@ -122,7 +122,7 @@ class MujocoBackend(BatchBackend):
 
     def use_reference_path(self) -> None:
         """Step through the generic ``loop`` route from now on where the ``fused`` route was chosen
-        (:class:`glamdring_core.controller.ReferencePath`); ``rollout`` stays."""
+        (:class:`glamdring_core.env.controller.ReferencePath`); ``rollout`` stays."""
         if self.route == "fused":
             self.route = "loop"
 

@@ -1,17 +1,17 @@
 """glamdring plugin ``sim_pybullet``: the PyBullet batched backend (registered as simulator ``"pybullet"``).
 
-One DIRECT-mode client per batch; every env's robot is loaded from :func:`glamdring_core.robot_model.to_urdf` (with
+One DIRECT-mode client per batch; every env's robot is loaded from :func:`glamdring_robot_quadruped.writers.to_urdf` (with
 ``URDF_USE_INERTIA_FROM_FILE``, so the masses and inertias are exactly the description's) into the same world,
 spaced :data:`ENV_SPACING` apart along y on one shared ground plane. Collision filter groups let every robot touch
 only the plane (never another robot), so envs are independent. The default velocity motors are disabled
-(``VELOCITY_CONTROL`` with zero force) and the PD law of :class:`glamdring_core.backend.BatchBackend` is applied with
+(``VELOCITY_CONTROL`` with zero force) and the PD law of :class:`glamdring_core.sim.backend.BatchBackend` is applied with
 ``TORQUE_CONTROL`` at every physics substep; one ``stepSimulation`` advances the whole batch. Every difference to
 the MuJoCo backend is listed in ``docs/simulators.md``.
 """
 
 from __future__ import annotations
 
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.extend.hookspecs import hookimpl
 
 
 def make_backend(robots, sim_config=None, seed: int = 0):

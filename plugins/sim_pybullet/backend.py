@@ -1,10 +1,10 @@
 """glamdring plugin ``sim_pybullet``: the PyBullet batched backend (registered as simulator ``"pybullet"``).
 
-One DIRECT-mode client per batch; every env's robot is loaded from :func:`glamdring_core.robot_model.to_urdf` (with
+One DIRECT-mode client per batch; every env's robot is loaded from :func:`glamdring_robot_quadruped.writers.to_urdf` (with
 ``URDF_USE_INERTIA_FROM_FILE``, so the masses and inertias are exactly the description's) into the same world,
 spaced :data:`ENV_SPACING` apart along y on one shared ground plane. Collision filter groups let every robot touch
 only the plane (never another robot), so envs are independent. The default velocity motors are disabled
-(``VELOCITY_CONTROL`` with zero force) and the PD law of :class:`glamdring_core.backend.BatchBackend` is applied with
+(``VELOCITY_CONTROL`` with zero force) and the PD law of :class:`glamdring_core.sim.backend.BatchBackend` is applied with
 ``TORQUE_CONTROL`` at every physics substep; one ``stepSimulation`` advances the whole batch. Every difference to
 the MuJoCo backend is listed in ``docs/simulators.md``.
 """
@@ -44,9 +44,9 @@ def _import_pybullet_quietly():
 
 pb = _import_pybullet_quietly()
 
-from glamdring_core.backend import BatchBackend, SimConfig  # noqa: E402 (after the quiet pybullet import)
-from glamdring_core.robot_model import RobotDescription, to_urdf  # noqa: E402
-from glamdring_core.terrain import X_RANGE, Y_HALF  # noqa: E402
+from glamdring_core.sim.backend import BatchBackend, SimConfig  # noqa: E402 (after the quiet pybullet import)
+from glamdring_core.sim.terrain import X_RANGE, Y_HALF  # noqa: E402
+from glamdring_robot_quadruped.writers import RobotDescription, to_urdf  # noqa: E402
 
 #: Lateral spacing of the envs' spawn points (m). Robots never collide with each other (collision filters), so
 #: this only keeps them visually apart and the broadphase sparse.
@@ -69,7 +69,7 @@ def heightfield_position(terrain, y: float) -> list[float]:
 
 
 class PybulletBackend(BatchBackend):
-    """PyBullet implementation of :class:`glamdring_core.backend.Backend` (one DIRECT client per batch)."""
+    """PyBullet implementation of :class:`glamdring_core.sim.backend.Backend` (one DIRECT client per batch)."""
 
     def __init__(self, robots: Sequence[RobotDescription], sim_config: SimConfig | None = None, seed: int = 0) -> None:
         super().__init__(robots, sim_config, seed)

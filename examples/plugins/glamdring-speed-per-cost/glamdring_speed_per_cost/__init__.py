@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from glamdring_core.hookspecs import hookimpl
+from glamdring_core.extend.hookspecs import hookimpl
 
 
 class SpeedPerCost:

@@ -1,0 +1,235 @@
+"""Loading a saved result bundle without executing code from it.
+
+Bundles are shared between people, so nothing here unpickles: the design comes from ``result.json``, the policy
+from ``policy.safetensors`` + ``policy.json`` (see :func:`glamdring_core.training.policy_files.load_policy`). ``policy.zip`` (SB3's
+own format, which contains pickles) is written for SB3 users but never loaded by glamdring.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from glamdring_core.base.errors import BundleError
+from glamdring_core.bundle.record import RunResult
+from glamdring_robot_quadruped.kinematics import JOINT_TYPES
+
+#: The robot files (also content-checked by the readers that load a model: ``render``, :meth:`Controller.rollout`).
+ROBOT_ARTEFACTS = ("robot.xml", "robot.urdf")
+#: The artefacts every bundle reader verifies against ``manifest.json`` before it reads ``result.json``: the whole
+#: published design (a bundle whose robot file was changed is refused by ``evaluate`` too, though it rebuilds the
+#: robot from ``result.json``: the bundle is no longer the one the run wrote).
+READ_ARTEFACTS = ("result.json", "design_robot.json", "policy.json", "policy.safetensors", "policy.onnx",
+                  "front.json", *ROBOT_ARTEFACTS)
+
+
+def verify(directory: str | Path, extra: tuple[str, ...] = ()) -> dict[str, Any] | None:
+    """Verify a bundle's :data:`READ_ARTEFACTS` (and ``extra``) against its manifest
+    (:func:`glamdring_core.bundle.manifest.verify_bundle`); returns the manifest, None for a bundle without one."""
+    from glamdring_core.base.atomic_io import refuse_nul
+    from glamdring_core.bundle import artefacts
+    from glamdring_core.bundle.manifest import verify_bundle
+
+    refuse_nul(directory, "run directory")
+    d = Path(directory)
+    if not d.is_dir():
+        raise BundleError(f"{d}: no such run directory")
+    manifest = verify_bundle(d, READ_ARTEFACTS + extra)
+    # content checks too: a bundle without a manifest, or one re-signed after an edit, still cannot crash a reader
+    joints = joint_layout(manifest)
+    if (d / "robot.xml").exists():
+        artefacts.check_mjcf(d / "robot.xml", joints)
+    if (d / "robot.urdf").exists():
+        artefacts.check_urdf(d / "robot.urdf", joints)
+    return manifest
+
+
+def joint_layout(manifest: dict[str, Any] | None) -> list[str] | None:
+    """The joint names a bundle's manifest records (None: glamdring's own 12)."""
+    joints = (manifest or {}).get("layout", {}).get("joints")
+    return list(joints) if joints else None
+
+
+def load_result(directory: str | Path) -> RunResult:
+    """``result.json`` of a run directory as a shape-checked :class:`RunResult` (clear errors for a missing
+    directory or a corrupt or malformed file), after the bundle's artefacts are verified against its manifest
+    (:func:`verify`)."""
+    verify(directory)
+    return RunResult.load(directory)
+
+
+def _design_family(spec: Mapping[str, Any], source: str) -> Any:
+    """The robot family of a run's ``spec`` (``result.json``): its ``robot`` table (a run without one: the built-in
+    quadruped), configured as the run was."""
+    from glamdring_core.base.errors import GlamdringError
+    from glamdring_core.robot.family import family_for
+    from glamdring_core.spec.model import RobotSpec
+
+    table = dict(spec.get("robot") or {})
+    try:
+        return family_for(RobotSpec(**table), str(spec.get("source") or source))
+    except (TypeError, GlamdringError) as exc:
+        raise BundleError(f"{source}: the run's robot ({table}) cannot be rebuilt: {exc}") from None
+
+
+def design_robot(result: RunResult, payload: float | None = None, source: str = "result.json"):
+    """The selected design's :class:`RobotDescription` rebuilt from ``result.json`` (catalogue motors by name)."""
+    from glamdring_core.actuators.catalog import load_catalog
+    from glamdring_robot_quadruped.morphology import Body, Morphology
+    from glamdring_robot_quadruped.pd import PDGains
+
+    design = result.design
+    if not result.feasible or design is None:
+        raise BundleError(f"{source}: the run is infeasible; there is no design to evaluate")
+    try:
+        spec = result.spec
+        catalog = load_catalog(spec["catalog"]["name"])
+        acts = {j: catalog.get(design.actuators[j]) for j in JOINT_TYPES}
+        b = spec["body"]
+        st = design.stance
+        family = _design_family(spec, source)
+        return family.build(Morphology(design.link_lengths["upper"], design.link_lengths["lower"]),
+                            Body(b["length"], b["width"], b["height"], b["mass"]), acts,
+                            spec["task"]["payload_mass"] if payload is None else payload,
+                            PDGains(kp=dict(design.pd["kp"]), kd=dict(design.pd["kd"])),
+                            (*family.layout.leg_values(st), st["height"]))
+    except (KeyError, TypeError) as exc:
+        raise BundleError(f"{source}: malformed design ({exc!r})") from None
+
+
+def observation_bounds(result: RunResult, meta: dict[str, Any], source: str | Path) -> tuple:
+    """The link box a bundle's policy normalises its link-length observation over (m): ``policy.json``'s
+    ``observation_bounds`` (the prior's box when the run started from a prior), else the run's admissible box."""
+    obs = meta.get("observation_bounds")
+    if obs is not None:
+        try:
+            (a, b), (c, d) = obs
+            box = ((float(a), float(b)), (float(c), float(d)))
+        except (TypeError, ValueError) as exc:
+            raise BundleError(f"{source}: policy.json observation_bounds malformed ({exc})") from None
+        if not all(0 < lo < hi <= 5.0 for lo, hi in box):
+            raise BundleError(f"{source}: policy.json observation_bounds {obs} must be [lo, hi] with 0 < lo < hi ≤ 5 m")
+        return box
+    if result.bounds is None:
+        raise BundleError(f"{source}: no link bounds recorded")
+    return (tuple(result.bounds["upper"]), tuple(result.bounds["lower"]))
+
+
+def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[str, Any]]:
+    """(actor with ``predict``, ``policy.json``) of a bundle: ``policy.onnx`` through onnxruntime, or the safetensors
+    weights in torch."""
+
+    if policy_format == "torch" or not (d / "policy.onnx").exists():
+        from glamdring_core.training.policy_files import load_policy
+
+        return load_policy(d)
+    if policy_format != "onnx":
+        raise BundleError(f"--policy {policy_format}: allowed onnx or torch")
+    from glamdring_core.bundle.onnx_export import OnnxActor
+    from glamdring_core.training.policy_files import read_policy_meta
+
+    meta = read_policy_meta(d)
+    return OnnxActor(d / "policy.onnx", meta["obs_dim"], meta["action_dim"]), meta
+
+
+def bundle_controller(result: RunResult, meta: dict[str, Any]) -> str:
+    """The controller family a bundle's policy drives: the spec's ``[controller] name``, else ``policy.json``'s
+    ``controller`` (bundles written before specs recorded it), else
+    :data:`glamdring_core.env.observation.DEFAULT_CONTROLLER`. ``glamdring evaluate``, the deploy controller and the
+    gymnasium env all read it here."""
+    from glamdring_core.env.observation import DEFAULT_CONTROLLER
+
+    return str((result.spec.get("controller") or {}).get("name") or meta.get("controller") or DEFAULT_CONTROLLER)
+
+
+def evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend: str = "mujoco",
+                       seconds: float | None = None) -> dict[str, Any]:
+    """The evaluation settings a bundle was evaluated with (spec training fields, policy action mode, controller):
+    the keyword options of :func:`glamdring_core.evaluation.rollouts.evaluate_variants`, which ``glamdring evaluate`` and
+    :meth:`glamdring_core.bundle.deploy.Controller.from_bundle` both take from here."""
+    from glamdring_core.spec.presets import PRESETS
+
+    tr = result.spec["training"]
+    return {"eval_seconds": float(seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds)),
+            "settle_seconds": float(tr.get("settle_seconds", 1.0)), "backend": backend,
+            "bounds": observation_bounds(result, meta, d), "seed": 0,
+            "physics_dt": float(tr.get("physics_dt", 0.005)), "control_dt": float(tr.get("control_dt", 0.01)),
+            "action_mode": str(meta.get("action_mode", "increment")), "controller": bundle_controller(result, meta),
+            "init_phases": bundle_initial_phases(result), **_judged_on(result)}
+
+
+def _judged_on(result: RunResult) -> dict[str, Any]:
+    """The ``terrain`` and ``excursion_seconds`` options of the bundle's spec (validated when ``result.json`` was
+    loaded; a spec written before these fields gets their defaults: flat ground, every sample)."""
+    from glamdring_core.spec.loader import spec_from_resolved
+
+    spec = spec_from_resolved(result.spec, "result.json")
+    return {"terrain": spec.task.ground, "excursion_seconds": spec.catalog.excursion_seconds}
+
+
+def bundle_initial_phases(result: RunResult) -> tuple[float, ...] | None:
+    """The start pattern of the bundle's controller (its spec's ``[controller] init_gait`` and search seed), or
+    None for the controller's own (trot, and every bundle whose spec does not say)."""
+    from glamdring_core.spec.model import ControllerSpec
+
+    gait = str((result.spec.get("controller") or {}).get("init_gait", "trot"))
+    return ControllerSpec(init_gait=gait).initial_phases(int(result.spec["search"]["seed"]))
+
+
+def gait_trace(directory: str | Path, seconds: float = 3.0) -> tuple[Any, dict[str, Any]]:
+    """(metrics, trace) of a short traced evaluation of the saved design, for ``gait.png``."""
+    from glamdring_core.env.reward import Band
+    from glamdring_core.evaluation.rollouts import evaluate_with_trace
+    from glamdring_core.training.policy_files import load_policy
+
+    d = Path(directory)
+    result = load_result(d)
+    robot = design_robot(result, None, str(d / "result.json"))
+    policy, meta = load_policy(d)
+    t = result.spec["task"]
+    options = evaluation_options(d, result, meta, "mujoco", seconds)
+    metrics, trace = evaluate_with_trace([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]), **options)
+    return metrics[0], trace
+
+
+def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: float | None = None,
+                    seconds: float | None = None, policy_format: str = "onnx") -> dict[str, Any]:
+    """Re-evaluate a saved design in any backend; returns the same ``metrics`` keys as ``result.json``.
+
+    :param policy_format: ``onnx`` (default) evaluates the shipped ``policy.onnx`` — the very actor
+        :class:`glamdring_core.bundle.deploy.Controller` runs, so its rollout reproduces this evaluation —, ``torch``
+        the safetensors weights in torch, as synthesis evaluated them (float32 differences of ~1e-7 between the
+        two make long rollouts drift apart by a few per cent; docs/deploy.md).
+    """
+    from glamdring_core.base.errors import ArgumentError
+    from glamdring_core.base.limits import check_api
+    from glamdring_core.env.reward import Band
+    from glamdring_core.evaluation.rollouts import evaluate_variants
+    from glamdring_core.judge.feasibility import payload_margin
+
+    if payload is not None:
+        payload = check_api("evaluate", "payload", payload)
+    if seconds is not None:
+        seconds = check_api("evaluate", "seconds", seconds)
+    if policy_format not in ("onnx", "torch"):
+        raise ArgumentError("policy_format", policy_format, "onnx or torch")
+    d = Path(directory)
+    result = load_result(d)
+    robot = design_robot(result, payload, str(d / "result.json"))
+    policy, meta = load_bundle_policy(d, policy_format)
+    spec = result.spec
+    t = spec["task"]
+    m = evaluate_variants([robot], policy, Band(t["v_min"], t["v_max"], t["p_max"]),
+                          **evaluation_options(d, result, meta, backend, seconds))[0]
+    return {
+        "backend": backend,
+        "policy": "torch" if not hasattr(policy, "session") else "onnx",
+        "payload_mass": robot.payload_mass,
+        "metrics": {"velocity": m.velocity, "cot": m.cot, "cot_mechanical": m.cot_mechanical,
+                    "mechanical_power": m.mechanical_power, "max_actuator_power": m.max_actuator_power,
+                    "payload_margin": payload_margin(m, robot.actuators, spec["catalog"]["margin"]),
+                    "total_mass": m.total_mass, "upright": m.upright, "first_fall_time": m.first_fall_time,
+                    "total_power": m.total_power, "power_by_joint_type": m.power_by_joint_type()},
+        "gait": {"phases": m.phases},
+    }

@@ -1,0 +1,4 @@
+"""PPO training of a group's morphology-conditioned CPG policy (Algorithm 1 lines 6–15): the PPO set-up and
+rollout collection, the group job and its loop, callbacks, the learning log, checkpoint selection, remote
+executors' file transport, policy files and the morphology-conditioned prior.
+"""
