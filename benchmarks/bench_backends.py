@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from glamdring_core.sim.backend import SimConfig
-from glamdring_robot_quadruped.writers import build_robot
+from glamdring_robot_quadruped.description import build_robot
 from glamdring_sim_mujoco.backend import MujocoBackend, compile_model
 from glamdring_sim_pybullet.backend import PybulletBackend, pb
 

@@ -44,9 +44,9 @@ def rate(work: float, fn: Callable[[], Any]) -> float:
 
 def default_robot(links: tuple[float, float] = DEFAULT_LINKS):
     """The robot of ``CPGQuadrupedEnv(l_upper, l_lower)``: nominal actuators, tuned PD, analytic stance."""
+    from glamdring_robot_quadruped.description import build_robot, nominal_actuators
     from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
     from glamdring_robot_quadruped.pd import tune_pd
-    from glamdring_robot_quadruped.writers import build_robot, nominal_actuators
 
     morph = Morphology(*links)
     acts = nominal_actuators()

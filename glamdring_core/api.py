@@ -15,6 +15,7 @@ import attrs
 
 from glamdring_core.base.atomic_io import write_json, write_text
 from glamdring_core.base.limits import check_api
+from glamdring_core.bundle.load import result_layout
 from glamdring_core.extend import registry as plugins
 from glamdring_core.spec.loader import Spec, load_spec, override
 
@@ -213,17 +214,17 @@ def regenerate_report(directory: Path) -> list[Path]:
     from glamdring_core.pipeline.bundle_writer import chosen_refinement
     from glamdring_core.report import plots
     from glamdring_core.report.markdown import render_report
-    from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
     result = load_result(directory)
     spec = result.spec
     catalog = load_catalog(spec["catalog"]["name"])
     design = result.design
+    joint_types = result_layout(result).joint_types
     if design:
-        acts = {j: catalog.get(design.actuators[j]) for j in JOINT_TYPES}
+        acts = {j: catalog.get(design.actuators[j]) for j in joint_types}
         selected = design.variant
     else:
-        acts = {j: catalog.strongest() for j in JOINT_TYPES}
+        acts = {j: catalog.strongest() for j in joint_types}
         selected = None
     t = spec["task"]
     written = [
@@ -251,7 +252,7 @@ def regenerate_report(directory: Path) -> list[Path]:
 
         _, trace = gait_trace(directory)
         g = result.gait
-        written.append(plots.plot_gait(directory / "gait.png", trace,
+        written.append(plots.plot_gait(directory / "gait.png", trace, legs=result_layout(result).legs,
                                        title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})"))
     media = tuple(name for name in ("gait.gif", "gait.mp4") if (directory / name).is_file())
     write_text(directory / "report.md", render_report(result, media))
@@ -263,7 +264,7 @@ def regenerate_report(directory: Path) -> list[Path]:
 
 
 def bounds(spec: Spec) -> Any:
-    """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_robot_quadruped.morphology.LinkBounds`, m)."""
+    """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_core.robot.design.LinkBounds`, m)."""
     from glamdring_core.actuators.catalog import load_catalog
     from glamdring_core.robot.family import family_for
 
@@ -295,26 +296,23 @@ def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[An
 
 
 def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | None = None) -> Any:
-    """The :class:`~glamdring_robot_quadruped.writers.RobotDescription` of one body of ``spec`` (link lengths in m),
+    """The :class:`~glamdring_core.robot.description.RobotDescription` of one body of ``spec`` (link lengths in m),
     with the spec's trunk and payload, PD gains tuned for the motors (catalogue names per joint type; default the
-    nominal, strongest ones). ``robot_model.to_mjcf(desc, standalone=True)`` / ``to_urdf(desc)`` write it."""
-    import tempfile
-
+    nominal, strongest ones). ``desc.to_mjcf(standalone=True)`` / ``desc.to_urdf()`` write it."""
     from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.pipeline.context import Context, robot_for, tuned_variant
-    from glamdring_robot_quadruped.morphology import Morphology
-    from glamdring_robot_quadruped.writers import nominal_actuators
+    from glamdring_core.robot.design import Morphology, nominal_actuators
+    from glamdring_core.robot.family import family_for
 
     upper, lower = check_api("model", "upper", upper), check_api("model", "lower", lower)
 
-    acts: Any = nominal_actuators(spec.catalog.name)
+    family = family_for(spec.robot, spec.source)
+    acts: Any = nominal_actuators(family.joint_types, spec.catalog.name)
     if actuators:
         cat = load_catalog(spec.catalog.name)
         acts = {j: cat.get(n) for j, n in actuators.items()}
-    with tempfile.TemporaryDirectory() as tmp:
-        ctx = Context.create(spec, Path(tmp))
-        v = tuned_variant(ctx, 0, Morphology(upper, lower), 0, acts, ctx.payload)
-        return robot_for(ctx, v, actuators=acts)
+    morph, body, payload = Morphology(upper, lower), spec.body.to_body(), float(spec.task.payload_mass)
+    gains = family.tune_pd(morph, payload, body, {j: float(acts[j].mass) for j in family.joint_types})
+    return family.build(morph, body, acts, payload, gains, family.stance(morph).as_tuple())
 
 
 def load_result(directory: str | Path) -> Any:
@@ -348,16 +346,16 @@ def figures(directory: str | Path) -> dict[str, Any]:
     from glamdring_core.pipeline.bundle_writer import chosen_refinement, group_training_logs
     from glamdring_core.report import plots
     from glamdring_core.training.log import plot_groups
-    from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
     d = Path(directory)
     result = load_result(d)
     spec, design, t = result.spec, result.design, result.spec["task"]
     catalog = load_catalog(spec["catalog"]["name"])
+    joint_types = result_layout(result).joint_types
     if design:
-        acts = {j: catalog.get(design.actuators[j]) for j in JOINT_TYPES}
+        acts = {j: catalog.get(design.actuators[j]) for j in joint_types}
     else:
-        acts = {j: catalog.strongest() for j in JOINT_TYPES}
+        acts = {j: catalog.strongest() for j in joint_types}
     selected = design.variant if design else None
     out = {
         "variants": plots.plot_variants(None, result.variants, t["v_min"], t["v_max"], t["p_max"], selected),
@@ -371,6 +369,6 @@ def figures(directory: str | Path) -> dict[str, Any]:
         from glamdring_core.bundle.load import gait_trace
 
         _, trace = gait_trace(d)
-        out["gait"] = plots.plot_gait(None, trace, title=f"Selected design: nearest gait {result.gait.nearest} "
+        out["gait"] = plots.plot_gait(None, trace, legs=result_layout(result).legs, title=f"Selected design: nearest gait {result.gait.nearest} "
                                                           f"(distance {result.gait.distance:.3f})")
     return out

@@ -55,9 +55,9 @@ class CPGQuadrupedEnv(gym.Env):
         from glamdring_core.base.limits import check_api
         from glamdring_core.env.reward import Band
         from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
-        from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
-        from glamdring_robot_quadruped.pd import tune_pd
-        from glamdring_robot_quadruped.writers import build_robot, nominal_actuators
+        from glamdring_core.extend.registry import registry
+        from glamdring_core.robot.design import Body, Morphology, nominal_actuators
+        from glamdring_core.robot.family import DEFAULT_FAMILY
 
         if render_mode not in (None, "rgb_array"):
             raise ArgumentError("render_mode", render_mode, "None or 'rgb_array'")
@@ -73,10 +73,11 @@ class CPGQuadrupedEnv(gym.Env):
             raise ArgumentError("CPGQuadruped(action_mode=…)", action_mode, "'increment' or 'target'")
         self.render_mode = render_mode
         if robot is None:
+            family = registry("robot").get(DEFAULT_FAMILY)  # a body given by its link lengths: the default family's
             morph = Morphology(l_upper, l_lower)
-            acts = nominal_actuators()
-            gains = tune_pd(morph, payload, Body(), {j: a.mass for j, a in acts.items()})
-            robot = build_robot(morph, Body(), acts, payload, pd=gains, stance=stance_pose(morph).as_tuple())
+            acts = nominal_actuators(family.joint_types)
+            gains = family.tune_pd(morph, payload, Body(), {j: a.mass for j, a in acts.items()})
+            robot = family.build(morph, Body(), acts, payload, gains, family.stance(morph).as_tuple())
         self.robot = robot
         self._venv = CPGVecEnv([robot], 1, Band(v_min, v_max, p_max), bounds=bounds,
                                env=EnvConfig(episode_seconds=episode_s, backend=backend, action_mode=action_mode,
@@ -90,22 +91,19 @@ class CPGQuadrupedEnv(gym.Env):
         """The env of one variant (``upper``, ``lower`` in m) of a spec (a path or a :class:`~glamdring_core.spec.loader.
         Spec`): its trunk, payload, nominal motors of its catalogue, tuned PD, velocity band, power budget, link box
         and training action mode."""
-        from glamdring_core.pipeline.context import Context, robot_for, tuned_variant
-        from glamdring_core.pipeline.synthesis import stage_bounds
+        from glamdring_core.actuators.catalog import load_catalog
+        from glamdring_core.robot.design import Morphology, nominal_actuators
+        from glamdring_core.robot.family import family_for
         from glamdring_core.spec.loader import Spec, load_spec
-        from glamdring_robot_quadruped.morphology import Morphology
-        from glamdring_robot_quadruped.writers import nominal_actuators
 
         s = spec if isinstance(spec, Spec) else load_spec(spec)
-        import tempfile
-        from pathlib import Path
-
-        with tempfile.TemporaryDirectory() as tmp:
-            ctx = Context.create(s, Path(tmp))
-            bounds = stage_bounds(ctx)
-            variant = tuned_variant(ctx, 0, Morphology(upper, lower), 0, nominal_actuators(s.catalog.name),
-                                    ctx.payload)
-            robot = robot_for(ctx, variant)
+        family = family_for(s.robot, s.source)
+        body, payload = s.body.to_body(), float(s.task.payload_mass)
+        bounds = family.link_bounds(body, load_catalog(s.catalog.name), payload)
+        morph = Morphology(upper, lower)
+        acts = nominal_actuators(family.joint_types, s.catalog.name)
+        gains = family.tune_pd(morph, payload, body, {j: float(acts[j].mass) for j in family.joint_types})
+        robot = family.build(morph, body, acts, payload, gains, family.stance(morph).as_tuple())
         t = s.task
         return cls(v_min=t.v_min, v_max=t.v_max, p_max=t.p_max, robot=robot,
                    bounds=(tuple(bounds.upper), tuple(bounds.lower)),
@@ -157,11 +155,10 @@ class CPGQuadrupedEnv(gym.Env):
                 from pathlib import Path
 
                 from glamdring_core.report.video import PyBulletPainter
-                from glamdring_robot_quadruped.writers import to_urdf
 
                 self._urdf_dir = tempfile.TemporaryDirectory()
                 urdf = Path(self._urdf_dir.name) / "robot.urdf"
-                urdf.write_text(to_urdf(self.robot))
+                urdf.write_text(self.robot.to_urdf())
                 self._renderer = PyBulletPainter(urdf, 640, 360)
         if isinstance(self._renderer, mujoco.Renderer):
             self._camera.lookat[:] = data.qpos[0:3]

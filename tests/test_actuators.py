@@ -169,7 +169,7 @@ def test_infeasible_assignment_message(default):
 
 def test_assignment_rejects_unknown_joint(default):
     with pytest.raises(GlamdringError, match="did you mean 'knee'"):
-        assign({"kneee": []}, default)
+        assign({"kneee": []}, default, joint_types=("hip_roll", "hip_pitch", "knee"))
 
 
 # -- catalogue objects -----------------------------------------------------------------------------------------------

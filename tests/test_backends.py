@@ -8,7 +8,7 @@ import pytest
 from glamdring_core.base.errors import FieldError
 from glamdring_core.extend.registry import registry
 from glamdring_core.sim.backend import Backend, BatchState, SimConfig
-from glamdring_robot_quadruped.writers import build_robot
+from glamdring_robot_quadruped.description import build_robot
 
 SIMULATORS = registry("simulator").names()
 SHORT, MID, LONG = (0.118, 0.13), (0.3, 0.3), (0.52, 0.5)

@@ -12,11 +12,9 @@ import numpy as np
 import pytest
 
 from glamdring_core.base.errors import FieldError
+from glamdring_robot_quadruped.constants import FOOT_RADIUS, HIP_GIMBAL_RADIUS, KNEE_LIMITS, leg_link_mass
 from glamdring_robot_quadruped.kinematics import foot_position_sagittal, hip_to_foot_distance
 from glamdring_robot_quadruped.morphology import (
-    FOOT_RADIUS,
-    HIP_GIMBAL_RADIUS,
-    KNEE_LIMITS,
     AdmissibilityRules,
     Body,
     BoundsConstants,
@@ -26,7 +24,6 @@ from glamdring_robot_quadruped.morphology import (
     admissible_mask,
     compute_link_bounds,
     is_admissible,
-    leg_link_mass,
     required_hip_torque,
     stance_pose,
 )

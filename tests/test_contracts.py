@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from glamdring_core.extend import contracts
 from glamdring_core.extend import registry as plugins
-from glamdring_robot_quadruped.writers import build_robot
+from glamdring_core.verify import plugin_contracts
+from glamdring_robot_quadruped.description import build_robot
 
 
 def _names(kind: str) -> list[str]:
@@ -26,44 +26,44 @@ def test_every_kind_has_a_builtin():
 
 @pytest.mark.parametrize("name", _names("simulator"))
 def test_simulator_contract(name, robots):
-    contracts.check_simulator(plugins.registry("simulator").get(name), robots)
+    plugin_contracts.check_simulator(plugins.registry("simulator").get(name), robots)
 
 
 @pytest.mark.parametrize("name", _names("controller"))
 def test_controller_contract(name):
-    contracts.check_controller_factory(plugins.registry("controller").get(name))
+    plugin_contracts.check_controller_factory(plugins.registry("controller").get(name))
 
 
 @pytest.mark.parametrize("name", _names("robot"))
 def test_robot_family_contract(name):
-    contracts.check_robot_family(plugins.registry("robot").get(name))
+    plugin_contracts.check_robot_family(plugins.registry("robot").get(name))
 
 
 @pytest.mark.parametrize("name", _names("sampler"))
 def test_sampler_contract(name):
-    contracts.check_sampler(plugins.registry("sampler").get(name))
+    plugin_contracts.check_sampler(plugins.registry("sampler").get(name))
 
 
 @pytest.mark.parametrize("name", _names("objective"))
 def test_objective_contract(name):
     obj = plugins.registry("objective").get(name)
-    contracts.check_objective(obj)
+    plugin_contracts.check_objective(obj)
     assert obj.name == name, "an objective is registered under its own name"
 
 
 @pytest.mark.parametrize("name", _names("catalog"))
 def test_catalog_contract(name):
-    contracts.check_catalog(name)
+    plugin_contracts.check_catalog(name)
 
 
 @pytest.mark.parametrize("name", [n for n in _names("executor") if n != "ray"])
 def test_executor_contract(name):
-    contracts.check_executor(plugins.registry("executor").get(name))
+    plugin_contracts.check_executor(plugins.registry("executor").get(name))
 
 
 def test_ray_executor_contract():
     pytest.importorskip("ray")
-    contracts.check_executor(plugins.registry("executor").get("ray"), workers=1)
+    plugin_contracts.check_executor(plugins.registry("executor").get("ray"), workers=1)
 
 
 def test_a_check_names_the_violated_clause():
@@ -75,4 +75,4 @@ def test_a_check_names_the_violated_clause():
             return 1.0
 
     with pytest.raises(AssertionError, match="direction 'up' must be 'max' or 'min'"):
-        contracts.check_objective(NoDirection())
+        plugin_contracts.check_objective(NoDirection())

@@ -15,7 +15,7 @@ from glamdring_controller_hopf.dynamics import euler_limit_cycle, hopf_derivativ
 from glamdring_controller_hopf.trace import DEFAULT_JOINT_HIGH, DEFAULT_JOINT_LOW, measured_frequency
 from glamdring_core.base.errors import FieldError
 from glamdring_core.cli.cpg import cpg as cpg_cli
-from glamdring_core.env.controller import Controller, check_controller
+from glamdring_core.env.controller import Controller
 from glamdring_core.env.gaits import (
     CANONICAL_GAITS,
     GAIT_NAMES,
@@ -26,6 +26,7 @@ from glamdring_core.env.gaits import (
     wrap_phase,
 )
 from glamdring_core.extend.registry import registry
+from glamdring_core.verify.plugin_contracts import check_controller
 
 STANCE = default_stance()
 LOW, HIGH = np.array(DEFAULT_JOINT_LOW), np.array(DEFAULT_JOINT_HIGH)

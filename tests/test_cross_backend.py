@@ -14,7 +14,7 @@ from click.testing import CliRunner
 from glamdring_core.cli import main
 from glamdring_core.spec.loader import bundled_spec
 from glamdring_core.verify.open_loop_crosscheck import TOLERANCES, crosscheck
-from glamdring_robot_quadruped.writers import build_robot
+from glamdring_robot_quadruped.description import build_robot
 
 
 @pytest.mark.parametrize("legs", [(0.16, 0.18), (0.3, 0.3), (0.54, 0.5)])

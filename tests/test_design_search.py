@@ -14,7 +14,7 @@ from glamdring_core.evaluation.rollouts import VariantMetrics
 from glamdring_core.judge.feasibility import payload_margin
 from glamdring_core.judge.motor_sets import Limits, best_motor_set, non_dominated, price_motor_sets
 from glamdring_core.pipeline.screen import screen_points
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
+from glamdring_robot_quadruped.constants import JOINT_TYPES
 from glamdring_robot_quadruped.morphology import DEFAULT_RULES, LinkBounds, admissible_mask
 
 SCREEN_SPEC = """

@@ -8,7 +8,7 @@ import pytest
 
 from glamdring_core.env.reward import Band, RewardConfig
 from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
-from glamdring_robot_quadruped.writers import build_robot
+from glamdring_robot_quadruped.description import build_robot
 
 BAND = Band(0.3, 2.0, 100.0)
 

@@ -127,7 +127,7 @@ def test_a_brief_torque_spike_is_not_an_operating_point_when_excursions_are_tole
 def test_the_excursion_tolerance_only_lowers_the_logged_envelope():
     from glamdring_core.env.reward import Band
     from glamdring_core.evaluation.rollouts import evaluate_variants
-    from glamdring_robot_quadruped.writers import build_robot
+    from glamdring_robot_quadruped.description import build_robot
 
     robot = build_robot((0.3, 0.3))
     every, tolerant = (evaluate_variants([robot], None, Band(0.0, 5.0, 1e3), zero_action=True, eval_seconds=2.0,

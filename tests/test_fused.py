@@ -17,9 +17,9 @@ from glamdring_controller_hopf.cpg import HopfCPG
 from glamdring_core.env.reward import Band, RewardConfig
 from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
 from glamdring_core.sim.backend import SimConfig
+from glamdring_robot_quadruped.description import build_robot, nominal_actuators
 from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
 from glamdring_robot_quadruped.pd import tune_pd
-from glamdring_robot_quadruped.writers import build_robot, nominal_actuators
 from glamdring_sim_mujoco.backend import MujocoBackend
 
 BAND = Band(0.3, 2.0, 100.0)

@@ -172,7 +172,7 @@ def test_a_zero_action_cpg_walks_the_start_pattern_it_is_given(start):
     from glamdring_core.env.gaits import initial_phases
     from glamdring_core.env.reward import Band
     from glamdring_core.evaluation.rollouts import evaluate_variants
-    from glamdring_robot_quadruped.writers import build_robot
+    from glamdring_robot_quadruped.description import build_robot
 
     start_phases = initial_phases(start, seed=3)
     m = evaluate_variants([build_robot((0.3, 0.3))], None, Band(0.0, 10.0, 1e4), zero_action=True,

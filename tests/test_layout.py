@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from glamdring_core.base.errors import FieldError
-from glamdring_core.base.layout import QUADRUPED, JointLayout
+from glamdring_core.base.layout import JointLayout
 from glamdring_core.bundle.artefacts import expected_joints
 from glamdring_core.env.gaits import (
     UPPER,
@@ -24,9 +24,10 @@ from glamdring_core.env.gaits import (
     upper_indices,
 )
 from glamdring_core.evaluation.rollouts import VariantMetrics
+from glamdring_core.robot.family import default_layout
 from glamdring_core.sim.backend import ActuatorBank, BatchState, robots_layout
-from glamdring_robot_quadruped import kinematics
-from glamdring_robot_quadruped.writers import build_robot
+from glamdring_robot_quadruped.constants import QUADRUPED
+from glamdring_robot_quadruped.description import build_robot
 
 HEXAPOD = JointLayout(legs=("L1", "R1", "L2", "R2", "L3", "R3"), leg_joints=("coxa", "femur", "tibia"))
 
@@ -44,9 +45,9 @@ def test_quadruped_names_and_counts():
     assert len(set(QUADRUPED.joint_names)) == 12
 
 
-def test_kinematics_reexports_the_quadruped():
-    assert kinematics.LEGS == QUADRUPED.legs
-    assert kinematics.JOINT_TYPES == QUADRUPED.joint_types
+def test_the_default_family_has_the_quadruped_layout():
+    """Core code that names no robot takes its joints from the default family, which is the box quadruped."""
+    assert default_layout() is QUADRUPED
 
 
 def test_joint_names_match_the_robot_files():
@@ -202,7 +203,7 @@ def test_batch_state_and_actuator_bank_sizes():
     st = BatchState.empty(3, HEXAPOD)
     assert st.q.shape == st.tau.shape == st.power.shape == (3, 18)
     assert st.foot_contact.shape == (3, 6)
-    assert BatchState.empty(2).q.shape == (2, 12)
+    assert BatchState.empty(2, QUADRUPED).q.shape == (2, 12)
     robot = build_robot((0.3, 0.3))
     act = robot.actuators["knee"]
     bank = ActuatorBank([[act] * 18, [act] * 18])
@@ -215,7 +216,6 @@ def test_batch_state_and_actuator_bank_sizes():
 def test_robots_layout():
     robot = build_robot((0.3, 0.3))
     assert robots_layout([robot, robot]) is QUADRUPED
-    assert robots_layout([object()]) == QUADRUPED  # a description without a layout is the quadruped
 
     class Hexapod:
         layout = HEXAPOD

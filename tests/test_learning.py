@@ -87,7 +87,7 @@ def test_annealed_schedule_spans_several_learn_calls():
     from glamdring_core.env.vec_env import CPGVecEnv
     from glamdring_core.spec.presets import PRESETS
     from glamdring_core.training.group_training import AnnealedLR, make_ppo
-    from glamdring_robot_quadruped.writers import build_robot
+    from glamdring_robot_quadruped.description import build_robot
 
     cfg = attrs.evolve(PRESETS["smoke"], n_envs=4, n_steps=32, batch_size=64, total_timesteps=1280,
                        lr_final_fraction=0.1)
@@ -144,7 +144,7 @@ def test_a_continued_fine_tuning_runs_at_the_end_of_the_schedules():
     from glamdring_core.env.vec_env import CPGVecEnv
     from glamdring_core.spec.presets import PRESETS
     from glamdring_core.training.group_training import hold_schedules_at_end, make_ppo
-    from glamdring_robot_quadruped.writers import build_robot
+    from glamdring_robot_quadruped.description import build_robot
 
     cfg = attrs.evolve(PRESETS["smoke"], n_envs=4, n_steps=32, batch_size=64, lr_final_fraction=0.1)
     model = make_ppo(CPGVecEnv([build_robot((0.3, 0.3))], cfg.n_envs, Band(0.3, 2.0, 100.0)), cfg, seed=0)

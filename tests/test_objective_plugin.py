@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from glamdring_core.extend import contracts
 from glamdring_core.spec.loader import bundled_spec
+from glamdring_core.verify import plugin_contracts
 from tests.helpers import exit_matches_status
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins" / "glamdring-speed-per-cost"
@@ -17,7 +17,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins" / "glamdr
 def test_example_objective_passes_the_contract_and_scores_speed_per_kusd(extra_entry_points):
     regs = extra_entry_points("speed_per_cost", "glamdring_speed_per_cost", str(EXAMPLE))
     obj = regs["objective"].get("speed_per_cost")
-    contracts.check_objective(obj)
+    plugin_contracts.check_objective(obj)
     assert obj.score({"velocity": 0.6, "upright": True, "motor_cost": 1200.0}) == pytest.approx(0.5)
     assert obj.score({"velocity": 0.6, "upright": True, "motor_cost": None}) is None
     assert obj.score({"velocity": 0.6, "upright": False, "motor_cost": 1200.0}) is None

@@ -72,4 +72,4 @@ def test_bad_inputs():
     with pytest.raises(FieldError, match="task.payload"):
         tune_pd(Morphology(0.3, 0.3), -1.0, Body(), RS04)
     with pytest.raises(FieldError):
-        PDGains(kp={"hip_roll": 1.0}, kd={"hip_roll": 1.0})
+        PDGains(kp={"hip_roll": 1.0}, kd={"knee": 1.0})

@@ -53,8 +53,8 @@ def test_each_round_draws_new_bodies_and_payloads(tmp_path):
 
     spec = load_spec(bundled_spec("default"))
     ctx = Context.create(spec, tmp_path)
+    from glamdring_robot_quadruped.description import nominal_actuators
     from glamdring_robot_quadruped.morphology import compute_link_bounds
-    from glamdring_robot_quadruped.writers import nominal_actuators
 
     box = compute_link_bounds(ctx.body, ctx.catalog, 0.0)
     (a, pa), (b, pb) = round_bodies(spec, box, 8, 0, 0), round_bodies(spec, box, 8, 0, 1)

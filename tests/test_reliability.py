@@ -288,7 +288,7 @@ def test_refine_directories_are_keyed_by_variant_and_motors(tmp_path):
     from glamdring_core.actuators import load_catalog
     from glamdring_core.pipeline.context import Context, _check_candidate, refine_dir, refine_key
     from glamdring_core.spec.loader import load_spec
-    from glamdring_robot_quadruped.kinematics import JOINT_TYPES
+    from glamdring_robot_quadruped.constants import JOINT_TYPES
 
     ctx = Context.create(load_spec(REPO / "specs" / "default.toml"), tmp_path)
     cat = list(load_catalog("default"))

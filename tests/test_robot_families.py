@@ -67,8 +67,8 @@ def test_the_a1_spec_runs_and_its_robot_stands_in_plain_mujoco_and_evaluates_in_
     ``stance`` keyframe in plain MuJoCo; a feasible bundle evaluates in PyBullet."""
     from glamdring_core.pipeline.context import Context
     from glamdring_core.spec.loader import load_spec
+    from glamdring_robot_quadruped.description import nominal_actuators
     from glamdring_robot_quadruped.morphology import Morphology
-    from glamdring_robot_quadruped.writers import nominal_actuators, to_mjcf
 
     out = tmp_path / "A"
     res = cli(["run", str(SPECS / "a1.toml"), "--preset", "smoke", "--out", str(out), "--workers", "1", "--quiet"])
@@ -81,7 +81,7 @@ def test_the_a1_spec_runs_and_its_robot_stands_in_plain_mujoco_and_evaluates_in_
         assert 0.12 - 1e-9 <= lu <= 0.30 + 1e-9 and 0.12 - 1e-9 <= ll <= 0.30 + 1e-9
         m = Morphology(lu, ll)
         pd = family.tune_pd(m, 0.0, None, {j: acts[j].mass for j in family.joint_types})
-        _stands(to_mjcf(family.build(m, None, acts, 0.0, pd, family.stance(m).as_tuple()), standalone=True))
+        _stands(family.build(m, None, acts, 0.0, pd, family.stance(m).as_tuple()).to_mjcf(standalone=True))
     if result["status"] == "feasible":
         assert set(result["design"]["actuators"]) == {"hip_roll", "hip_pitch", "knee"}
         _stands(out / "robot.xml")

@@ -14,8 +14,8 @@ import pybullet_data
 import pytest
 
 from glamdring_robot_file import ImportedQuadruped, Inertial, RobotFileError, scale_link_inertial
-from glamdring_robot_quadruped.description import DEFAULT_JOINT_LIMITS, rod_inertia
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES, LEGS
+from glamdring_robot_quadruped.constants import DEFAULT_JOINT_LIMITS, JOINT_TYPES, LEGS
+from glamdring_robot_quadruped.description import rod_inertia
 from tests.helpers import drop_a1_leg, drop_a1_trunk, edited_a1
 
 DATA = Path(pybullet_data.getDataPath())

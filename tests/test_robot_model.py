@@ -10,8 +10,9 @@ import pybullet as pb
 import pytest
 
 from glamdring_core.base.errors import FieldError
-from glamdring_robot_quadruped.kinematics import LEGS
-from glamdring_robot_quadruped.writers import RobotDescription, build_robot, to_mjcf, to_urdf
+from glamdring_core.robot.description import RobotDescription
+from glamdring_robot_quadruped.constants import LEGS
+from glamdring_robot_quadruped.description import build_robot
 
 # 8 LHS-like link pairs in 𝓛 = [0.118, 0.54]² with aspect ≤ 1.27 (the 32-variant sampler version comes later).
 VARIANTS = [(0.118, 0.13), (0.2, 0.18), (0.25, 0.3), (0.3, 0.3), (0.35, 0.42), (0.45, 0.4), (0.52, 0.5), (0.54, 0.46)]
@@ -25,12 +26,12 @@ def pb_client():
 
 
 def _mj(desc: RobotDescription) -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_string(to_mjcf(desc))
+    return mujoco.MjModel.from_xml_string(desc.to_mjcf())
 
 
 def _pb_load(desc: RobotDescription, cid: int, tmp_path) -> tuple[int, dict[str, int]]:
     path = tmp_path / "r.urdf"
-    path.write_text(to_urdf(desc))
+    path.write_text(desc.to_urdf())
     b = pb.loadURDF(str(path), basePosition=(0, 0, desc.standing_height), flags=pb.URDF_USE_INERTIA_FROM_FILE,
                     physicsClientId=cid)
     links = {pb.getJointInfo(b, j, physicsClientId=cid)[12].decode(): j for j in range(pb.getNumJoints(b, physicsClientId=cid))}
@@ -63,7 +64,7 @@ def test_bad_input_is_a_field_error():
 
 def test_mjcf_angles_are_radians():
     d = build_robot((0.3, 0.3))
-    assert 'angle="radian"' in to_mjcf(d)
+    assert 'angle="radian"' in d.to_mjcf()
     m = _mj(d)
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "FL_knee")
     assert tuple(m.jnt_range[j]) == pytest.approx(d.joint_limits["knee"])

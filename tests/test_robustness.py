@@ -10,7 +10,7 @@ import pytest
 
 from glamdring_core.extend import registry as plugins
 from glamdring_core.sim.backend import SimConfig
-from glamdring_robot_quadruped.writers import build_robot
+from glamdring_robot_quadruped.description import build_robot
 
 
 @pytest.mark.parametrize("engine", ["mujoco", "pybullet"])

@@ -8,7 +8,7 @@ import pytest
 
 from glamdring_core.sim.backend import SimConfig
 from glamdring_core.sim.terrain import BLEND, FLAT_UNTIL, Terrain, mjcf_with_terrain
-from glamdring_robot_quadruped.writers import build_robot, to_mjcf
+from glamdring_robot_quadruped.description import build_robot
 
 
 def _grid_points(t: Terrain, n: int = 40) -> list[tuple[float, float, float]]:
@@ -86,7 +86,7 @@ def test_a_robot_stands_on_rough_ground_in_both_engines(engine):
 
 def test_robot_xml_carries_the_heightfield():
     t = Terrain("rough")
-    xml = mjcf_with_terrain(to_mjcf(build_robot((0.3, 0.3)), standalone=True), t)
+    xml = mjcf_with_terrain(build_robot((0.3, 0.3)).to_mjcf(standalone=True), t)
     m = mujoco.MjModel.from_xml_string(xml)
     assert m.nhfield == 1 and m.hfield_nrow[0] * m.hfield_ncol[0] == t.heights().size
     assert m.nkey == 1 and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "track") >= 0
@@ -95,8 +95,8 @@ def test_robot_xml_carries_the_heightfield():
 
 def test_the_terrain_leaves_the_robot_as_it_was():
     robot = build_robot((0.3, 0.3))
-    flat = mujoco.MjModel.from_xml_string(to_mjcf(robot, standalone=True))
-    rough = mujoco.MjModel.from_xml_string(mjcf_with_terrain(to_mjcf(robot, standalone=True), Terrain("rough")))
+    flat = mujoco.MjModel.from_xml_string(robot.to_mjcf(standalone=True))
+    rough = mujoco.MjModel.from_xml_string(mjcf_with_terrain(robot.to_mjcf(standalone=True), Terrain("rough")))
     assert np.allclose(flat.body_mass, rough.body_mass) and np.allclose(flat.jnt_range, rough.jnt_range)
     robot_geoms = [g for g in range(flat.ngeom) if flat.geom_bodyid[g] > 0]
     for g in robot_geoms:

@@ -63,8 +63,8 @@ def test_a_gait_inside_the_peak_envelope_can_still_overheat_its_motor(motor):
 
 def _held_torque_gait(tau: float, speed: float):
     """VariantMetrics of a walk that holds ``tau`` on every knee at ``speed`` (the other joints idle)."""
-    from glamdring_core.base.layout import QUADRUPED
     from glamdring_core.evaluation.rollouts import VariantMetrics
+    from glamdring_robot_quadruped.constants import QUADRUPED
 
     tau_sq = np.zeros(12)
     tau_sq[QUADRUPED.columns("knee")] = tau ** 2

@@ -7,7 +7,7 @@ Operating points are (|q̇| rad/s, |τ| N·m) pairs; the margin semantics are in
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import attrs
@@ -15,7 +15,7 @@ import numpy as np
 
 from glamdring_core.actuators.model import DEFAULT_MARGIN, Actuator, Catalog, did_you_mean
 from glamdring_core.base.errors import GlamdringError
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES  # joint types that receive one actuator each
+from glamdring_core.base.layout import JointLayout
 
 
 def as_points(points: Any, what: str = "points") -> np.ndarray:
@@ -114,19 +114,22 @@ def runs_cool(actuator: Actuator, rms_torque: float | None, margin: float = 0.0)
 
 
 def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float = DEFAULT_MARGIN,
-           rms_by_joint: Mapping[str, float] | None = None) -> Assignment:
+           rms_by_joint: Mapping[str, float] | None = None, joint_types: Sequence[str] | None = None) -> Assignment:
     """Per joint type, the lowest-cost actuator that :func:`covers` its points and :func:`runs_cool` at its RMS
     torque (ties: lighter, then file order).
 
-    :param points_by_joint: joint type (one of :data:`JOINT_TYPES`) → (n, 2) points (|q̇| rad/s, |τ| N·m).
+    :param points_by_joint: joint type → (n, 2) points (|q̇| rad/s, |τ| N·m).
         An empty point set is covered by the cheapest motor.
     :param rms_by_joint: joint type → the largest RMS torque (N·m) among its actuators; None: peaks only.
+    :param joint_types: the robot's joint types (its layout's ``joint_types``): a key of ``points_by_joint`` outside
+        them is an error, and messages follow their order; None: the keys of ``points_by_joint``, in their order.
     """
     _check_margin(margin)
-    unknown = [j for j in points_by_joint if j not in JOINT_TYPES]
+    order_types = tuple(points_by_joint) if joint_types is None else tuple(joint_types)
+    unknown = [j for j in points_by_joint if j not in order_types]
     if unknown:
-        raise GlamdringError(f"unknown joint type {unknown[0]!r}{did_you_mean(unknown[0], list(JOINT_TYPES))}; "
-                             f"expected {', '.join(JOINT_TYPES)}")
+        raise GlamdringError(f"unknown joint type {unknown[0]!r}{did_you_mean(unknown[0], list(order_types))}; "
+                             f"expected {', '.join(order_types)}")
     order = sorted(range(len(catalog.actuators)),
                    key=lambda k: (catalog.actuators[k].cost, catalog.actuators[k].mass, k))
     ranked = [catalog.actuators[k] for k in order]
@@ -135,7 +138,7 @@ def assign(points_by_joint: Mapping[str, Any], catalog: Catalog, margin: float =
     messages: list[str] = []
     binding: dict[str, tuple[float, float]] = {}
     overheating: list[str] = []
-    for joint in (j for j in JOINT_TYPES if j in points_by_joint):  # messages in JOINT_TYPES order
+    for joint in (j for j in order_types if j in points_by_joint):  # messages in joint-type order
         p = as_points(points_by_joint[joint], what=f"points for {joint}")
         r = {a.name: coverage_ratio(a, p) for a in ranked}
         rms = None if rms_by_joint is None else rms_by_joint.get(joint)
@@ -177,3 +180,8 @@ def _infeasible_message(joint: str, points: np.ndarray, best: Actuator, margin: 
         f"{best.name} ({avail:.1f} N·m at that speed, no-load {best.no_load_speed_model:.1f} rad/s; "
         f"demand/available {ratio:.2f} > {1 / (1 + margin):.2f} allowed with {margin:.0%} margin)"
     )
+
+
+def motor_cost(actuators: Mapping[str, Actuator], layout: JointLayout) -> float:
+    """What the motors of one robot cost (USD): each joint type's motor times the joints of that type in ``layout``."""
+    return float(sum(layout.count(j) * actuators[j].cost for j in layout.joint_types))

@@ -14,9 +14,8 @@ Conventions (shared by every joint array in glamdring: targets, angles, speeds, 
   actuators.
 * Angles are in rad, speeds in rad/s, torques in N·m; a layout itself carries names and counts only.
 
-:data:`QUADRUPED` is the built-in quadruped (the one place its layout is defined): legs FL, FR, RL, RR (front-left,
-front-right, rear-left, rear-right) and per leg hip-roll (axis +x) → hip-pitch (axis +y) → knee (axis +y); the
-geometry and sign conventions of those joints are in :mod:`glamdring_robot_quadruped.kinematics`.
+Every robot family gives its own layout (``family.layout``); the paper's box quadruped's is
+in ``glamdring_robot_quadruped.constants``.
 """
 
 from __future__ import annotations
@@ -143,14 +142,6 @@ class JointLayout:
     def leg_values(self, values: Any) -> tuple[Any, ...]:
         """One leg's ``values[joint type]`` (length ``joints_per_leg``), in :attr:`leg_joints` order."""
         return tuple(values[jt] for jt in self.leg_joints)
-
-
-#: The built-in quadruped: legs FL, FR, RL, RR; per leg hip-roll, hip-pitch, knee (12 joints).
-QUADRUPED = JointLayout(legs=("FL", "FR", "RL", "RR"), leg_joints=("hip_roll", "hip_pitch", "knee"))
-
-#: The built-in quadruped's joint types, proximal to distal (:attr:`QUADRUPED.leg_joints`): the keys of its per-joint-type
-#: tables (motors, gains, limits, stance angles) in the quadruped-specific modules.
-HIP_ROLL, HIP_PITCH, KNEE = QUADRUPED.leg_joints
 
 
 def joint_type_label(joint_type: str, sep: str = " ") -> str:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from glamdring_core.base.errors import BundleError
-from glamdring_core.base.layout import QUADRUPED, JointLayout
+from glamdring_core.base.layout import JointLayout
 
 #: Longest link a bundle may describe (m): far above any admissible box (≈ 0.1–0.6 m).
 MAX_LINK = 5.0
@@ -29,26 +29,34 @@ _LINK: dict[str, Any] = {"type": "number", "exclusiveMinimum": 0, "maximum": MAX
 _INDEX: dict[str, Any] = {"type": "integer", "minimum": 0, "maximum": 1_000_000}
 
 
-def joint_table_schema(layout: JointLayout = QUADRUPED) -> dict[str, Any]:
-    """A joint type → gain table of ``layout`` (``kp`` N·m/rad or ``kd`` N·m·s/rad): every joint type, each in
-    [0, 1e6]."""
-    return {"type": "object", "required": list(layout.joint_types),
-            "properties": {j: {"type": "number", "minimum": 0, "maximum": 1e6} for j in layout.joint_types}}
+def joint_table_schema(layout: JointLayout | None = None) -> dict[str, Any]:
+    """A joint type → gain table (``kp`` N·m/rad or ``kd`` N·m·s/rad), each in [0, 1e6]: every joint type of
+    ``layout``, or (None) at least one joint type of any name."""
+    gain = {"type": "number", "minimum": 0, "maximum": 1e6}
+    if layout is None:
+        return {"type": "object", "minProperties": 1, "additionalProperties": gain}
+    return {"type": "object", "required": list(layout.joint_types), "properties": {j: dict(gain) for j in layout.joint_types}}
 
 
-def stance_schema(layout: JointLayout = QUADRUPED) -> dict[str, Any]:
-    """A stance pose of ``layout``: joint type → angle in [−3.2, 3.2] rad for every joint type of a leg, and
-    ``height`` (hip → foot, m) in (0, 2 × :data:`MAX_LINK`]."""
+def stance_schema(layout: JointLayout | None = None) -> dict[str, Any]:
+    """A stance pose: joint type → angle in [−3.2, 3.2] rad for every joint type of a leg of ``layout`` (None: any
+    joint types, at least one), and ``height`` (hip → foot, m) in (0, 2 × :data:`MAX_LINK`]."""
     angle = {"type": "number", "minimum": -3.2, "maximum": 3.2}
+    height = {"type": "number", "exclusiveMinimum": 0, "maximum": 2 * MAX_LINK}
+    if layout is None:
+        return {"type": "object", "required": ["height"], "minProperties": 2, "properties": {"height": height},
+                "additionalProperties": angle}
     return {"type": "object", "required": [*layout.joint_types, "height"],
-            "properties": {**{j: dict(angle) for j in layout.joint_types},
-                           "height": {"type": "number", "exclusiveMinimum": 0, "maximum": 2 * MAX_LINK}}}
+            "properties": {**{j: dict(angle) for j in layout.joint_types}, "height": height}}
 
 
-def actuators_schema(layout: JointLayout = QUADRUPED) -> dict[str, Any]:
-    """A joint type → catalogue motor name table of ``layout``: every joint type, names of at most 200 characters."""
-    return {"type": "object", "required": list(layout.joint_types),
-            "additionalProperties": {"type": "string", "maxLength": 200}}
+def actuators_schema(layout: JointLayout | None = None) -> dict[str, Any]:
+    """A joint type → catalogue motor name table: every joint type of ``layout`` (None: at least one of any name),
+    names of at most 200 characters."""
+    name = {"type": "string", "maxLength": 200}
+    if layout is None:
+        return {"type": "object", "minProperties": 1, "additionalProperties": name}
+    return {"type": "object", "required": list(layout.joint_types), "additionalProperties": name}
 
 
 _JOINT_TABLE: dict[str, Any] = joint_table_schema()
@@ -60,7 +68,7 @@ BOUNDS: dict[str, Any] = {
 """``bounds.json``: the admissible link box ``{"upper": [lo, hi], "lower": [lo, hi]}`` (m)."""
 
 STANCE: dict[str, Any] = stance_schema()
-"""A stance pose of the built-in quadruped (:func:`stance_schema` of :data:`~glamdring_core.base.layout.QUADRUPED`)."""
+"""A stance pose of any robot (:func:`stance_schema` without a layout): the family that reads it checks its joints."""
 
 VARIANT: dict[str, Any] = {
     "type": "object", "required": ["index", "l_upper", "l_lower", "group", "kp", "kd", "stance"],

@@ -25,19 +25,17 @@ Deterministic for a given seed; a different seed gives a different design.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import qmc
 
 from glamdring_core.base.errors import FieldError, GlamdringError
 from glamdring_core.extend.hookspecs import hookimpl
-from glamdring_robot_quadruped.morphology import (
-    DEFAULT_RULES,
-    AdmissibilityRules,
-    LinkBounds,
-    Morphology,
-    admissible_mask,
-)
+from glamdring_core.extend.registry import registry
+from glamdring_core.robot.design import LinkBounds, Morphology
+from glamdring_core.robot.family import DEFAULT_FAMILY
 
 MAX_REDRAWS: int = 64
 """Uniform redraws tried inside a cell before falling back to one of its admissible probe points."""
@@ -69,14 +67,15 @@ def _to_metres(unit: np.ndarray, lo: np.ndarray, span: np.ndarray) -> np.ndarray
 
 
 def latin_hypercube(
-    bounds: LinkBounds, k: int, seed: int, rules: AdmissibilityRules | None = None
+    bounds: LinkBounds, k: int, seed: int, rules: Any = None
 ) -> list[Morphology]:
     """``k`` admissible link-length variants Latin-hypercube-sampled in ``bounds`` (see the module docstring).
 
     :param bounds: the admissible box 𝓛 (m).
     :param k: number of variants (≥ 1).
     :param seed: integer seed; the same seed gives the same variants.
-    :param rules: admissibility rules (default :data:`glamdring_robot_quadruped.morphology.DEFAULT_RULES`).
+    :param rules: the robot family's admissibility rules (``family.rules``): ``rules.mask(l_upper, l_lower)`` is
+        the elementwise admissibility of link lengths (m); None: the default family's.
     :returns: ``k`` :class:`Morphology` (each also unpacks as ``(l_upper, l_lower)``).
     :raises GlamdringError: when no admissible geometry exists in the box.
     """
@@ -84,8 +83,8 @@ def latin_hypercube(
         raise FieldError("<sampler>", "search.K", k, f"an integer in [1, {MAX_K}]")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise FieldError("<sampler>", "search.seed", seed, "an integer ≥ 0")
-    rules = DEFAULT_RULES if rules is None else rules
     k = int(k)
+    rules = registry("robot").get(DEFAULT_FAMILY).rules if rules is None else rules
     lo, span = bounds.lo, bounds.hi - bounds.lo
     rng = np.random.default_rng([int(seed), 0x5A4D])  # redraw stream, independent of the LHS stream
 
@@ -102,7 +101,7 @@ def latin_hypercube(
 
     def admissible_unit(pts: np.ndarray) -> np.ndarray:
         m = _to_metres(pts, lo, span)
-        return np.asarray(admissible_mask(m[..., 0], m[..., 1], rules), dtype=bool)
+        return np.asarray(rules.mask(m[..., 0], m[..., 1]), dtype=bool)
 
     # --- which cells hold admissible geometry (probe grid, a few rows of cells at a time) ----------------
     n_probe = probes_per_side(k)

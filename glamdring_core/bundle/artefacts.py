@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from glamdring_core.base.errors import BundleError
+from glamdring_core.robot.family import default_layout
 
 #: Largest robot file read (bytes): glamdring's MJCF/URDF are ≈ 10 kB.
 MAX_ROBOT_BYTES = 4 * 1024 * 1024
@@ -34,11 +35,9 @@ ONNX_DOMAINS = ("", "ai.onnx")
 
 
 def expected_joints() -> list[str]:
-    """The joint names glamdring writes for the built-in quadruped, in order:
-    :attr:`glamdring_core.base.layout.QUADRUPED.joint_names` (every leg × every joint type, leg-major)."""
-    from glamdring_core.base.layout import QUADRUPED
-
-    return list(QUADRUPED.joint_names)
+    """The joint names a bundle that records no layout carries, in order: the default robot family's joint names (every leg × every joint
+    type, leg-major)."""
+    return list(default_layout().joint_names)
 
 
 def _read_xml(path: Path) -> Any:

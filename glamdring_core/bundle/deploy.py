@@ -42,9 +42,9 @@ from glamdring_core.env.observation import (
     make_controller,
     observation_dim,
 )
+from glamdring_core.robot.design import G
 from glamdring_core.sim.backend import ActuatorBank, SimConfig, quat_rotate, quat_rotate_inverse, robots_layout
 from glamdring_core.training.group_training import read_policy_meta
-from glamdring_robot_quadruped.morphology import G
 
 #: ONNX metadata keys written by :func:`glamdring_core.bundle.onnx_export.export_actor` (values are JSON strings).
 ONNX_METADATA_KEYS = ("glamdring_observation_layout", "glamdring_observation_scales", "glamdring_action_bounds",
@@ -86,7 +86,7 @@ class Controller:
     """The synthesized gait controller of one robot: policy (ONNX), controller family (the CPG), joint map, PD law.
 
     :param policy_path: ``policy.onnx`` (observation → action in [−1, 1]).
-    :param robot: the design's :class:`~glamdring_robot_quadruped.writers.RobotDescription` (gains, stance, motors).
+    :param robot: the design's :class:`~glamdring_core.robot.description.RobotDescription` (gains, stance, motors).
     :param bounds: the link box the policy's link-length observation is normalised over (``policy.json``'s
         ``observation_bounds``, else ``result.json["bounds"]``; :func:`glamdring_core.bundle.load.observation_bounds`).
     :param action_mode: how actions move the controller's parameters (``policy.json["action_mode"]``).

@@ -13,7 +13,6 @@ from typing import Any
 
 from glamdring_core.base.errors import BundleError
 from glamdring_core.bundle.record import RunResult
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
 #: The robot files (also content-checked by the readers that load a model: ``render``, :meth:`Controller.rollout`).
 ROBOT_ARTEFACTS = ("robot.xml", "robot.urdf")
@@ -59,6 +58,11 @@ def load_result(directory: str | Path) -> RunResult:
     return RunResult.load(directory)
 
 
+def result_layout(result: RunResult, source: str = "result.json") -> Any:
+    """The joint layout of a run's robot (its family's, rebuilt from ``result.json``'s ``robot`` table)."""
+    return _design_family(result.spec, source).layout
+
+
 def _design_family(spec: Mapping[str, Any], source: str) -> Any:
     """The robot family of a run's ``spec`` (``result.json``): its ``robot`` table (a run without one: the built-in
     quadruped), configured as the run was."""
@@ -76,8 +80,7 @@ def _design_family(spec: Mapping[str, Any], source: str) -> Any:
 def design_robot(result: RunResult, payload: float | None = None, source: str = "result.json"):
     """The selected design's :class:`RobotDescription` rebuilt from ``result.json`` (catalogue motors by name)."""
     from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_robot_quadruped.morphology import Body, Morphology
-    from glamdring_robot_quadruped.pd import PDGains
+    from glamdring_core.robot.design import Body, Morphology, PDGains
 
     design = result.design
     if not result.feasible or design is None:
@@ -85,10 +88,10 @@ def design_robot(result: RunResult, payload: float | None = None, source: str = 
     try:
         spec = result.spec
         catalog = load_catalog(spec["catalog"]["name"])
-        acts = {j: catalog.get(design.actuators[j]) for j in JOINT_TYPES}
+        family = _design_family(spec, source)
+        acts = {j: catalog.get(design.actuators[j]) for j in family.joint_types}
         b = spec["body"]
         st = design.stance
-        family = _design_family(spec, source)
         return family.build(Morphology(design.link_lengths["upper"], design.link_lengths["lower"]),
                             Body(b["length"], b["width"], b["height"], b["mass"]), acts,
                             spec["task"]["payload_mass"] if payload is None else payload,

@@ -14,6 +14,7 @@ from glamdring_core.base.errors import GlamdringError
 from glamdring_core.cli.common import echo_json, handle_errors
 from glamdring_core.cli.options import bounded
 from glamdring_core.report.plots import finish
+from glamdring_core.robot.family import default_layout
 
 _CATALOG_OPTION = click.option(
     "--catalog", "catalog_name", default="default", show_default=True, metavar="NAME|PATH",
@@ -171,10 +172,8 @@ def _load_points(path: str) -> dict[str, np.ndarray]:
     except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise GlamdringError(f"{path}: not a valid UTF-8 JSON file ({short(str(exc), 120)})") from None
     if not isinstance(data, dict):
-        from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-
         raise GlamdringError(f"{path}: expected an object {{joint type: [[qd, tau], ...], ...}} over the joint types "
-                             f"{', '.join(JOINT_TYPES)}")
+                             f"{', '.join(default_layout().joint_types)}")
     try:
         return {k: act.as_points(v, what=f"{path}: {k}") for k, v in data.items()}
     except (TypeError, ValueError) as exc:
@@ -196,7 +195,8 @@ def assign_cmd(points_path: str, catalog_name: str, margin: float, as_json: bool
     """
     if not (0.0 <= margin < 1.0):
         raise GlamdringError(f"--margin = {margin!r}: expected a number in [0, 1) (0.15 = 15 %)")
-    result = act.assign(_load_points(points_path), act.load_catalog(catalog_name), margin)
+    result = act.assign(_load_points(points_path), act.load_catalog(catalog_name), margin,
+                        joint_types=default_layout().joint_types)  # a points file names no robot: the default family
     out = {"ok": result.ok, "actuators": result.actuators, "coverage_ratio": result.ratios,
            "margin": margin, "messages": result.messages}
     if as_json:

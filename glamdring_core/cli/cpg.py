@@ -9,11 +9,12 @@ import click
 import numpy as np
 
 from glamdring_core.base.errors import GlamdringError
-from glamdring_core.base.layout import QUADRUPED, joint_type_label
+from glamdring_core.base.layout import joint_type_label
 from glamdring_core.cli.common import fail
 from glamdring_core.cli.options import bounded
 from glamdring_core.env.gaits import GAIT_NAMES, classify
 from glamdring_core.report.plots import finish
+from glamdring_core.robot.family import default_layout
 
 
 def _round(a, nd: int = 6):
@@ -47,7 +48,7 @@ def plot_trace(trace, path: str) -> None:
     """Write a PNG of the oscillator states and the joint targets of one trace."""
     from glamdring_core.report.plots import subplots
 
-    layout = QUADRUPED  # the Hopf CPG's joint targets: the built-in quadruped's joints, leg-major
+    layout = default_layout()  # the CPG alone drives no robot: the default family's joints, leg-major
     legs, nj = layout.legs, layout.joints_per_leg
     # distinct widths/dashes so legs that move together (e.g. FL and RR in a trot) stay visible
     styles = (("-", 3.0), ("-", 3.0), ("--", 1.4), (":", 1.8))

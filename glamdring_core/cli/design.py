@@ -13,7 +13,7 @@ import click
 from glamdring_core.base.layout import joint_type_abbrev
 from glamdring_core.cli.common import echo_json, handle_errors, spec_file
 from glamdring_core.cli.options import bounded
-from glamdring_robot_quadruped.morphology import LinkBounds
+from glamdring_core.robot.design import LinkBounds
 
 
 def spec_bounds(spec: Any) -> tuple[LinkBounds, Any]:

@@ -13,18 +13,18 @@ from glamdring_core.cli.options import bounded
 
 
 def _description(spec_path: str, upper: float, lower: float, actuators: str | None):
+    from glamdring_core.robot.design import nominal_actuators
     from glamdring_core.spec.loader import load_spec
-    from glamdring_robot_quadruped.writers import nominal_actuators
 
     spec = load_spec(spec_path)
     body = spec.body.to_body()
     payload = float(spec.task.payload_mass)
     catalog = spec.catalog.name
+    from glamdring_core.robot.design import Morphology
     from glamdring_core.robot.family import family_for
-    from glamdring_robot_quadruped.morphology import Morphology
 
     family = family_for(spec.robot, spec.source)
-    acts = nominal_actuators(catalog)
+    acts = nominal_actuators(family.joint_types, catalog)
     if actuators:
         from glamdring_core.actuators.catalog import load_catalog
 
@@ -43,7 +43,6 @@ def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
     """Why (l_upper, l_lower) is not a body the synthesis of SPEC could return, or None when it could."""
     from glamdring_core.actuators.catalog import load_catalog
     from glamdring_core.spec.loader import load_spec
-    from glamdring_robot_quadruped.morphology import Morphology, is_admissible
 
     spec = load_spec(spec_path)
     from glamdring_core.robot.family import family_for
@@ -55,9 +54,8 @@ def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
         why.append(f"l_upper = {upper:g} m is outside [{box.upper[0]:.3f}, {box.upper[1]:.3f}] m")
     if not box.lower[0] <= lower <= box.lower[1]:
         why.append(f"l_lower = {lower:g} m is outside [{box.lower[0]:.3f}, {box.lower[1]:.3f}] m")
-    ok, reason = is_admissible(Morphology(upper, lower), family.rules)
-    if not ok:
-        why.append(reason)
+    if not family.admissible(upper, lower):
+        why.append("no admissible stance pose or segment ratio under the family's rules")
     if not why:
         return None
     return (f"note: this body is not admissible for {spec_path} ({'; '.join(why)}; `glamdring bounds` shows the box): "
@@ -81,8 +79,6 @@ def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
 def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str, out: str | None,
           standalone: bool, as_json: bool) -> None:
     """Write the MJCF or URDF of one variant of SPEC."""
-    from glamdring_robot_quadruped.writers import to_mjcf, to_urdf
-
     try:
         if out:
             from glamdring_core.base.atomic_io import refuse_nul, refuse_special
@@ -90,7 +86,7 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
             refuse_nul(out, "--out")
             refuse_special(Path(out))  # before any work: a FIFO or device is never replaced
         desc = _description(spec, upper, lower, actuators)
-        text = to_mjcf(desc, standalone=standalone) if fmt == "mjcf" else to_urdf(desc)
+        text = desc.to_mjcf(standalone=standalone) if fmt == "mjcf" else desc.to_urdf()
         note = _outside_note(spec, upper, lower)
     except GlamdringError as exc:
         fail(exc)

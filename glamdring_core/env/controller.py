@@ -5,7 +5,7 @@ joint-position targets for a batch of ``n`` robots. It keeps its own internal st
 states and the current, learned parameters) and exposes that state as an observation for the policy.
 
 Joint targets are in rad, shape ``(n, n_joints)``, leg-major in the order of the robot's
-:class:`~glamdring_core.base.layout.JointLayout`; for the built-in quadruped (:data:`~glamdring_core.base.layout.QUADRUPED`)
+:class:`~glamdring_core.base.layout.JointLayout`; for the paper's box quadruped
 ``[FL_hr, FL_hp, FL_k, FR_hr, FR_hp, FR_k, RL_hr, RL_hp, RL_k, RR_hr, RR_hp, RR_k]``.
 
 The built-in family is the paper's Hopf CPG (``"hopf"``, package ``glamdring_controller_hopf``, see
@@ -17,8 +17,6 @@ from __future__ import annotations
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-
-from glamdring_core.base.layout import QUADRUPED, JointLayout
 
 
 @runtime_checkable
@@ -106,37 +104,3 @@ class OpenLoopTrace(Protocol):
         ...
 
 
-def check_controller(ctrl: Controller, steps: int = 5, seed: int = 0, layout: JointLayout = QUADRUPED) -> None:
-    """Contract check for a controller instance: shapes, dtypes, bounds, determinism of ``reset`` and finiteness.
-
-    Resets, steps ``steps`` random in-bound actions and one extreme action, resets a subset with a mask. Joint
-    targets must be ``(n_envs, layout.n_joints)`` and leg phases ``(n_envs, layout.n_legs)``.
-    Raises ``AssertionError`` naming the violated clause.
-    """
-    n, nj, nl = ctrl.n_envs, layout.n_joints, layout.n_legs
-    assert isinstance(ctrl, Controller), "object does not implement the Controller protocol"
-    low, high = np.asarray(ctrl.action_low), np.asarray(ctrl.action_high)
-    assert low.shape == high.shape == (ctrl.action_dim,), f"action bounds must have shape ({ctrl.action_dim},)"
-    assert np.all(low < high), "action_low must be < action_high"
-    rng = np.random.default_rng(seed)
-    ctrl.reset(None, None)
-    obs0 = ctrl.observation()
-    assert obs0.shape == (n, ctrl.obs_dim) and obs0.dtype == np.float32, f"observation shape/dtype {obs0.shape}"
-    for _ in range(steps):
-        a = rng.uniform(low, high, size=(n, ctrl.action_dim))
-        q = ctrl.step(a)
-        assert q.shape == (n, nj), f"step must return (n, {nj}) joint targets, got {q.shape}"
-        assert np.all(np.isfinite(q)), "joint targets must be finite"
-    q = ctrl.step(np.tile(high, (n, 1)) * 10.0)
-    assert np.all(np.isfinite(q)) and np.all(np.isfinite(ctrl.observation())), "extreme action broke the state"
-    for key, val in ctrl.params().items():
-        assert np.asarray(val).shape[0] == n, f"params()[{key!r}] must have leading dimension n_envs"
-    phases = np.asarray(ctrl.leg_phases())
-    assert phases.shape == (n, nl) and np.all(np.isfinite(phases)), \
-        f"leg_phases() must be finite (n, {nl}), got {phases.shape}"
-    mask = np.zeros(n, dtype=bool)
-    mask[0] = True
-    ctrl.reset(mask, None)
-    assert np.allclose(ctrl.observation()[0], obs0[0]), "reset(mask) must restore the initial state of masked envs"
-    ctrl.reset(None, None)
-    assert np.allclose(ctrl.observation(), obs0), "reset(None, None) must be deterministic"

@@ -14,7 +14,7 @@ This module owns the paper's gait analysis (§ "Gait-Like Coordination Emerges W
   paper's Table "Best match converged phase patterns" (see ``docs/gaits.md``);
 * time-averaged phase matrices from oscillator state histories, and the Monte-Carlo random baseline.
 
-The canonical gaits and their classification are the quadruped's (:data:`GAIT_LAYOUT`, four legs); the phase-matrix
+The canonical gaits and their classification are the quadruped's (:data:`GAIT_LEGS`, four legs); the phase-matrix
 helpers and the time averages work for any number of legs and take it from their arrays' shapes (the legs are the
 last axis, in the robot's leg order, :class:`glamdring_core.base.layout.JointLayout`).
 
@@ -31,10 +31,11 @@ import attrs
 import numpy as np
 
 from glamdring_core.base.errors import FieldError
-from glamdring_core.base.layout import QUADRUPED, JointLayout
 
-#: The joint layout the canonical gaits are defined for: the quadruped's legs FL, FR, RL, RR.
-GAIT_LAYOUT: JointLayout = QUADRUPED
+#: The legs the canonical gaits are defined for, in phase-vector order: a quadruped's FL, FR, RL, RR.
+GAIT_LEGS: tuple[str, ...] = ("FL", "FR", "RL", "RR")
+#: How many legs a canonical gait has.
+GAIT_N_LEGS: int = len(GAIT_LEGS)
 
 #: Canonical gaits as relative phases (cycles) of FL, FR, RL, RR behind FL (the paper's § Gait-Like Coordination).
 CANONICAL_GAITS: Mapping[str, tuple[float, float, float, float]] = {
@@ -74,7 +75,7 @@ def legs_of_upper(m: int) -> int:
 
 #: Upper-triangle index pairs (i < j) of the quadruped's 4×4 phase matrix, in the order used for the 6 free
 #: entries: (0,1), (0,2), (0,3), (1,2), (1,3), (2,3).
-UPPER = np.triu_indices(GAIT_LAYOUT.n_legs, 1)
+UPPER = np.triu_indices(GAIT_N_LEGS, 1)
 
 #: Tolerance (rad) on the leading zero of a phase row ``φ_00``: the diagonal of a phase matrix is 0 by definition.
 ROW_ZERO_TOL = 1e-6
@@ -157,7 +158,7 @@ def canonical_phase_matrix(gait: str) -> np.ndarray:
     return phase_matrix_from_relative_phases(CANONICAL_GAITS[gait])
 
 
-def initial_phases(init_gait: str, seed: int, n_legs: int = GAIT_LAYOUT.n_legs) -> tuple[float, ...]:
+def initial_phases(init_gait: str, seed: int, n_legs: int = GAIT_N_LEGS) -> tuple[float, ...]:
     """Relative phases (cycles in [0, 1), first leg 0) of a start pattern ``init_gait`` (:data:`INIT_GAITS`): a
     canonical gait's, or for ``random`` one uniform draw per further leg from ``seed`` (the same seed, the same
     start)."""
@@ -177,7 +178,7 @@ def phase_row_from_matrix(phi) -> np.ndarray:
     return m[..., 0, :].copy()
 
 
-def _as_row(phases, field: str = "phases", n_legs: int = GAIT_LAYOUT.n_legs) -> np.ndarray:
+def _as_row(phases, field: str = "phases", n_legs: int = GAIT_N_LEGS) -> np.ndarray:
     """A leading phase row (n_legs,) in rad from an n_legs × n_legs matrix, an n_legs-row (first entry 0) or an
     (n_legs − 1)-row (0 implied); the quadruped's 4 legs by default."""
     n = int(n_legs)
@@ -202,7 +203,7 @@ def _as_row(phases, field: str = "phases", n_legs: int = GAIT_LAYOUT.n_legs) -> 
     return a
 
 
-def relative_phases(phases, n_legs: int = GAIT_LAYOUT.n_legs) -> np.ndarray:
+def relative_phases(phases, n_legs: int = GAIT_N_LEGS) -> np.ndarray:
     """Relative phases ``p_j = φ_0j / 2π mod 1`` (n_legs,) in cycles from a leading row (rad) or an
     n_legs × n_legs matrix (the quadruped's 4 legs by default)."""
     row = _as_row(phases, n_legs=n_legs)
@@ -261,7 +262,7 @@ def random_baseline_distance(n: int = 100_000, seed: int = 0) -> float:
     if n < 1:
         raise FieldError("<input>", "n", n, "an integer ≥ 1", "too few samples")
     rng = np.random.default_rng(seed)
-    legs = GAIT_LAYOUT.n_legs
+    legs = GAIT_N_LEGS
     upper = rng.uniform(-math.pi, math.pi, size=(n, legs * (legs - 1) // 2))
     row = np.concatenate([np.zeros((n, 1)), upper[:, :legs - 1]], axis=1)
     p = np.mod(row / (2.0 * math.pi), 1.0)

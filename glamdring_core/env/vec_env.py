@@ -41,7 +41,7 @@ TRAINING_SETTLE_SECONDS = 1.0
 class CPGVecEnv(VecEnv):
     """A batch of ``n_envs`` CPG-driven quadrupeds round-robin over ``robots`` (one group's variants).
 
-    :param robots: the group's :class:`~glamdring_robot_quadruped.writers.RobotDescription` list.
+    :param robots: the group's :class:`~glamdring_core.robot.description.RobotDescription` list.
     :param n_envs: number of parallel envs.
     :param band: the spec's velocity band and power budget.
     :param reward: reward weights; :param env: episode settings; :param sim: physics settings.

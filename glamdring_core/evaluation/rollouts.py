@@ -14,11 +14,12 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.base.layout import QUADRUPED, JointLayout
+from glamdring_core.base.layout import JointLayout
 from glamdring_core.env.controller import ANGULAR_PARAMS
 from glamdring_core.env.observation import DEFAULT_CONTROLLER
 from glamdring_core.env.reward import Band, RewardConfig
-from glamdring_robot_quadruped.morphology import G
+from glamdring_core.robot.design import G
+from glamdring_core.robot.family import default_layout
 
 SPEED_BIN = 0.5
 """Width (rad/s) of the joint-speed bins of the logged operating envelope: each bin keeps the max |τ| seen."""
@@ -61,9 +62,10 @@ class VariantMetrics:
         d["actuator_power"] = tuple(d["actuator_power"])
         return cls(**d)
 
-    def power_by_joint_type(self, layout: JointLayout = QUADRUPED) -> dict[str, float]:
+    def power_by_joint_type(self, layout: JointLayout | None = None) -> dict[str, float]:
         """Max time-averaged power (W) among the actuators of each joint type (one per leg), for the robot's joint
-        ``layout`` (the order of :attr:`actuator_power`)."""
+        ``layout`` (the order of :attr:`actuator_power`; None: the default family's)."""
+        layout = default_layout() if layout is None else layout
         p = np.asarray(self.actuator_power, dtype=float)
         if p.shape != (layout.n_joints,):
             raise ValueError(f"actuator_power has {p.size} entries, the layout {layout.n_joints} joints")

@@ -47,10 +47,10 @@ from glamdring_core.judge.feasibility import check_with_actuators
 from glamdring_core.pipeline.context import Context, robot_for, training_reward, tuned_variant
 from glamdring_core.pipeline.synthesis import Outcome, run_group_jobs, stage_bounds
 from glamdring_core.report.plots import finish, subplots
+from glamdring_core.robot.design import Morphology
+from glamdring_core.robot.family import default_layout
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-from glamdring_robot_quadruped.morphology import Morphology
 
 
 def _baseline_fingerprint(spec: Spec, backend: str, motors: Mapping[str, str]) -> str:
@@ -67,7 +67,7 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
     directory that holds a baseline of another spec, backend or motor set."""
     out.mkdir(parents=True, exist_ok=True)
     ctx = Context(spec, out, load_catalog(spec.catalog.name), opts.backend, opts.executor, opts.workers, opts.progress)
-    names = {j: actuators[j].name for j in JOINT_TYPES}
+    names = {j: actuators[j].name for j in default_layout().joint_types}
     fp = _baseline_fingerprint(spec, opts.backend, names)
     meta_path = out / "baseline.json"
     if meta_path.exists():
@@ -142,7 +142,7 @@ def _baseline_record(spec_name: str, seed: int, method: str, spec: Spec, job: Gr
             "feasible": ok, "max_actuator_power": m.max_actuator_power, "upright": m.upright,
             "fails": sorted({r.check for r in reasons}), "reasons": [r.message for r in reasons],
             "l_upper": GO2_LINK_LENGTH, "l_lower": GO2_LINK_LENGTH,
-            "actuators": {j: actuators[j].name for j in JOINT_TYPES}, "phases": list(m.phases)}
+            "actuators": {j: actuators[j].name for j in default_layout().joint_types}, "phases": list(m.phases)}
 
 
 def ablation_cell(recs: Sequence[Mapping[str, Any]], n: int) -> dict[str, Any]:
@@ -197,10 +197,10 @@ def run_ablation(opts: ExperimentOptions, specs: Sequence[str] = ABLATION_SPECS)
             outcome = run_synthesis(spec, base / "glamdring", opts)
             records.append(_codesign_record(name, seed, outcome, base / "glamdring", out))
             catalog = load_catalog(spec.catalog.name)
-            own = {j: catalog.get(GO2_MOTOR) for j in JOINT_TYPES}
+            own = {j: catalog.get(GO2_MOTOR) for j in default_layout().joint_types}
             pending.append((name, seed, "go2_own_motor", spec, baseline_job(spec, base / "go2_own_motor", own, opts), own))
             if outcome.result.design is not None:
-                chosen = {j: catalog.get(outcome.result.design.actuators[j]) for j in JOINT_TYPES}
+                chosen = {j: catalog.get(outcome.result.design.actuators[j]) for j in default_layout().joint_types}
                 job = baseline_job(spec, base / "go2_glamdring_motor", chosen, opts)
                 pending.append((name, seed, "go2_glamdring_motor", spec, job, chosen))
             else:
@@ -237,7 +237,7 @@ def _write_ablation(opts: ExperimentOptions, specs: Sequence[str], records: list
               "envelope and NA* fell (ours). [n/N]: only n of N seeds counted (the others infeasible or n/a). "
               "\"n/a\": (a) found no feasible design, so there is no co-design motor for (c). Paper: five seeds, "
               "K = 32, Isaac Lab / PhysX.", "", "## Per seed", "",
-              f"| Spec | Seed | Method | v (m/s) | CoT | max P (W) | verdict | motors ({', '.join(JOINT_TYPES)}) |",
+              f"| Spec | Seed | Method | v (m/s) | CoT | max P (W) | verdict | motors ({', '.join(default_layout().joint_types)}) |",
               "|---|---|---|---|---|---|---|---|"]
     for r in records:
         v = f"{r['velocity']:.3f}" if r.get("velocity") is not None else "—"
@@ -247,7 +247,7 @@ def _write_ablation(opts: ExperimentOptions, specs: Sequence[str], records: list
         verdict = {"ok": "feasible", "n/a": "n/a"}.get(r["status"], "fails " + ", ".join(r["fails"]))
         if r["status"] == "infeasible":
             verdict = "no feasible design" + (f" (variants: {', '.join(r['fails'])})" if r["fails"] else "")
-        motors = ", ".join(r["actuators"][j] for j in JOINT_TYPES) if r.get("actuators") else "—"
+        motors = ", ".join(r["actuators"][j] for j in default_layout().joint_types) if r.get("actuators") else "—"
         lines.append(f"| {SPEC_LABELS.get(r['spec'], r['spec'])} | {r['seed']} | {METHOD_LABELS[r['method']]} | {v} | {c} | "
                      f"{p} | {verdict} | {motors} |")
     write_text(out / "table.md", "\n".join(lines) + "\n")

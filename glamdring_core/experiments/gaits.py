@@ -75,9 +75,8 @@ def run_sweep(opts: ExperimentOptions, settings: Sequence[GaitSetting] = GAIT_SW
     from glamdring_core.experiments.payload import trained_rows
     from glamdring_core.pipeline.context import Context, tuned_variant
     from glamdring_core.pipeline.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
+    from glamdring_core.robot.design import Morphology, nominal_actuators
     from glamdring_core.training.prior import resolve_init
-    from glamdring_robot_quadruped.morphology import Morphology
-    from glamdring_robot_quadruped.writers import nominal_actuators
 
     runs, jobs = [], []
     for s in settings:
@@ -88,7 +87,7 @@ def run_sweep(opts: ExperimentOptions, settings: Sequence[GaitSetting] = GAIT_SW
         bounds = stage_bounds(ctx)
         ctx = attrs.evolve(ctx, init=resolve_init(spec, bounds))
         fixed = None if s.links is None else [
-            tuned_variant(ctx, 0, Morphology(*s.links), 0, nominal_actuators(spec.catalog.name), ctx.payload)]
+            tuned_variant(ctx, 0, Morphology(*s.links), 0, nominal_actuators(ctx.family.joint_types, spec.catalog.name), ctx.payload)]
         variants = stage_variants(ctx, bounds, fixed)
         runs.append((s, ctx, variants))
         jobs += group_jobs(ctx, variants, bounds)

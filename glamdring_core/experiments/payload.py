@@ -37,9 +37,9 @@ from glamdring_core.judge.feasibility import check_variant
 from glamdring_core.pipeline.context import Context, Variant, group_dir, robot_for
 from glamdring_core.pipeline.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
 from glamdring_core.report.plots import finish, subplots
+from glamdring_core.robot.design import LinkBounds
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob
-from glamdring_robot_quadruped.morphology import LinkBounds
 
 
 @attrs.frozen

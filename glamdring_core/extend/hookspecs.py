@@ -39,7 +39,7 @@ def glamdring_register_simulators(register: Register) -> None:
 
     :param register: call ``register(name, factory)`` once per backend (:class:`glamdring_core.extend.contracts.
         SimulatorFactory`). ``factory(robots, sim_config, seed)``
-        takes a list of :class:`glamdring_robot_quadruped.writers.RobotDescription` (one per env, different link
+        takes a list of :class:`glamdring_core.robot.description.RobotDescription` (one per env, different link
         lengths allowed), a :class:`glamdring_core.sim.backend.SimConfig` and an integer seed, and returns an object
         implementing :class:`glamdring_core.sim.backend.Backend` (batched reset/step over numpy arrays).
 
@@ -100,7 +100,7 @@ def glamdring_register_samplers(register: Register) -> None:
 
     :param register: call ``register(name, sampler)`` once per sampler (:class:`glamdring_core.extend.contracts.Sampler`).
         ``sampler(bounds, k, seed, rules)``
-        takes :class:`glamdring_robot_quadruped.morphology.LinkBounds`, the number of variants ``k``, an integer seed and
+        takes :class:`glamdring_core.robot.design.LinkBounds`, the number of variants ``k``, an integer seed and
         the geometric admissibility rules, and returns a list of ``k`` link-length pairs ``(l_upper, l_lower)`` in m.
 
     The return value of the hook is ignored; names must be unique across plugins.

@@ -19,8 +19,9 @@ import numpy as np
 
 from glamdring_core.actuators.assignment import Assignment, assign, torque_headroom
 from glamdring_core.actuators.model import Catalog
+from glamdring_core.base.layout import JointLayout
 from glamdring_core.evaluation.rollouts import VariantMetrics
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
+from glamdring_core.robot.family import default_layout
 
 
 @attrs.frozen
@@ -60,19 +61,20 @@ def joint_points(m: VariantMetrics, joint: str) -> np.ndarray:
     return np.asarray(m.operating_points.get(joint, []), dtype=float).reshape(-1, 2)
 
 
-def rms_by_joint_type(m: VariantMetrics) -> dict[str, float] | None:
-    """Per joint type the largest RMS joint torque (N·m) among its actuators over the evaluation; None when the
-    evaluation logged no mean squared torques."""
-    from glamdring_core.base.layout import QUADRUPED
-
+def rms_by_joint_type(m: VariantMetrics, layout: JointLayout | None = None) -> dict[str, float] | None:
+    """Per joint type of the robot's ``layout`` (None: the default family's) the largest RMS joint torque (N·m)
+    among its actuators over the evaluation; None when the evaluation logged no mean squared torques."""
     if m.joint_stats is None:
         return None
+    layout = default_layout() if layout is None else layout
     tau_sq = np.asarray(m.joint_stats["tau_sq"], dtype=float)
-    return {j: float(np.sqrt(max(tau_sq[QUADRUPED.columns(j)].max(), 0.0))) for j in JOINT_TYPES}
+    return {j: float(np.sqrt(max(tau_sq[layout.columns(j)].max(), 0.0))) for j in layout.joint_types}
 
 
-def locomotion_reasons(m: VariantMetrics, v_min: float, v_max: float, p_max: float) -> list[Reason]:
-    """The checks that do not depend on a motor: upright, velocity band, per-actuator power."""
+def locomotion_reasons(m: VariantMetrics, v_min: float, v_max: float, p_max: float,
+                       layout: JointLayout | None = None) -> list[Reason]:
+    """The checks that do not depend on a motor: upright, velocity band, per-actuator power (``layout``: the
+    robot's joint layout; None: the default family's)."""
     reasons: list[Reason] = []
     if not m.upright:
         reasons.append(Reason("fell", f"fell after {m.first_fall_time:.2f} s", value=m.first_fall_time))
@@ -80,38 +82,42 @@ def locomotion_reasons(m: VariantMetrics, v_min: float, v_max: float, p_max: flo
         reasons.append(Reason("too_slow", f"v̄ = {m.velocity:.3f} m/s < v_min = {v_min:g} m/s", value=m.velocity, limit=v_min))
     elif m.velocity > v_max:
         reasons.append(Reason("too_fast", f"v̄ = {m.velocity:.3f} m/s > v_max = {v_max:g} m/s", value=m.velocity, limit=v_max))
-    for joint, p in m.power_by_joint_type().items():
+    for joint, p in m.power_by_joint_type(layout).items():
         if p > p_max:
             reasons.append(Reason("power", f"over power on {joint}: {p:.1f} W > P_max = {p_max:g} W", joint, p, p_max))
     return reasons
 
 
 def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, catalog: Catalog,
-                  margin: float) -> Feasibility:
-    """Run every check on one variant's metrics."""
-    reasons = locomotion_reasons(m, v_min, v_max, p_max)
-    points = {j: joint_points(m, j) for j in JOINT_TYPES}
-    assignment = assign(points, catalog, margin, rms_by_joint_type(m))
-    for joint, msg in zip([j for j in JOINT_TYPES if assignment.actuators[j] is None], assignment.messages, strict=True):
+                  margin: float, layout: JointLayout | None = None) -> Feasibility:
+    """Run every check on one variant's metrics (``layout``: the robot's joint layout; None: the default family's)."""
+    layout = default_layout() if layout is None else layout
+    reasons = locomotion_reasons(m, v_min, v_max, p_max, layout)
+    points = {j: joint_points(m, j) for j in layout.joint_types}
+    assignment = assign(points, catalog, margin, rms_by_joint_type(m, layout), layout.joint_types)
+    uncovered = [j for j in layout.joint_types if assignment.actuators[j] is None]
+    for joint, msg in zip(uncovered, assignment.messages, strict=True):
         speed, tau = assignment.binding.get(joint, (None, None))
         reasons.append(Reason("thermal" if joint in assignment.overheating else "envelope", msg, joint, tau, speed))
     return Feasibility(not reasons, tuple(reasons), assignment)
 
 
 def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min: float, v_max: float, p_max: float,
-                         margin: float) -> tuple[bool, list[Reason]]:
-    """Re-check a refined design against the *assigned* actuators (not the whole catalogue)."""
+                         margin: float, layout: JointLayout | None = None) -> tuple[bool, list[Reason]]:
+    """Re-check a refined design against the *assigned* actuators (not the whole catalogue): ``actuators`` maps
+    every joint type of the robot's ``layout`` (None: the default family's) to its motor."""
     from glamdring_core.actuators.assignment import coverage_ratio, covers, runs_cool
 
-    reasons = locomotion_reasons(m, v_min, v_max, p_max)
-    for joint in JOINT_TYPES:
+    layout = default_layout() if layout is None else layout
+    reasons = locomotion_reasons(m, v_min, v_max, p_max, layout)
+    for joint in layout.joint_types:
         pts = joint_points(m, joint)
         act = actuators[joint]
         if len(pts) and not covers(act, pts, margin):
             ratio = coverage_ratio(act, pts)
             reasons.append(Reason("envelope", f"{act.name} no longer covers joint {joint} with {margin:.0%} margin "
                                               f"(demand/available {ratio:.2f})", joint, ratio, 1.0 / (1.0 + margin)))
-    for joint, rms in (rms_by_joint_type(m) or {}).items():
+    for joint, rms in (rms_by_joint_type(m, layout) or {}).items():
         act = actuators[joint]
         if not runs_cool(act, rms):
             reasons.append(Reason("thermal", f"{act.name} overheats on joint {joint}: RMS torque {rms:.1f} N·m > "
@@ -127,7 +133,7 @@ def payload_margin(m: VariantMetrics, actuators: Mapping[str, Any], margin: floa
     the margin is ``(h − 1) · m_tot`` (negative when already outside). Documented in ``docs/synthesis.md``.
     """
     h = math.inf
-    for joint in JOINT_TYPES:
+    for joint in actuators:  # every joint type of the robot
         pts = joint_points(m, joint)
         if len(pts):
             h = min(h, torque_headroom(actuators[joint], pts) / (1.0 + margin))

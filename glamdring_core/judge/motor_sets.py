@@ -37,11 +37,11 @@ import numpy as np
 
 from glamdring_core.actuators.assignment import as_points
 from glamdring_core.actuators.model import Actuator, Catalog
-from glamdring_core.base.layout import QUADRUPED
+from glamdring_core.base.layout import JointLayout
 from glamdring_core.evaluation.rollouts import VariantMetrics
 from glamdring_core.judge.feasibility import rms_by_joint_type
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES, LEGS
-from glamdring_robot_quadruped.morphology import G
+from glamdring_core.robot.design import G
+from glamdring_core.robot.family import default_layout
 
 ASSIGNMENTS = ("objective", "cheapest")
 """``[search] assignment`` values: ``objective`` (ours: the set that scores best) or ``cheapest`` (the paper's rule:
@@ -110,32 +110,35 @@ def _power_coefficients(act: Actuator, stats: Mapping[str, np.ndarray], cols: li
 
 
 def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: Catalog, limits: Limits,
-                     feasible_only: bool = True) -> list[MotorSetEstimate]:
+                     feasible_only: bool = True, layout: JointLayout | None = None) -> list[MotorSetEstimate]:
     """Every motor set of ``catalog`` priced on the gait ``m`` evaluated with the motors ``built`` (see the module
     docstring), vectorised over the sets; only those passing every check unless ``feasible_only`` is False. Empty
-    when the gait has no :attr:`~VariantMetrics.joint_stats` (an evaluation logged before them)."""
+    when the gait has no :attr:`~VariantMetrics.joint_stats` (an evaluation logged before them). ``layout``: the
+    robot's joint layout, one motor per joint type on every leg (None: the default family's)."""
     if m.joint_stats is None:
         return []
+    layout = default_layout() if layout is None else layout
+    joint_types = layout.joint_types
     stats = {k: np.asarray(v, dtype=float) for k, v in m.joint_stats.items()}
     acts = list(catalog)
-    n_legs, n_act = len(LEGS), len(acts)
-    cols = {j: QUADRUPED.columns(j) for j in JOINT_TYPES}
+    n_legs, n_act = layout.n_legs, len(acts)
+    cols = {j: layout.columns(j) for j in joint_types}
     sim_power = np.asarray(m.actuator_power, dtype=float)
-    combos = np.array(list(itertools.product(range(n_act), repeat=len(JOINT_TYPES))), dtype=int)  # (C, 3)
+    combos = np.array(list(itertools.product(range(n_act), repeat=len(joint_types))), dtype=int)  # (C, 3)
     motor_mass = np.array([a.mass for a in acts])
     motor_cost = np.array([a.cost for a in acts])
-    built_mass = n_legs * sum(built[j].mass for j in JOINT_TYPES)
+    built_mass = n_legs * sum(built[j].mass for j in joint_types)
     mass = m.total_mass - built_mass + n_legs * motor_mass[combos].sum(axis=1)  # (C,)
     k = mass / m.total_mass
     cost = n_legs * motor_cost[combos].sum(axis=1)
-    power = np.zeros((len(combos), 12))
-    covered = np.ones((len(combos), len(JOINT_TYPES)), dtype=bool)
-    cool = np.ones((len(combos), len(JOINT_TYPES)), dtype=bool)
+    power = np.zeros((len(combos), layout.n_joints))
+    covered = np.ones((len(combos), len(joint_types)), dtype=bool)
+    cool = np.ones((len(combos), len(joint_types)), dtype=bool)
     headroom = np.full(len(combos), np.inf)
-    points = {j: as_points(m.operating_points.get(j, [])) for j in JOINT_TYPES}
+    points = {j: as_points(m.operating_points.get(j, [])) for j in joint_types}
     rated = np.array([a.rated_torque for a in acts])
-    rms = rms_by_joint_type(m) or {}
-    for t, j in enumerate(JOINT_TYPES):
+    rms = rms_by_joint_type(m, layout) or {}
+    for t, j in enumerate(joint_types):
         a0, b0 = _power_coefficients(built[j], stats, cols[j])
         model = a0 + b0
         correction = np.where(model > 1e-9, sim_power[cols[j]] / np.maximum(model, 1e-12), 1.0)  # (4,)
@@ -146,7 +149,7 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
         covered[:, t] = np.maximum(k * ratio[c, 0], ratio[c, 1]) * (1.0 + limits.margin) <= 1.0
         cool[:, t] = k * rms[j] * (1.0 + limits.margin) <= rated[c]  # the choice keeps the margin (runs_cool)
         headroom = np.minimum(headroom, ratio[c, 2] / k / (1.0 + limits.margin))
-    by_type = np.stack([power[:, cols[j]].max(axis=1) for j in JOINT_TYPES], axis=1)  # (C, 3)
+    by_type = np.stack([power[:, cols[j]].max(axis=1) for j in joint_types], axis=1)  # (C, 3)
     in_band = limits.v_min <= m.velocity <= limits.v_max
     ok: np.ndarray = np.all(covered, axis=1) & np.all(cool, axis=1) & np.all(by_type <= limits.p_max, axis=1) & bool(m.upright and in_band)
     if limits.max_cost_usd is not None:
@@ -154,14 +157,14 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
     v = m.velocity
     out: list[MotorSetEstimate] = []
     for i in (np.nonzero(ok)[0] if feasible_only else range(len(combos))):
-        chosen = {j: acts[combos[i, t]] for t, j in enumerate(JOINT_TYPES)}
+        chosen = {j: acts[combos[i, t]] for t, j in enumerate(joint_types)}
         reasons: list[str] = []
         if not ok[i]:
             if not m.upright:
                 reasons.append("fell")
             if not in_band:
                 reasons.append(f"v̄ = {v:.3f} m/s outside [{limits.v_min:g}, {limits.v_max:g}] m/s")
-            for t, j in enumerate(JOINT_TYPES):
+            for t, j in enumerate(joint_types):
                 if not covered[i, t]:
                     reasons.append(f"{chosen[j].name} does not cover {j} with {limits.margin:.0%} margin")
                 if not cool[i, t]:
@@ -175,10 +178,10 @@ def price_motor_sets(m: VariantMetrics, built: Mapping[str, Actuator], catalog: 
             actuators={j: a.name for j, a in chosen.items()}, velocity=v,
             cot=float(total / (mass[i] * G * v)) if v > 1e-6 else None,
             cot_mechanical=m.cot_mechanical, max_actuator_power=float(power[i].max()),
-            power_by_joint_type={j: float(by_type[i, t]) for t, j in enumerate(JOINT_TYPES)},
+            power_by_joint_type={j: float(by_type[i, t]) for t, j in enumerate(joint_types)},
             payload_margin=float((headroom[i] - 1.0) * mass[i]) if np.isfinite(headroom[i]) else 0.0,
             total_mass=float(mass[i]), cost_usd=float(cost[i]), feasible=bool(ok[i]), reasons=tuple(reasons),
-            estimated=any(chosen[j].name != built[j].name for j in JOINT_TYPES)))
+            estimated=any(chosen[j].name != built[j].name for j in joint_types)))
     return out
 
 
@@ -213,10 +216,12 @@ def non_dominated(estimates: Sequence[MotorSetEstimate]) -> list[MotorSetEstimat
     return [e for e, keep in zip(estimates, pareto_mask(vals), strict=True) if keep]
 
 
-def cheapest_covering(m: VariantMetrics, catalog: Catalog, margin: float) -> dict[str, str] | None:
+def cheapest_covering(m: VariantMetrics, catalog: Catalog, margin: float,
+                      layout: JointLayout | None = None) -> dict[str, str] | None:
     """The paper's rule: per joint type the cheapest motor covering its points (None when one is uncovered)."""
     from glamdring_core.actuators.assignment import assign
 
-    a = assign({j: as_points(m.operating_points.get(j, [])) for j in JOINT_TYPES}, catalog, margin,
-               rms_by_joint_type(m))
+    layout = default_layout() if layout is None else layout
+    a = assign({j: as_points(m.operating_points.get(j, [])) for j in layout.joint_types}, catalog, margin,
+               rms_by_joint_type(m, layout), layout.joint_types)
     return a.names() if a.ok else None

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from glamdring_core.actuators.assignment import motor_cost
 from glamdring_core.actuators.model import Actuator, Catalog
+from glamdring_core.base.layout import JointLayout
 from glamdring_core.evaluation.rollouts import VariantMetrics
 from glamdring_core.extend import registry as plugins
 from glamdring_core.extend.contracts import Objective, ObjectiveMetrics
 from glamdring_core.judge.feasibility import Feasibility, payload_margin
-from glamdring_robot_quadruped.kinematics import LEGS
+from glamdring_core.robot.family import default_layout
 
 
 def objective_metrics(m: VariantMetrics, verdict: Feasibility, catalog: Catalog, margin: float,
@@ -31,11 +33,12 @@ def assigned_actuators(verdict: Feasibility, catalog: Catalog) -> dict[str, Actu
 
 
 def metrics_with_actuators(m: VariantMetrics, actuators: dict[str, Actuator] | None, margin: float, v_min: float,
-                           v_max: float) -> ObjectiveMetrics:
+                           v_max: float, layout: JointLayout | None = None) -> ObjectiveMetrics:
     """What an objective scores for one evaluation; with ``actuators`` also their payload margin (kg) and motor cost
-    (USD)."""
+    (USD: each joint type's motor times how many joints of that type the robot's ``layout`` has; None: the default
+    family's)."""
     pm = None if actuators is None else payload_margin(m, actuators, margin)
-    cost = None if actuators is None else float(len(LEGS) * sum(a.cost for a in actuators.values()))
+    cost = None if actuators is None else motor_cost(actuators, default_layout() if layout is None else layout)
     return ObjectiveMetrics(velocity=m.velocity, cot=m.cot, upright=m.upright, in_band=v_min <= m.velocity <= v_max,
                             payload_margin=pm, max_actuator_power=m.max_actuator_power, motor_cost=cost,
                             total_mass=m.total_mass)

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from glamdring_core.actuators.assignment import motor_cost
 from glamdring_core.base.atomic_io import clean_json, read_json, write_bytes, write_json, write_text
 from glamdring_core.base.inputs import read_limited
 from glamdring_core.base.provenance import provenance
@@ -22,9 +23,8 @@ from glamdring_core.base.schemas import TRAINING_LOG
 from glamdring_core.bundle.record import RunResult
 from glamdring_core.judge.feasibility import Feasibility, payload_margin
 from glamdring_core.judge.ranking import objective_metrics
+from glamdring_core.robot.design import LinkBounds
 from glamdring_core.sim.backend import SimConfig
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-from glamdring_robot_quadruped.morphology import LinkBounds
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
     from glamdring_core.evaluation.rollouts import VariantMetrics
@@ -110,8 +110,8 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
         result["design"] = {
             "variant": idx,
             "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
-            "actuators": {j: acts[j].name for j in JOINT_TYPES},
-            "actuator_cost_usd": float(sum(4 * acts[j].cost for j in JOINT_TYPES)),
+            "actuators": {j: acts[j].name for j in ctx.family.joint_types},
+            "actuator_cost_usd": motor_cost(acts, ctx.family.layout),
             "pd": {"kp": dict(robot.kp), "kd": dict(robot.kd)},
             "stance": {**{jt: robot.stance[i] for i, jt in enumerate(robot.layout.leg_joints)},
                        "height": robot.stance_height, "trunk_height": robot.standing_height},
@@ -161,7 +161,7 @@ def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, A
         v, m, acts = variants[rf.variant], rf.metrics, dict(rf.actuators)
         finalists.append({
             "variant": rf.variant, "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
-            "actuators": {j: acts[j].name for j in JOINT_TYPES}, "policy_source": rf.policy_source,
+            "actuators": {j: acts[j].name for j in ctx.family.joint_types}, "policy_source": rf.policy_source,
             "feasible": rf.feasible, "velocity": m.velocity, "cot": m.cot, "cot_mechanical": m.cot_mechanical,
             "max_actuator_power": m.max_actuator_power, "payload_margin": payload_margin(m, acts, ctx.margin),
             "total_mass": m.total_mass, "cost_usd": float(4 * sum(a.cost for a in acts.values())),
@@ -248,11 +248,10 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         acts_for_plot = dict(acts)
         robot = job.robots[0]
         from glamdring_core.sim.terrain import mjcf_with_terrain
-        from glamdring_robot_quadruped.writers import to_mjcf, to_urdf
 
         write_text(out / "robot.xml", mjcf_with_terrain(
-            to_mjcf(robot, friction=SimConfig().friction, timestep=job.cfg.physics_dt, standalone=True), job.terrain))
-        write_text(out / "robot.urdf", to_urdf(robot))
+            robot.to_mjcf(friction=SimConfig().friction, timestep=job.cfg.physics_dt, standalone=True), job.terrain))
+        write_text(out / "robot.urdf", robot.to_urdf())
         from glamdring_core.bundle.onnx_export import export_actor
         from glamdring_core.training.policy_files import (
             MAX_WEIGHTS_BYTES,
@@ -269,18 +268,18 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         policy, meta = load_policy(out)
         write_sb3_zip(policy, job.cfg, out / "policy.zip")
         export_actor(policy, out / "policy.onnx", onnx_metadata(meta, job))
-        write_json(out / "design_robot.json", {"variant": idx, "actuators": {j: acts[j].name for j in JOINT_TYPES}})
+        write_json(out / "design_robot.json", {"variant": idx, "actuators": {j: acts[j].name for j in ctx.family.joint_types}})
         from glamdring_core.evaluation.rollouts import evaluate_with_trace
         from glamdring_core.training.group_job import job_evaluation_options
 
         _, trace = evaluate_with_trace([robot], policy, job.band, **{**job_evaluation_options(job), "eval_seconds": 3.0})
         g = result.gait
         assert g is not None
-        plots.plot_gait(out / "gait.png", trace, title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})")
+        plots.plot_gait(out / "gait.png", trace, legs=ctx.family.layout.legs, title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})")
     else:
         remove_design_files(out)
         strongest = ctx.catalog.strongest()
-        acts_for_plot = {j: strongest for j in JOINT_TYPES}
+        acts_for_plot = {j: strongest for j in ctx.family.joint_types}
     refined = chosen_refinement(result)
     plots.plot_envelopes(out / "envelopes.png", result.variants, acts_for_plot, ctx.margin, selected, refined,
                          catalog=ctx.catalog)

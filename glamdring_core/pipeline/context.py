@@ -7,7 +7,7 @@ neither imports the other's internals.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,13 +23,12 @@ from glamdring_core.env.vec_env import EnvConfig
 from glamdring_core.evaluation.rollouts import VariantMetrics
 from glamdring_core.judge.feasibility import check_with_actuators
 from glamdring_core.judge.ranking import better_or_equal, score_with_actuators
+from glamdring_core.robot.description import RobotDescription
+from glamdring_core.robot.design import Body, LinkBounds, Morphology, nominal_actuators
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob, evaluate_job
 from glamdring_core.training.group_training import train_group
 from glamdring_core.training.prior import InitChoice, Prior
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-from glamdring_robot_quadruped.morphology import Body, LinkBounds, Morphology
-from glamdring_robot_quadruped.writers import RobotDescription, nominal_actuators
 
 
 @attrs.frozen
@@ -127,14 +126,14 @@ class Context:
 def robot_for(ctx: Context, v: Variant, actuators: Mapping[str, Any] | None = None, payload: float | None = None) -> RobotDescription:
     """The robot description of a variant: with ``actuators``, else the motors it was built with, else the nominal
     ones (before assignment)."""
-    from glamdring_robot_quadruped.pd import PDGains
+    from glamdring_core.robot.design import PDGains
 
     if actuators is not None:
         acts = actuators
     elif v.actuators is not None:
         acts = {j: ctx.catalog.get(n) for j, n in v.actuators.items()}
     else:
-        acts = nominal_actuators(ctx.spec.catalog.name)
+        acts = nominal_actuators(ctx.family.joint_types, ctx.spec.catalog.name)
     st, family = v.stance, ctx.family
     return family.build(Morphology(v.l_upper, v.l_lower), ctx.body, acts, ctx.payload if payload is None else payload,
                         PDGains(kp=dict(v.kp), kd=dict(v.kd)), (*family.layout.leg_values(st), st["height"]))
@@ -145,9 +144,9 @@ def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actua
     """TunePD (Algorithm 1 line 4) for one morphology: PD gains and stance pose (``record_motors``: the variant is
     built with ``actuators``, not the nominal motors)."""
     pose = ctx.family.stance(morph)
-    gains = ctx.family.tune_pd(morph, payload, ctx.body, {j: float(actuators[j].mass) for j in JOINT_TYPES})
+    gains = ctx.family.tune_pd(morph, payload, ctx.body, {j: float(actuators[j].mass) for j in ctx.family.joint_types})
     return Variant(index, float(morph.l_upper), float(morph.l_lower), group, dict(gains.kp), dict(gains.kd), pose.to_dict(),
-                   {j: actuators[j].name for j in JOINT_TYPES} if record_motors else None)
+                   {j: actuators[j].name for j in ctx.family.joint_types} if record_motors else None)
 
 
 def variant_policy_dir(group_out: str | Path, variant: int) -> Path:
@@ -203,9 +202,9 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
                     terrain=ctx.spec.task.ground)
 
 
-def refine_key(variant: int, actuators: Mapping[str, Actuator]) -> dict[str, Any]:
+def refine_key(variant: int, actuators: Mapping[str, Actuator], joint_types: Sequence[str]) -> dict[str, Any]:
     """What a refine directory holds: the variant index and the motor name per joint type."""
-    return {"variant": int(variant), "actuators": {j: actuators[j].name for j in JOINT_TYPES}}
+    return {"variant": int(variant), "actuators": {j: actuators[j].name for j in joint_types}}
 
 
 def refine_dir(ctx: Context, variant: int, actuators: Mapping[str, Actuator]) -> Path:
@@ -214,7 +213,7 @@ def refine_dir(ctx: Context, variant: int, actuators: Mapping[str, Actuator]) ->
     import hashlib
     import json
 
-    key = refine_key(variant, actuators)
+    key = refine_key(variant, actuators, ctx.family.joint_types)
     digest = hashlib.sha256(json.dumps(key["actuators"], sort_keys=True).encode()).hexdigest()[:10]
     return ctx.out / "refine" / f"v{variant:03d}-{digest}"
 
@@ -267,7 +266,7 @@ def zero_shot(ctx: Context, rank: int, variant: Variant, actuators: dict[str, An
     job = _refine_job(ctx, rank, variant, actuators, bounds)
     out = Path(job.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    _check_candidate(out, refine_key(variant.index, actuators))
+    _check_candidate(out, refine_key(variant.index, actuators, ctx.family.joint_types))
     zs_path = out / "zero_shot_evaluation.json"
     if not zs_path.exists():
         write_json(zs_path, evaluate_policy(job, trained_policy_dir(ctx, variant)).to_dict())
@@ -315,8 +314,8 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
     return Refined(variant.index, actuators, job, m, where, name == "refined", True, tuple(r), m0, name)
 
 
-def refine_entry(rf: Refined, rank: int) -> dict[str, Any]:
-    return {"variant": rf.variant, "rank": rank, "actuators": {j: rf.actuators[j].name for j in JOINT_TYPES},
+def refine_entry(rf: Refined, rank: int, joint_types: Sequence[str]) -> dict[str, Any]:
+    return {"variant": rf.variant, "rank": rank, "actuators": {j: rf.actuators[j].name for j in joint_types},
             "feasible": rf.feasible, "fine_tuned": rf.fine_tuned, "policy_source": rf.policy_source,
             "reasons": [r.to_dict() for r in rf.reasons], "metrics": rf.metrics.to_dict(),
             "zero_shot_metrics": rf.zero_shot.to_dict()}

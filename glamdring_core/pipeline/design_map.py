@@ -80,9 +80,7 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
     from glamdring_core.env.gaits import classify
     from glamdring_core.judge.feasibility import check_variant
     from glamdring_core.pipeline.context import Context, robot_for, tuned_variant
-    from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-    from glamdring_robot_quadruped.morphology import EmptyDesignSpaceError, Morphology
-    from glamdring_robot_quadruped.writers import nominal_actuators
+    from glamdring_core.robot.design import EmptyDesignSpaceError, Morphology, nominal_actuators
 
     if isinstance(grid, bool) or not isinstance(grid, int) or not 2 <= grid <= 64:
         raise GlamdringError(f"--grid {grid}: allowed an integer in [2, 64]")
@@ -97,7 +95,7 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
         raise GlamdringError(f"{spec.source}: nothing to map: {exc}") from None
     points = grid_points(bounds, grid)
     ok = ctx.family.admissible(np.array([p[0] for p in points]), np.array([p[1] for p in points]))
-    acts = nominal_actuators(spec.catalog.name)
+    acts = nominal_actuators(ctx.family.joint_types, spec.catalog.name)
     robots = []
     for i, (u, ll) in enumerate(points):
         if ok[i]:
@@ -125,7 +123,7 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
             cell.update(velocity=m.velocity, max_actuator_power=m.max_actuator_power, upright=m.upright,
                         feasible=f.feasible, cot=m.cot, cot_mechanical=m.cot_mechanical,
                         reasons=[r.message for r in f.reasons],
-                        actuators={j: f.assignment.actuators[j] for j in JOINT_TYPES},
+                        actuators={j: f.assignment.actuators[j] for j in ctx.family.joint_types},
                         gait=classify(m.phases).gait, frequency=_mean_frequency(m.cpg))
         cells.append(cell)
     overlay = None

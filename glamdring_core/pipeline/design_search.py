@@ -35,9 +35,7 @@ from glamdring_core.extend import registry as plugins
 from glamdring_core.judge.feasibility import Feasibility, Reason, check_with_actuators, summarise
 from glamdring_core.judge.motor_sets import Limits, MotorSetEstimate, best_motor_set, non_dominated, price_motor_sets
 from glamdring_core.pipeline.screen import evaluate_robots, screen_points
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-from glamdring_robot_quadruped.morphology import LinkBounds, Morphology
-from glamdring_robot_quadruped.writers import nominal_actuators
+from glamdring_core.robot.design import LinkBounds, Morphology, nominal_actuators
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
     from glamdring_core.pipeline.context import Context, Refined, Variant
@@ -79,7 +77,7 @@ def limits(ctx: Context) -> Limits:
 
 
 def _acts(ctx: Context, names: Mapping[str, str]) -> dict[str, Actuator]:
-    return {j: ctx.catalog.get(names[j]) for j in JOINT_TYPES}
+    return {j: ctx.catalog.get(names[j]) for j in ctx.family.joint_types}
 
 
 def price(ctx: Context, index: int, l_upper: float, l_lower: float, m: VariantMetrics,
@@ -113,8 +111,8 @@ def stage_screen(ctx: Context, bounds: LinkBounds, say: Callable[[str], None]) -
     from glamdring_core.pipeline.context import robot_for, tuned_variant
 
     path = ctx.out / SCREEN_FILE
-    nominal = nominal_actuators(ctx.spec.catalog.name)
-    names = {j: nominal[j].name for j in JOINT_TYPES}
+    nominal = nominal_actuators(ctx.family.joint_types, ctx.spec.catalog.name)
+    names = {j: nominal[j].name for j in ctx.family.joint_types}
     wall = 0.0
     if path.exists():
         rows = read_json(path, schemas.SCREEN)
@@ -213,7 +211,7 @@ def candidate_variants(ctx: Context, chosen: list[Screened]) -> list[Variant]:
     from glamdring_core.pipeline.context import tuned_variant
 
     g = ctx.spec.search.group_size
-    nominal = nominal_actuators(ctx.spec.catalog.name)
+    nominal = nominal_actuators(ctx.family.joint_types, ctx.spec.catalog.name)
     by_length = sorted(chosen, key=lambda b: (b.l_upper + b.l_lower, b.index))
     out = []
     for i, b in enumerate(by_length):
@@ -352,7 +350,7 @@ def objective_assignment(ctx: Context, variants: list[Variant], metrics: list[Va
         if not f.feasible:
             out.append(f)
             continue
-        built = v.actuators or {j: a.name for j, a in nominal_actuators(ctx.spec.catalog.name).items()}
+        built = v.actuators or {j: a.name for j, a in nominal_actuators(ctx.family.joint_types, ctx.spec.catalog.name).items()}
         s = price(ctx, v.index, v.l_upper, v.l_lower, m, built)
         if s.best is None:
             out.append(Feasibility(False, (Reason("motors", "no catalogue motor set meets every check"),),
@@ -388,10 +386,10 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
         if sum(r.feasible for r in done) >= ctx.spec.search.finalists:
             break
         acts = {j: ctx.catalog.get(n) for j, n in as_built[idx].actuators.items()}
-        say(f"finalist {rank + 1}: variant {idx} with {', '.join(f'{j}={acts[j].name}' for j in JOINT_TYPES)}")
+        say(f"finalist {rank + 1}: variant {idx} with {', '.join(f'{j}={acts[j].name}' for j in ctx.family.joint_types)}")
         rf = refine(ctx, idx, variants[idx], acts, bounds, with_init=True)
         done.append(rf)
-        refine_log.append(refine_entry(rf, rank))
+        refine_log.append(refine_entry(rf, rank, ctx.family.joint_types))
         write_json(ctx.out / "refine.json", refine_log)
     feasible = [r for r in done if r.feasible]
     scored = [(k, score_with_actuators(t.objective, r.metrics, dict(r.actuators), ctx.margin, t.v_min, t.v_max))

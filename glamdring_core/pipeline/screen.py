@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from glamdring_robot_quadruped.morphology import AdmissibilityRules, LinkBounds, Morphology, admissible_mask
+from glamdring_core.robot.design import LinkBounds, Morphology
 
 #: Robots per vectorised evaluation env: large enough that the policy's batched forward pass and the fused physics
 #: step dominate, small enough that chunks spread over the workers and report progress.
@@ -23,7 +23,7 @@ CHUNK = 64
 MAX_SCREEN = 4096
 
 
-def screen_points(bounds: LinkBounds, n: int, seed: int, rules: AdmissibilityRules) -> list[Morphology]:
+def screen_points(bounds: LinkBounds, n: int, seed: int, rules: Any) -> list[Morphology]:
     """``n`` admissible bodies spread over ``bounds``: the first ``n`` admissible points of a scrambled 2-D Sobol
     sequence seeded with ``seed`` (low discrepancy: any prefix covers the box evenly; a different seed shifts it)."""
     from scipy.stats import qmc
@@ -36,7 +36,7 @@ def screen_points(bounds: LinkBounds, n: int, seed: int, rules: AdmissibilityRul
     m = int(2 ** np.ceil(np.log2(max(2 * n, 2))))
     for _ in range(8):  # the box is never less than 1/2⁷ admissible for the default rules; stop regardless
         pts = lo + sobol.random(m) * span
-        ok = admissible_mask(pts[:, 0], pts[:, 1], rules)
+        ok = rules.mask(pts[:, 0], pts[:, 1])
         found += [Morphology(float(u), float(ll)) for (u, ll), good in zip(pts, ok, strict=True) if good]
         if len(found) >= n:
             return found[:n]

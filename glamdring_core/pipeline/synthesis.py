@@ -44,17 +44,11 @@ from glamdring_core.pipeline.context import (
     variant_policy_dir,
     zero_shot,
 )
+from glamdring_core.robot.design import EmptyDesignSpaceError, LinkBounds, Morphology, nominal_actuators
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob, evaluate_each, evaluate_job
 from glamdring_core.training.group_training import train_group
 from glamdring_core.training.prior import resolve_init
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-from glamdring_robot_quadruped.morphology import (
-    EmptyDesignSpaceError,
-    LinkBounds,
-    Morphology,
-)
-from glamdring_robot_quadruped.writers import nominal_actuators
 
 # ------------------------------------------------------------------------------------------------------------------
 # data
@@ -105,7 +99,7 @@ def stage_variants(ctx: Context, bounds: LinkBounds, proposed: list[Variant] | N
         return proposed
     sampler = plugins.registry("sampler").get(ctx.spec.search.sampler)
     morphs = sampler(bounds, ctx.spec.k, ctx.spec.search.seed, ctx.family.rules)
-    acts = nominal_actuators(ctx.spec.catalog.name)
+    acts = nominal_actuators(ctx.family.joint_types, ctx.spec.catalog.name)
     g = ctx.spec.search.group_size
     variants = [tuned_variant(ctx, i, Morphology(m.l_upper, m.l_lower), i // g, acts, ctx.payload)
                 for i, m in enumerate(morphs)]
@@ -319,9 +313,9 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     for rank, idx in enumerate(ranked):
         names = verdicts[idx].assignment.names()
         acts = assigned_actuators(verdicts[idx], ctx.catalog)
-        say(f"refining variant {idx} (rank {rank + 1}/{len(ranked)}) with {', '.join(f'{j}={names[j]}' for j in JOINT_TYPES)}")
+        say(f"refining variant {idx} (rank {rank + 1}/{len(ranked)}) with {', '.join(f'{j}={names[j]}' for j in ctx.family.joint_types)}")
         rf = refine(ctx, rank, variants[idx], acts, bounds)
-        refine_log.append(refine_entry(rf, rank))
+        refine_log.append(refine_entry(rf, rank, ctx.family.joint_types))
         write_json(ctx.out / "refine.json", refine_log)
         if rf.feasible and (gate is None or gate.accepts(rf)):
             return rf, ranked, verdicts, refine_log, summary

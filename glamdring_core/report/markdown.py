@@ -5,8 +5,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from glamdring_core.base.layout import QUADRUPED, joint_type_abbrev, joint_type_label
+from glamdring_core.base.layout import joint_type_abbrev, joint_type_label
 from glamdring_core.bundle.record import RunResult
+from glamdring_core.robot.family import default_layout
 
 
 def fmt(x: Any, spec: str = ".3f") -> str:
@@ -24,11 +25,11 @@ def motors_text(actuators: dict[str, Any] | None) -> str:
 
 def result_joint_types(result: RunResult) -> tuple[str, ...]:
     """The run's joint types, in the order its motor tables list them (the first non-empty one of the design, the
-    variant rows, the finalists and the refinement log); the built-in quadruped's without any."""
+    variant rows, the finalists and the refinement log); the default robot family's without any."""
     tables = [result.design.actuators if result.design is not None else None]
     tables += [r.get("actuators") for rows in (result.variants, result.finalists or [], result.refinement or [])
                for r in rows]
-    return next((tuple(t) for t in tables if isinstance(t, dict) and t), QUADRUPED.joint_types)
+    return next((tuple(t) for t in tables if isinstance(t, dict) and t), default_layout().joint_types)
 
 
 def joint_types_text(joint_types: Any, abbreviated: bool = False) -> str:

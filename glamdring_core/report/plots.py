@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES, LEGS
+from glamdring_core.robot.family import default_layout
 
 #: Figure formats glamdring writes (chosen by the file's suffix).
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
@@ -78,8 +78,9 @@ def plot_envelopes(path: Path | None, variants: Sequence[Mapping[str, Any]], act
 
     :param selected_points: the selected design's points after refinement (plotted as stars instead of its
         pre-refinement points)."""
-    fig, axes = subplots(1, 3, figsize=(15, 5.6), constrained_layout=True)
-    for ax, joint in zip(axes, JOINT_TYPES, strict=True):
+    joint_types = list(actuators)  # every joint type of the robot, in its layout's order
+    fig, axes = subplots(1, len(joint_types), figsize=(5 * len(joint_types), 5.6), constrained_layout=True)
+    for ax, joint in zip(axes, joint_types, strict=True):
         fallback = actuators.get(joint)
         own: dict[str, Any] = {}  # motor name → actuator, in order of first use
         if fallback is not None:
@@ -213,21 +214,24 @@ def plot_robustness(path: Path | None, report: Mapping[str, Any], v_min: float, 
     return finish(fig, path, dpi=110)
 
 
-def plot_gait(path: Path | None, trace: Mapping[str, np.ndarray], seconds: float = 3.0, title: str = "") -> Any:
-    """Each leg's cycle, cos θ_i(t) of the controller's leg phase, and the measured foot contacts (stance)."""
+def plot_gait(path: Path | None, trace: Mapping[str, np.ndarray], seconds: float = 3.0, title: str = "",
+              legs: Sequence[str] | None = None) -> Any:
+    """Each leg's cycle, cos θ_i(t) of the controller's leg phase, and the measured foot contacts (stance); ``legs``
+    names them (the robot's layout's legs; None: the default family's)."""
+    legs = tuple(default_layout().legs if legs is None else legs)
     dt = float(trace["dt"])
     ox = np.cos(np.asarray(trace["leg_phases"])[:, 0, :])
     contacts = np.asarray(trace["contacts"])[int(trace.get("settle_steps", 0)):, 0, :]
     n = min(len(ox), len(contacts), int(seconds / dt))
     t = np.arange(n) * dt
     fig, (a1, a2) = subplots(2, 1, figsize=(9, 5.5), sharex=True, constrained_layout=True)
-    for leg in range(4):
-        a1.plot(t, ox[:n, leg], label=LEGS[leg])
+    for leg in range(len(legs)):
+        a1.plot(t, ox[:n, leg], label=legs[leg])
         a2.fill_between(t, leg - 0.4, leg + 0.4, where=contacts[:n, leg], color="0.25", step="mid")
     a1.set_ylabel("cos θ_i (leg phase)")
     a1.legend(ncol=4, fontsize=8, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False)  # above, off the curves
     a1.grid(alpha=0.3)
-    a2.set_yticks(range(4), LEGS)
+    a2.set_yticks(range(len(legs)), legs)
     a2.set_xlabel("time (s)")
     a2.set_ylabel("foot contact (dark)")
     fig.suptitle(title or "Gait of the selected design")

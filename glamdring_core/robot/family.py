@@ -19,6 +19,9 @@ from typing import Any, Protocol, runtime_checkable
 import attrs
 import numpy as np
 
+from glamdring_core.base.layout import JointLayout
+from glamdring_core.extend.registry import registry
+
 
 @attrs.frozen
 class DesignVariable:
@@ -39,16 +42,16 @@ class RobotFamily(Protocol):
     """
 
     design_variables: tuple[DesignVariable, ...]
-    layout: Any
-    """The robot's joint layout (:class:`~glamdring_core.base.layout.JointLayout`: legs, joint types, joint names)."""
+    layout: JointLayout
+    """The robot's joint layout (legs, joint types, joint names)."""
     joint_types: tuple[str, ...]
     rules: Any
-    """The geometric admissibility rules (:class:`~glamdring_robot_quadruped.morphology.AdmissibilityRules`) the samplers and
-    the screen draw designs under; :meth:`admissible` applies them."""
+    """The geometric admissibility rules the samplers and the screen draw designs under: ``rules.mask(l_upper,
+    l_lower)`` is the elementwise admissibility (a boolean array); :meth:`admissible` applies them."""
 
     def link_bounds(self, body: Any, catalog: Any, payload_mass: float) -> Any:
-        """The admissible box of the design variables (:class:`~glamdring_robot_quadruped.morphology.LinkBounds`, m) for this
-        trunk, catalogue and payload (kg); raises :class:`~glamdring_robot_quadruped.morphology.EmptyDesignSpaceError` when
+        """The admissible box of the design variables (:class:`~glamdring_core.robot.design.LinkBounds`, m) for this
+        trunk, catalogue and payload (kg); raises :class:`~glamdring_core.robot.design.EmptyDesignSpaceError` when
         no design is admissible."""
         ...
 
@@ -62,13 +65,13 @@ class RobotFamily(Protocol):
         ...
 
     def tune_pd(self, morph: Any, payload_mass: float, body: Any, actuator_masses: Mapping[str, float]) -> Any:
-        """PD gains per joint type (:class:`~glamdring_robot_quadruped.pd.PDGains`: kp N·m/rad, kd N·m·s/rad) for a design
+        """PD gains per joint type (:class:`~glamdring_core.robot.design.PDGains`: kp N·m/rad, kd N·m·s/rad) for a design
         with these motors (joint type → mass, kg) and payload (kg)."""
         ...
 
     def build(self, morph: Any, body: Any, actuators: Mapping[str, Any], payload_mass: float, pd: Any,
               stance: tuple[float, float, float, float]) -> Any:
-        """The robot description of one design (:class:`~glamdring_robot_quadruped.writers.RobotDescription`, what every
+        """The robot description of one design (:class:`~glamdring_core.robot.description.RobotDescription`, what every
         simulator backend and writer takes) with these motors (joint type → actuator), payload (kg), gains and
         stance (one leg's joint angles in :attr:`layout` ``leg_joints`` order in rad, then the height in m)."""
         ...
@@ -81,59 +84,22 @@ class RobotFamily(Protocol):
 #: family with it also gives ``contract_example``, a ``[robot]`` table the contract check configures it with.
 CONFIGURE_HOOK = "configure"
 
+#: The family a spec without ``[robot] family`` builds (the paper's box quadruped, ``glamdring_robot_quadruped``).
+DEFAULT_FAMILY = "quadruped"
+
+
+def default_layout() -> JointLayout:
+    """The joint layout of :data:`DEFAULT_FAMILY`, looked up in the robot registry: the layout of an input that
+    names no robot (a points file, a controller checked on its own, an evaluation given no layout)."""
+    return registry("robot").get(DEFAULT_FAMILY).layout
+
 
 @functools.lru_cache(maxsize=16)
 def family_for(robot: Any, spec_file: str) -> Any:
     """The registered family ``robot.family``, configured with the ``[robot]`` table when it takes settings
     (:data:`CONFIGURE_HOOK`); cached, since configuring may read a robot file."""
-    from glamdring_core.extend import registry as plugins
-
-    family = plugins.registry("robot").get(robot.family)
+    family = registry("robot").get(robot.family)
     configure = getattr(family, CONFIGURE_HOOK, None)
     return family if configure is None else configure(robot, spec_file)
 
 
-def check_robot_family(family: Any) -> None:
-    """Contract check for a robot family: design variables named with units, a non-empty box whose centre region
-    holds an admissible design, and a robot built there that both writers describe and MuJoCo loads standing.
-    Raises ``AssertionError`` naming the violated clause."""
-    import mujoco
-
-    from glamdring_core.actuators import load_catalog
-    from glamdring_robot_quadruped.morphology import Body, Morphology
-    from glamdring_robot_quadruped.writers import nominal_actuators, to_mjcf, to_urdf
-
-    configure = getattr(family, CONFIGURE_HOOK, None)
-    if configure is not None:  # a family that takes settings is checked as configured by its own example
-        example = getattr(family, "contract_example", None)
-        assert example is not None, "a family with configure() must give a contract_example [robot] table"
-        family = configure(example, "<contract>")
-    assert isinstance(family, RobotFamily), "object does not implement the RobotFamily protocol"
-    names = [v.name for v in family.design_variables]
-    assert len(names) == 2 and len(set(names)) == 2, f"two distinct design variables expected, got {names}"
-    assert all(v.unit and v.description for v in family.design_variables), "every design variable needs a unit and a description"
-    assert family.joint_types and len(set(family.joint_types)) == len(family.joint_types), "joint types must be distinct"
-    assert tuple(family.layout.joint_types) == tuple(family.joint_types), "joint_types must be the layout's"
-    body = Body()
-    catalog = load_catalog("default")
-    bounds = family.link_bounds(body, catalog, 0.0)
-    (ulo, uhi), (llo, lhi) = bounds.upper, bounds.lower
-    assert 0 < ulo <= uhi and 0 < llo <= lhi, f"link bounds must be positive intervals, got {bounds}"
-    grid_u, grid_l = np.meshgrid(np.linspace(ulo, uhi, 7), np.linspace(llo, lhi, 7))
-    mask = np.asarray(family.admissible(grid_u, grid_l))
-    assert mask.shape == grid_u.shape and mask.dtype == bool, "admissible must return a boolean array of the input shape"
-    assert mask.any(), "no admissible design on a 7 × 7 grid of the box"
-    i, j = np.argwhere(mask)[len(np.argwhere(mask)) // 2]
-    morph = Morphology(float(grid_u[i, j]), float(grid_l[i, j]))
-    pose = family.stance(morph)
-    acts = nominal_actuators("default")
-    gains = family.tune_pd(morph, 0.0, body, {jt: float(acts[jt].mass) for jt in family.joint_types})
-    assert all(gains.kp[jt] > 0 and gains.kd[jt] > 0 for jt in family.joint_types), "PD gains must be positive"
-    desc = family.build(morph, body, acts, 0.0, gains, pose.as_tuple())
-    assert desc.total_mass > 0, "a built robot must have a positive mass"
-    model = mujoco.MjModel.from_xml_string(to_mjcf(desc, standalone=True))
-    joints = desc.joint_names()
-    assert list(joints) == list(family.layout.joint_names), "the robot's joints must be the layout's, in its order"
-    assert model.nu == len(joints), f"one actuator per joint expected ({model.nu} for {len(joints)} joints)"
-    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "stance") >= 0, "the MJCF needs a 'stance' keyframe"
-    assert "<robot" in to_urdf(desc), "to_urdf must write a URDF robot"

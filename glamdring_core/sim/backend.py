@@ -1,6 +1,6 @@
 """The simulator backend contract and the engine-independent batched machinery every backend shares.
 
-A backend simulates ``n_envs`` quadrupeds (one :class:`~glamdring_robot_quadruped.writers.RobotDescription` each; link
+A backend simulates ``n_envs`` quadrupeds (one :class:`~glamdring_core.robot.description.RobotDescription` each; link
 lengths and motors may differ per env) and steps them with joint-position targets through a PD law whose torque is
 clipped at every physics substep to the assigned motor's speed-dependent envelope:
 
@@ -22,8 +22,8 @@ import attrs
 import numpy as np
 
 from glamdring_core.base.errors import FieldError
-from glamdring_core.base.layout import QUADRUPED, JointLayout
-from glamdring_robot_quadruped.writers import RobotDescription
+from glamdring_core.base.layout import JointLayout
+from glamdring_core.robot.description import RobotDescription
 
 
 def _positive(_inst: Any, attribute: attrs.Attribute, value: float) -> None:
@@ -95,7 +95,7 @@ class BatchState:
     invalid: np.ndarray  #: (n,) bool: NaN/Inf or exploding state at this step; the env has been reset to stance
 
     @classmethod
-    def empty(cls, n: int, layout: JointLayout = QUADRUPED) -> BatchState:
+    def empty(cls, n: int, layout: JointLayout) -> BatchState:
         """Zero-filled arrays for ``n`` envs of robots with joint layout ``layout``."""
         f = lambda *s: np.zeros(s, dtype=np.float64)  # noqa: E731
         b = lambda *s: np.zeros(s, dtype=bool)  # noqa: E731
@@ -265,9 +265,9 @@ def quat_rotate_inverse(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def robots_layout(robots: Sequence[Any]) -> JointLayout:
-    """The joint layout shared by ``robots`` (each one's ``layout``; :data:`~glamdring_core.base.layout.QUADRUPED` for a
-    description without one). A batch steps one joint array shape, so differing layouts are an error."""
-    layouts = {getattr(r, "layout", QUADRUPED) for r in robots}
+    """The joint layout shared by ``robots`` (each one's ``layout``). A batch steps one joint array shape, so differing
+    layouts are an error."""
+    layouts = {r.layout for r in robots}
     if len(layouts) != 1:
         raise FieldError("<sim>", "robots", sorted(str(x) for x in layouts), "robots of one joint layout per batch")
     return layouts.pop()

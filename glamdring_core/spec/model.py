@@ -11,8 +11,8 @@ from typing import Any
 
 import attrs
 
+from glamdring_core.robot.design import Body
 from glamdring_core.spec.presets import PRESETS, TrainingConfig
-from glamdring_robot_quadruped.morphology import Body
 
 
 @attrs.frozen
@@ -193,7 +193,7 @@ class BodySpec:
     """Nominal robot mass (kg) that ``task.payload_fraction`` refers to: the paper's 50 % payload is 9.83 kg."""
 
     def to_body(self) -> Body:
-        """The trunk as :class:`~glamdring_robot_quadruped.morphology.Body` (``nominal_mass`` is not part of the trunk)."""
+        """The trunk as :class:`~glamdring_core.robot.design.Body` (``nominal_mass`` is not part of the trunk)."""
         return Body(length=self.length, width=self.width, height=self.height, mass=self.mass)
 
 

@@ -233,25 +233,23 @@ def round_bodies(spec: Any, bounds: Any, n: int, seed: int, round_index: int) ->
     """The ``n`` robots (and their payloads, kg) of one pretraining round: a Latin hypercube over ``bounds``, each
     body built as synthesis builds a variant (nominal motors, TunePD gains, stance pose)."""
     from glamdring_core.extend import registry as plugins
-    from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-    from glamdring_robot_quadruped.morphology import DEFAULT_RULES, Morphology, stance_pose
-    from glamdring_robot_quadruped.pd import tune_pd
-    from glamdring_robot_quadruped.writers import build_robot, nominal_actuators
+    from glamdring_core.robot.design import Morphology, nominal_actuators
+    from glamdring_core.robot.family import family_for
 
     body_seed = int(seed) * 1000 + BODY_SEED_OFFSET + int(round_index)
-    morphs = plugins.registry("sampler").get("lhs")(bounds, n, body_seed, DEFAULT_RULES)
+    family = family_for(spec.robot, spec.source)
+    morphs = plugins.registry("sampler").get("lhs")(bounds, n, body_seed, family.rules)
     rng = np.random.default_rng([int(seed), int(round_index), BODY_SEED_OFFSET])
     payloads = rng.uniform(0.0, PAYLOAD_FRACTION_MAX * spec.body.nominal_mass, size=n)
-    acts = nominal_actuators(spec.catalog.name)
+    acts = nominal_actuators(family.joint_types, spec.catalog.name)
     b = spec.body
     trunk = b.to_body()
     robots = []
     for m, p in zip(morphs, payloads, strict=True):
         morph = Morphology(float(m.l_upper), float(m.l_lower))
-        pose = stance_pose(morph)
-        gains = tune_pd(morph, float(p), trunk, {j: float(acts[j].mass) for j in JOINT_TYPES})
-        robots.append(build_robot(morph, trunk, acts, float(p), pd=gains,
-                                  stance=pose.as_tuple()))
+        pose = family.stance(morph)
+        gains = family.tune_pd(morph, float(p), trunk, {j: float(acts[j].mass) for j in family.joint_types})
+        robots.append(family.build(morph, trunk, acts, float(p), gains, pose.as_tuple()))
     return tuple(robots), [float(p) for p in payloads]
 
 
@@ -267,6 +265,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     from glamdring_core.base.schemas import PRETRAIN_SETTINGS, PRIOR
     from glamdring_core.env.reward import Band, RewardConfig
     from glamdring_core.env.vec_env import EnvConfig
+    from glamdring_core.robot.family import family_for
     from glamdring_core.training.callbacks import training_callbacks
     from glamdring_core.training.group_job import GroupJob, make_env
     from glamdring_core.training.group_training import read_training_log
@@ -280,7 +279,6 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
         save_policy,
     )
     from glamdring_core.training.ppo import make_ppo, set_torch_threads, wrap_for_training
-    from glamdring_robot_quadruped.morphology import compute_link_bounds
 
     if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 10**9:
         raise GlamdringError(f"--steps {steps}: allowed an integer in [1, 1e9]")
@@ -294,8 +292,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
             raise GlamdringError(f"{out}: holds a pretrain with other settings; use another --out or delete it")
         write_json(fp_path, settings)
         b = spec.body
-        box = compute_link_bounds(b.to_body(),
-                                  load_catalog(spec.catalog.name), 0.0)
+        box = family_for(spec.robot, spec.source).link_bounds(b.to_body(), load_catalog(spec.catalog.name), 0.0)
         bounds = ((float(box.upper[0]), float(box.upper[1])), (float(box.lower[0]), float(box.lower[1])))
         t = spec.task
         ranges = PriorRanges(upper=bounds[0], lower=bounds[1],

@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from glamdring_core.extend.registry import registry
+from glamdring_core.robot.description import RobotDescription
 from glamdring_core.sim.backend import SimConfig
-from glamdring_robot_quadruped.writers import RobotDescription
 
 SETTLE_SECONDS = 1.0
 """Standing time before measuring the standing height, and CPG settling time before measuring the gait (s)."""

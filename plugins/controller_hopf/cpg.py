@@ -37,9 +37,11 @@ from glamdring_core.env.gaits import (
     skew_from_upper,
     wrap_phase,
 )
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
 
 _FILE = "<controller>"
+#: The joints of one leg the CPG's joint map drives, in its column order (hip-roll, hip-pitch, knee): the leg of
+#: every robot family the Hopf CPG controls.
+LEG_JOINTS: tuple[str, ...] = ("hip_roll", "hip_pitch", "knee")
 _IU = np.ascontiguousarray(UPPER[0], dtype=np.int64)
 _JU = np.ascontiguousarray(UPPER[1], dtype=np.int64)
 _NO_MIRROR = np.ones(N_OSC)
@@ -104,7 +106,7 @@ class HopfCPG:
         self.stance = _per_env("stance", stance, n)
         self.joint_low = _per_env("joint_low", joint_low, n)
         self.joint_high = _per_env("joint_high", joint_high, n)
-        for j, jt in enumerate(JOINT_TYPES):
+        for j, jt in enumerate(LEG_JOINTS):
             bad = np.nonzero(self.joint_low[:, j] >= self.joint_high[:, j])[0]
             if bad.size:
                 e = int(bad[0])
@@ -115,7 +117,7 @@ class HopfCPG:
         if config.mirror_right_hip_roll:
             b_low[:, 0] = np.maximum(self.joint_low[:, 0], -self.joint_high[:, 0])
             b_high[:, 0] = np.minimum(self.joint_high[:, 0], -self.joint_low[:, 0])
-        for j, jt in enumerate(JOINT_TYPES):
+        for j, jt in enumerate(LEG_JOINTS):
             bad = np.nonzero((self.stance[:, j] < b_low[:, j]) | (self.stance[:, j] > b_high[:, j]))[0]
             if bad.size:
                 e = int(bad[0])

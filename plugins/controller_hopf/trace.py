@@ -14,7 +14,7 @@ from glamdring_core.env.gaits import (
     phase_row_from_matrix,
     time_averaged_phase_matrix,
 )
-from glamdring_robot_quadruped.kinematics import stance_angles
+from glamdring_core.robot.design import stance_angles
 
 #: Joint limits [hip_roll, hip_pitch, knee] (rad) used by :func:`open_loop_targets` when the caller gives none:
 #: the Unitree Go2 ranges (MuJoCo Menagerie ``go2.xml``: abduction ±1.0472, hip −1.5708…3.4907,

@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from glamdring_core.base.layout import QUADRUPED
 from glamdring_core.extend.hookspecs import hookimpl
 from glamdring_core.robot.family import DesignVariable
+from glamdring_robot_quadruped.constants import QUADRUPED
 from glamdring_robot_quadruped.morphology import DEFAULT_RULES
 
 

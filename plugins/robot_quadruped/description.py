@@ -38,40 +38,26 @@ import attrs
 import numpy as np
 
 from glamdring_core.base.errors import FieldError
-from glamdring_core.base.layout import HIP_PITCH, HIP_ROLL, KNEE, QUADRUPED, JointLayout
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES, LEGS
-from glamdring_robot_quadruped.morphology import (
+from glamdring_core.base.layout import JointLayout
+from glamdring_robot_quadruped import writers
+from glamdring_robot_quadruped.constants import (
+    DEFAULT_FRICTION,
+    DEFAULT_JOINT_LIMITS,
     FOOT_MASS,
     FOOT_RADIUS,
-    HIP_PITCH_LIMITS,
-    HIP_ROLL_LIMITS,
-    KNEE_LIMITS,
+    HIP_INSET,
+    HIP_LATERAL_OFFSET,
+    HIP_PITCH,
+    HIP_ROLL,
+    JOINT_TYPES,
+    KNEE,
+    LEGS,
     LINK_LINEAR_DENSITY,
-    Body,
-    Morphology,
-    stance_pose,
+    LINK_RADIUS,
+    MOTOR_RADIUS,
+    QUADRUPED,
 )
-
-#: Radius (m) of the solid spheres that model motor housings, for their inertia only: 0.05 m ≈ the can of a
-#: 100 mm-class QDD unit (RobStride 04 Ø ≈ 110 mm, GO-M8010-6 Ø 96 mm). Point-mass inertia would be ~0.
-MOTOR_RADIUS: float = 0.05
-#: Leg-link cylinder radius (m) for the rod inertia. 0.02 m ≈ Go2 thigh/calf section. Only affects I_zz slightly.
-LINK_RADIUS: float = 0.02
-#: Distance (m) of the hip-roll axis from the trunk's front/rear face: one motor radius, so the hip-roll motor
-#: housing sits inside the trunk outline.
-HIP_INSET: float = MOTOR_RADIUS
-#: Lateral distance (m) from the hip-roll mount (at y = ±W/2) to the hip-pitch axis / thigh plane. Go2 uses
-#: 0.0955 m; 0.08 m clears a 0.05 m motor sphere and the trunk side for the paper's 0.18 m wide trunk.
-HIP_LATERAL_OFFSET: float = 0.08
-#: Joint limits (rad) per joint type, owned by :mod:`glamdring_robot_quadruped.morphology` (Go2-derived, see there).
-DEFAULT_JOINT_LIMITS: dict[str, tuple[float, float]] = {
-    HIP_ROLL: (float(HIP_ROLL_LIMITS[0]), float(HIP_ROLL_LIMITS[1])),
-    HIP_PITCH: (float(HIP_PITCH_LIMITS[0]), float(HIP_PITCH_LIMITS[1])),
-    KNEE: (float(KNEE_LIMITS[0]), float(KNEE_LIMITS[1])),
-}
-
-#: Ground sliding friction coefficient default (dimensionless); the backend's SimConfig overrides it.
-DEFAULT_FRICTION: float = 1.0
+from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
 
 
 def nominal_actuators(catalog: str = "default") -> dict[str, Any]:
@@ -198,6 +184,14 @@ class RobotDescription:
     def q_stance(self) -> np.ndarray:
         """(n_joints,) stance joint angles (rad): :attr:`stance` on every leg."""
         return self.layout.tile(np.asarray(self.stance, dtype=float))
+
+    def to_mjcf(self, friction: float = DEFAULT_FRICTION, timestep: float = 0.005, standalone: bool = False) -> str:
+        """MJCF of this robot (:func:`glamdring_robot_quadruped.writers.to_mjcf`)."""
+        return writers.to_mjcf(self, friction=friction, timestep=timestep, standalone=standalone)
+
+    def to_urdf(self) -> str:
+        """URDF of this robot (:func:`glamdring_robot_quadruped.writers.to_urdf`)."""
+        return writers.to_urdf(self)
 
     def kp_vector(self) -> np.ndarray:
         """(n_joints,) proportional gains (N·m/rad) in joint order."""

@@ -26,132 +26,22 @@ import numpy as np
 from scipy.optimize import brentq
 
 from glamdring_core.base.errors import FieldError, GlamdringError
-from glamdring_core.base.layout import HIP_PITCH, HIP_ROLL, KNEE
-from glamdring_robot_quadruped.kinematics import stance_angles
+from glamdring_core.robot.design import Body, EmptyDesignSpaceError, G, LinkBounds, Morphology, stance_angles
+from glamdring_robot_quadruped.constants import (
+    FOOT_MASS,
+    FOOT_RADIUS,
+    HIP_GIMBAL_RADIUS,
+    HIP_PITCH,
+    HIP_PITCH_LIMITS,
+    HIP_ROLL,
+    KNEE,
+    KNEE_LIMITS,
+    LINK_LINEAR_DENSITY,
+)
 
-# ---------------------------------------------------------------------------------------------------------
-# Shared physical constants (also read by glamdring_robot_quadruped.writers)
-# ---------------------------------------------------------------------------------------------------------
-
-G: float = 9.81
-"""Gravitational acceleration (m/s²)."""
-
-LINK_LINEAR_DENSITY: float = 1.0
-"""Mass per metre of a thigh or shank link (kg/m). Go2's calf is 0.154 kg over 0.213 m = 0.72 kg/m (carbon/alu
-tube with its belt); a 30 × 2 mm 6061 aluminium tube alone is 0.48 kg/m. 1.0 kg/m adds the fasteners, wiring and
-the thigh's knee transmission (the knee motor sits at the hip and drives the knee through the thigh, as on Go2):
-a slightly conservative round figure, so that mass (and hence the torque bound) is not underestimated."""
-
-FOOT_RADIUS: float = 0.02
-"""Foot sphere radius (m): the rubber ball foot of Unitree-class quadrupeds (A1/Go1 0.02 m, Go2 ≈ 0.022 m)."""
-
-FOOT_MASS: float = 0.05
-"""Foot mass (kg), lumped at the end of the shank: a rubber foot with its cap (same value as the robot model)."""
-
-HIP_GIMBAL_RADIUS: float = 0.025
-"""Radius (m) of the part of the 2-DoF hip gimbal that lies in the leg's plane: the hip-pitch output hub (flange
-plus bearing boss, Ø 50 mm) on which the thigh is mounted. The motor can itself sits inboard of the leg plane
-(the thigh is offset laterally from the hip-roll mount, as on Go2), so the folded foot, which moves in the leg
-plane, can only meet the hub. Used by the kinematic lower bound of 𝓛; it is not the motor-can radius."""
-
-HIP_ROLL_LIMITS: tuple[float, float] = (-1.0472, 1.0472)
-"""Hip-roll (abduction) range (rad): Go2's URDF ±1.0472 rad (±60°)."""
-
-HIP_PITCH_LIMITS: tuple[float, float] = (-0.5236, 3.4907)
-"""Hip-pitch range (rad), positive = leg swings backward: the intersection of Go2's front-thigh range
-[−1.5708, 3.4907] and rear-thigh range [−0.5236, 4.5379], so one range is valid for all four identical legs."""
-
-KNEE_LIMITS: tuple[float, float] = (-2.7227, -0.1)
-"""Knee range (rad), ≤ 0 = shank folds forward under the thigh. Lower end: Go2's calf limit −2.7227 rad (the
-deepest commanded flexion used by the lower bound of 𝓛). Upper end −0.1 rad instead of Go2's −0.8378: Go2's limit
-comes from its knee linkage, which a co-designed leg need not have; −0.1 keeps the leg off the straight-knee
-singularity (knee lever → 0, flexion sign ambiguous) while letting long legs stand and swing nearly straight."""
-
-
-def leg_link_mass(length: float) -> float:
-    """Mass (kg) of one thigh or shank link of ``length`` m: ``LINK_LINEAR_DENSITY · length``."""
-    return LINK_LINEAR_DENSITY * float(length)
-
-
-def _check_length(name: str, value: Any, file: str = "<morphology>") -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not math.isfinite(value) or value <= 0:
-        raise FieldError(file, name, value, "a finite length > 0 m")
-
-
-# ---------------------------------------------------------------------------------------------------------
-# Trunk and variants
-# ---------------------------------------------------------------------------------------------------------
-
-
-@attrs.frozen
-class Body:
-    """The trunk, a solid box. Defaults: the paper's Go2-proportioned trunk (Experiments)."""
-
-    length: float = 0.72
-    """Trunk length along x (m); also sets the cap ``0.75 · length`` of the upper link bound."""
-    width: float = 0.18
-    """Trunk width along y (m)."""
-    height: float = 0.22
-    """Trunk height along z (m)."""
-    mass: float = 7.0
-    """Trunk mass without legs or payload (kg)."""
-
-    def __attrs_post_init__(self) -> None:
-        for f in ("length", "width", "height", "mass"):
-            v = getattr(self, f)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise FieldError("<body>", f"body.{f}", v, "a finite number > 0 (m or kg)")
-
-
-@attrs.frozen
-class Morphology:
-    """One link-length variant: thigh ``l_upper`` and shank ``l_lower`` (m), hip-pitch axis → knee → foot centre."""
-
-    l_upper: float = attrs.field(converter=float)
-    l_lower: float = attrs.field(converter=float)
-
-    def __attrs_post_init__(self) -> None:
-        _check_length("l_upper", self.l_upper)
-        _check_length("l_lower", self.l_lower)
-
-    @property
-    def aspect_ratio(self) -> float:
-        """Segment aspect ratio ``max(l_u, l_l) / min(l_u, l_l)`` (≥ 1, dimensionless)."""
-        return max(self.l_upper, self.l_lower) / min(self.l_upper, self.l_lower)
-
-    @property
-    def leg_length(self) -> float:
-        """Full leg length ``l_upper + l_lower`` (m)."""
-        return self.l_upper + self.l_lower
-
-    def as_array(self) -> np.ndarray:
-        """``[l_upper, l_lower]`` (m) as a float array of shape (2,)."""
-        return np.array([self.l_upper, self.l_lower], dtype=float)
-
-    def to_dict(self) -> dict[str, float]:
-        """``{"upper": l_upper, "lower": l_lower}`` in m (the ``result.json`` layout)."""
-        return {"upper": self.l_upper, "lower": self.l_lower}
-
-    def __iter__(self) -> Iterator[float]:
-        return iter((self.l_upper, self.l_lower))
-
-
-# ---------------------------------------------------------------------------------------------------------
+# ---------------------------------------------------------------------------------------------------------# ---------------------------------------------------------------------------------------------------------
 # The admissible box 𝓛
 # ---------------------------------------------------------------------------------------------------------
-
-
-class EmptyDesignSpaceError(GlamdringError):
-    """The upper link bound fell below the lower one: no leg the library can hold up clears its own hip.
-
-    Raised by :func:`compute_link_bounds`; the synthesis reports the spec infeasible for the library.
-    """
-
-    def __init__(self, lower: float, upper: float, reason: str) -> None:
-        self.lower, self.upper = lower, upper
-        super().__init__(
-            f"empty link-length design space: upper bound {upper:.3f} m < lower bound {lower:.3f} m ({reason})"
-        )
 
 
 class _ActuatorLike(Protocol):
@@ -165,39 +55,6 @@ class _ActuatorLike(Protocol):
 
 class _CatalogLike(Protocol):
     def strongest(self) -> _ActuatorLike: ...
-
-
-@attrs.frozen
-class LinkBounds:
-    """The admissible box 𝓛 = ``upper`` × ``lower``, each a ``(lo, hi)`` pair of link lengths in m."""
-
-    upper: tuple[float, float]
-    lower: tuple[float, float]
-
-    def __attrs_post_init__(self) -> None:
-        for name in ("upper", "lower"):
-            lo, hi = getattr(self, name)
-            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
-                raise FieldError("<bounds>", name, (lo, hi), "0 < lo ≤ hi, finite lengths in m")
-
-    @property
-    def lo(self) -> np.ndarray:
-        """``[upper_lo, lower_lo]`` (m)."""
-        return np.array([self.upper[0], self.lower[0]], dtype=float)
-
-    @property
-    def hi(self) -> np.ndarray:
-        """``[upper_hi, lower_hi]`` (m)."""
-        return np.array([self.upper[1], self.lower[1]], dtype=float)
-
-    def contains(self, morph: Morphology, tol: float = 1e-12) -> bool:
-        """Whether ``morph`` lies in the box (inclusive, with tolerance ``tol`` m)."""
-        x = morph.as_array()
-        return bool(np.all(x >= self.lo - tol) and np.all(x <= self.hi + tol))
-
-    def to_dict(self) -> dict[str, list[float]]:
-        """``{"upper": [lo, hi], "lower": [lo, hi]}`` in m (the ``glamdring bounds --json`` output)."""
-        return {"upper": [float(v) for v in self.upper], "lower": [float(v) for v in self.lower]}
 
 
 @attrs.frozen
@@ -376,6 +233,11 @@ class AdmissibilityRules:
             lo, hi = getattr(self, name)
             if not lo < hi:
                 raise FieldError("<rules>", name, (lo, hi), "lo < hi (rad)")
+
+    def mask(self, l_upper: Any, l_lower: Any) -> np.ndarray:
+        """Elementwise admissibility under these rules (:func:`admissible_mask`): what a sampler asks of the rules
+        a family hands it."""
+        return admissible_mask(l_upper, l_lower, self)
 
 
 DEFAULT_RULES = AdmissibilityRules()

@@ -24,17 +24,9 @@ import attrs
 import numpy as np
 
 from glamdring_core.base.errors import FieldError
-from glamdring_core.base.layout import HIP_PITCH, HIP_ROLL, KNEE
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES
-from glamdring_robot_quadruped.morphology import (
-    FOOT_MASS,
-    LINK_LINEAR_DENSITY,
-    AdmissibilityRules,
-    Body,
-    G,
-    Morphology,
-    stance_pose,
-)
+from glamdring_core.robot.design import PDGains
+from glamdring_robot_quadruped.constants import FOOT_MASS, HIP_PITCH, HIP_ROLL, JOINT_TYPES, KNEE, LINK_LINEAR_DENSITY
+from glamdring_robot_quadruped.morphology import AdmissibilityRules, Body, G, Morphology, stance_pose
 
 
 @attrs.frozen
@@ -63,32 +55,6 @@ class PDConstants:
     in the stance pose) divided by this sag angle (rad), because the inertia rule alone leaves short legs too soft to
     hold the trunk near its standing height. The floor binds only for short legs and Go2-sized ones (Unitree's own
     stand-up example uses kp = 60 on Go2)."""
-
-
-@attrs.frozen
-class PDGains:
-    """Joint PD gains per joint type (every one of :data:`JOINT_TYPES`): ``kp`` in N·m/rad, ``kd`` in N·m·s/rad."""
-
-    kp: dict[str, float]
-    kd: dict[str, float]
-
-    def __attrs_post_init__(self) -> None:
-        for name in ("kp", "kd"):
-            d = getattr(self, name)
-            if set(d) != set(JOINT_TYPES):
-                raise FieldError("<pd>", name, sorted(d), f"exactly the joint types {list(JOINT_TYPES)}")
-            for jt, v in d.items():
-                if not (isinstance(v, float) and math.isfinite(v) and v > 0):
-                    raise FieldError("<pd>", f"{name}.{jt}", v, "a finite float > 0")
-
-    def to_dict(self) -> dict[str, dict[str, float]]:
-        """``{"kp": {joint_type: N·m/rad}, "kd": {joint_type: N·m·s/rad}}`` as plain floats."""
-        return {"kp": {jt: float(self.kp[jt]) for jt in JOINT_TYPES}, "kd": {jt: float(self.kd[jt]) for jt in JOINT_TYPES}}
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Mapping[str, float]]) -> PDGains:
-        """Inverse of :meth:`to_dict`."""
-        return cls(kp={k: float(v) for k, v in data["kp"].items()}, kd={k: float(v) for k, v in data["kd"].items()})
 
 
 def _rod_about_point(m: float, a: np.ndarray, b: np.ndarray, o: np.ndarray) -> float:

@@ -1,58 +1,40 @@
-"""The robot description's MJCF and URDF writers, and the public face of :mod:`glamdring_robot_quadruped.description`.
+"""The box quadruped's MJCF and URDF writers, behind its description's ``to_mjcf`` and ``to_urdf``.
 
-:func:`to_mjcf` and :func:`to_urdf` write the *same numbers* of a :class:`RobotDescription` (explicit ``<inertial>``
-everywhere, nothing recomputed by an engine), so MuJoCo and PyBullet simulate the same rigid-body system. The
-description itself (:class:`RobotDescription`, :func:`build_robot` and their constants) is re-exported here.
+:func:`to_mjcf` and :func:`to_urdf` write the *same numbers* of a
+:class:`~glamdring_robot_quadruped.description.RobotDescription` (explicit ``<inertial>`` everywhere, nothing
+recomputed by an engine), so MuJoCo and PyBullet simulate the same rigid-body system. The XML number formatting
+(:func:`fmt`, :func:`fmt_vec`) is shared with the ``file`` family's writers.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
-from glamdring_core.base.layout import HIP_PITCH, HIP_ROLL, KNEE
-from glamdring_robot_quadruped.description import (
+from glamdring_robot_quadruped.constants import (
     DEFAULT_FRICTION,
-    DEFAULT_JOINT_LIMITS,
-    HIP_INSET,
-    HIP_LATERAL_OFFSET,
-    LINK_RADIUS,
-    MOTOR_RADIUS,
-    RobotDescription,
-    box_inertia,
-    build_robot,
-    default_stance,
-    nominal_actuators,
-    point_shift,
-    rod_inertia,
-    sphere_inertia,
+    HIP_PITCH,
+    HIP_ROLL,
+    JOINT_ARMATURE,
+    JOINT_TYPES,
+    KNEE,
+    LEGS,
+    MJ_SOLREF,
+    MJ_TORSION_ROLL,
 )
-from glamdring_robot_quadruped.kinematics import JOINT_TYPES, LEGS
 
-__all__ = [
-    "DEFAULT_FRICTION", "DEFAULT_JOINT_LIMITS", "HIP_INSET", "HIP_LATERAL_OFFSET", "LINK_RADIUS", "MOTOR_RADIUS",
-    "RobotDescription", "box_inertia", "build_robot", "default_stance", "nominal_actuators", "point_shift",
-    "rod_inertia", "sphere_inertia"
-]
+if TYPE_CHECKING:  # the description calls these writers from its to_mjcf/to_urdf
+    from glamdring_robot_quadruped.description import RobotDescription
 
 
-def _f(x: float) -> str:
+def fmt(x: float) -> str:
+    """A float as XML text: its shortest round-trip repr (no digits lost between the two writers)."""
     return repr(float(x))
 
 
-def _v(a) -> str:
-    return " ".join(_f(x) for x in a)
-
-
-#: Joint armature (kg·m²) written to MJCF: the reflected rotor inertia N²·J_rotor of a geared motor, which every
-#: real joint has. No catalogue source gives J_rotor, so we use MuJoCo Menagerie's Unitree Go2 value (0.01 kg·m²
-#: on every joint; GO-M8010-6, N = 6.33), because without it the 5 ms explicit step is unstable on short, light
-#: shanks (knee inertia ≈ 0.002 kg·m²). PyBullet has no armature; see docs/simulators.md.
-JOINT_ARMATURE: float = 0.01
-
-#: MuJoCo contact: soft-constraint time constant 0.02 s (≥ 2 × physics_dt at 5 ms) and damping ratio 1.
-MJ_SOLREF = (0.02, 1.0)
-#: MuJoCo torsional / rolling friction of the feet (MuJoCo defaults). PyBullet uses 0 for both.
-MJ_TORSION_ROLL = (0.005, 0.0001)
+def fmt_vec(a) -> str:
+    """A vector as space-separated :func:`fmt` numbers."""
+    return " ".join(fmt(x) for x in a)
 
 
 def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep: float = 0.005,
@@ -81,21 +63,18 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
       floor ``contype=0 conaffinity=1``); ``condim=3``, sliding friction ``friction``, ``solref`` :data:`MJ_SOLREF`.
     * Sensors: ``touch`` on a site around each foot and around the trunk (contact flags).
     """
-    custom = getattr(desc, "mjcf", None)
-    if custom is not None:  # a robot family's own description writes itself (e.g. a robot read from a file)
-        return custom(friction=friction, timestep=timestep, standalone=standalone)
     inert = desc.body_inertias()
     masses = desc.body_masses()
     lim = desc.joint_limits
     half = [desc.body_length / 2, desc.body_width / 2, desc.body_height / 2]  # trunk box half-extents (m)
     tor, rol = MJ_TORSION_ROLL
-    fr = f"{_f(friction)} {tor} {rol}"
+    fr = f"{fmt(friction)} {tor} {rol}"
     lines = [
         '<mujoco model="glamdring_quadruped">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-        f'  <option timestep="{_f(timestep)}" gravity="0 0 -9.81" integrator="Euler"/>',
-        f'  <default><geom contype="1" conaffinity="0" condim="3" friction="{fr}" solref="{_v(MJ_SOLREF)}"/>'
-        f'<joint damping="0" armature="{_f(JOINT_ARMATURE)}" frictionloss="0"/></default>',
+        f'  <option timestep="{fmt(timestep)}" gravity="0 0 -9.81" integrator="Euler"/>',
+        f'  <default><geom contype="1" conaffinity="0" condim="3" friction="{fr}" solref="{fmt_vec(MJ_SOLREF)}"/>'
+        f'<joint damping="0" armature="{fmt(JOINT_ARMATURE)}" frictionloss="0"/></default>',
     ]
     floor_look = trunk_look = leg_look = ""
     if standalone:
@@ -116,11 +95,11 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
     if standalone:
         lines.append('    <light name="sun" pos="0 0 4" dir="0 0.3 -1" directional="true" diffuse="0.7 0.7 0.7"/>')
     lines += [
-        f'    <body name="trunk" pos="0 0 {_f(desc.standing_height)}">',
+        f'    <body name="trunk" pos="0 0 {fmt(desc.standing_height)}">',
         "      <freejoint name=\"root\"/>",
-        f'      <inertial pos="0 0 0" mass="{_f(masses["trunk"])}" diaginertia="{_v(inert["trunk"][1])}"/>',
-        f'      <geom name="trunk" type="box" size="{_v(half)}"{trunk_look}/>',
-        f'      <site name="trunk_touch" type="box" size="{_v([h + 0.005 for h in half])}"/>',
+        f'      <inertial pos="0 0 0" mass="{fmt(masses["trunk"])}" diaginertia="{fmt_vec(inert["trunk"][1])}"/>',
+        f'      <geom name="trunk" type="box" size="{fmt_vec(half)}"{trunk_look}/>',
+        f'      <site name="trunk_touch" type="box" size="{fmt_vec([h + 0.005 for h in half])}"/>',
     ]
     if standalone:
         lines.append('      <camera name="track" mode="trackcom" pos="0.6 -1.6 0.55" xyaxes="0.94 0.34 0 -0.1 0.28 0.95"/>')
@@ -129,21 +108,21 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
         com_t, i_t = inert[f"{leg}_thigh"]
         com_s, i_s = inert[f"{leg}_shank"]
         lines += [
-            f'      <body name="{leg}_hip" pos="{_v(mount)}">',
-            f'        <joint name="{leg}_{HIP_ROLL}" type="hinge" axis="1 0 0" range="{_v(lim[HIP_ROLL])}"/>',
-            f'        <inertial pos="{_v(com_h)}" mass="{_f(masses[leg + "_hip"])}" diaginertia="{_v(i_h)}"/>',
-            f'        <body name="{leg}_thigh" pos="{_v(off)}">',
-            f'          <joint name="{leg}_{HIP_PITCH}" type="hinge" axis="0 1 0" range="{_v(lim[HIP_PITCH])}"/>',
-            f'          <inertial pos="{_v(com_t)}" mass="{_f(masses[leg + "_thigh"])}" diaginertia="{_v(i_t)}"/>',
-            f'          <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_upper)}" size="{_f(desc.link_radius)}" contype="0" '
+            f'      <body name="{leg}_hip" pos="{fmt_vec(mount)}">',
+            f'        <joint name="{leg}_{HIP_ROLL}" type="hinge" axis="1 0 0" range="{fmt_vec(lim[HIP_ROLL])}"/>',
+            f'        <inertial pos="{fmt_vec(com_h)}" mass="{fmt(masses[leg + "_hip"])}" diaginertia="{fmt_vec(i_h)}"/>',
+            f'        <body name="{leg}_thigh" pos="{fmt_vec(off)}">',
+            f'          <joint name="{leg}_{HIP_PITCH}" type="hinge" axis="0 1 0" range="{fmt_vec(lim[HIP_PITCH])}"/>',
+            f'          <inertial pos="{fmt_vec(com_t)}" mass="{fmt(masses[leg + "_thigh"])}" diaginertia="{fmt_vec(i_t)}"/>',
+            f'          <geom type="capsule" fromto="0 0 0 0 0 {fmt(-desc.l_upper)}" size="{fmt(desc.link_radius)}" contype="0" '
             f'group="1"{leg_look}/>',
-            f'          <body name="{leg}_shank" pos="0 0 {_f(-desc.l_upper)}">',
-            f'            <joint name="{leg}_{KNEE}" type="hinge" axis="0 1 0" range="{_v(lim[KNEE])}"/>',
-            f'            <inertial pos="{_v(com_s)}" mass="{_f(masses[leg + "_shank"])}" diaginertia="{_v(i_s)}"/>',
-            f'            <geom type="capsule" fromto="0 0 0 0 0 {_f(-desc.l_lower)}" size="{_f(desc.link_radius * 0.8)}"'
+            f'          <body name="{leg}_shank" pos="0 0 {fmt(-desc.l_upper)}">',
+            f'            <joint name="{leg}_{KNEE}" type="hinge" axis="0 1 0" range="{fmt_vec(lim[KNEE])}"/>',
+            f'            <inertial pos="{fmt_vec(com_s)}" mass="{fmt(masses[leg + "_shank"])}" diaginertia="{fmt_vec(i_s)}"/>',
+            f'            <geom type="capsule" fromto="0 0 0 0 0 {fmt(-desc.l_lower)}" size="{fmt(desc.link_radius * 0.8)}"'
             f' contype="0" group="1"{leg_look}/>',
-            f'            <geom name="{leg}_foot" type="sphere" pos="0 0 {_f(-desc.l_lower)}" size="{_f(desc.foot_radius)}"/>',
-            f'            <site name="{leg}_foot_touch" type="sphere" pos="0 0 {_f(-desc.l_lower)}" size="{_f(desc.foot_radius * 1.25)}"/>',
+            f'            <geom name="{leg}_foot" type="sphere" pos="0 0 {fmt(-desc.l_lower)}" size="{fmt(desc.foot_radius)}"/>',
+            f'            <site name="{leg}_foot_touch" type="sphere" pos="0 0 {fmt(-desc.l_lower)}" size="{fmt(desc.foot_radius * 1.25)}"/>',
             "          </body>",
             "        </body>",
             "      </body>",
@@ -152,8 +131,8 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
     for name, jt in zip(desc.joint_names(), JOINT_TYPES * len(LEGS), strict=True):
         if standalone:
             peak = float(getattr(desc.actuators[jt], "peak_torque", desc.actuators[jt].stall_torque))
-            lines.append(f'    <position name="{name}" joint="{name}" kp="{_f(desc.kp[jt])}" kv="{_f(desc.kd[jt])}" '
-                         f'ctrlrange="{_v(lim[jt])}" forcerange="{_f(-peak)} {_f(peak)}"/>')
+            lines.append(f'    <position name="{name}" joint="{name}" kp="{fmt(desc.kp[jt])}" kv="{fmt(desc.kd[jt])}" '
+                         f'ctrlrange="{fmt_vec(lim[jt])}" forcerange="{fmt(-peak)} {fmt(peak)}"/>')
         else:
             lines.append(f'    <motor name="{name}" joint="{name}" gear="1" ctrllimited="false"/>')
     lines += ["  </actuator>", "  <sensor>"]
@@ -163,7 +142,7 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
     if standalone:
         q = desc.q_stance()
         qpos = [0.0, 0.0, desc.standing_height, 1.0, 0.0, 0.0, 0.0, *q]
-        lines += ["  <keyframe>", f'    <key name="stance" qpos="{_v(qpos)}" ctrl="{_v(q)}"/>', "  </keyframe>"]
+        lines += ["  <keyframe>", f'    <key name="stance" qpos="{fmt_vec(qpos)}" ctrl="{fmt_vec(q)}"/>', "  </keyframe>"]
     lines.append("</mujoco>")
     return "\n".join(lines) + "\n"
 
@@ -171,9 +150,9 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
 def _urdf_inertial(indent: str, com, mass: float, diag) -> list[str]:
     return [
         f"{indent}<inertial>",
-        f'{indent}  <origin xyz="{_v(com)}" rpy="0 0 0"/>',
-        f'{indent}  <mass value="{_f(mass)}"/>',
-        f'{indent}  <inertia ixx="{_f(diag[0])}" ixy="0" ixz="0" iyy="{_f(diag[1])}" iyz="0" izz="{_f(diag[2])}"/>',
+        f'{indent}  <origin xyz="{fmt_vec(com)}" rpy="0 0 0"/>',
+        f'{indent}  <mass value="{fmt(mass)}"/>',
+        f'{indent}  <inertia ixx="{fmt(diag[0])}" ixy="0" ixz="0" iyy="{fmt(diag[1])}" iyz="0" izz="{fmt(diag[2])}"/>',
         f"{indent}</inertial>",
     ]
 
@@ -187,9 +166,6 @@ def to_urdf(desc: RobotDescription) -> str:
     (informational; the backend clips torques itself), ``damping=0 friction=0``. Collisions: trunk box and the foot
     sphere on each shank only. The base link's origin is the trunk centre.
     """
-    custom = getattr(desc, "urdf", None)
-    if custom is not None:
-        return custom()
     inert = desc.body_inertias()
     masses = desc.body_masses()
     lim = desc.joint_limits
@@ -197,8 +173,8 @@ def to_urdf(desc: RobotDescription) -> str:
     lines = ['<?xml version="1.0"?>', '<robot name="glamdring_quadruped">', '  <link name="trunk">']
     lines += _urdf_inertial("    ", inert["trunk"][0], masses["trunk"], inert["trunk"][1])
     lines += [
-        f'    <visual><geometry><box size="{_v(half)}"/></geometry></visual>',
-        f'    <collision><geometry><box size="{_v(half)}"/></geometry></collision>',
+        f'    <visual><geometry><box size="{fmt_vec(half)}"/></geometry></visual>',
+        f'    <collision><geometry><box size="{fmt_vec(half)}"/></geometry></collision>',
         "  </link>",
     ]
 
@@ -210,8 +186,8 @@ def to_urdf(desc: RobotDescription) -> str:
         return [
             f'  <joint name={quoteattr(name)} type="revolute">',
             f'    <parent link="{parent}"/><child link="{child}"/>',
-            f'    <origin xyz="{_v(xyz)}" rpy="0 0 0"/><axis xyz="{_v(axis)}"/>',
-            f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(effort)}" velocity="{_f(vel)}"/>',
+            f'    <origin xyz="{fmt_vec(xyz)}" rpy="0 0 0"/><axis xyz="{fmt_vec(axis)}"/>',
+            f'    <limit lower="{fmt(lo)}" upper="{fmt(hi)}" effort="{fmt(effort)}" velocity="{fmt(vel)}"/>',
             '    <dynamics damping="0" friction="0"/>',
             "  </joint>",
         ]
@@ -223,15 +199,15 @@ def to_urdf(desc: RobotDescription) -> str:
             lines += _urdf_inertial("    ", com, masses[f"{leg}_{part}"], diag)
             if part == "thigh":
                 lines.append(
-                    f'    <visual><origin xyz="0 0 {_f(-desc.l_upper / 2)}"/><geometry>'
-                    f'<cylinder radius="{_f(desc.link_radius)}" length="{_f(desc.l_upper)}"/></geometry></visual>'
+                    f'    <visual><origin xyz="0 0 {fmt(-desc.l_upper / 2)}"/><geometry>'
+                    f'<cylinder radius="{fmt(desc.link_radius)}" length="{fmt(desc.l_upper)}"/></geometry></visual>'
                 )
             if part == "shank":
                 lines += [
-                    f'    <visual><origin xyz="0 0 {_f(-desc.l_lower / 2)}"/><geometry>'
-                    f'<cylinder radius="{_f(desc.link_radius * 0.8)}" length="{_f(desc.l_lower)}"/></geometry></visual>',
-                    f'    <collision><origin xyz="0 0 {_f(-desc.l_lower)}"/><geometry>'
-                    f'<sphere radius="{_f(desc.foot_radius)}"/></geometry></collision>',
+                    f'    <visual><origin xyz="0 0 {fmt(-desc.l_lower / 2)}"/><geometry>'
+                    f'<cylinder radius="{fmt(desc.link_radius * 0.8)}" length="{fmt(desc.l_lower)}"/></geometry></visual>',
+                    f'    <collision><origin xyz="0 0 {fmt(-desc.l_lower)}"/><geometry>'
+                    f'<sphere radius="{fmt(desc.foot_radius)}"/></geometry></collision>',
                 ]
             lines.append("  </link>")
         lines += joint(f"{leg}_{HIP_ROLL}", "trunk", f"{leg}_hip", mount, (1, 0, 0), HIP_ROLL)

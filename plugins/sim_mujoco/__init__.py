@@ -1,7 +1,7 @@
 """glamdring plugin ``sim_mujoco``: the MuJoCo batched backend (registered as simulator ``"mujoco"``).
 
 Each env has its own ``MjModel`` (shared between envs with the same :class:`RobotDescription` object) compiled from
-:func:`glamdring_robot_quadruped.writers.to_mjcf`, and the PD law + envelope clipping run in numpy over all envs at every
+the robot description's ``to_mjcf``, and the PD law + envelope clipping run in numpy over all envs at every
 physics substep (see :class:`glamdring_core.sim.backend.BatchBackend`). Two stepping routes:
 
 * ``"rollout"``: one ``mujoco.rollout`` call per substep steps the whole batch from a batched state array

@@ -1,7 +1,7 @@
 """glamdring plugin ``sim_mujoco``: the MuJoCo batched backend (registered as simulator ``"mujoco"``).
 
 Each env has its own ``MjModel`` (shared between envs with the same :class:`RobotDescription` object) compiled from
-:func:`glamdring_robot_quadruped.writers.to_mjcf`; the PD law + envelope clipping run over all envs at every physics substep
+the robot description's ``to_mjcf``; the PD law + envelope clipping run over all envs at every physics substep
 (see :class:`glamdring_core.sim.backend.BatchBackend`). Three stepping routes:
 
 * ``"fused"`` (default where numba imports): one JIT call per control step does the PD law, the envelope, every
@@ -24,6 +24,7 @@ import numpy as np
 from mujoco import rollout as _rollout
 
 from glamdring_core.base.errors import FieldError
+from glamdring_core.robot.description import RobotDescription
 from glamdring_core.sim.backend import (
     ENVELOPE_TABLE_POINTS,
     BatchBackend,
@@ -32,7 +33,6 @@ from glamdring_core.sim.backend import (
     quat_rotate_inverse,
 )
 from glamdring_core.sim.terrain import compile_with_terrain
-from glamdring_robot_quadruped.writers import RobotDescription, to_mjcf
 from glamdring_sim_mujoco import fused
 
 #: Default stepping route (see module docstring and docs/performance.md): ``fused`` where numba imports.
@@ -48,7 +48,7 @@ _TIME_SENTINEL = 1000.0
 
 def compile_model(desc: RobotDescription, cfg: SimConfig) -> mujoco.MjModel:
     """``MjModel`` of one description with the config's timestep, gravity, friction and terrain."""
-    m = compile_with_terrain(to_mjcf(desc, friction=cfg.friction, timestep=cfg.physics_dt), cfg.terrain)
+    m = compile_with_terrain(desc.to_mjcf(friction=cfg.friction, timestep=cfg.physics_dt), cfg.terrain)
     m.opt.gravity[:] = (0.0, 0.0, -cfg.gravity)
     names = desc.joint_names()
     for a in range(m.nu):  # actuator order must equal joint order (docs/calibration.md pitfall)

@@ -1,6 +1,6 @@
 """glamdring plugin ``sim_pybullet``: the PyBullet batched backend (registered as simulator ``"pybullet"``).
 
-One DIRECT-mode client per batch; every env's robot is loaded from :func:`glamdring_robot_quadruped.writers.to_urdf` (with
+One DIRECT-mode client per batch; every env's robot is loaded from the robot description's ``to_urdf`` (with
 ``URDF_USE_INERTIA_FROM_FILE``, so the masses and inertias are exactly the description's) into the same world,
 spaced :data:`ENV_SPACING` apart along y on one shared ground plane. Collision filter groups let every robot touch
 only the plane (never another robot), so envs are independent. The default velocity motors are disabled

@@ -1,6 +1,6 @@
 """glamdring plugin ``sim_pybullet``: the PyBullet batched backend (registered as simulator ``"pybullet"``).
 
-One DIRECT-mode client per batch; every env's robot is loaded from :func:`glamdring_robot_quadruped.writers.to_urdf` (with
+One DIRECT-mode client per batch; every env's robot is loaded from the robot description's ``to_urdf`` (with
 ``URDF_USE_INERTIA_FROM_FILE``, so the masses and inertias are exactly the description's) into the same world,
 spaced :data:`ENV_SPACING` apart along y on one shared ground plane. Collision filter groups let every robot touch
 only the plane (never another robot), so envs are independent. The default velocity motors are disabled
@@ -44,9 +44,9 @@ def _import_pybullet_quietly():
 
 pb = _import_pybullet_quietly()
 
+from glamdring_core.robot.description import RobotDescription  # noqa: E402
 from glamdring_core.sim.backend import BatchBackend, SimConfig  # noqa: E402 (after the quiet pybullet import)
 from glamdring_core.sim.terrain import X_RANGE, Y_HALF  # noqa: E402
-from glamdring_robot_quadruped.writers import RobotDescription, to_urdf  # noqa: E402
 
 #: Lateral spacing of the envs' spawn points (m). Robots never collide with each other (collision filters), so
 #: this only keeps them visually apart and the broadphase sparse.
@@ -94,7 +94,7 @@ class PybulletBackend(BatchBackend):
             if id(r) not in paths:
                 path = os.path.join(self._tmp.name, f"robot_{len(paths)}.urdf")
                 with open(path, "w") as fh:
-                    fh.write(to_urdf(r))
+                    fh.write(r.to_urdf())
                 paths[id(r)] = path
             self.origins[i, 1] = spacing * i
             b = pb.loadURDF(paths[id(r)], basePosition=(0.0, self.origins[i, 1], r.standing_height),
