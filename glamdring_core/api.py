@@ -135,8 +135,9 @@ def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
 
     The run directory is locked for the run (a second run on it fails at once, :class:`~glamdring_core.base.atomic_io.
     RunLock`) and its fingerprint is checked before anything is written into it."""
-    from glamdring_core.base.atomic_io import RunLock, check_out_path, check_run_dir
+    from glamdring_core.base.atomic_io import RunLock, check_out_path
     from glamdring_core.pipeline.synthesis import synthesize
+    from glamdring_core.spec.fingerprint import check_run_dir
 
     out = check_out_path(options.out)
     with RunLock(out):
@@ -164,10 +165,11 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     """Train group ``group`` of the spec's variants alone (resuming from its checkpoint) and evaluate its variants."""
     import time
 
-    from glamdring_core.base.atomic_io import check_out_path, check_run_dir, write_json
+    from glamdring_core.base.atomic_io import check_out_path, write_json
     from glamdring_core.base.errors import GlamdringError
     from glamdring_core.pipeline.context import Context
     from glamdring_core.pipeline.synthesis import group_job, stage_bounds, stage_candidates
+    from glamdring_core.spec.fingerprint import check_run_dir
     from glamdring_core.training.group_job import evaluate_job
     from glamdring_core.training.group_training import train_group
     from glamdring_core.training.policy_files import load_policy
@@ -248,7 +250,7 @@ def regenerate_report(directory: Path) -> list[Path]:
     if logs:
         written.append(plot_groups(directory / "training.png", logs))
     if result.gait is not None and (directory / "policy.safetensors").exists():
-        from glamdring_core.bundle.load import gait_trace
+        from glamdring_core.verify.bundle_evaluation import gait_trace
 
         _, trace = gait_trace(directory)
         g = result.gait
@@ -326,7 +328,7 @@ def evaluate(directory: str | Path, backend: str = "mujoco", payload: float | No
              seconds: float | None = None, policy_format: str = "onnx") -> dict[str, Any]:
     """Re-evaluate a saved design in any engine (``glamdring evaluate``): the ``result.json`` metrics keys;
     ``policy_format`` ``onnx`` (the shipped actor) or ``torch``."""
-    from glamdring_core.bundle.load import evaluate_bundle
+    from glamdring_core.verify.bundle_evaluation import evaluate_bundle
 
     plugins.registry("simulator").get(backend)
     return evaluate_bundle(directory, backend, payload, seconds, policy_format)
@@ -366,7 +368,7 @@ def figures(directory: str | Path) -> dict[str, Any]:
     if logs:
         out["training"] = plot_groups(None, logs)
     if result.gait is not None and (d / "policy.safetensors").exists():
-        from glamdring_core.bundle.load import gait_trace
+        from glamdring_core.verify.bundle_evaluation import gait_trace
 
         _, trace = gait_trace(d)
         out["gait"] = plots.plot_gait(None, trace, legs=result_layout(result).legs, title=f"Selected design: nearest gait {result.gait.nearest} "

@@ -117,7 +117,7 @@ class CPGQuadrupedEnv(gym.Env):
         from pathlib import Path
 
         from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
-        from glamdring_core.training.group_training import read_policy_meta
+        from glamdring_core.bundle.policy_meta import read_policy_meta
 
         d = Path(directory)
         result = load_result(d)

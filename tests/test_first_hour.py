@@ -134,8 +134,8 @@ def test_model_outside_the_admissible_box_says_so(cli, tmp_path):
 def test_a_refused_resume_says_what_changed(tmp_path):
     import attrs
 
-    from glamdring_core.base.atomic_io import check_run_dir
     from glamdring_core.base.errors import GlamdringError
+    from glamdring_core.spec.fingerprint import check_run_dir
     from glamdring_core.spec.loader import bundled_spec, load_spec
 
     spec = load_spec(bundled_spec("default"))

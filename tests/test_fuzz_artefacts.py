@@ -157,7 +157,7 @@ def test_foreign_onnx_models_are_refused(tmp_path_factory, obs, act, in_name, ra
     from onnx import TensorProto, helper
 
     from glamdring_core.bundle.artefacts import check_onnx
-    from glamdring_core.bundle.onnx_export import OnnxActor
+    from glamdring_core.bundle.onnx_actor import OnnxActor
 
     shape_in: list[Any] = ["b", obs] + [1] * (rank - 2) if rank >= 2 else [obs]
     inp = helper.make_tensor_value_info(in_name, TensorProto.FLOAT, shape_in)
@@ -231,7 +231,8 @@ def test_tampered_priors_load_or_fail_cleanly(tmp_path_factory, data):
 def test_tampered_checkpoint_metadata_is_checked(tmp_path_factory, data):
     from stable_baselines3.common.running_mean_std import RunningMeanStd
 
-    from glamdring_core.training.group_training import CHECKPOINT_META, read_policy_meta, restore_return_stats
+    from glamdring_core.bundle.policy_meta import read_policy_meta
+    from glamdring_core.training.group_training import CHECKPOINT_META, restore_return_stats
 
     d = tmp_path_factory.mktemp("ckpt")
     meta = {"obs_dim": 77, "action_dim": 14, "net_arch": [128, 128], "num_timesteps": 4096,

@@ -113,8 +113,9 @@ def test_group_training_writes_diagnostics_and_selects_a_checkpoint(tmp_path):
     import attrs
 
     from glamdring_core import api
+    from glamdring_core.bundle.policy_meta import read_policy_meta
     from glamdring_core.pipeline import synthesis
-    from glamdring_core.training.group_training import BEST_WEIGHTS, read_policy_meta, train_group
+    from glamdring_core.training.group_training import BEST_WEIGHTS, train_group
 
     spec = api.resolve_spec(synthesis.Path(__file__).resolve().parents[1] / "specs" / "default.toml", preset="smoke")
     ctx = synthesis.Context.create(spec, tmp_path)
@@ -161,8 +162,9 @@ def test_a_warm_started_fine_tuning_keeps_or_resets_the_return_statistics(tmp_pa
     import attrs
 
     from glamdring_core import api
+    from glamdring_core.bundle.policy_meta import read_policy_meta
     from glamdring_core.pipeline import synthesis
-    from glamdring_core.training.group_training import CHECKPOINT_META, read_policy_meta, train_group
+    from glamdring_core.training.group_training import CHECKPOINT_META, train_group
 
     spec = api.resolve_spec(synthesis.Path(__file__).resolve().parents[1] / "specs" / "default.toml", preset="smoke")
     ctx = synthesis.Context.create(spec, tmp_path / "run")

@@ -72,7 +72,7 @@ def test_feasible_bundle_files_and_keys(feasible_bundle):
 
 
 def test_onnx_reproduces_sb3_actions(feasible_bundle):
-    from glamdring_core.bundle.onnx_export import onnx_actions
+    from glamdring_core.bundle.onnx_actor import onnx_actions
     from glamdring_core.training.group_training import load_policy
 
     policy, meta = load_policy(feasible_bundle)

@@ -8,6 +8,8 @@ the file, the field, the value and what is allowed. The file format is documente
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import tomllib
 from collections.abc import Mapping
@@ -220,3 +222,15 @@ def no_load_check(catalog: Catalog) -> list[dict[str, Any]]:
             "ok": (not independent) or abs(err) <= bound,
         })
     return rows
+
+
+def catalog_digest(name_or_path: str) -> str:
+    """Hash of a catalogue's *content* (every actuator's every field), so editing a catalogue file referenced by
+    path changes the fingerprint although its name did not."""
+    import attrs
+
+    from glamdring_core.actuators.catalog import load_catalog
+
+    cat = load_catalog(name_or_path)
+    blob = json.dumps([attrs.asdict(a) for a in cat], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]

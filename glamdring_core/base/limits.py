@@ -134,3 +134,9 @@ API: dict[str, Range] = {
 def check_api(function: str, argument: str, value: Any) -> Any:
     """``value`` of ``function``'s ``argument`` checked against :data:`API` (:class:`ArgumentError` otherwise)."""
     return API[f"{function} {argument}"].check(value, f"{function}({argument}=…)")
+
+
+#: Largest policy MLP a spec (or a bundle's policy.json) may ask for: layers per network and units per layer. Four
+#: layers of 1024 are ≈ 3M weights per network (built in < 1 s); the presets use two layers of 128.
+MAX_LAYERS = 4
+MAX_LAYER_SIZE = 1024

@@ -4,7 +4,7 @@ A run directory is data a user may have copied, edited or received from someone 
 it is trusted: each file has a schema here (types, required keys, sizes and physical ranges), and a file that does
 not match is a :class:`~glamdring_core.base.errors.BundleError` naming the file, the JSON path and the problem — never a
 ``KeyError`` or a traceback deep in the pipeline. Ranges are generous physical limits (legs up to 5 m, a policy up
-to :data:`glamdring_core.spec.presets.MAX_LAYERS` × :data:`glamdring_core.spec.presets.MAX_LAYER_SIZE` units), not the ranges a
+to :data:`glamdring_core.base.limits.MAX_LAYERS` × :data:`glamdring_core.base.limits.MAX_LAYER_SIZE` units), not the ranges a
 particular spec allows; the spec a bundle carries is re-validated with the spec file's own ranges
 (:meth:`glamdring_core.bundle.record.RunResult.from_dict`).
 
@@ -138,7 +138,7 @@ FINGERPRINT: dict[str, Any] = {"type": "object", "required": ["fingerprint"],
 
 def policy_meta_schema() -> dict[str, Any]:
     """``policy.json`` (and ``best.json``, ``checkpoint.json``): sizes checked before any network is built."""
-    from glamdring_core.spec.presets import MAX_LAYER_SIZE, MAX_LAYERS
+    from glamdring_core.base.limits import MAX_LAYER_SIZE, MAX_LAYERS
 
     return {
         "type": "object", "required": ["obs_dim", "action_dim", "net_arch"],

@@ -28,6 +28,7 @@ import attrs
 
 from glamdring_core.base.errors import GlamdringError
 from glamdring_core.extend.hookspecs import hookimpl
+from glamdring_core.extend.task_reports import TaskFailed, reporting_to
 
 
 def die_with_parent(parent_pid: int, poll_seconds: float = 1.0) -> None:
@@ -200,19 +201,6 @@ def ray_settings(settings: RaySettings) -> Iterator[RaySettings]:
         _SETTINGS.reset(token)
 
 
-class TaskFailed(GlamdringError):
-    """A task of :meth:`RayExecutor.map` raised, or lost its worker more often than ``max_retries``.
-
-    :param index: the failed item's position; :param reason: one line; :param retries: the retry budget;
-    :param count: how many tasks of the map failed.
-    """
-
-    def __init__(self, index: int, reason: str, retries: int, count: int = 1) -> None:
-        self.index, self.reason, self.retries, self.count = index, reason, retries, count
-        more = f" ({count - 1} more task(s) failed too)" if count > 1 else ""
-        super().__init__(f"Ray task {index} failed (retried up to {retries} times if its worker died): {reason}{more}")
-
-
 def _check_schedulable(ray: Any, settings: RaySettings, where: str) -> None:
     """Raise :class:`GlamdringError` when no live node offers what one task needs (Ray would wait for ever).
     A cluster that adds nodes on demand (an autoscaler with no worker yet) needs one such node up at the start."""
@@ -232,21 +220,6 @@ def _task_error(exc: BaseException) -> str:
     if isinstance(cause, BaseException):
         return f"{type(cause).__name__}: {_first_line(cause)}"
     return f"{type(exc).__name__}: {_first_line(exc)}"
-
-
-_reporter: Callable[[dict[str, Any]], None] | None = None
-
-
-def report_progress(**fields: Any) -> None:
-    """From inside a task: send ``fields`` (small, picklable: numbers and strings) to the driver, which gets the
-    latest fields of every task through ``map(..., on_progress=...)``. Does nothing outside a Ray task; never
-    raises (progress is best effort)."""
-    send = _reporter
-    if send is not None:
-        try:
-            send(fields)
-        except Exception:  # a lost progress message must not fail a training
-            pass
 
 
 class ProgressBoard:
@@ -287,12 +260,8 @@ def _send(board: Any, index: int, fields: dict[str, Any]) -> None:
 
 def _ray_task(fn: Callable[[Any], Any], item: Any, index: int, board: Any) -> Any:
     """What every Ray task runs: ``fn(item)``, with :func:`report_progress` sending to ``board`` as task ``index``."""
-    global _reporter
-    _reporter = None if board is None else functools.partial(_send, board, index)
-    try:
+    with reporting_to(None if board is None else functools.partial(_send, board, index)):
         return fn(item)
-    finally:
-        _reporter = None
 
 
 class RayExecutor:

@@ -33,7 +33,8 @@ import numpy as np
 
 from glamdring_core.base.errors import BundleError
 from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
-from glamdring_core.bundle.onnx_export import OnnxActor
+from glamdring_core.bundle.onnx_actor import OnnxActor
+from glamdring_core.bundle.policy_meta import read_policy_meta
 from glamdring_core.env.observation import (
     DEFAULT_CONTROLLER,
     EnvConfig,
@@ -44,9 +45,8 @@ from glamdring_core.env.observation import (
 )
 from glamdring_core.robot.design import G
 from glamdring_core.sim.backend import ActuatorBank, SimConfig, quat_rotate, quat_rotate_inverse, robots_layout
-from glamdring_core.training.group_training import read_policy_meta
 
-#: ONNX metadata keys written by :func:`glamdring_core.bundle.onnx_export.export_actor` (values are JSON strings).
+#: ONNX metadata keys written by :func:`glamdring_core.training.onnx_export.export_actor` (values are JSON strings).
 ONNX_METADATA_KEYS = ("glamdring_observation_layout", "glamdring_observation_scales", "glamdring_action_bounds",
                       "glamdring_action_mode", "glamdring_controller", "glamdring_control_dt")
 

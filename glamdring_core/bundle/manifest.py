@@ -247,59 +247,6 @@ def check_all(root: str | Path) -> list[str]:
     return paths
 
 
-def check_contents(root: str | Path) -> None:
-    """The content checks every reader runs, on all of a bundle's artefacts at once (before :func:`resign`): JSON
-    schemas of ``result.json``/``policy.json``/``prior.json``, finite policy weights, robot files
-    (:func:`glamdring_core.bundle.artefacts.check_mjcf`, :func:`~glamdring_core.bundle.artefacts.check_urdf`) and the ONNX actor's
-    shapes."""
-    from glamdring_core.bundle import artefacts
-    from glamdring_core.training.policy_files import load_policy, read_policy_meta
-
-    root = Path(root)
-    if not root.is_dir():
-        raise BundleError(f"{root}: no such directory")
-    if (root / "result.json").is_file():
-        from glamdring_core.bundle.record import RunResult
-
-        RunResult.load(root)
-    if (root / "prior.json").is_file():
-        from glamdring_core.base.atomic_io import read_json
-        from glamdring_core.base.schemas import PRIOR
-
-        read_json(root / "prior.json", PRIOR)
-    meta = None
-    if (root / "policy.json").is_file():
-        meta = read_policy_meta(root)
-        if (root / "policy.safetensors").is_file():
-            load_policy(root)
-    if (root / "robot.xml").is_file():
-        artefacts.check_mjcf(root / "robot.xml")
-    if (root / "robot.urdf").is_file():
-        artefacts.check_urdf(root / "robot.urdf")
-    if (root / "policy.onnx").is_file():
-        if meta is None:
-            raise BundleError(f"{root / 'policy.onnx'}: no policy.json beside it to record its input and output sizes")
-        artefacts.check_onnx(root / "policy.onnx", meta["obs_dim"], meta["action_dim"])
-
-
-def resign(root: str | Path) -> list[str]:
-    """Write ``root/manifest.json`` anew after :func:`check_contents` passes (``glamdring manifest DIR --update``),
-    keeping the recorded prior; returns the paths listed."""
-    from glamdring_core.base.atomic_io import write_json
-
-    root = Path(root)
-    check_contents(root)
-    try:
-        old = read_manifest(root)
-    except BundleError:
-        old = None
-    paths = artefacts(root)
-    doc = {"format": FORMAT, "version": VERSION, "files": [entry(root, rel) for rel in paths],
-           "layout": layout_of(root), "prior": (old or {}).get("prior")}
-    write_json(root / MANIFEST_FILE, doc)
-    return paths
-
-
 def refresh(root: str | Path, paths: Iterable[str]) -> None:
     """Re-record ``paths`` (relative) in an existing ``root/manifest.json`` after glamdring itself rewrote them
     (``glamdring train`` retraining a group); a bundle without a manifest is left without one."""

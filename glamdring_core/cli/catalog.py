@@ -11,9 +11,9 @@ import numpy as np
 
 from glamdring_core import actuators as act
 from glamdring_core.base.errors import GlamdringError
+from glamdring_core.base.figures import finish
 from glamdring_core.cli.common import echo_json, handle_errors
 from glamdring_core.cli.options import bounded
-from glamdring_core.report.plots import finish
 from glamdring_core.robot.family import default_layout
 
 _CATALOG_OPTION = click.option(
@@ -115,7 +115,7 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
     it is) and save it as ``out`` (PNG, or PDF/SVG by suffix)."""
     import matplotlib
 
-    from glamdring_core.report.plots import subplots
+    from glamdring_core.base.figures import subplots
 
     fig, ax = subplots(figsize=(7.0, 3.6), dpi=200)
     colors = [matplotlib.colormaps["tab10"](i) for i in range(10)] + ["black"]
@@ -149,7 +149,7 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
 @handle_errors
 def plot_cmd(catalog_name: str, out_path: str, as_json: bool) -> None:
     """Plot every actuator's torque–speed envelope on one chart (PNG, or PDF/SVG by suffix)."""
-    from glamdring_core.report.plots import check_plot_path
+    from glamdring_core.base.figures import check_plot_path
 
     check_plot_path(out_path, "--out")
     cat = act.load_catalog(catalog_name)

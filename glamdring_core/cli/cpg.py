@@ -9,11 +9,11 @@ import click
 import numpy as np
 
 from glamdring_core.base.errors import GlamdringError
+from glamdring_core.base.figures import finish
 from glamdring_core.base.layout import joint_type_label
 from glamdring_core.cli.common import fail
 from glamdring_core.cli.options import bounded
 from glamdring_core.env.gaits import GAIT_NAMES, classify
-from glamdring_core.report.plots import finish
 from glamdring_core.robot.family import default_layout
 
 
@@ -46,7 +46,7 @@ def trace_payload(trace, every: int) -> dict:
 
 def plot_trace(trace, path: str) -> None:
     """Write a PNG of the oscillator states and the joint targets of one trace."""
-    from glamdring_core.report.plots import subplots
+    from glamdring_core.base.figures import subplots
 
     layout = default_layout()  # the CPG alone drives no robot: the default family's joints, leg-major
     legs, nj = layout.legs, layout.joints_per_leg
@@ -112,7 +112,7 @@ def trace_cmd(omega, mu, gait, seconds, l_upper, l_upper_alias, l_lower, l_lower
             raise GlamdringError("the registered controller 'hopf' has no open-loop trace (default_stance, "
                                  "open_loop_targets)")
         if plot:
-            from glamdring_core.report.plots import check_plot_path
+            from glamdring_core.base.figures import check_plot_path
 
             check_plot_path(plot)
         rng = None if seed is None else np.random.default_rng(seed)

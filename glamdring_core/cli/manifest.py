@@ -20,7 +20,8 @@ from glamdring_core.cli.common import echo_json, handle_errors
 def manifest_cmd(run_dir: str, update: bool, as_json: bool) -> None:
     """Check that every artefact of DIR (a run directory or a pretrain output) is the one its run wrote: same size
     and SHA-256 as in DIR/manifest.json, none missing, none added. Exit 2 naming the first file that differs."""
-    from glamdring_core.bundle.manifest import MANIFEST_FILE, check_all, resign
+    from glamdring_core.bundle.manifest import MANIFEST_FILE, check_all
+    from glamdring_core.verify.bundle_contents import resign
 
     d = Path(run_dir)
     if update:

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import click
 
+from glamdring_core.base.figures import finish
 from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
-from glamdring_core.report.plots import finish
 from glamdring_core.spec.presets import PRESETS
 
 
@@ -66,8 +66,8 @@ def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float |
     success rate and spread over randomised episodes)."""
     policy_format = policy_alias or policy_format
     from glamdring_core.base.errors import FieldError
-    from glamdring_core.bundle.load import evaluate_bundle
     from glamdring_core.extend import registry as plugins
+    from glamdring_core.verify.bundle_evaluation import evaluate_bundle
 
     plugins.registry("simulator").get(backend)
     if randomize:

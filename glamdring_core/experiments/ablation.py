@@ -13,8 +13,9 @@ import numpy as np
 
 from glamdring_core.actuators.catalog import load_catalog
 from glamdring_core.base import schemas
-from glamdring_core.base.atomic_io import fingerprint, read_json, write_json, write_text
+from glamdring_core.base.atomic_io import read_json, write_json, write_text
 from glamdring_core.base.errors import GlamdringError
+from glamdring_core.base.figures import finish, subplots
 from glamdring_core.env.observation import EnvConfig
 from glamdring_core.evaluation.rollouts import VariantMetrics
 from glamdring_core.experiments.common import (
@@ -46,9 +47,9 @@ from glamdring_core.experiments.paper import (
 from glamdring_core.judge.feasibility import check_with_actuators
 from glamdring_core.pipeline.context import Context, robot_for, training_reward, tuned_variant
 from glamdring_core.pipeline.synthesis import Outcome, run_group_jobs, stage_bounds
-from glamdring_core.report.plots import finish, subplots
 from glamdring_core.robot.design import Morphology
 from glamdring_core.robot.family import default_layout
+from glamdring_core.spec.fingerprint import fingerprint
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob
 

@@ -11,6 +11,7 @@ import numpy as np
 from glamdring_core.base import schemas
 from glamdring_core.base.atomic_io import read_json, write_json, write_text
 from glamdring_core.base.errors import BundleError, FieldError
+from glamdring_core.base.figures import finish, subplots
 from glamdring_core.bundle.record import RunResult
 from glamdring_core.env.gaits import CANONICAL_GAITS, initial_phases
 from glamdring_core.experiments.common import (
@@ -33,7 +34,6 @@ from glamdring_core.experiments.paper import (
     RANDOM_BASELINE_SAMPLES,
     GaitSetting,
 )
-from glamdring_core.report.plots import finish, subplots
 from glamdring_core.spec.loader import Spec
 
 
@@ -70,12 +70,12 @@ def run_sweep(opts: ExperimentOptions, settings: Sequence[GaitSetting] = GAIT_SW
     each finished group kept) and write each setting's classified designs to ``designs.json``."""
     import attrs
 
-    from glamdring_core.base.atomic_io import check_run_dir
     from glamdring_core.experiments.common import executor_for
     from glamdring_core.experiments.payload import trained_rows
     from glamdring_core.pipeline.context import Context, tuned_variant
     from glamdring_core.pipeline.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
     from glamdring_core.robot.design import Morphology, nominal_actuators
+    from glamdring_core.spec.fingerprint import check_run_dir
     from glamdring_core.training.prior import resolve_init
 
     runs, jobs = [], []

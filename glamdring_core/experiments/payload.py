@@ -11,7 +11,8 @@ import numpy as np
 
 from glamdring_core.actuators.catalog import load_catalog
 from glamdring_core.base import schemas
-from glamdring_core.base.atomic_io import check_run_dir, read_json, write_json, write_text
+from glamdring_core.base.atomic_io import read_json, write_json, write_text
+from glamdring_core.base.figures import finish, subplots
 from glamdring_core.evaluation.rollouts import VariantMetrics, evaluate_variants
 from glamdring_core.experiments.common import (
     ExperimentOptions,
@@ -36,8 +37,8 @@ from glamdring_core.experiments.paper import (
 from glamdring_core.judge.feasibility import check_variant
 from glamdring_core.pipeline.context import Context, Variant, group_dir, robot_for
 from glamdring_core.pipeline.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
-from glamdring_core.report.plots import finish, subplots
 from glamdring_core.robot.design import LinkBounds
+from glamdring_core.spec.fingerprint import check_run_dir
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob
 

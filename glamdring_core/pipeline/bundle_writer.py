@@ -252,14 +252,9 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         write_text(out / "robot.xml", mjcf_with_terrain(
             robot.to_mjcf(friction=SimConfig().friction, timestep=job.cfg.physics_dt, standalone=True), job.terrain))
         write_text(out / "robot.urdf", robot.to_urdf())
-        from glamdring_core.bundle.onnx_export import export_actor
-        from glamdring_core.training.policy_files import (
-            MAX_WEIGHTS_BYTES,
-            POLICY_META,
-            POLICY_WEIGHTS,
-            load_policy,
-            write_sb3_zip,
-        )
+        from glamdring_core.bundle.policy_meta import MAX_WEIGHTS_BYTES, POLICY_META, POLICY_WEIGHTS
+        from glamdring_core.training.onnx_export import export_actor
+        from glamdring_core.training.policy_files import load_policy, write_sb3_zip
 
         src = Path(policy_dir)
         load_policy(src)  # verify the cached weights and metadata before publishing them

@@ -152,8 +152,8 @@ def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actua
 def variant_policy_dir(group_out: str | Path, variant: int) -> Path:
     """The policy that drives ``variant`` of the group trained in ``group_out``: its own best checkpoint when the
     training kept one (``GroupJob.variant_ids``), else the group's."""
+    from glamdring_core.bundle.policy_meta import POLICY_META, POLICY_WEIGHTS
     from glamdring_core.training.group_job import variant_dir
-    from glamdring_core.training.policy_files import POLICY_META, POLICY_WEIGHTS
 
     own = variant_dir(group_out, variant)
     return own if (own / POLICY_WEIGHTS).exists() and (own / POLICY_META).exists() else Path(group_out)

@@ -46,7 +46,7 @@ class MapPolicy:
 
 def map_policy(source: str) -> MapPolicy:
     """``prior`` (the shipped prior), a pretrain output directory, or a run directory with a policy."""
-    from glamdring_core.training.policy_files import read_policy_meta
+    from glamdring_core.bundle.policy_meta import read_policy_meta
     from glamdring_core.training.prior import PRIOR_FILE, load_prior, shipped_prior_dir
 
     if source == "prior" or (Path(source) / PRIOR_FILE).exists():
@@ -154,7 +154,7 @@ def plot_map(path: Path | None, cells: list[dict[str, Any]], grid: int, info: di
     """``map.png``: velocity, max actuator power, upright and feasible over the box, with the overlay."""
     from matplotlib.colors import ListedColormap
 
-    from glamdring_core.report.plots import finish, subplots
+    from glamdring_core.base.figures import finish, subplots
 
     up = np.array([c["upper"] for c in cells]).reshape(grid, grid)
     lo = np.array([c["lower"] for c in cells]).reshape(grid, grid)

@@ -21,7 +21,7 @@ import attrs
 
 from glamdring_core.actuators.catalog import load_catalog
 from glamdring_core.base import schemas
-from glamdring_core.base.atomic_io import check_run_dir, read_json, write_json, write_text
+from glamdring_core.base.atomic_io import read_json, write_json, write_text
 from glamdring_core.base.errors import BundleError
 from glamdring_core.base.provenance import provenance
 from glamdring_core.bundle.record import RunResult
@@ -45,6 +45,7 @@ from glamdring_core.pipeline.context import (
     zero_shot,
 )
 from glamdring_core.robot.design import EmptyDesignSpaceError, LinkBounds, Morphology, nominal_actuators
+from glamdring_core.spec.fingerprint import check_run_dir
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob, evaluate_each, evaluate_job
 from glamdring_core.training.group_training import train_group

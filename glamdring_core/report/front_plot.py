@@ -16,7 +16,7 @@ CUT = 2.5
 
 def plot_pareto(path: Path | None, front: Sequence[dict[str, Any]], result: Any) -> Any:
     """Write the two-panel trade-off figure for ``front`` (``front.json`` rows) and ``result`` (its finalists)."""
-    from glamdring_core.report.plots import finish, subplots
+    from glamdring_core.base.figures import finish, subplots
 
     fig, (ax_v, ax_c) = subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
     rows = [r for r in front if r["cot"] is not None]

@@ -10,11 +10,6 @@ from typing import Any
 
 import attrs
 
-#: Largest policy MLP a spec (or a bundle's policy.json) may ask for: layers per network and units per layer. Four
-#: layers of 1024 are ≈ 3M weights per network (built in < 1 s); the presets use two layers of 128.
-MAX_LAYERS = 4
-MAX_LAYER_SIZE = 1024
-
 
 @attrs.frozen
 class TrainingConfig:

@@ -18,19 +18,18 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from glamdring_core.env.reward import RewardConfig
-from glamdring_core.training.group_job import GroupJob, evaluate_each, evaluate_job, policy_extra, variant_dir
-from glamdring_core.training.policy_files import (
+from glamdring_core.bundle.policy_meta import (
     BEST_META,
     BEST_WEIGHTS,
     CHECKPOINT_META,
     CHECKPOINT_WEIGHTS,
     POLICY_META,
     POLICY_WEIGHTS,
-    checkpoint_extra,
     read_policy_meta,
-    save_policy,
 )
+from glamdring_core.env.reward import RewardConfig
+from glamdring_core.training.group_job import GroupJob, evaluate_each, evaluate_job, policy_extra, variant_dir
+from glamdring_core.training.policy_files import checkpoint_extra, save_policy
 from glamdring_core.training.ppo import exploration_cap
 
 

@@ -19,8 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from glamdring_core.base.errors import BundleError
-from glamdring_core.training.group_job import GroupJob, evaluate_job, make_env, policy_extra, variant_dir
-from glamdring_core.training.policy_files import (
+from glamdring_core.bundle.policy_meta import (
     BEST_META,
     BEST_WEIGHTS,
     CHECKPOINT_META,
@@ -28,11 +27,14 @@ from glamdring_core.training.policy_files import (
     MAX_WEIGHTS_BYTES,
     POLICY_META,
     POLICY_WEIGHTS,
+    read_policy_meta,
+)
+from glamdring_core.training.group_job import GroupJob, evaluate_job, make_env, policy_extra, variant_dir
+from glamdring_core.training.policy_files import (
     build_policy,
     load_policy,
     load_state_dict,
     load_weights_into,
-    read_policy_meta,
     restore_return_stats,
     save_policy,
     training_state,

@@ -135,7 +135,7 @@ MAX_PLOTTED_VARIANTS = 8
 def plot_training(path: Path | None, log: dict[str, Any], title: str = "") -> Any:
     """``training.png``: fall fraction, episode length, upright velocity and power per update, group and variants."""
 
-    from glamdring_core.report.plots import finish, subplots
+    from glamdring_core.base.figures import finish, subplots
 
     steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
     fig, axes = subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
@@ -192,7 +192,7 @@ def empty_reason(logs: dict[int, dict[str, Any]]) -> str:
 def plot_groups(path: Path | None, logs: dict[int, dict[str, Any]]) -> Any:
     """The bundle's ``training.png``: every group's learning curves (fall fraction, episode length, velocity,
     power) on shared axes, with each group's selected checkpoint marked."""
-    from glamdring_core.report.plots import finish, subplots
+    from glamdring_core.base.figures import finish, subplots
 
     fig, axes = subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
     for gi, (group, log) in enumerate(sorted(logs.items())):

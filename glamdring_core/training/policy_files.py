@@ -13,14 +13,15 @@ from typing import Any
 import numpy as np
 
 from glamdring_core.base.errors import BundleError
+from glamdring_core.bundle.policy_meta import (
+    CHECKPOINT_META,
+    CHECKPOINT_WEIGHTS,
+    MAX_WEIGHTS_BYTES,
+    POLICY_META,
+    POLICY_WEIGHTS,
+    read_policy_meta,
+)
 from glamdring_core.spec.presets import TrainingConfig
-
-POLICY_WEIGHTS = "policy.safetensors"
-POLICY_META = "policy.json"
-CHECKPOINT_WEIGHTS = "checkpoint.safetensors"
-CHECKPOINT_META = "checkpoint.json"
-BEST_WEIGHTS = "best.safetensors"
-BEST_META = "best.json"
 
 
 def save_policy(model, directory: Path, weights: str = POLICY_WEIGHTS, meta_name: str = POLICY_META,
@@ -44,23 +45,6 @@ def save_policy(model, directory: Path, weights: str = POLICY_WEIGHTS, meta_name
     with atomic_path(directory / weights) as tmp_w:
         save_file(state, str(tmp_w))
     write_json(directory / meta_name, meta)
-
-
-def read_policy_meta(directory: Path, meta_name: str = POLICY_META) -> dict[str, Any]:
-    """Read policy metadata JSON, shape- and size-checked (:func:`glamdring_core.base.schemas.policy_meta_schema`) before
-    any network is built; :class:`BundleError` naming the file when missing, corrupt or out of range."""
-    from glamdring_core.base.atomic_io import read_json
-    from glamdring_core.base.schemas import policy_meta_schema
-
-    path = directory / meta_name
-    if not path.exists() and not path.is_symlink():
-        raise BundleError(f"{path}: missing policy metadata")
-    return read_json(path, policy_meta_schema())
-
-
-
-#: Largest policy weights file read (bytes): the largest allowed MLP (4 × 1024, actor and critic) is ≈ 70 MB.
-MAX_WEIGHTS_BYTES = 256 * 1024 * 1024
 
 
 def load_state_dict(path: Path) -> dict:

@@ -147,7 +147,7 @@ def _close(a: float, b: float, rel: float = 1e-6) -> bool:
 
 def incompatibilities(prior: Prior, spec: Any, bounds: Any) -> list[str]:
     """Why ``prior`` cannot start a synthesis of ``spec`` whose link box is ``bounds`` (empty: it can)."""
-    from glamdring_core.base.atomic_io import catalog_digest
+    from glamdring_core.actuators.catalog import catalog_digest
 
     r, why = prior.ranges, []
     family = getattr(getattr(spec, "robot", None), "family", "quadruped")
@@ -259,10 +259,11 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     ``prior.json`` record."""
     from stable_baselines3.common.utils import set_random_seed
 
-    from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.base.atomic_io import RunLock, catalog_digest, check_out_path, clean_json, read_json, write_json
+    from glamdring_core.actuators.catalog import catalog_digest, load_catalog
+    from glamdring_core.base.atomic_io import RunLock, check_out_path, clean_json, read_json, write_json
     from glamdring_core.base.provenance import provenance
     from glamdring_core.base.schemas import PRETRAIN_SETTINGS, PRIOR
+    from glamdring_core.bundle.policy_meta import CHECKPOINT_META, CHECKPOINT_WEIGHTS, read_policy_meta
     from glamdring_core.env.reward import Band, RewardConfig
     from glamdring_core.env.vec_env import EnvConfig
     from glamdring_core.robot.family import family_for
@@ -270,14 +271,7 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     from glamdring_core.training.group_job import GroupJob, make_env
     from glamdring_core.training.group_training import read_training_log
     from glamdring_core.training.log import TRAINING_LOG, TrainingLog, plot_training
-    from glamdring_core.training.policy_files import (
-        CHECKPOINT_META,
-        CHECKPOINT_WEIGHTS,
-        load_weights_into,
-        read_policy_meta,
-        restore_return_stats,
-        save_policy,
-    )
+    from glamdring_core.training.policy_files import load_weights_into, restore_return_stats, save_policy
     from glamdring_core.training.ppo import make_ppo, set_torch_threads, wrap_for_training
 
     if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 10**9:

@@ -6,8 +6,8 @@
   run directory, which need not exist on the worker's machine — and returns a :class:`Shipped`: what the training
   returned plus the bytes of every file it wrote (``policy.safetensors``, ``policy.json``, ``policy.zip``,
   ``best.*``, ``checkpoint.*``, ``training.json``, ``training.png``, ``evaluation.json``, TensorBoard logs). While
-  it trains it reports its env-steps and live velocity to the driver (:func:`~glamdring_core.builtin.executors.
-  report_progress`).
+  it trains it reports its env-steps and live velocity to the driver
+  (:func:`~glamdring_core.extend.task_reports.report_progress`).
 * On the driver, :func:`land` writes those files into ``groups/gNN/`` with the run directory's safe writes (atomic,
   never through a link, no path outside the group directory), ``evaluation.json`` last: a group is complete on
   disk exactly when its ``evaluation.json`` exists, as with the local executor, so an interrupted or failed
@@ -34,9 +34,9 @@ import attrs
 from glamdring_core import __version__
 from glamdring_core.base.atomic_io import read_json, write_bytes
 from glamdring_core.base.errors import BundleError, GlamdringError
-from glamdring_core.builtin.executors import TaskFailed, report_progress
+from glamdring_core.bundle.policy_meta import BEST_META, BEST_WEIGHTS, POLICY_META, POLICY_WEIGHTS
+from glamdring_core.extend.task_reports import TaskFailed, report_progress
 from glamdring_core.training.group_job import GroupJob
-from glamdring_core.training.policy_files import BEST_META, BEST_WEIGHTS, POLICY_META, POLICY_WEIGHTS
 
 #: The file whose presence marks a finished group (written last when landing).
 DONE_FILE = "evaluation.json"

@@ -104,8 +104,9 @@ def bundle_payload_margin(directory: str | Path, backend: str = "mujoco", policy
                           tolerance: float = TOLERANCE_KG) -> SimulatedMargin:
     """The simulated payload margin of a result bundle's design in ``backend``, evaluated as ``glamdring
     evaluate`` does (the bundle's policy, settings, assigned motors and spec)."""
-    from glamdring_core.bundle.load import design_robot, evaluation_options, load_bundle_policy, load_result
+    from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
     from glamdring_core.env.reward import Band
+    from glamdring_core.verify.bundle_evaluation import load_bundle_policy
 
     d = Path(directory)
     result = load_result(d)

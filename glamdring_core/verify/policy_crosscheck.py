@@ -25,11 +25,12 @@ on the simulated payload margin."""
 def engine_report(directory: str | Path, backend: str, payload_margin: bool = True) -> dict[str, Any]:
     """One engine's evaluation of a bundle: the ``metrics`` of ``glamdring evaluate``, ``feasible`` and its
     ``reasons`` with the assigned motors, and (``payload_margin``) ``payload_margin_sim`` in kg with its search."""
-    from glamdring_core.bundle.load import design_robot, evaluation_options, load_bundle_policy, load_result
+    from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
     from glamdring_core.env.reward import Band
     from glamdring_core.evaluation.rollouts import evaluate_variants
     from glamdring_core.judge.feasibility import check_with_actuators
     from glamdring_core.judge.feasibility import payload_margin as quasi_static_margin
+    from glamdring_core.verify.bundle_evaluation import load_bundle_policy
     from glamdring_core.verify.payload_sim import design_margin
 
     d = Path(directory)

@@ -109,8 +109,9 @@ def bundle_robustness(directory: Any, backend: str = "mujoco", episodes: int = 1
     """:func:`randomized_evaluation` of a result bundle's design with the settings ``glamdring evaluate`` uses."""
     from pathlib import Path
 
-    from glamdring_core.bundle.load import design_robot, evaluation_options, load_bundle_policy, load_result
+    from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
     from glamdring_core.env.reward import Band
+    from glamdring_core.verify.bundle_evaluation import load_bundle_policy
 
     d = Path(directory)
     result = load_result(d)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from glamdring_core.robot.design import stance_angles as stance_angles  # TEMP re-export
 
 
