@@ -11,10 +11,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+import attrs
 
 from glamdring_core.actuators.model import (
     FIELD_RULES,
@@ -25,6 +28,7 @@ from glamdring_core.actuators.model import (
     did_you_mean,
 )
 from glamdring_core.base.errors import CatalogError, GlamdringError
+from glamdring_core.extend.registry import registry
 
 #: Tolerance of the consistency check "V/Kt_joint predicts the datasheet no-load speed" (docs/actuator_sources.md: ~15 %). Not a
 #: model parameter: it only flags catalogue entries whose figures disagree with each other.
@@ -48,7 +52,6 @@ def _toml_line(exc: tomllib.TOMLDecodeError) -> int | None:
     lineno = getattr(exc, "lineno", None)
     if lineno:
         return int(lineno)
-    import re
 
     m = re.search(r"line (\d+)", str(exc))
     return int(m.group(1)) if m else None
@@ -177,7 +180,6 @@ def load_catalog(name_or_path: Any) -> Catalog:
         return name_or_path
     if _is_path_like(name_or_path):
         return load_catalog_file(name_or_path)
-    from glamdring_core.extend.registry import registry
 
     source = registry("catalog").get(name_or_path)
     return _from_source(name_or_path, source)
@@ -193,7 +195,6 @@ def _from_source(name: str, source: Any) -> Catalog:
 
 def list_catalogs() -> dict[str, Catalog]:
     """Every registered catalogue, loaded: name → :class:`Catalog`."""
-    from glamdring_core.extend.registry import registry
 
     return {entry.name: _from_source(entry.name, entry.obj) for entry in registry("catalog")}
 
@@ -227,9 +228,7 @@ def no_load_check(catalog: Catalog) -> list[dict[str, Any]]:
 def catalog_digest(name_or_path: str) -> str:
     """Hash of a catalogue's *content* (every actuator's every field), so editing a catalogue file referenced by
     path changes the fingerprint although its name did not."""
-    import attrs
 
-    from glamdring_core.actuators.catalog import load_catalog
 
     cat = load_catalog(name_or_path)
     blob = json.dumps([attrs.asdict(a) for a in cat], sort_keys=True, default=str)

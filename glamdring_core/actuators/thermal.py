@@ -29,6 +29,8 @@ from typing import Any
 
 import attrs
 import numpy as np
+from scipy.linalg import expm
+from scipy.optimize import brentq
 
 AMBIENT_C = 25.0
 """Ambient (and initial) temperature (°C): the rating temperature of motor datasheets."""
@@ -80,7 +82,6 @@ class ThermalModel:
 
     def winding_at(self, power: float, t: float) -> float:
         """Winding temperature (°C) ``t`` s after a constant loss ``power`` (W) starts, both nodes at ambient."""
-        from scipy.linalg import expm
 
         a, b = self._matrices()
         rise_ss = -np.linalg.solve(a, b * power)  # steady rise above ambient of (winding, housing)
@@ -89,7 +90,6 @@ class ThermalModel:
 
     def time_to_limit(self, power: float) -> float:
         """Seconds until the winding reaches ``t_max`` under a constant loss ``power`` (W); inf if it never does."""
-        from scipy.optimize import brentq
 
         if self.steady_winding(power) <= self.t_max:
             return math.inf

@@ -8,9 +8,11 @@ the CLI's ``--json`` output uses the same :func:`clean_json`.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,6 +22,7 @@ import numpy as np
 
 from glamdring_core.base.errors import BundleError, GlamdringError
 from glamdring_core.base.inputs import short
+from glamdring_core.base.schemas import check
 
 if TYPE_CHECKING:
     pass
@@ -50,7 +53,6 @@ def refuse_nul(path: str | Path, what: str = "path") -> None:
 def refuse_special(path: Path) -> None:
     """An existing write target that is not a regular file (a FIFO, device, socket or directory) would be replaced
     by the rename (``--out /dev/null`` as root would replace the system's /dev/null): :class:`BundleError`."""
-    import stat
 
     try:
         st = os.lstat(path)
@@ -171,7 +173,6 @@ def read_json(path: Path, schema: dict[str, Any] | None = None) -> Any:
         raise BundleError(f"{path}: missing") from None
     except OSError as exc:
         raise BundleError(f"{path}: cannot read ({exc.strerror})") from None
-    import stat
 
     if not stat.S_ISREG(st.st_mode):
         raise BundleError(f"{path}: not a regular file")
@@ -185,7 +186,6 @@ def read_json(path: Path, schema: dict[str, Any] | None = None) -> Any:
         why = "nested too deeply" if isinstance(exc, RecursionError) else short(str(exc), 120)
         raise BundleError(f"{path}: corrupt or truncated JSON ({why}); delete it to recompute that stage") from None
     if schema is not None:
-        from glamdring_core.base.schemas import check
 
         check(data, schema, path)
     return data
@@ -221,7 +221,6 @@ class RunLock:
         self._fh: Any = None
 
     def __enter__(self) -> RunLock:
-        import fcntl
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:  # O_NOFOLLOW: a planted link named .lock cannot make the pid land outside the run directory
@@ -245,7 +244,6 @@ class RunLock:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        import fcntl
 
         if self._fh is not None:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_UN)

@@ -6,6 +6,7 @@ allowed, so a user can fix the input without reading a traceback.
 
 from __future__ import annotations
 
+import difflib
 from typing import Any
 
 
@@ -68,7 +69,6 @@ class UnknownPluginError(PluginError):
     """A name that no plugin registered; the message lists the available names."""
 
     def __init__(self, kind: str, name: str, available: list[str]) -> None:
-        import difflib
 
         self.kind, self.name, self.available = kind, name, available
         avail = ", ".join(sorted(available)) or "(none)"

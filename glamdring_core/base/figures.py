@@ -7,6 +7,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from glamdring_core.base.atomic_io import atomic_path, refuse_nul, refuse_special
+from glamdring_core.base.errors import GlamdringError
+
 #: Figure formats glamdring writes (chosen by the file's suffix).
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -15,8 +18,6 @@ PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 def check_plot_path(path: str | Path, option: str = "--plot") -> Path:
     """``path`` as a figure file: a suffix of :data:`PLOT_SUFFIXES`, no NUL byte, not an existing FIFO, device or
     directory (:class:`~glamdring_core.base.errors.GlamdringError` otherwise, before anything is computed)."""
-    from glamdring_core.base.atomic_io import refuse_nul, refuse_special
-    from glamdring_core.base.errors import GlamdringError
 
     refuse_nul(path, option)
     p = Path(path)
@@ -33,7 +34,6 @@ def finish(fig: Any, path: Path | None, dpi: float = 110) -> Any:
     ``path=None`` return the figure itself (for a notebook)."""
     if path is None:
         return fig
-    from glamdring_core.base.atomic_io import atomic_path
 
     check_plot_path(path, "figure")
 

@@ -6,7 +6,9 @@ directory; it depends on nothing else in glamdring, so any module may use it.
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 
 #: Largest input file (spec, catalogue, actuator table) glamdring reads (bytes); real ones are a few kB.
 MAX_INPUT_BYTES = 16 * 1024 * 1024
@@ -15,8 +17,6 @@ MAX_INPUT_BYTES = 16 * 1024 * 1024
 def read_limited(path: str | os.PathLike, limit: int = MAX_INPUT_BYTES) -> bytes:
     """The bytes of a regular file of at most ``limit`` bytes; a directory, a device (``/dev/zero``), a FIFO or a
     larger file raises :class:`OSError` (``strerror`` says which) before anything is read."""
-    import errno
-    import stat
 
     if "\x00" in os.fspath(path):  # os.stat would raise ValueError("embedded null byte")
         raise OSError(errno.EINVAL, "the path holds a NUL byte", repr(os.fspath(path))[1:-1])

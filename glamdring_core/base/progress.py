@@ -11,6 +11,8 @@ import re
 import sys
 from typing import Any, TextIO
 
+from tqdm.auto import tqdm
+
 #: Seconds between two lines of one bar when stderr is not a terminal (a quick run: tens of lines per bar).
 LOG_INTERVAL_S = 30.0
 
@@ -44,7 +46,6 @@ def is_terminal(stream: TextIO | None = None) -> bool:
 
 def progress_bar(**kwargs: Any):
     """A ``tqdm`` bar (same arguments) on stderr: live on a terminal, else a line every :data:`LOG_INTERVAL_S` s."""
-    from tqdm.auto import tqdm
 
     if is_terminal():
         return tqdm(**kwargs)

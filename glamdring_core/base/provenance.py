@@ -16,6 +16,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from glamdring_core import __version__
+
 #: Distributions whose versions are recorded (import name in parentheses where it differs).
 RECORDED_PACKAGES = ("glamdring", "mujoco", "pybullet", "torch", "stable_baselines3", "gymnasium", "numpy", "scipy",
                      "onnxruntime")
@@ -50,7 +52,6 @@ def git_revision() -> str | None:
 
 def code_version() -> str:
     """``glamdring <version>`` plus `` @ <git revision>`` when known: what the fingerprint ties a run directory to."""
-    from glamdring_core import __version__
 
     rev = git_revision()
     return f"glamdring {__version__}" + (f" @ {rev}" if rev else "")
@@ -58,7 +59,6 @@ def code_version() -> str:
 
 def provenance(wall_seconds: float | None = None) -> dict[str, Any]:
     """Versions, command line, revision, Python, platform, CPU count (and the run's wall time in s)."""
-    from glamdring_core import __version__
 
     versions = {name: package_version(name) for name in RECORDED_PACKAGES}
     versions["glamdring"] = versions.get("glamdring") or __version__

@@ -16,8 +16,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import jsonschema
+
 from glamdring_core.base.errors import BundleError
 from glamdring_core.base.layout import JointLayout
+from glamdring_core.base.limits import MAX_LAYER_SIZE, MAX_LAYERS
 
 #: Longest link a bundle may describe (m): far above any admissible box (≈ 0.1–0.6 m).
 MAX_LINK = 5.0
@@ -138,7 +141,6 @@ FINGERPRINT: dict[str, Any] = {"type": "object", "required": ["fingerprint"],
 
 def policy_meta_schema() -> dict[str, Any]:
     """``policy.json`` (and ``best.json``, ``checkpoint.json``): sizes checked before any network is built."""
-    from glamdring_core.base.limits import MAX_LAYER_SIZE, MAX_LAYERS
 
     return {
         "type": "object", "required": ["obs_dim", "action_dim", "net_arch"],
@@ -313,7 +315,6 @@ checks the rest)."""
 
 def check(data: Any, schema: dict[str, Any], path: str | Path) -> None:
     """Raise :class:`BundleError` naming ``path`` and the first mismatch when ``data`` does not match ``schema``."""
-    import jsonschema
 
     validator = jsonschema.Draft202012Validator(schema)
     try:

@@ -13,13 +13,17 @@ each group training in a private directory on its worker and gets the files back
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import logging
 import math
 import multiprocessing as mp
 import os
 import re
+import signal
 import socket
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextvars import ContextVar
 from typing import Any
@@ -35,10 +39,6 @@ def die_with_parent(parent_pid: int, poll_seconds: float = 1.0) -> None:
     """Pool-worker initializer: the worker ends when the process that started it dies, even by SIGKILL, so no
     training keeps running (and writing) orphaned. Linux: ``PR_SET_PDEATHSIG`` = SIGKILL through ``prctl``;
     everywhere: a daemon thread that exits the worker once its parent pid is gone."""
-    import ctypes
-    import signal
-    import threading
-    import time
 
     try:
         libc = ctypes.CDLL(None, use_errno=True)

@@ -20,9 +20,13 @@ Each failure is a :class:`~glamdring_core.base.errors.BundleError` naming the fi
 from __future__ import annotations
 
 import stat
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
+import mujoco
+
+from glamdring_core.base.atomic_io import regular_stat
 from glamdring_core.base.errors import BundleError
 from glamdring_core.robot.family import default_layout
 
@@ -41,9 +45,7 @@ def expected_joints() -> list[str]:
 
 
 def _read_xml(path: Path) -> Any:
-    import xml.etree.ElementTree as ET
 
-    from glamdring_core.base.atomic_io import regular_stat
 
     path = Path(path)
     st = regular_stat(path)
@@ -91,7 +93,6 @@ def check_mjcf(path: str | Path, joints: list[str] | None = None) -> None:
     if have != want:
         raise BundleError(f"{path}: joints {have[:4]}… ({len(have)}) differ from the bundle's layout {want[:4]}… "
                           f"({len(want)}); another robot's model?")
-    import mujoco
 
     try:
         model = mujoco.MjModel.from_xml_string(data.decode("utf-8"))

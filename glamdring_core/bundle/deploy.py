@@ -29,10 +29,20 @@ from pathlib import Path
 from typing import Any
 
 import attrs
+import mujoco
 import numpy as np
 
 from glamdring_core.base.errors import BundleError
-from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
+from glamdring_core.base.limits import check_api
+from glamdring_core.bundle.artefacts import check_mjcf
+from glamdring_core.bundle.load import (
+    ROBOT_ARTEFACTS,
+    design_robot,
+    evaluation_options,
+    joint_layout,
+    load_result,
+    verify,
+)
 from glamdring_core.bundle.onnx_actor import OnnxActor
 from glamdring_core.bundle.policy_meta import read_policy_meta
 from glamdring_core.env.observation import (
@@ -137,7 +147,6 @@ class Controller:
         """The controller of a result bundle (``result.json``, ``policy.onnx``, ``policy.json``), with the settings
         ``glamdring evaluate`` reads (:func:`glamdring_core.bundle.load.evaluation_options`: link box, action mode,
         controller family, physics and control periods, settling time and evaluation window)."""
-        from glamdring_core.bundle.load import ROBOT_ARTEFACTS, joint_layout, verify
 
         d = Path(directory)
         manifest = verify(d, ROBOT_ARTEFACTS)
@@ -204,10 +213,7 @@ class Controller:
         :param stop_on_fall: end at the first fall (the metrics never count past it); False keeps simulating (to
             show the fall in a video).
         """
-        import mujoco
 
-        from glamdring_core.base.limits import check_api
-        from glamdring_core.bundle.artefacts import check_mjcf
 
         seconds = check_api("rollout", "seconds", self.eval_seconds if seconds is None else seconds)
         if settle_seconds is not None:

@@ -11,8 +11,18 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from glamdring_core.base.errors import BundleError
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.base.atomic_io import refuse_nul
+from glamdring_core.base.errors import BundleError, GlamdringError
+from glamdring_core.bundle import artefacts
+from glamdring_core.bundle.manifest import verify_bundle
 from glamdring_core.bundle.record import RunResult
+from glamdring_core.env.observation import DEFAULT_CONTROLLER
+from glamdring_core.robot.design import Body, Morphology, PDGains
+from glamdring_core.robot.family import family_for
+from glamdring_core.spec.loader import spec_from_resolved
+from glamdring_core.spec.model import ControllerSpec, RobotSpec
+from glamdring_core.spec.presets import PRESETS
 
 #: The robot files (also content-checked by the readers that load a model: ``render``, :meth:`Controller.rollout`).
 ROBOT_ARTEFACTS = ("robot.xml", "robot.urdf")
@@ -26,9 +36,6 @@ READ_ARTEFACTS = ("result.json", "design_robot.json", "policy.json", "policy.saf
 def verify(directory: str | Path, extra: tuple[str, ...] = ()) -> dict[str, Any] | None:
     """Verify a bundle's :data:`READ_ARTEFACTS` (and ``extra``) against its manifest
     (:func:`glamdring_core.bundle.manifest.verify_bundle`); returns the manifest, None for a bundle without one."""
-    from glamdring_core.base.atomic_io import refuse_nul
-    from glamdring_core.bundle import artefacts
-    from glamdring_core.bundle.manifest import verify_bundle
 
     refuse_nul(directory, "run directory")
     d = Path(directory)
@@ -66,9 +73,6 @@ def result_layout(result: RunResult, source: str = "result.json") -> Any:
 def _design_family(spec: Mapping[str, Any], source: str) -> Any:
     """The robot family of a run's ``spec`` (``result.json``): its ``robot`` table (a run without one: the built-in
     quadruped), configured as the run was."""
-    from glamdring_core.base.errors import GlamdringError
-    from glamdring_core.robot.family import family_for
-    from glamdring_core.spec.model import RobotSpec
 
     table = dict(spec.get("robot") or {})
     try:
@@ -79,8 +83,6 @@ def _design_family(spec: Mapping[str, Any], source: str) -> Any:
 
 def design_robot(result: RunResult, payload: float | None = None, source: str = "result.json"):
     """The selected design's :class:`RobotDescription` rebuilt from ``result.json`` (catalogue motors by name)."""
-    from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.robot.design import Body, Morphology, PDGains
 
     design = result.design
     if not result.feasible or design is None:
@@ -124,7 +126,6 @@ def bundle_controller(result: RunResult, meta: dict[str, Any]) -> str:
     ``controller`` (bundles written before specs recorded it), else
     :data:`glamdring_core.env.observation.DEFAULT_CONTROLLER`. ``glamdring evaluate``, the deploy controller and the
     gymnasium env all read it here."""
-    from glamdring_core.env.observation import DEFAULT_CONTROLLER
 
     return str((result.spec.get("controller") or {}).get("name") or meta.get("controller") or DEFAULT_CONTROLLER)
 
@@ -134,7 +135,6 @@ def evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend
     """The evaluation settings a bundle was evaluated with (spec training fields, policy action mode, controller):
     the keyword options of :func:`glamdring_core.evaluation.rollouts.evaluate_variants`, which ``glamdring evaluate`` and
     :meth:`glamdring_core.bundle.deploy.Controller.from_bundle` both take from here."""
-    from glamdring_core.spec.presets import PRESETS
 
     tr = result.spec["training"]
     return {"eval_seconds": float(seconds or tr.get("eval_seconds", PRESETS["quick"].eval_seconds)),
@@ -148,7 +148,6 @@ def evaluation_options(d: Path, result: RunResult, meta: dict[str, Any], backend
 def _judged_on(result: RunResult) -> dict[str, Any]:
     """The ``terrain`` and ``excursion_seconds`` options of the bundle's spec (validated when ``result.json`` was
     loaded; a spec written before these fields gets their defaults: flat ground, every sample)."""
-    from glamdring_core.spec.loader import spec_from_resolved
 
     spec = spec_from_resolved(result.spec, "result.json")
     return {"terrain": spec.task.ground, "excursion_seconds": spec.catalog.excursion_seconds}
@@ -157,7 +156,6 @@ def _judged_on(result: RunResult) -> dict[str, Any]:
 def bundle_initial_phases(result: RunResult) -> tuple[float, ...] | None:
     """The start pattern of the bundle's controller (its spec's ``[controller] init_gait`` and search seed), or
     None for the controller's own (trot, and every bundle whose spec does not say)."""
-    from glamdring_core.spec.model import ControllerSpec
 
     gait = str((result.spec.get("controller") or {}).get("init_gait", "trot"))
     return ControllerSpec(init_gait=gait).initial_phases(int(result.spec["search"]["seed"]))

@@ -29,7 +29,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from glamdring_core.base.atomic_io import read_json, regular_stat, write_json
 from glamdring_core.base.errors import BundleError
+from glamdring_core.bundle.artefacts import mjcf_joints
 
 MANIFEST_FILE = "manifest.json"
 FORMAT = "glamdring-manifest"
@@ -79,7 +81,6 @@ class ManifestWarning(UserWarning):
 def sha256_file(path: Path) -> tuple[int, str]:
     """(size in bytes, hex SHA-256) of a regular file of at most :data:`MAX_ARTEFACT_BYTES` (:class:`BundleError`
     for a link, a non-regular or an oversized file)."""
-    from glamdring_core.base.atomic_io import regular_stat
 
     path = Path(path)
     st = regular_stat(path)
@@ -120,8 +121,6 @@ def artefacts(root: Path) -> list[str]:
 def layout_of(root: Path) -> dict[str, Any]:
     """What the readers check besides the hashes: the robot's joint names (``robot.xml``) and the policy's input and
     output sizes (``policy.json``), for those files the bundle holds."""
-    from glamdring_core.base.atomic_io import read_json
-    from glamdring_core.bundle.artefacts import mjcf_joints
 
     root = Path(root)
     layout: dict[str, Any] = {}
@@ -139,7 +138,6 @@ def write_manifest(root: Path, prior_dir: Path | None = None) -> Path:
     """Write ``root/manifest.json`` listing every artefact of ``root`` (:func:`artefacts`), its layout and, when the
     run started from a prior, that prior's artefacts; returns its path. Called last, after every artefact is
     written."""
-    from glamdring_core.base.atomic_io import write_json
 
     root = Path(root)
     prior = None
@@ -161,7 +159,6 @@ def write_bundle_manifest(out: Path, init: Any = None) -> Path:
 def read_manifest(root: Path) -> dict[str, Any] | None:
     """``root/manifest.json`` checked against :data:`SCHEMA` (paths relative, inside the bundle, unique), or None
     when the bundle has none."""
-    from glamdring_core.base.atomic_io import read_json
 
     path = Path(root) / MANIFEST_FILE
     if not path.exists() and not path.is_symlink():
@@ -250,7 +247,6 @@ def check_all(root: str | Path) -> list[str]:
 def refresh(root: str | Path, paths: Iterable[str]) -> None:
     """Re-record ``paths`` (relative) in an existing ``root/manifest.json`` after glamdring itself rewrote them
     (``glamdring train`` retraining a group); a bundle without a manifest is left without one."""
-    from glamdring_core.base.atomic_io import write_json
 
     root = Path(root)
     doc = read_manifest(root)

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from glamdring_core.bundle.artefacts import check_onnx, onnx_session
+
 
 def onnx_actions(path: Path, obs):
     """Run the exported actor with onnxruntime (used by tests and by users without torch)."""
@@ -26,7 +28,6 @@ class OnnxActor:
     def __init__(self, path: str | Path, obs_dim: int | None = None, action_dim: int | None = None) -> None:
         """``obs_dim``/``action_dim`` given: the file must be an actor of those sizes
         (:func:`glamdring_core.bundle.artefacts.check_onnx`) before onnxruntime reads it."""
-        from glamdring_core.bundle.artefacts import check_onnx, onnx_session
 
         self.path = Path(path)
         if obs_dim is not None and action_dim is not None:

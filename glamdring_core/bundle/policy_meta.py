@@ -7,7 +7,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from glamdring_core.base.atomic_io import read_json
 from glamdring_core.base.errors import BundleError
+from glamdring_core.base.schemas import policy_meta_schema
 
 POLICY_WEIGHTS = "policy.safetensors"
 
@@ -36,8 +38,6 @@ BEST_META = "best.json"
 def read_policy_meta(directory: Path, meta_name: str = POLICY_META) -> dict[str, Any]:
     """Read policy metadata JSON, shape- and size-checked (:func:`glamdring_core.base.schemas.policy_meta_schema`) before
     any network is built; :class:`BundleError` naming the file when missing, corrupt or out of range."""
-    from glamdring_core.base.atomic_io import read_json
-    from glamdring_core.base.schemas import policy_meta_schema
 
     path = directory / meta_name
     if not path.exists() and not path.is_symlink():

@@ -16,7 +16,10 @@ from typing import Any
 
 import attrs
 
-from glamdring_core.base.errors import BundleError
+from glamdring_core.base.atomic_io import read_json, refuse_symlinks
+from glamdring_core.base.errors import BundleError, SpecError
+from glamdring_core.base.schemas import RESULT, check
+from glamdring_core.spec.loader import spec_from_resolved
 
 RESULT_FILE = "result.json"
 
@@ -236,9 +239,6 @@ class RunResult:
         """Shape-check a parsed ``result.json`` (:class:`BundleError` naming ``source`` and the key)."""
         if not isinstance(data, dict):
             raise BundleError(f"{source}: must be a JSON object, got {type(data).__name__}")
-        from glamdring_core.base.errors import SpecError
-        from glamdring_core.base.schemas import RESULT, check
-        from glamdring_core.spec.loader import spec_from_resolved
 
         check(data, RESULT, source)
         try:
@@ -288,7 +288,6 @@ class RunResult:
     @classmethod
     def load(cls, directory: str | Path) -> RunResult:
         """``DIR/result.json`` of a run directory (clear errors for a missing directory or a corrupt file)."""
-        from glamdring_core.base.atomic_io import read_json, refuse_symlinks
 
         d = Path(directory)
         if not d.is_dir():

@@ -14,6 +14,8 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core.env.observation import ANG_VEL_SCALE, QD_SCALE
+
 
 @attrs.frozen
 class RandomizationRanges:
@@ -56,7 +58,6 @@ class Disturbance:
 
     def __init__(self, ranges: RandomizationRanges, latency: np.ndarray, obs_layout: Sequence[Mapping[str, Any]],
                  control_dt: float, settle_steps: int, rng: np.random.Generator) -> None:
-        from glamdring_core.env.observation import ANG_VEL_SCALE, QD_SCALE
 
         self.ranges, self.rng, self.latency = ranges, rng, np.asarray(latency, dtype=int)
         n = self.latency.size

@@ -28,6 +28,10 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core.env.controller import INITIAL_GAIT_HOOK
+from glamdring_core.extend import registry as plugins
+from glamdring_core.sim.backend import robots_layout
+
 #: Scale of the joint velocities in the observation (rad/s → observation units).
 QD_SCALE = 0.1
 #: Scale of the base angular velocity in the observation.
@@ -132,9 +136,6 @@ def make_controller(robots: Sequence[Any], env: EnvConfig) -> tuple[Any, np.ndar
     robot's stance height. Returns (controller, stance pose (n, 12) rad). The one setup the training and
     evaluation env (:class:`glamdring_core.env.vec_env.CPGVecEnv`) and the deploy controller
     (:class:`glamdring_core.bundle.deploy.Controller`) both use."""
-    from glamdring_core.env.controller import INITIAL_GAIT_HOOK
-    from glamdring_core.extend import registry as plugins
-    from glamdring_core.sim.backend import robots_layout
 
     layout = robots_layout(robots)
     stance = np.array([list(r.stance) for r in robots], dtype=np.float64)

@@ -20,6 +20,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from glamdring_core.env import fused_step
 from glamdring_core.env.controller import ReferencePath
+from glamdring_core.env.disturbance import Disturbance
 from glamdring_core.env.observation import (
     ANG_VEL_SCALE,
     OBS_CLIP,
@@ -29,6 +30,7 @@ from glamdring_core.env.observation import (
     link_bounds_normaliser,
     make_controller,
     observation_dim,
+    observation_layout,
 )
 from glamdring_core.env.reward import Band, RewardConfig, compute_reward
 from glamdring_core.extend import registry as plugins
@@ -106,8 +108,6 @@ class CPGVecEnv(VecEnv):
         """The training episodes' disturbances (:class:`glamdring_core.verify.robustness.Disturbance`) when the env config
         carries ``randomization``; None: nominal worlds."""
         if self.env_cfg.randomization is not None:
-            from glamdring_core.env.disturbance import Disturbance
-            from glamdring_core.env.observation import observation_layout
 
             self.disturbance = Disturbance.for_training(
                 self.env_cfg.randomization, n_envs, observation_layout(int(self.cpg.obs_dim), a), self.dt,

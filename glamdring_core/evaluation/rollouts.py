@@ -13,13 +13,17 @@ from typing import Any
 
 import attrs
 import numpy as np
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from glamdring_core.base.layout import JointLayout
 from glamdring_core.env.controller import ANGULAR_PARAMS
+from glamdring_core.env.gaits import time_averaged_phase_matrix_of_phases
 from glamdring_core.env.observation import DEFAULT_CONTROLLER
 from glamdring_core.env.reward import Band, RewardConfig
+from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
 from glamdring_core.robot.design import G
 from glamdring_core.robot.family import default_layout
+from glamdring_core.sim.backend import SimConfig, robots_layout
 
 SPEED_BIN = 0.5
 """Width (rad/s) of the joint-speed bins of the logged operating envelope: each bin keeps the max |τ| seen."""
@@ -98,7 +102,6 @@ def sustained_points(qd_abs: np.ndarray, tau_abs: np.ndarray, window: int) -> tu
     minimum of |τ|) paired with the fastest speed in that window (the sliding maximum of |q̇|, the conservative
     side of a torque–speed envelope): a spike shorter than ``window`` samples is not an operating point. NaN
     samples (after a fall) make their windows NaN. ``window`` = 1 returns the series unchanged."""
-    from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
     if window <= 1 or tau_abs.shape[0] == 0:
         return qd_abs, tau_abs
@@ -149,9 +152,6 @@ def _rollout(robots: Sequence[Any], policy, band: Band, *, trace: bool, eval_sec
              init_phases: tuple[float, ...] | None = None, friction: float = 1.0,
              disturbance: Any = None, terrain: Any = None,
              excursion_seconds: float = 0.0) -> tuple[list[VariantMetrics], dict[str, Any] | None]:
-    from glamdring_core.env.gaits import time_averaged_phase_matrix_of_phases
-    from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
-    from glamdring_core.sim.backend import SimConfig, robots_layout
 
     n, layout = len(robots), robots_layout(robots)
     nj, nl = layout.n_joints, layout.n_legs

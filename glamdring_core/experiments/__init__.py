@@ -68,7 +68,6 @@ def run_experiment(name: str, opts: ExperimentOptions, include: Sequence[Path] =
     if name == "gaits":
         return run_gaits(opts, include)
     if specs:
-        from glamdring_core.experiments.paper import ABLATION_SPECS
 
         bad = [s for s in specs if s not in ABLATION_SPECS]
         if bad:

@@ -45,13 +45,15 @@ from glamdring_core.experiments.paper import (
     SPEC_LABELS,
 )
 from glamdring_core.judge.feasibility import check_with_actuators
-from glamdring_core.pipeline.context import Context, robot_for, training_reward, tuned_variant
+from glamdring_core.judge.ranking import better_or_equal, score_with_actuators
+from glamdring_core.pipeline.context import Context, evaluate_policy, robot_for, training_reward, tuned_variant
 from glamdring_core.pipeline.synthesis import Outcome, run_group_jobs, stage_bounds
 from glamdring_core.robot.design import Morphology
 from glamdring_core.robot.family import default_layout
 from glamdring_core.spec.fingerprint import fingerprint
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob
+from glamdring_core.training.prior import resolve_init
 
 
 def _baseline_fingerprint(spec: Spec, backend: str, motors: Mapping[str, str]) -> str:
@@ -77,7 +79,6 @@ def baseline_job(spec: Spec, out: Path, actuators: Mapping[str, Any], opts: Expe
             raise GlamdringError(f"{out}: this directory holds a baseline of a different spec, backend or motors "
                                  f"(fingerprint {old} ≠ {fp}); use another --out or delete it")
     bounds = stage_bounds(ctx)
-    from glamdring_core.training.prior import resolve_init
 
     ctx = attrs.evolve(ctx, init=resolve_init(spec, bounds))
     variant = tuned_variant(ctx, 0, Morphology(GO2_LINK_LENGTH, GO2_LINK_LENGTH), 0, actuators, ctx.payload)
@@ -121,8 +122,6 @@ def _baseline_record(spec_name: str, seed: int, method: str, spec: Spec, job: Gr
     t = spec.task
     ok, reasons = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, spec.catalog.margin)
     if job.init_dir is not None:  # the co-design may keep its init policy as built; so may the baseline
-        from glamdring_core.judge.ranking import better_or_equal, score_with_actuators
-        from glamdring_core.pipeline.context import evaluate_policy
 
         init_path = out / "init_evaluation.json"
         if not init_path.exists():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -12,7 +13,8 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.base.atomic_io import read_json, write_json, write_text
+from glamdring_core.api import RunOptions, prepare_run_dir
+from glamdring_core.base.atomic_io import check_out_path, read_json, write_json, write_text
 from glamdring_core.base.errors import FieldError, GlamdringError
 from glamdring_core.experiments.paper import ABLATION_SPECS, FAIL_MARKS
 from glamdring_core.extend import registry as plugins
@@ -110,7 +112,6 @@ def map_landing(opts: ExperimentOptions, fn: Callable[[Any], Any], items: Sequen
 
 def claim_dir(out: Path, name: str) -> None:
     """Mark ``out`` as holding experiment ``name``; refuse a directory that holds another experiment's tables."""
-    from glamdring_core.base.atomic_io import check_out_path
 
     check_out_path(out)
     path = out / "experiment.json"
@@ -127,7 +128,6 @@ def claim_dir(out: Path, name: str) -> None:
 
 def run_synthesis(spec: Spec, out: Path, opts: ExperimentOptions) -> Outcome:
     """One synthesis sub-run (resumes whatever ``out`` already holds)."""
-    from glamdring_core.api import RunOptions, prepare_run_dir
 
     prepare_run_dir(spec, RunOptions(backend=opts.backend, executor=opts.executor, workers=opts.workers, out=str(out)))
     opts.say(f"synthesis {out}")
@@ -150,7 +150,6 @@ def marks(checks: Iterable[str]) -> str:
 
 
 def write_csv(path: Path, rows: Sequence[Mapping[str, Any]], fields: Sequence[str]) -> Path:
-    import io
 
     fh = io.StringIO(newline="")
     w = csv.DictWriter(fh, fieldnames=list(fields), extrasaction="ignore")

@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import attrs
 import numpy as np
 
 from glamdring_core.base import schemas
@@ -13,11 +14,19 @@ from glamdring_core.base.atomic_io import read_json, write_json, write_text
 from glamdring_core.base.errors import BundleError, FieldError
 from glamdring_core.base.figures import finish, subplots
 from glamdring_core.bundle.record import RunResult
-from glamdring_core.env.gaits import CANONICAL_GAITS, initial_phases
+from glamdring_core.env.gaits import (
+    CANONICAL_GAITS,
+    GAIT_NAMES,
+    circular_differences,
+    classify,
+    initial_phases,
+    random_baseline_distance,
+)
 from glamdring_core.experiments.common import (
     ExperimentOptions,
     ExperimentResult,
     claim_dir,
+    executor_for,
     experiment_spec,
     header,
     options_dict,
@@ -34,7 +43,13 @@ from glamdring_core.experiments.paper import (
     RANDOM_BASELINE_SAMPLES,
     GaitSetting,
 )
-from glamdring_core.spec.loader import Spec
+from glamdring_core.experiments.payload import trained_rows
+from glamdring_core.pipeline.context import Context, tuned_variant
+from glamdring_core.pipeline.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
+from glamdring_core.robot.design import Morphology, nominal_actuators
+from glamdring_core.spec.fingerprint import check_run_dir
+from glamdring_core.spec.loader import Spec, bundled_spec, spec_from_dict, spec_to_toml_dict
+from glamdring_core.training.prior import resolve_init
 
 
 def _gait_fields(phases: Sequence[float], init_gait: str = "trot",
@@ -42,7 +57,6 @@ def _gait_fields(phases: Sequence[float], init_gait: str = "trot",
     """The classification of a time-averaged phase row, and how far it ended from its start pattern
     (``start_distance``, cycles, the same norm as the gait distances; ``start`` relative phases, default the
     canonical ``init_gait``)."""
-    from glamdring_core.env.gaits import CANONICAL_GAITS, circular_differences, classify
 
     m = classify(list(phases))
     s = np.asarray(CANONICAL_GAITS[init_gait] if start is None else start, dtype=float)
@@ -55,7 +69,6 @@ def _gait_fields(phases: Sequence[float], init_gait: str = "trot",
 def sweep_spec(setting: GaitSetting, preset: str) -> Spec:
     """The spec of one gait-test setting: the default spec with the setting's v_min, P_max, start pattern, init
     and seed; K = :data:`GAIT_SWEEP_K` Latin-hypercube bodies, or its one fixed body."""
-    from glamdring_core.spec.loader import bundled_spec, spec_from_dict, spec_to_toml_dict
 
     data = spec_to_toml_dict(experiment_spec(PAYLOAD_SPEC, preset, setting.seed, init=setting.init))
     data["task"].update(v_min=float(setting.v_min), p_max=float(setting.p_max))
@@ -68,15 +81,7 @@ def sweep_spec(setting: GaitSetting, preset: str) -> Spec:
 def run_sweep(opts: ExperimentOptions, settings: Sequence[GaitSetting] = GAIT_SWEEP) -> None:
     """Train every setting of the gait test into ``DIR/sweep/<name>`` (all groups batched through the executor,
     each finished group kept) and write each setting's classified designs to ``designs.json``."""
-    import attrs
 
-    from glamdring_core.experiments.common import executor_for
-    from glamdring_core.experiments.payload import trained_rows
-    from glamdring_core.pipeline.context import Context, tuned_variant
-    from glamdring_core.pipeline.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
-    from glamdring_core.robot.design import Morphology, nominal_actuators
-    from glamdring_core.spec.fingerprint import check_run_dir
-    from glamdring_core.training.prior import resolve_init
 
     runs, jobs = [], []
     for s in settings:
@@ -174,7 +179,6 @@ def collect_designs(roots: Sequence[Path]) -> list[dict[str, Any]]:
 
 def best_worst(designs: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Mapping[str, Any] | None]]:
     """Per canonical gait, the design classified as it with the smallest (B) and the largest (W) distance."""
-    from glamdring_core.env.gaits import GAIT_NAMES
 
     out: dict[str, dict[str, Mapping[str, Any] | None]] = {}
     for g in GAIT_NAMES:
@@ -189,7 +193,6 @@ def run_gaits(opts: ExperimentOptions, include: Sequence[Path] = (),
     """The paper's § Gait-like coordination and Table "Best match converged phase patterns", with a test that can
     fail: the gait test's ``settings`` (:data:`GAIT_SWEEP`: a spec sweep and start-pattern controls) trained into
     ``DIR/sweep``, and every design found there and under ``include`` classified."""
-    from glamdring_core.env.gaits import random_baseline_distance
 
     out = opts.out
     include = [Path(p) for p in include]
@@ -231,7 +234,6 @@ def _gait_table(bw: Mapping[str, Mapping[str, Any]], with_paper: bool) -> list[s
 
 def _write_gaits(opts: ExperimentOptions, designs: list[dict[str, Any]], feasible: list[dict[str, Any]],
                  bw: Mapping[str, Any], bw_all: Mapping[str, Any], baseline: float) -> ExperimentResult:
-    from glamdring_core.env.gaits import GAIT_NAMES
 
     out = opts.out
     lines = ["# Gait-like coordination: best/worst match per canonical gait", "", header("gaits", opts),
@@ -295,7 +297,6 @@ def _write_gaits(opts: ExperimentOptions, designs: list[dict[str, Any]], feasibl
 def sweep_summary(designs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per gait-test setting: its task, init and start pattern, design counts, the gaits of its feasible designs
     and the medians of their distance to the start pattern and to the nearest gait (None without feasible ones)."""
-    from glamdring_core.env.gaits import GAIT_NAMES
 
     out = []
     for name in dict.fromkeys(d["spec"] for d in designs if d["source"] == "gait test"):
@@ -310,7 +311,6 @@ def sweep_summary(designs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _plot_gaits(path: Path, designs: Sequence[Mapping[str, Any]], baseline: float) -> Path:
-    from glamdring_core.env.gaits import GAIT_NAMES
 
     """Left: every design's distance to its nearest canonical gait against its velocity, by gait. Right: the gait
     test's designs, distance to the start pattern against distance to the nearest gait, by start pattern (a design

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -11,7 +12,7 @@ import numpy as np
 
 from glamdring_core.actuators.catalog import load_catalog
 from glamdring_core.base import schemas
-from glamdring_core.base.atomic_io import read_json, write_json, write_text
+from glamdring_core.base.atomic_io import read_json, write_bytes, write_json, write_text
 from glamdring_core.base.figures import finish, subplots
 from glamdring_core.evaluation.rollouts import VariantMetrics, evaluate_variants
 from glamdring_core.experiments.common import (
@@ -41,6 +42,9 @@ from glamdring_core.robot.design import LinkBounds
 from glamdring_core.spec.fingerprint import check_run_dir
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob
+from glamdring_core.training.policy_files import load_policy
+from glamdring_core.training.ppo import set_torch_threads
+from glamdring_core.training.remote import INIT_FILES
 
 
 @attrs.frozen
@@ -88,11 +92,7 @@ def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
     """Worker entry point (module level: picklable): rebuild every variant with the evaluation payload, keeping its
     PD gains and nominal motors, and roll out its group's trained policy. Writes nothing: the driver writes the
     returned table to ``job.path``."""
-    import tempfile
 
-    from glamdring_core.base.atomic_io import write_bytes
-    from glamdring_core.training.policy_files import load_policy
-    from glamdring_core.training.ppo import set_torch_threads
 
     spec = job.spec
     cfg = spec.training_config
@@ -123,7 +123,6 @@ def _zero_shot(job: ZeroShotJob) -> dict[str, Any]:
 
 def _group_policies(ctx: Context, variants: Sequence[Variant]) -> dict[int, dict[str, bytes]]:
     """The bytes of each group's trained policy files (what a zero-shot job ships to its worker)."""
-    from glamdring_core.training.remote import INIT_FILES
 
     return {g: {name: (group_dir(ctx, g) / name).read_bytes() for name in INIT_FILES}
             for g in sorted({v.group for v in variants})}

@@ -17,7 +17,7 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.actuators.assignment import Assignment, assign, torque_headroom
+from glamdring_core.actuators.assignment import Assignment, assign, coverage_ratio, covers, runs_cool, torque_headroom
 from glamdring_core.actuators.model import Catalog
 from glamdring_core.base.layout import JointLayout
 from glamdring_core.evaluation.rollouts import VariantMetrics
@@ -106,7 +106,6 @@ def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min:
                          margin: float, layout: JointLayout | None = None) -> tuple[bool, list[Reason]]:
     """Re-check a refined design against the *assigned* actuators (not the whole catalogue): ``actuators`` maps
     every joint type of the robot's ``layout`` (None: the default family's) to its motor."""
-    from glamdring_core.actuators.assignment import coverage_ratio, covers, runs_cool
 
     layout = default_layout() if layout is None else layout
     reasons = locomotion_reasons(m, v_min, v_max, p_max, layout)

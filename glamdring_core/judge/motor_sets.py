@@ -35,10 +35,12 @@ from typing import Any
 import attrs
 import numpy as np
 
-from glamdring_core.actuators.assignment import as_points
+from glamdring_core.actuators.assignment import as_points, assign
 from glamdring_core.actuators.model import Actuator, Catalog
 from glamdring_core.base.layout import JointLayout
+from glamdring_core.base.pareto import pareto_mask
 from glamdring_core.evaluation.rollouts import VariantMetrics
+from glamdring_core.extend import registry as plugins
 from glamdring_core.judge.feasibility import rms_by_joint_type
 from glamdring_core.robot.design import G
 from glamdring_core.robot.family import default_layout
@@ -189,7 +191,6 @@ def best_motor_set(objective_name: str, estimates: Sequence[MotorSetEstimate], u
                    in_band: bool = True) -> tuple[MotorSetEstimate, float] | None:
     """The feasible set the objective scores best (ties: lower cost, then lower mass) and its score; None when no
     set is feasible or the objective is undefined on all of them."""
-    from glamdring_core.extend import registry as plugins
 
     obj = plugins.registry("objective").get(objective_name)
     sign = -1.0 if obj.direction == "max" else 1.0
@@ -208,7 +209,6 @@ def best_motor_set(objective_name: str, estimates: Sequence[MotorSetEstimate], u
 
 def non_dominated(estimates: Sequence[MotorSetEstimate]) -> list[MotorSetEstimate]:
     """The sets no other set beats on every one of CoT (lower), cost (lower) and payload margin (higher)."""
-    from glamdring_core.base.pareto import pareto_mask
 
     if not estimates:
         return []
@@ -219,7 +219,6 @@ def non_dominated(estimates: Sequence[MotorSetEstimate]) -> list[MotorSetEstimat
 def cheapest_covering(m: VariantMetrics, catalog: Catalog, margin: float,
                       layout: JointLayout | None = None) -> dict[str, str] | None:
     """The paper's rule: per joint type the cheapest motor covering its points (None when one is uncovered)."""
-    from glamdring_core.actuators.assignment import assign
 
     layout = default_layout() if layout is None else layout
     a = assign({j: as_points(m.operating_points.get(j, [])) for j in layout.joint_types}, catalog, margin,

@@ -17,14 +17,32 @@ import numpy as np
 
 from glamdring_core.actuators.assignment import motor_cost
 from glamdring_core.base.atomic_io import clean_json, read_json, write_bytes, write_json, write_text
+from glamdring_core.base.errors import BundleError
 from glamdring_core.base.inputs import read_limited
 from glamdring_core.base.provenance import provenance
 from glamdring_core.base.schemas import TRAINING_LOG
+from glamdring_core.bundle.manifest import write_bundle_manifest
+from glamdring_core.bundle.policy_meta import MAX_WEIGHTS_BYTES, POLICY_META, POLICY_WEIGHTS
 from glamdring_core.bundle.record import RunResult
+from glamdring_core.env.gaits import classify
+from glamdring_core.env.observation import ANG_VEL_SCALE, OBS_CLIP, QD_SCALE, observation_dim, observation_layout
+from glamdring_core.evaluation.rollouts import evaluate_with_trace
+from glamdring_core.extend import registry as plugins
 from glamdring_core.judge.feasibility import Feasibility, payload_margin
-from glamdring_core.judge.ranking import objective_metrics
+from glamdring_core.judge.ranking import objective_metrics, score_with_actuators
+from glamdring_core.pipeline.design_search import front_entries
+from glamdring_core.report import plots
+from glamdring_core.report.front_plot import plot_pareto
+from glamdring_core.report.html import write_html
+from glamdring_core.report.markdown import render_report
 from glamdring_core.robot.design import LinkBounds
 from glamdring_core.sim.backend import SimConfig
+from glamdring_core.sim.terrain import mjcf_with_terrain
+from glamdring_core.training.group_job import job_evaluation_options
+from glamdring_core.training.log import plot_groups
+from glamdring_core.training.log import summarise as summarise_training
+from glamdring_core.training.onnx_export import export_actor
+from glamdring_core.training.policy_files import load_policy, write_sb3_zip
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
     from glamdring_core.evaluation.rollouts import VariantMetrics
@@ -37,7 +55,6 @@ BUNDLE_FILES = ("result.json", "robot.xml", "robot.urdf", "policy.zip", "policy.
 
 def group_training_logs(out: Path) -> dict[int, dict[str, Any]]:
     """Each group's ``training.json`` of a run directory, by group index (groups without one are left out)."""
-    from glamdring_core.base.errors import BundleError
 
     logs = {}
     for path in sorted((Path(out) / "groups").glob("g*/training.json")):
@@ -49,7 +66,6 @@ def group_training_logs(out: Path) -> dict[int, dict[str, Any]]:
 
 
 def _gait(phases: list[float]) -> dict[str, Any]:
-    from glamdring_core.env.gaits import classify
 
     match = classify(phases)
     return {"phases": [float(p) for p in phases], "nearest": match.gait, "distance": float(match.distance),
@@ -64,7 +80,6 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
     ``search``: the design search's stages, None for the paper's pipeline; ``verification``: the chosen design's
     simulated payload margin and randomised evaluation, :func:`glamdring_core.verify.verification.verify_design`;
     ``gate``: the robust-feasibility verdicts, :class:`glamdring_core.verify.verification.RobustnessGate`)."""
-    from glamdring_core.training.log import summarise as summarise_training
 
     objective_name = ctx.spec.task.objective
     t = ctx.spec.task
@@ -146,7 +161,6 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
 def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, Any],
                   chosen: Refined | None) -> dict[str, Any]:
     """``screen``, ``finalists`` and ``choice`` of ``result.json`` (design search)."""
-    from glamdring_core.judge.ranking import score_with_actuators
 
     t = ctx.spec.task
     errors = [abs(e["estimated_cot"] / e["rebuilt_cot"] - 1.0) for e in search["errors"]
@@ -171,7 +185,6 @@ def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, A
     if chosen is not None:
         mine = next(f for f in finalists if f["variant"] == chosen.variant)
         others = [f for f in finalists if f is not mine and f["score"] is not None]
-        from glamdring_core.extend import registry as plugins
 
         sign = -1.0 if plugins.registry("objective").get(t.objective).direction == "max" else 1.0
         others.sort(key=lambda f: sign * f["score"])
@@ -211,7 +224,6 @@ def summary_text(result: RunResult) -> str:
 
 def onnx_metadata(meta: dict[str, Any], job: Any) -> dict[str, Any]:
     """What ``policy.onnx`` records about its input and output (``glamdring_*`` metadata keys)."""
-    from glamdring_core.env.observation import ANG_VEL_SCALE, OBS_CLIP, QD_SCALE, observation_dim, observation_layout
 
     obs_dim, action_dim = int(meta["obs_dim"]), int(meta["action_dim"])
     controller_dim = obs_dim - observation_dim(0, action_dim)
@@ -230,12 +242,9 @@ def onnx_metadata(meta: dict[str, Any], job: Any) -> dict[str, Any]:
 def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search: dict[str, Any] | None = None) -> Path:
     """Write robot files, policy files, plots, ``report.md``, ``report.html`` and finally ``result.json`` into ``ctx.out`` (with a
     design search also ``front.json`` and ``pareto.png``)."""
-    from glamdring_core.report import plots
 
     out = ctx.out
     if search is not None:
-        from glamdring_core.pipeline.design_search import front_entries
-        from glamdring_core.report.front_plot import plot_pareto
 
         front = front_entries(search["bodies"], search["rebuilt"])
         write_json(out / "front.json", front)
@@ -247,14 +256,10 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         selected = idx
         acts_for_plot = dict(acts)
         robot = job.robots[0]
-        from glamdring_core.sim.terrain import mjcf_with_terrain
 
         write_text(out / "robot.xml", mjcf_with_terrain(
             robot.to_mjcf(friction=SimConfig().friction, timestep=job.cfg.physics_dt, standalone=True), job.terrain))
         write_text(out / "robot.urdf", robot.to_urdf())
-        from glamdring_core.bundle.policy_meta import MAX_WEIGHTS_BYTES, POLICY_META, POLICY_WEIGHTS
-        from glamdring_core.training.onnx_export import export_actor
-        from glamdring_core.training.policy_files import load_policy, write_sb3_zip
 
         src = Path(policy_dir)
         load_policy(src)  # verify the cached weights and metadata before publishing them
@@ -264,8 +269,6 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         write_sb3_zip(policy, job.cfg, out / "policy.zip")
         export_actor(policy, out / "policy.onnx", onnx_metadata(meta, job))
         write_json(out / "design_robot.json", {"variant": idx, "actuators": {j: acts[j].name for j in ctx.family.joint_types}})
-        from glamdring_core.evaluation.rollouts import evaluate_with_trace
-        from glamdring_core.training.group_job import job_evaluation_options
 
         _, trace = evaluate_with_trace([robot], policy, job.band, **{**job_evaluation_options(job), "eval_seconds": 3.0})
         g = result.gait
@@ -284,16 +287,12 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         plots.plot_robustness(out / "robustness.png", result.robustness, t.v_min, t.v_max, t.p_max)
     logs = group_training_logs(out)
     if logs:
-        from glamdring_core.training.log import plot_groups
 
         plot_groups(out / "training.png", logs)
-    from glamdring_core.report.html import write_html
-    from glamdring_core.report.markdown import render_report
 
     write_text(out / "report.md", render_report(result))
     write_html(result, out)  # one self-contained page: the figures above embedded
     write_json(out / "result.json", result.to_dict())
-    from glamdring_core.bundle.manifest import write_bundle_manifest
 
     write_bundle_manifest(out, ctx.init)  # last: lists every artefact above with its size and SHA-256
     return out / "result.json"

@@ -7,6 +7,8 @@ neither imports the other's internals.
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -18,16 +20,19 @@ from glamdring_core.actuators.model import Actuator, Catalog
 from glamdring_core.base import schemas
 from glamdring_core.base.atomic_io import read_json, write_json
 from glamdring_core.base.errors import BundleError
+from glamdring_core.bundle.policy_meta import POLICY_META, POLICY_WEIGHTS
 from glamdring_core.env.reward import Band, RewardConfig
 from glamdring_core.env.vec_env import EnvConfig
 from glamdring_core.evaluation.rollouts import VariantMetrics
 from glamdring_core.judge.feasibility import check_with_actuators
 from glamdring_core.judge.ranking import better_or_equal, score_with_actuators
 from glamdring_core.robot.description import RobotDescription
-from glamdring_core.robot.design import Body, LinkBounds, Morphology, nominal_actuators
+from glamdring_core.robot.design import Body, LinkBounds, Morphology, PDGains, nominal_actuators
+from glamdring_core.robot.family import family_for
 from glamdring_core.spec.loader import Spec
-from glamdring_core.training.group_job import GroupJob, evaluate_job
+from glamdring_core.training.group_job import GroupJob, evaluate_job, variant_dir
 from glamdring_core.training.group_training import train_group
+from glamdring_core.training.policy_files import load_policy
 from glamdring_core.training.prior import InitChoice, Prior
 
 
@@ -92,7 +97,6 @@ class Context:
     @property
     def family(self) -> Any:
         """The spec's robot family (:class:`~glamdring_core.robot.family.RobotFamily`, ``[robot] family``)."""
-        from glamdring_core.robot.family import family_for
 
         return family_for(self.spec.robot, self.spec.source)
 
@@ -126,7 +130,6 @@ class Context:
 def robot_for(ctx: Context, v: Variant, actuators: Mapping[str, Any] | None = None, payload: float | None = None) -> RobotDescription:
     """The robot description of a variant: with ``actuators``, else the motors it was built with, else the nominal
     ones (before assignment)."""
-    from glamdring_core.robot.design import PDGains
 
     if actuators is not None:
         acts = actuators
@@ -152,8 +155,6 @@ def tuned_variant(ctx: Context, index: int, morph: Morphology, group: int, actua
 def variant_policy_dir(group_out: str | Path, variant: int) -> Path:
     """The policy that drives ``variant`` of the group trained in ``group_out``: its own best checkpoint when the
     training kept one (``GroupJob.variant_ids``), else the group's."""
-    from glamdring_core.bundle.policy_meta import POLICY_META, POLICY_WEIGHTS
-    from glamdring_core.training.group_job import variant_dir
 
     own = variant_dir(group_out, variant)
     return own if (own / POLICY_WEIGHTS).exists() and (own / POLICY_META).exists() else Path(group_out)
@@ -210,8 +211,6 @@ def refine_key(variant: int, actuators: Mapping[str, Actuator], joint_types: Seq
 def refine_dir(ctx: Context, variant: int, actuators: Mapping[str, Actuator]) -> Path:
     """``refine/vNNN-<digest of the motor names>``: keyed by variant *and* motors, so a resumed run whose
     assignment changed never reuses another motor set's refinement."""
-    import hashlib
-    import json
 
     key = refine_key(variant, actuators, ctx.family.joint_types)
     digest = hashlib.sha256(json.dumps(key["actuators"], sort_keys=True).encode()).hexdigest()[:10]
@@ -253,7 +252,6 @@ class Refined:
 
 def evaluate_policy(job: GroupJob, policy_dir: Path) -> VariantMetrics:
     """The job's deterministic evaluation of its (first) robot under the policy in ``policy_dir``."""
-    from glamdring_core.training.policy_files import load_policy
 
     policy, _ = load_policy(policy_dir)
     return evaluate_job(job, policy)[0]

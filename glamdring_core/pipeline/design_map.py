@@ -22,7 +22,17 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core.base.atomic_io import check_out_path, write_json
 from glamdring_core.base.errors import BundleError, GlamdringError
+from glamdring_core.base.figures import finish, subplots
+from glamdring_core.bundle.load import load_result, observation_bounds
+from glamdring_core.bundle.policy_meta import read_policy_meta
+from glamdring_core.env.gaits import classify
+from glamdring_core.judge.feasibility import check_variant
+from glamdring_core.pipeline.context import Context, robot_for, tuned_variant
+from glamdring_core.pipeline.screen import evaluate_robots
+from glamdring_core.robot.design import EmptyDesignSpaceError, Morphology, nominal_actuators
+from glamdring_core.training.prior import PRIOR_FILE, load_prior, shipped_prior_dir
 
 MAP_FILE = "map.json"
 MAP_INFO = "map_info.json"
@@ -46,8 +56,6 @@ class MapPolicy:
 
 def map_policy(source: str) -> MapPolicy:
     """``prior`` (the shipped prior), a pretrain output directory, or a run directory with a policy."""
-    from glamdring_core.bundle.policy_meta import read_policy_meta
-    from glamdring_core.training.prior import PRIOR_FILE, load_prior, shipped_prior_dir
 
     if source == "prior" or (Path(source) / PRIOR_FILE).exists():
         directory = shipped_prior_dir() if source == "prior" else Path(source)
@@ -55,7 +63,6 @@ def map_policy(source: str) -> MapPolicy:
             raise GlamdringError("--policy prior: no prior is shipped with this installation")
         prior = load_prior(directory)
         return MapPolicy(f"prior ({directory})", directory, prior.observation_bounds, prior.ranges.action_mode)
-    from glamdring_core.bundle.load import load_result, observation_bounds
 
     d = Path(source)
     result = load_result(d)
@@ -76,11 +83,6 @@ def grid_points(bounds: Any, n: int) -> list[tuple[float, float]]:
 def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, policy: str = "prior",
                      workers: int | None = None, backend: str = "mujoco") -> dict[str, Any]:
     """Evaluate ``policy`` over the spec's link box (see the module docstring); returns the ``--json`` document."""
-    from glamdring_core.base.atomic_io import check_out_path, write_json
-    from glamdring_core.env.gaits import classify
-    from glamdring_core.judge.feasibility import check_variant
-    from glamdring_core.pipeline.context import Context, robot_for, tuned_variant
-    from glamdring_core.robot.design import EmptyDesignSpaceError, Morphology, nominal_actuators
 
     if isinstance(grid, bool) or not isinstance(grid, int) or not 2 <= grid <= 64:
         raise GlamdringError(f"--grid {grid}: allowed an integer in [2, 64]")
@@ -105,7 +107,6 @@ def map_design_space(spec: Any, out: str | Path, grid: int = DEFAULT_GRID, polic
                "bounds": source.observation_bounds, "seed": 0, "physics_dt": cfg.physics_dt,
                "control_dt": cfg.control_dt, "action_mode": source.action_mode,
                "controller": spec.controller.name}
-    from glamdring_core.pipeline.screen import evaluate_robots
 
     metrics = evaluate_robots(robots, source.directory, ctx.band, options, workers)
     t = spec.task
@@ -154,7 +155,6 @@ def plot_map(path: Path | None, cells: list[dict[str, Any]], grid: int, info: di
     """``map.png``: velocity, max actuator power, upright and feasible over the box, with the overlay."""
     from matplotlib.colors import ListedColormap
 
-    from glamdring_core.base.figures import finish, subplots
 
     up = np.array([c["upper"] for c in cells]).reshape(grid, grid)
     lo = np.array([c["lower"] for c in cells]).reshape(grid, grid)

@@ -27,15 +27,29 @@ from typing import TYPE_CHECKING, Any
 import attrs
 import numpy as np
 
+from glamdring_core.actuators.assignment import Assignment
 from glamdring_core.actuators.model import Actuator
 from glamdring_core.base import schemas
 from glamdring_core.base.atomic_io import read_json, write_json
+from glamdring_core.base.pareto import pareto_mask
 from glamdring_core.evaluation.rollouts import VariantMetrics
 from glamdring_core.extend import registry as plugins
 from glamdring_core.judge.feasibility import Feasibility, Reason, check_with_actuators, summarise
 from glamdring_core.judge.motor_sets import Limits, MotorSetEstimate, best_motor_set, non_dominated, price_motor_sets
+from glamdring_core.judge.ranking import rank as rank_items
+from glamdring_core.judge.ranking import score_with_actuators
+from glamdring_core.pipeline.context import (
+    evaluate_policy,
+    refine,
+    refine_entry,
+    robot_for,
+    trained_policy_dir,
+    tuned_variant,
+    zero_shot,
+)
 from glamdring_core.pipeline.screen import evaluate_robots, screen_points
 from glamdring_core.robot.design import LinkBounds, Morphology, nominal_actuators
+from glamdring_core.training.group_training import train_group
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
     from glamdring_core.pipeline.context import Context, Refined, Variant
@@ -108,7 +122,6 @@ def init_policy_dir(ctx: Context) -> str | None:
 def stage_screen(ctx: Context, bounds: LinkBounds, say: Callable[[str], None]) -> tuple[list[Screened], float]:
     """The screen (cached in ``screen.json``): N bodies, nominal motors, zero-shot; returns them priced and the
     evaluation's wall time (s; 0 when read from the cache)."""
-    from glamdring_core.pipeline.context import robot_for, tuned_variant
 
     path = ctx.out / SCREEN_FILE
     nominal = nominal_actuators(ctx.family.joint_types, ctx.spec.catalog.name)
@@ -147,7 +160,6 @@ def stage_rebuild(ctx: Context, bounds: LinkBounds, bodies: list[Screened],
     """The as-built check (cached in ``screen_rebuilt.json``): the best REBUILD_FACTOR·K bodies rebuilt with their
     chosen set and evaluated again, re-priced on that gait. Returns them and, per body, the first-pass estimate
     against the rebuilt evaluation of the same set."""
-    from glamdring_core.pipeline.context import robot_for, tuned_variant
 
     path = ctx.out / REBUILT_FILE
     top = ranked(ctx, bodies)[:REBUILD_FACTOR * ctx.spec.k]
@@ -208,7 +220,6 @@ def pick_candidates(ctx: Context, rebuilt: list[Screened], bodies: list[Screened
 def candidate_variants(ctx: Context, chosen: list[Screened]) -> list[Variant]:
     """The candidates as variants built with their chosen motors (nominal where none is feasible), PD re-tuned,
     grouped by total leg length in groups of ``group_size``."""
-    from glamdring_core.pipeline.context import tuned_variant
 
     g = ctx.spec.search.group_size
     nominal = nominal_actuators(ctx.family.joint_types, ctx.spec.catalog.name)
@@ -241,8 +252,6 @@ def revisit(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics]
     (:func:`glamdring_core.pipeline.context.zero_shot`) until it stops changing (cached in ``revisit.json``). A set
     chosen on the estimate that the gait fails as built, where the set it was built with passes, is not taken: the
     candidate keeps the motors it passes with."""
-    from glamdring_core.judge.ranking import score_with_actuators
-    from glamdring_core.pipeline.context import zero_shot
 
     t = ctx.spec.task
     out: list[AsBuilt] = []
@@ -289,7 +298,6 @@ def finalist_order(ctx: Context, as_built: list[AsBuilt]) -> list[int]:
 def front_entries(bodies: Sequence[Screened], rebuilt: Sequence[Screened]) -> list[dict[str, Any]]:
     """``front.json``: every screened body × each motor set of its own front (as re-priced on the rebuilt gait for
     the bodies checked as built), with the global Pareto front over (CoT ↓, velocity ↑, cost ↓) flagged."""
-    from glamdring_core.base.pareto import pareto_mask
 
     as_built = {b.index: b for b in rebuilt}
     rows: list[dict[str, Any]] = []
@@ -311,8 +319,6 @@ def front_entries(bodies: Sequence[Screened], rebuilt: Sequence[Screened]) -> li
 
 def refine_training(args: tuple[GroupJob, str]) -> None:
     """Worker entry point (picklable): Refine's warm-start fine-tuning of one candidate and its evaluation."""
-    from glamdring_core.pipeline.context import evaluate_policy
-    from glamdring_core.training.group_training import train_group
 
     job, source = args
     out = Path(job.out_dir)
@@ -324,7 +330,6 @@ def train_refines_in_parallel(ctx: Context, indices: list[int], variants: list[V
                                motors: Mapping[int, Mapping[str, str]], bounds: LinkBounds) -> None:
     """Run the fine-tunings of several finalists at once on the local executor's workers (:func:`refine` then finds
     them done); with another executor, or one finalist, :func:`refine` trains each in turn."""
-    from glamdring_core.pipeline.context import trained_policy_dir, zero_shot
 
     if ctx.executor != "local":
         return
@@ -343,7 +348,6 @@ def objective_assignment(ctx: Context, variants: list[Variant], metrics: list[Va
     """Each feasible verdict's motors replaced by the set the objective scores best on the variant's gait
     (:mod:`glamdring_core.judge.motor_sets`; an estimate, checked as built by the as-built re-ranking and Refine); a
     variant no set fits (e.g. over ``max_cost_usd``) becomes infeasible."""
-    from glamdring_core.actuators.assignment import Assignment
 
     out = []
     for v, m, f in zip(variants, metrics, verdicts, strict=True):
@@ -366,10 +370,6 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     """Design search after training: motor revisit, then Refine of the ``finalists`` best as built; the best
     feasible finalist (that the robustness ``gate`` accepts, :class:`~glamdring_core.verify.verification.RobustnessGate`)
     is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
-    from glamdring_core.actuators.assignment import Assignment
-    from glamdring_core.judge.ranking import rank as rank_items
-    from glamdring_core.judge.ranking import score_with_actuators
-    from glamdring_core.pipeline.context import refine, refine_entry
 
     t = ctx.spec.task
     as_built = revisit(ctx, variants, metrics, bounds, say)

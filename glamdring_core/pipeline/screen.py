@@ -13,8 +13,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.stats import qmc
 
+from glamdring_core.evaluation.rollouts import VariantMetrics, evaluate_variants
+from glamdring_core.extend import registry as plugins
 from glamdring_core.robot.design import LinkBounds, Morphology
+from glamdring_core.training.policy_files import load_policy
+from glamdring_core.training.ppo import set_torch_threads
 
 #: Robots per vectorised evaluation env: large enough that the policy's batched forward pass and the fused physics
 #: step dominate, small enough that chunks spread over the workers and report progress.
@@ -26,7 +31,6 @@ MAX_SCREEN = 4096
 def screen_points(bounds: LinkBounds, n: int, seed: int, rules: Any) -> list[Morphology]:
     """``n`` admissible bodies spread over ``bounds``: the first ``n`` admissible points of a scrambled 2-D Sobol
     sequence seeded with ``seed`` (low discrepancy: any prefix covers the box evenly; a different seed shifts it)."""
-    from scipy.stats import qmc
 
     if n <= 0:
         return []
@@ -47,9 +51,6 @@ def evaluate_chunk(args: tuple) -> list[dict[str, Any]]:
     """Worker entry point (picklable): evaluate ``robots`` under the policy in ``policy_dir`` (None: the CPG's
     initial parameters, no policy)."""
     robots, policy_dir, band, options = args
-    from glamdring_core.evaluation.rollouts import evaluate_variants
-    from glamdring_core.training.policy_files import load_policy
-    from glamdring_core.training.ppo import set_torch_threads
 
     set_torch_threads(1)
     if policy_dir is None:
@@ -63,8 +64,6 @@ def evaluate_robots(robots: Sequence[Any], policy_dir: str | Path | None, band: 
     """Deterministic evaluations (:class:`~glamdring_core.evaluation.rollouts.VariantMetrics`, in order) of ``robots`` under
     the policy in ``policy_dir``, in chunks of :data:`CHUNK` over the local executor's workers. ``options`` are
     :func:`~glamdring_core.evaluation.rollouts.evaluate_variants` keyword options."""
-    from glamdring_core.evaluation.rollouts import VariantMetrics
-    from glamdring_core.extend import registry as plugins
 
     if not robots:
         return []

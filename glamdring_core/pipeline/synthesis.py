@@ -31,6 +31,9 @@ from glamdring_core.extend import registry as plugins
 from glamdring_core.judge.feasibility import Feasibility, check_variant, check_with_actuators, summarise
 from glamdring_core.judge.ranking import assigned_actuators, rank_feasible, score_with_actuators
 from glamdring_core.judge.ranking import rank as rank_items
+from glamdring_core.pipeline import bundle_writer as results
+from glamdring_core.pipeline import design_search as ds
+from glamdring_core.pipeline.bundle_writer import summary_text
 from glamdring_core.pipeline.context import (
     Context,
     Refined,
@@ -44,12 +47,17 @@ from glamdring_core.pipeline.context import (
     variant_policy_dir,
     zero_shot,
 )
+from glamdring_core.pipeline.design_search import objective_assignment
+from glamdring_core.report.markdown import render_report
 from glamdring_core.robot.design import EmptyDesignSpaceError, LinkBounds, Morphology, nominal_actuators
 from glamdring_core.spec.fingerprint import check_run_dir
 from glamdring_core.spec.loader import Spec
 from glamdring_core.training.group_job import GroupJob, evaluate_each, evaluate_job
 from glamdring_core.training.group_training import train_group
+from glamdring_core.training.policy_files import load_policy
 from glamdring_core.training.prior import resolve_init
+from glamdring_core.training.remote import run_shipped
+from glamdring_core.verify.verification import RobustnessGate, verify_design
 
 # ------------------------------------------------------------------------------------------------------------------
 # data
@@ -114,7 +122,6 @@ def stage_candidates(ctx: Context, bounds: LinkBounds,
     outputs, :mod:`glamdring_core.pipeline.design_search`), else the paper's K Latin-hypercube variants (and None)."""
     if ctx.spec.screen <= 0:
         return stage_variants(ctx, bounds), None
-    from glamdring_core.pipeline import design_search as ds
 
     bodies, screen_wall = ds.stage_screen(ctx, bounds, say)
     rebuilt, errors = ds.stage_rebuild(ctx, bounds, bodies, say)
@@ -156,7 +163,6 @@ def train_and_evaluate(job: GroupJob) -> list[dict[str, Any]]:
                               "delete it to re-evaluate the group")
         return cached
     train_group(job)
-    from glamdring_core.training.policy_files import load_policy
 
     if job.variant_ids:
         metrics = [evaluate_each(attrs.evolve(job, robots=(robot,)), load_policy(variant_policy_dir(out, vid))[0])[0]
@@ -179,7 +185,6 @@ def run_group_jobs(executor: Any, jobs: Sequence[GroupJob], progress: bool) -> l
     directory on its worker and ships the files back into ``out_dir``, each as it finishes
     (:func:`glamdring_core.training.remote.run_shipped`); the others write ``out_dir`` themselves."""
     if getattr(executor, "ships_results", False):
-        from glamdring_core.training.remote import run_shipped
 
         return run_shipped(executor, train_and_evaluate, jobs, progress)
     return executor.map(train_and_evaluate, list(jobs))
@@ -246,7 +251,6 @@ def stage_reselect(ctx: Context, ranked: list[int], variants: list[Variant], ver
 def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str = "local", workers: int | None = None,
                progress: bool = True, log: Callable[[str], None] | None = None) -> Outcome:
     """Run Algorithm 1 for ``spec`` into ``out`` (resuming finished stages) and write the result bundle."""
-    from glamdring_core.pipeline import bundle_writer as results
 
     say = log or (lambda s: None)
     out.mkdir(parents=True, exist_ok=True)
@@ -269,11 +273,9 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
         f"{spec.training_config.total_timesteps:,} steps per group ({spec.training.preset} preset)")
     metrics = stage_train_and_evaluate(ctx, variants, bounds)
     write_json(out / "evaluations.json", [m.to_dict() for m in metrics])
-    from glamdring_core.verify.verification import RobustnessGate
 
     gate = RobustnessGate(ctx, spec.task.robustness, spec.training_config.verify_episodes, say)
     if search is not None:
-        from glamdring_core.pipeline import design_search as ds
 
         chosen, ranked, verdicts, metrics, refine_log, summary = ds.search_refine(ctx, variants, metrics, bounds, say,
                                                                                   search, gate)
@@ -281,7 +283,6 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
         chosen, ranked, verdicts, refine_log, summary = _paper_refine(ctx, variants, metrics, bounds, say, gate)
     verification = None
     if chosen is not None:
-        from glamdring_core.verify.verification import verify_design
 
         verification = verify_design(ctx, chosen, spec.training_config.verify_episodes, say)
     result = results.build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary,
@@ -299,7 +300,6 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     spec = ctx.spec
     verdicts = stage_feasibility(ctx, metrics)
     if spec.search.assignment == "objective":
-        from glamdring_core.pipeline.design_search import objective_assignment
 
         verdicts = objective_assignment(ctx, variants, metrics, verdicts)
     summary = summarise(verdicts)
@@ -330,8 +330,6 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
 
 def _infeasible_without_variants(ctx: Context, why: str, wall: float) -> Outcome:
     """Result bundle for a spec whose admissible link box is empty (nothing to sample or train)."""
-    from glamdring_core.pipeline.bundle_writer import summary_text
-    from glamdring_core.report.markdown import render_report
 
     result = RunResult(status="infeasible", spec=ctx.spec.to_dict(), objective=ctx.spec.task.objective,
                        backend=ctx.backend, bounds=None, summary="0 variants: the admissible link box is empty",

@@ -10,13 +10,14 @@ from typing import Any
 
 import numpy as np
 
+from glamdring_core.base.figures import finish, subplots
+
 CUT = 2.5
 """The CoT axis ends at this multiple of the best CoT: the far, costly tail would squash the front."""
 
 
 def plot_pareto(path: Path | None, front: Sequence[dict[str, Any]], result: Any) -> Any:
     """Write the two-panel trade-off figure for ``front`` (``front.json`` rows) and ``result`` (its finalists)."""
-    from glamdring_core.base.figures import finish, subplots
 
     fig, (ax_v, ax_c) = subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
     rows = [r for r in front if r["cot"] is not None]

@@ -15,6 +15,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from glamdring_core.base.atomic_io import write_text
 from glamdring_core.base.layout import joint_type_label
 from glamdring_core.bundle.record import RunResult
 from glamdring_core.report.markdown import (
@@ -302,7 +303,6 @@ def render_html(result: RunResult, directory: str | Path, video_limit: int = MAX
 
 def write_html(result: RunResult, directory: str | Path) -> Path:
     """Write ``report.html`` into the bundle ``directory`` (atomically; never through a link) and return its path."""
-    from glamdring_core.base.atomic_io import write_text
 
     path = Path(directory) / REPORT_HTML
     write_text(path, render_html(result, directory))

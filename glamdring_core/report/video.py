@@ -23,9 +23,16 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 
+from glamdring_core.base.atomic_io import atomic_path, refuse_nul, refuse_special
 from glamdring_core.base.errors import GlamdringError
+from glamdring_core.base.limits import check_api
+from glamdring_core.bundle.artefacts import check_urdf
+from glamdring_core.bundle.deploy import Controller
+from glamdring_core.bundle.load import ROBOT_ARTEFACTS, joint_layout, verify
+from glamdring_core.extend.registry import registry
 
 #: Default video size (px) and frame rate (frames/s).
 WIDTH, HEIGHT, FPS = 640, 360, 30
@@ -38,7 +45,6 @@ MUJOCO_GL_PLATFORMS = ("egl", "osmesa")
 def trajectory(directory: str | Path, seconds: float, fps: int) -> tuple[np.ndarray, float, dict[str, Any]]:
     """(poses (F, 19) — free-joint qpos then the 12 joints —, frame period in s, rollout metrics) of the bundle's
     design walking for ``seconds`` (it keeps simulating after a fall, so the video shows it)."""
-    from glamdring_core.bundle.deploy import Controller
 
     d = Path(directory)
     ctrl = Controller.from_bundle(d)
@@ -49,7 +55,6 @@ def trajectory(directory: str | Path, seconds: float, fps: int) -> tuple[np.ndar
 
 def _write_video(frames: list[np.ndarray], path: Path, fps: float) -> Path:
     """MP4 (H.264, yuv420p, through imageio's ffmpeg plugin and the imageio-ffmpeg binary) or GIF (Pillow)."""
-    from glamdring_core.base.atomic_io import atomic_path
 
     with atomic_path(path) as tmp:
         if path.suffix.lower() == ".gif":
@@ -71,7 +76,6 @@ def _write_video(frames: list[np.ndarray], path: Path, fps: float) -> Path:
 
 def render_mujoco(xml: Path, poses: np.ndarray, path: Path, fps: float, width: int, height: int) -> Path:
     """Draw ``poses`` with MuJoCo's offscreen renderer (in this process: MUJOCO_GL must already be headless)."""
-    import mujoco
 
     model = mujoco.MjModel.from_xml_path(str(xml))
     model.vis.global_.offwidth, model.vis.global_.offheight = max(width, 640), max(height, 480)
@@ -91,7 +95,6 @@ def render_mujoco(xml: Path, poses: np.ndarray, path: Path, fps: float, width: i
 def painter(name: str, urdf: Path, width: int = WIDTH, height: int = HEIGHT) -> Any:
     """The registered painter ``name`` (``glamdring_register_painters``, :class:`glamdring_core.extend.contracts.Painter`)
     loaded with the robot of ``urdf``, drawing ``width`` × ``height`` frames."""
-    from glamdring_core.extend.registry import registry
 
     return registry("painter").get(name)(urdf, width, height)
 
@@ -130,10 +133,6 @@ def render_bundle(directory: str | Path, out: str | Path, seconds: float = 10.0,
     :param engine: ``auto`` (MuJoCo offscreen where a headless OpenGL works, else PyBullet's software renderer),
         ``mujoco`` or ``pybullet``.
     """
-    from glamdring_core.base.atomic_io import refuse_nul, refuse_special
-    from glamdring_core.base.limits import check_api
-    from glamdring_core.bundle.artefacts import check_urdf
-    from glamdring_core.bundle.load import ROBOT_ARTEFACTS, joint_layout, verify
 
     refuse_nul(out, "--out")
     d, path = Path(directory), Path(out)

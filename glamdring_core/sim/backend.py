@@ -21,9 +21,11 @@ from typing import Any, Protocol, runtime_checkable
 import attrs
 import numpy as np
 
+from glamdring_core.actuators.model import Actuator
 from glamdring_core.base.errors import FieldError
 from glamdring_core.base.layout import JointLayout
 from glamdring_core.robot.description import RobotDescription
+from glamdring_core.sim.terrain import SPAWN_Y
 
 
 def _positive(_inst: Any, attribute: attrs.Attribute, value: float) -> None:
@@ -203,7 +205,6 @@ class ActuatorBank:
     def _power_model(self) -> dict[str, np.ndarray] | None:
         """Per-(env, joint) constants of ``Actuator.electrical_power`` (efficiency η, η·Kt_joint, terminal resistance,
         regen) for a fused engine path, or None when some actuator computes its power another way."""
-        from glamdring_core.actuators.model import Actuator
 
         if not all(type(u).electrical_power is Actuator.electrical_power for u in self.unique):
             return None
@@ -410,7 +411,6 @@ class BatchBackend:
         pos[:, 2] = self.standing_height[idx]
         terrain = self.sim_config.terrain
         if noise > 0 and terrain is not None and not terrain.is_flat:
-            from glamdring_core.sim.terrain import SPAWN_Y
 
             pos[:, 1] = rng.uniform(-SPAWN_Y, SPAWN_Y, size=k)
         quat = np.zeros((k, 4))

@@ -19,7 +19,9 @@ from functools import lru_cache
 from typing import Any
 
 import attrs
+import mujoco
 import numpy as np
+from scipy.ndimage import gaussian_filter
 
 KINDS = ("flat", "rough", "slope")
 X_RANGE = (-2.0, 48.0)
@@ -109,7 +111,6 @@ class Terrain:
 
 @lru_cache(maxsize=8)
 def _surface(t: Terrain) -> np.ndarray:
-    from scipy.ndimage import gaussian_filter
 
     ny, nx = t.shape
     x = t.x
@@ -131,7 +132,6 @@ def add_to_mjspec(spec: Any, terrain: Terrain | None, friction: str | None = Non
     """Add ``terrain``'s heightfield to a ``mujoco.MjSpec`` (no change for flat ground): an ``hfield`` asset named
     ``terrain`` and a world geom of it that collides as the floor does, with the floor's ``friction`` (three
     numbers) when given; every plane of the world body is lowered to :attr:`Terrain.plane_height`."""
-    import mujoco
 
     if terrain is None or terrain.is_flat:
         return
@@ -160,7 +160,6 @@ def mjcf_with_terrain(xml: str, terrain: Terrain | None) -> str:
     """An MJCF document with ``terrain`` added (:func:`add_to_mjspec`); the text unchanged on flat ground."""
     if terrain is None or terrain.is_flat:
         return xml
-    import mujoco
 
     spec = mujoco.MjSpec.from_string(xml)
     add_to_mjspec(spec, terrain)
@@ -169,7 +168,6 @@ def mjcf_with_terrain(xml: str, terrain: Terrain | None) -> str:
 
 def compile_with_terrain(xml: str, terrain: Terrain | None) -> Any:
     """``mujoco.MjModel`` of an MJCF document on ``terrain``."""
-    import mujoco
 
     if terrain is None or terrain.is_flat:
         return mujoco.MjModel.from_xml_string(xml)

@@ -12,6 +12,8 @@ from typing import Any
 from glamdring_core.actuators.catalog import catalog_digest
 from glamdring_core.base.atomic_io import read_json, write_json
 from glamdring_core.base.errors import GlamdringError
+from glamdring_core.base.provenance import code_version
+from glamdring_core.base.schemas import FINGERPRINT
 from glamdring_core.spec.model import Spec
 
 #: Name of the file holding a run directory's fingerprint.
@@ -22,7 +24,6 @@ FINGERPRINT_FILE = "fingerprint.json"
 def fingerprint_inputs(spec: Spec, backend: str) -> dict[str, Any]:
     """Everything that determines the result: the resolved spec, the backend, the catalogue's content and the code
     version (:func:`glamdring_core.base.provenance.code_version`)."""
-    from glamdring_core.base.provenance import code_version
 
     return json.loads(json.dumps({"spec": {k: v for k, v in spec.to_dict().items() if k != "source"},
                                   "backend": backend, "catalog": catalog_digest(spec.catalog.name),
@@ -69,7 +70,6 @@ def check_run_dir(out: Path, spec: Spec, backend: str) -> None:
     fp = fingerprint(spec, backend)
     inputs = fingerprint_inputs(spec, backend)
     if path.exists():
-        from glamdring_core.base.schemas import FINGERPRINT
 
         recorded = read_json(path, FINGERPRINT)
         old = recorded["fingerprint"]

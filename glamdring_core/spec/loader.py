@@ -33,7 +33,10 @@ import attrs
 
 from glamdring_core.base.errors import SpecError
 from glamdring_core.base.inputs import read_limited, short
+from glamdring_core.base.limits import MAX_LAYER_SIZE, MAX_LAYERS
 from glamdring_core.env.gaits import INIT_GAITS
+from glamdring_core.extend import registry as plugins
+from glamdring_core.robot.family import family_for
 from glamdring_core.sim.terrain import KINDS as TERRAIN_KINDS
 from glamdring_core.spec.model import (
     BodySpec,
@@ -45,7 +48,7 @@ from glamdring_core.spec.model import (
     TaskSpec,
     TrainingSpec,
 )
-from glamdring_core.spec.presets import MAX_LAYER_SIZE, MAX_LAYERS, PRESETS, TrainingConfig
+from glamdring_core.spec.presets import PRESETS, TrainingConfig
 
 __all__ = ["BodySpec", "CatalogSpec", "ControllerSpec", "RobotSpec", "SearchSpec", "Spec", "TaskSpec", "TrainingSpec"]
 
@@ -338,7 +341,6 @@ PLUGIN_FIELDS = {"task.objective": "objective", "search.sampler": "sampler", "co
 
 def _check_registered(spec: Spec) -> None:
     """Every plugin name in the spec is registered (else :class:`SpecError` listing the available names)."""
-    from glamdring_core.extend import registry as plugins
 
     values = {"task.objective": spec.task.objective, "search.sampler": spec.search.sampler,
               "controller.name": spec.controller.name, "robot.family": spec.robot.family}
@@ -347,7 +349,6 @@ def _check_registered(spec: Spec) -> None:
         if values[field] not in names:
             raise SpecError(spec.source, field, values[field], "one of " + ", ".join(names),
                             f"unknown {kind}" + _suggest(values[field], names))
-    from glamdring_core.robot.family import family_for
 
     family_for(spec.robot, spec.source)  # a family that reads a robot file checks it here (SpecError)
 

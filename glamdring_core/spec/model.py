@@ -11,7 +11,9 @@ from typing import Any
 
 import attrs
 
+from glamdring_core.env.gaits import initial_phases
 from glamdring_core.robot.design import Body
+from glamdring_core.sim.terrain import Terrain
 from glamdring_core.spec.presets import PRESETS, TrainingConfig
 
 
@@ -57,7 +59,6 @@ class TaskSpec:
     @property
     def ground(self) -> Any:
         """The :class:`~glamdring_core.sim.terrain.Terrain` of the spec, None on flat ground."""
-        from glamdring_core.sim.terrain import Terrain
 
         if self.terrain == "flat":
             return None
@@ -176,7 +177,6 @@ class ControllerSpec:
     def initial_phases(self, seed: int) -> tuple[float, ...] | None:
         """Relative phases (cycles behind the first leg, one per leg) the controller starts from, or None for the
         controller's own start (the Hopf CPG's is trot, so a trot spec passes nothing)."""
-        from glamdring_core.env.gaits import initial_phases
 
         return None if self.init_gait == "trot" else initial_phases(self.init_gait, seed)
 

@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.base.progress import progress_bar
 from glamdring_core.bundle.policy_meta import (
     BEST_META,
     BEST_WEIGHTS,
@@ -28,6 +30,7 @@ from glamdring_core.bundle.policy_meta import (
     read_policy_meta,
 )
 from glamdring_core.env.reward import RewardConfig
+from glamdring_core.training.checkpoints import SelectionScore, score_checkpoint
 from glamdring_core.training.group_job import GroupJob, evaluate_each, evaluate_job, policy_extra, variant_dir
 from glamdring_core.training.policy_files import checkpoint_extra, save_policy
 from glamdring_core.training.ppo import exploration_cap
@@ -38,8 +41,6 @@ class Selector:
     the group and, with ``job.variant_ids``, the best of each variant on its own."""
 
     def __init__(self, job: GroupJob, log) -> None:
-        from glamdring_core.actuators.catalog import load_catalog
-        from glamdring_core.training.checkpoints import SelectionScore
 
         self.job = job
         self.log = log
@@ -54,7 +55,6 @@ class Selector:
                 self.variant_best[vid] = SelectionScore(*read_policy_meta(d)["selection"]["score"])
 
     def _keep_variant_bests(self, model, update: int, metrics: list) -> None:
-        from glamdring_core.training.checkpoints import score_checkpoint
 
         job = self.job
         for vid, m in zip(job.variant_ids, metrics, strict=True):
@@ -70,7 +70,6 @@ class Selector:
     def evaluate(self, model, update: int) -> bool:
         """Evaluate ``model``'s current policy on every variant (each on its own with ``job.variant_ids``, so that a
         variant's best is scored exactly as it is judged later); keep it as ``best`` when it scores higher."""
-        from glamdring_core.training.checkpoints import score_checkpoint
 
         job = self.job
         metrics = evaluate_each(job, model.policy) if job.variant_ids else evaluate_job(job, model.policy)
@@ -121,7 +120,6 @@ class Progress(BaseCallback):
         self.started = time.time()
         self.wall0 = log.rows["wall_seconds"][-1] if log.rows["wall_seconds"] else 0.0
         if self.progress:
-            from glamdring_core.base.progress import progress_bar
 
             self.bar = progress_bar(total=self.total, initial=self.model.num_timesteps, desc=f"group {job.group}", unit="step",
                             unit_scale=True, position=job.group, leave=True, dynamic_ncols=True)

@@ -24,6 +24,10 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core.extend import registry as plugins
+from glamdring_core.judge.feasibility import check_variant
+from glamdring_core.judge.ranking import objective_metrics
+
 
 @attrs.frozen(order=True)
 class SelectionScore:
@@ -40,9 +44,6 @@ class SelectionScore:
 def score_checkpoint(metrics: Sequence[Any], v_min: float, v_max: float, p_max: float, catalog: Any,
                      margin: float, objective: str) -> SelectionScore:
     """The :class:`SelectionScore` of one evaluation (a list of ``VariantMetrics``) of a group's policy."""
-    from glamdring_core.extend import registry as plugins
-    from glamdring_core.judge.feasibility import check_variant
-    from glamdring_core.judge.ranking import objective_metrics
 
     obj = plugins.registry("objective").get(objective)
     sign = 1.0 if obj.direction == "max" else -1.0

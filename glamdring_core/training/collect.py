@@ -16,13 +16,13 @@ import math
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
 
 def supported(model: Any) -> bool:
     """Whether :func:`collect_rollouts` computes what SB3 would for ``model`` (else SB3's loop is used)."""
-    from gymnasium import spaces
     from stable_baselines3.common.distributions import DiagGaussianDistribution
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.common.torch_layers import FlattenExtractor

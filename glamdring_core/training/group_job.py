@@ -11,7 +11,11 @@ from typing import TYPE_CHECKING, Any
 
 import attrs
 
+from glamdring_core.env.disturbance import RandomizationRanges
 from glamdring_core.env.reward import Band, RewardConfig
+from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
+from glamdring_core.evaluation.rollouts import evaluate_variants
+from glamdring_core.sim.backend import SimConfig
 from glamdring_core.spec.presets import TrainingConfig
 
 if TYPE_CHECKING:
@@ -33,7 +37,6 @@ def policy_extra(job: GroupJob) -> dict[str, Any]:
 def _env_config():
     """The default :class:`~glamdring_core.env.vec_env.EnvConfig`, imported on first use: the env module imports SB3, and
     reading a job's policy metadata must not."""
-    from glamdring_core.env.vec_env import EnvConfig
 
     return EnvConfig()
 
@@ -78,7 +81,6 @@ def evaluate_job(job: GroupJob, policy) -> list:
     """The deterministic evaluation (``settle_seconds`` + ``eval_seconds``) of every robot of ``job`` under
     ``policy``, with the job's backend, seed, time steps and action mode: what synthesis, checkpoint selection and
     ``glamdring train`` all report, so they agree exactly."""
-    from glamdring_core.evaluation.rollouts import evaluate_variants
 
     return evaluate_variants(list(job.robots), policy, job.band, **job_evaluation_options(job))
 
@@ -102,9 +104,6 @@ def evaluate_each(job: GroupJob, policy) -> list:
 
 def make_env(job: GroupJob, n_envs: int | None = None, seed_offset: int = 0):
     """The training VecEnv of a job."""
-    from glamdring_core.env.disturbance import RandomizationRanges
-    from glamdring_core.env.vec_env import CPGVecEnv
-    from glamdring_core.sim.backend import SimConfig
 
     sim = SimConfig(physics_dt=job.cfg.physics_dt, control_dt=job.cfg.control_dt, terrain=job.terrain)
     return CPGVecEnv(list(job.robots), n_envs or job.cfg.n_envs, job.band, job.reward,

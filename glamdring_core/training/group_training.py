@@ -18,7 +18,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from glamdring_core.base.atomic_io import atomic_path, read_json
 from glamdring_core.base.errors import BundleError
+from glamdring_core.base.schemas import TRAINING_LOG as TRAINING_LOG_SCHEMA
 from glamdring_core.bundle.policy_meta import (
     BEST_META,
     BEST_WEIGHTS,
@@ -29,7 +31,9 @@ from glamdring_core.bundle.policy_meta import (
     POLICY_WEIGHTS,
     read_policy_meta,
 )
+from glamdring_core.training.callbacks import Selector, training_callbacks
 from glamdring_core.training.group_job import GroupJob, evaluate_job, make_env, policy_extra, variant_dir
+from glamdring_core.training.log import TRAINING_LOG, TrainingLog, plot_training
 from glamdring_core.training.policy_files import (
     build_policy,
     load_policy,
@@ -61,11 +65,8 @@ __all__ = [
 
 def read_training_log(path: Path, n_variants: int, up_to_timesteps: int) -> Any:
     """A group's ``training.json`` restored for a resumed training (:class:`BundleError` when malformed)."""
-    from glamdring_core.base.atomic_io import read_json
-    from glamdring_core.base.schemas import TRAINING_LOG
-    from glamdring_core.training.log import TrainingLog
 
-    data = read_json(path, TRAINING_LOG)
+    data = read_json(path, TRAINING_LOG_SCHEMA)
     try:
         return TrainingLog.from_dict(data, n_variants, up_to_timesteps)
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
@@ -87,8 +88,6 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
     """
     from stable_baselines3.common.utils import set_random_seed
 
-    from glamdring_core.training.callbacks import Selector, training_callbacks
-    from glamdring_core.training.log import TRAINING_LOG, TrainingLog, plot_training
 
     out = Path(job.out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -148,7 +147,6 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
             load_weights_into(model.policy, out / BEST_WEIGHTS)
     log.write(out)
     plot_training(out / "training.png", log.to_dict(), title=f"group {job.group}")
-    from glamdring_core.base.atomic_io import atomic_path
 
     with atomic_path(out / "policy.zip") as tmp:  # SB3 format for SB3 users; glamdring itself never loads it
         model.save(str(tmp))

@@ -16,11 +16,15 @@ episode ends only every few updates per env, so one update alone holds too few e
 
 from __future__ import annotations
 
+import json
 from collections import deque
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from glamdring_core.base.atomic_io import write_text
+from glamdring_core.base.figures import finish, subplots
 
 WINDOW_EPISODES = 64
 """Rolling window (finished training episodes) of the group's per-update diagnostics."""
@@ -112,9 +116,7 @@ class TrainingLog:
     def write(self, directory: Path) -> Path:
         """Write ``training.json`` atomically, compact (it is rewritten after every update: ≈ 10 ms at 700
         updates, where indented JSON through the generic cleaner took 0.12 s)."""
-        import json
 
-        from glamdring_core.base.atomic_io import write_text
 
         path = Path(directory) / TRAINING_LOG
         try:
@@ -135,7 +137,6 @@ MAX_PLOTTED_VARIANTS = 8
 def plot_training(path: Path | None, log: dict[str, Any], title: str = "") -> Any:
     """``training.png``: fall fraction, episode length, upright velocity and power per update, group and variants."""
 
-    from glamdring_core.base.figures import finish, subplots
 
     steps = np.asarray(log.get("timesteps", []), dtype=float) / 1e6
     fig, axes = subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
@@ -192,7 +193,6 @@ def empty_reason(logs: dict[int, dict[str, Any]]) -> str:
 def plot_groups(path: Path | None, logs: dict[int, dict[str, Any]]) -> Any:
     """The bundle's ``training.png``: every group's learning curves (fall fraction, episode length, velocity,
     power) on shared axes, with each group's selected checkpoint marked."""
-    from glamdring_core.base.figures import finish, subplots
 
     fig, axes = subplots(1, 4, figsize=(16, 3.6), constrained_layout=True)
     for gi, (group, log) in enumerate(sorted(logs.items())):

@@ -12,6 +12,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from glamdring_core.base.atomic_io import atomic_path
+
 
 def export_actor(policy, path: Path, metadata: Mapping[str, Any] | None = None) -> Path:
     """Write ``policy``'s deterministic actor to ``path`` (ONNX opset 17); ``metadata`` (JSON-able values) is stored
@@ -31,7 +33,6 @@ def export_actor(policy, path: Path, metadata: Mapping[str, Any] | None = None) 
     actor = Actor(policy).eval()
     obs_dim = int(policy.observation_space.shape[0])
     dummy = torch.zeros(1, obs_dim, dtype=torch.float32)
-    from glamdring_core.base.atomic_io import atomic_path
 
     with atomic_path(path) as tmp, torch.no_grad():
         torch.onnx.export(actor, (dummy,), str(tmp), input_names=["obs"], output_names=["action"],

@@ -7,11 +7,15 @@ SB3 users; glamdring never loads it.
 
 from __future__ import annotations
 
+import stat
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
+from glamdring_core.base.atomic_io import atomic_path, write_json
 from glamdring_core.base.errors import BundleError
 from glamdring_core.bundle.policy_meta import (
     CHECKPOINT_META,
@@ -40,7 +44,6 @@ def save_policy(model, directory: Path, weights: str = POLICY_WEIGHTS, meta_name
         "num_timesteps": int(model.num_timesteps),
         **(extra or {}),
     }
-    from glamdring_core.base.atomic_io import atomic_path, write_json
 
     with atomic_path(directory / weights) as tmp_w:
         save_file(state, str(tmp_w))
@@ -49,7 +52,6 @@ def save_policy(model, directory: Path, weights: str = POLICY_WEIGHTS, meta_name
 
 def load_state_dict(path: Path) -> dict:
     """Load tensors from a safetensors file without unpickling; anything else is refused with a clear message."""
-    import stat
 
     from safetensors import SafetensorError
     from safetensors.torch import load_file
@@ -89,7 +91,6 @@ def load_weights_into(policy: Any, path: Path) -> None:
 def build_policy(meta: dict[str, Any]):
     """An SB3 ``ActorCriticPolicy`` with the architecture of ``meta`` (no weights loaded)."""
     import torch
-    from gymnasium import spaces
     from stable_baselines3.common.policies import ActorCriticPolicy
 
     obs_space = spaces.Box(-np.inf, np.inf, (meta["obs_dim"],), np.float32)
@@ -149,12 +150,10 @@ def write_sb3_zip(policy: Any, cfg: TrainingConfig, path: Path) -> Path:
     (atomically, never through a link): a plain ``stable_baselines3.PPO`` with the run's PPO settings as constants,
     so SB3 users can ``PPO.load`` it without glamdring installed. The bundle's zip is always rebuilt this way from
     the safetensors weights, never copied from a cache, so what SB3 users load is exactly what glamdring verified."""
-    import gymnasium as gym
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from glamdring_core.base.atomic_io import atomic_path
 
     class _Spaces(gym.Env):
         observation_space = policy.observation_space

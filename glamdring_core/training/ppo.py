@@ -14,6 +14,7 @@ import math
 import os
 
 from glamdring_core.spec.presets import TrainingConfig
+from glamdring_core.training import collect as ppo_loop
 
 
 def set_torch_threads(n: int) -> None:
@@ -127,7 +128,6 @@ def _ppo_class():
         applies; False: SB3's own loop."""
 
         def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:
-            from glamdring_core.training import collect as ppo_loop
 
             if self.lean_rollouts and ppo_loop.supported(self):
                 return ppo_loop.collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps)

@@ -35,7 +35,25 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core.actuators.catalog import catalog_digest, load_catalog
+from glamdring_core.base.atomic_io import RunLock, check_out_path, clean_json, read_json, refuse_nul, write_json
 from glamdring_core.base.errors import BundleError, GlamdringError
+from glamdring_core.base.provenance import provenance
+from glamdring_core.base.schemas import PRETRAIN_SETTINGS, PRIOR
+from glamdring_core.bundle.manifest import verify_bundle, write_manifest
+from glamdring_core.bundle.policy_meta import CHECKPOINT_META, CHECKPOINT_WEIGHTS, read_policy_meta
+from glamdring_core.env.reward import Band, RewardConfig
+from glamdring_core.env.vec_env import EnvConfig
+from glamdring_core.extend import registry as plugins
+from glamdring_core.robot.design import Morphology, nominal_actuators
+from glamdring_core.robot.family import family_for
+from glamdring_core.spec.loader import bundled_spec, load_spec
+from glamdring_core.training.callbacks import training_callbacks
+from glamdring_core.training.group_job import GroupJob, make_env
+from glamdring_core.training.group_training import read_training_log
+from glamdring_core.training.log import TRAINING_LOG, TrainingLog, plot_training
+from glamdring_core.training.policy_files import load_policy, load_weights_into, restore_return_stats, save_policy
+from glamdring_core.training.ppo import make_ppo, set_torch_threads, wrap_for_training
 
 PRIOR_FILE = "prior.json"
 #: The artefacts of a pretrain output, verified against its manifest on every read (:func:`load_prior`).
@@ -119,10 +137,6 @@ class Prior:
 
 def load_prior(directory: str | Path) -> Prior:
     """A pretrain output directory (``prior.json`` + policy files), checked (:class:`BundleError` otherwise)."""
-    from glamdring_core.base.atomic_io import read_json, refuse_nul
-    from glamdring_core.base.schemas import PRIOR
-    from glamdring_core.bundle.manifest import verify_bundle
-    from glamdring_core.training.policy_files import load_policy
 
     refuse_nul(directory, "prior directory")
     d = Path(directory)
@@ -147,7 +161,6 @@ def _close(a: float, b: float, rel: float = 1e-6) -> bool:
 
 def incompatibilities(prior: Prior, spec: Any, bounds: Any) -> list[str]:
     """Why ``prior`` cannot start a synthesis of ``spec`` whose link box is ``bounds`` (empty: it can)."""
-    from glamdring_core.actuators.catalog import catalog_digest
 
     r, why = prior.ranges, []
     family = getattr(getattr(spec, "robot", None), "family", "quadruped")
@@ -224,7 +237,6 @@ def resolve_init(spec: Any, bounds: Any) -> InitChoice:
 
 def prior_spec() -> Any:
     """The spec whose trunk, catalogue, task and training settings a pretrain uses: the bundled default spec."""
-    from glamdring_core.spec.loader import bundled_spec, load_spec
 
     return load_spec(bundled_spec("default"))
 
@@ -232,9 +244,6 @@ def prior_spec() -> Any:
 def round_bodies(spec: Any, bounds: Any, n: int, seed: int, round_index: int) -> tuple[tuple, list[float]]:
     """The ``n`` robots (and their payloads, kg) of one pretraining round: a Latin hypercube over ``bounds``, each
     body built as synthesis builds a variant (nominal motors, TunePD gains, stance pose)."""
-    from glamdring_core.extend import registry as plugins
-    from glamdring_core.robot.design import Morphology, nominal_actuators
-    from glamdring_core.robot.family import family_for
 
     body_seed = int(seed) * 1000 + BODY_SEED_OFFSET + int(round_index)
     family = family_for(spec.robot, spec.source)
@@ -259,20 +268,6 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
     ``prior.json`` record."""
     from stable_baselines3.common.utils import set_random_seed
 
-    from glamdring_core.actuators.catalog import catalog_digest, load_catalog
-    from glamdring_core.base.atomic_io import RunLock, check_out_path, clean_json, read_json, write_json
-    from glamdring_core.base.provenance import provenance
-    from glamdring_core.base.schemas import PRETRAIN_SETTINGS, PRIOR
-    from glamdring_core.bundle.policy_meta import CHECKPOINT_META, CHECKPOINT_WEIGHTS, read_policy_meta
-    from glamdring_core.env.reward import Band, RewardConfig
-    from glamdring_core.env.vec_env import EnvConfig
-    from glamdring_core.robot.family import family_for
-    from glamdring_core.training.callbacks import training_callbacks
-    from glamdring_core.training.group_job import GroupJob, make_env
-    from glamdring_core.training.group_training import read_training_log
-    from glamdring_core.training.log import TRAINING_LOG, TrainingLog, plot_training
-    from glamdring_core.training.policy_files import load_weights_into, restore_return_stats, save_policy
-    from glamdring_core.training.ppo import make_ppo, set_torch_threads, wrap_for_training
 
     if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 10**9:
         raise GlamdringError(f"--steps {steps}: allowed an integer in [1, 1e9]")
@@ -359,7 +354,6 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
                   "updates_per_round": updates_per_round(cfg.n_steps), "rounds": rounds, "command": command,
                   "final_fall_fraction": log.last_fraction_mean(), "provenance": provenance(wall)}
         write_json(out / PRIOR_FILE, record)
-        from glamdring_core.bundle.manifest import write_manifest
 
         write_manifest(out)  # last: prior.json and the policy files with their sizes and SHA-256
         return record

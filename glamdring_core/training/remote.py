@@ -34,6 +34,7 @@ import attrs
 from glamdring_core import __version__
 from glamdring_core.base.atomic_io import read_json, write_bytes
 from glamdring_core.base.errors import BundleError, GlamdringError
+from glamdring_core.base.progress import progress_bar as tqdm
 from glamdring_core.bundle.policy_meta import BEST_META, BEST_WEIGHTS, POLICY_META, POLICY_WEIGHTS
 from glamdring_core.extend.task_reports import TaskFailed, report_progress
 from glamdring_core.training.group_job import GroupJob
@@ -175,7 +176,6 @@ class GroupBars:
     per group with its live velocity (fed by :meth:`update` from the tasks' reports)."""
 
     def __init__(self, jobs: Sequence[GroupJob]) -> None:
-        from glamdring_core.base.progress import progress_bar as tqdm
 
         self.jobs = list(jobs)
         self.overall = tqdm(total=sum(int(j.cfg.total_timesteps) for j in self.jobs), desc=f"{len(self.jobs)} groups",

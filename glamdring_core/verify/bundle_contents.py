@@ -6,8 +6,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from glamdring_core.base.atomic_io import read_json, write_json
 from glamdring_core.base.errors import BundleError
+from glamdring_core.base.schemas import PRIOR
+from glamdring_core.bundle import artefacts as artefact_checks
 from glamdring_core.bundle.manifest import FORMAT, MANIFEST_FILE, VERSION, artefacts, entry, layout_of, read_manifest
+from glamdring_core.bundle.policy_meta import read_policy_meta
+from glamdring_core.bundle.record import RunResult
+from glamdring_core.training.policy_files import load_policy
 
 
 def check_contents(root: str | Path) -> None:
@@ -15,20 +21,14 @@ def check_contents(root: str | Path) -> None:
     schemas of ``result.json``/``policy.json``/``prior.json``, finite policy weights, robot files
     (:func:`glamdring_core.bundle.artefacts.check_mjcf`, :func:`~glamdring_core.bundle.artefacts.check_urdf`) and the ONNX actor's
     shapes."""
-    from glamdring_core.bundle import artefacts
-    from glamdring_core.bundle.policy_meta import read_policy_meta
-    from glamdring_core.training.policy_files import load_policy
 
     root = Path(root)
     if not root.is_dir():
         raise BundleError(f"{root}: no such directory")
     if (root / "result.json").is_file():
-        from glamdring_core.bundle.record import RunResult
 
         RunResult.load(root)
     if (root / "prior.json").is_file():
-        from glamdring_core.base.atomic_io import read_json
-        from glamdring_core.base.schemas import PRIOR
 
         read_json(root / "prior.json", PRIOR)
     meta = None
@@ -37,20 +37,19 @@ def check_contents(root: str | Path) -> None:
         if (root / "policy.safetensors").is_file():
             load_policy(root)
     if (root / "robot.xml").is_file():
-        artefacts.check_mjcf(root / "robot.xml")
+        artefact_checks.check_mjcf(root / "robot.xml")
     if (root / "robot.urdf").is_file():
-        artefacts.check_urdf(root / "robot.urdf")
+        artefact_checks.check_urdf(root / "robot.urdf")
     if (root / "policy.onnx").is_file():
         if meta is None:
             raise BundleError(f"{root / 'policy.onnx'}: no policy.json beside it to record its input and output sizes")
-        artefacts.check_onnx(root / "policy.onnx", meta["obs_dim"], meta["action_dim"])
+        artefact_checks.check_onnx(root / "policy.onnx", meta["obs_dim"], meta["action_dim"])
 
 
 
 def resign(root: str | Path) -> list[str]:
     """Write ``root/manifest.json`` anew after :func:`check_contents` passes (``glamdring manifest DIR --update``),
     keeping the recorded prior; returns the paths listed."""
-    from glamdring_core.base.atomic_io import write_json
 
     root = Path(root)
     check_contents(root)

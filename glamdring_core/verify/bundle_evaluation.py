@@ -7,8 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from glamdring_core.base.errors import BundleError
+from glamdring_core.base.errors import ArgumentError, BundleError
+from glamdring_core.base.limits import check_api
 from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
+from glamdring_core.bundle.onnx_actor import OnnxActor
+from glamdring_core.bundle.policy_meta import read_policy_meta
+from glamdring_core.env.reward import Band
+from glamdring_core.evaluation.rollouts import evaluate_variants, evaluate_with_trace
+from glamdring_core.judge.feasibility import payload_margin
+from glamdring_core.training.policy_files import load_policy
 
 
 def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[str, Any]]:
@@ -16,13 +23,10 @@ def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[
     weights in torch."""
 
     if policy_format == "torch" or not (d / "policy.onnx").exists():
-        from glamdring_core.training.policy_files import load_policy
 
         return load_policy(d)
     if policy_format != "onnx":
         raise BundleError(f"--policy {policy_format}: allowed onnx or torch")
-    from glamdring_core.bundle.onnx_actor import OnnxActor
-    from glamdring_core.bundle.policy_meta import read_policy_meta
 
     meta = read_policy_meta(d)
     return OnnxActor(d / "policy.onnx", meta["obs_dim"], meta["action_dim"]), meta
@@ -31,9 +35,6 @@ def load_bundle_policy(d: Path, policy_format: str = "onnx") -> tuple[Any, dict[
 
 def gait_trace(directory: str | Path, seconds: float = 3.0) -> tuple[Any, dict[str, Any]]:
     """(metrics, trace) of a short traced evaluation of the saved design, for ``gait.png``."""
-    from glamdring_core.env.reward import Band
-    from glamdring_core.evaluation.rollouts import evaluate_with_trace
-    from glamdring_core.training.policy_files import load_policy
 
     d = Path(directory)
     result = load_result(d)
@@ -55,11 +56,6 @@ def evaluate_bundle(directory: str | Path, backend: str = "mujoco", payload: flo
         the safetensors weights in torch, as synthesis evaluated them (float32 differences of ~1e-7 between the
         two make long rollouts drift apart by a few per cent; docs/deploy.md).
     """
-    from glamdring_core.base.errors import ArgumentError
-    from glamdring_core.base.limits import check_api
-    from glamdring_core.env.reward import Band
-    from glamdring_core.evaluation.rollouts import evaluate_variants
-    from glamdring_core.judge.feasibility import payload_margin
 
     if payload is not None:
         payload = check_api("evaluate", "payload", payload)

@@ -9,8 +9,13 @@ baseline (docs/simulators.md explains the engines' gaps).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from glamdring_core.base.limits import check_api
+from glamdring_core.env.reward import Band
+from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
 from glamdring_core.extend.registry import registry
 from glamdring_core.robot.description import RobotDescription
 from glamdring_core.sim.backend import SimConfig
@@ -25,8 +30,6 @@ differences (soft vs hard contacts, armature; docs/simulators.md)."""
 def run_engine(name: str, desc: RobotDescription, seconds: float, cfg: SimConfig | None = None) -> dict[str, float]:
     """Standing height (m), and under the zero-increment Hopf CPG trot (the controller plugin, open loop) the mean
     forward velocity (m/s) and mean per-actuator electrical power (W) over ``seconds`` after settling."""
-    from glamdring_core.env.reward import Band
-    from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
 
     cfg = cfg or SimConfig()
     b = registry("simulator").get(name)([desc], cfg, 0)
@@ -65,9 +68,7 @@ def run_engine(name: str, desc: RobotDescription, seconds: float, cfg: SimConfig
 def crosscheck(desc: RobotDescription, seconds: float = 5.0) -> dict:
     """Compare MuJoCo and PyBullet on ``desc``; ``ok`` when every quantity is finite and within :data:`TOLERANCES`.
     ``seconds``: :data:`glamdring_core.base.limits.API` ``crosscheck seconds`` (ArgumentError otherwise)."""
-    import math
 
-    from glamdring_core.base.limits import check_api
 
     seconds = check_api("crosscheck", "seconds", seconds)
     mj = run_engine("mujoco", desc, seconds)

@@ -24,6 +24,12 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
+from glamdring_core.env.reward import Band
+from glamdring_core.evaluation.rollouts import evaluate_variants
+from glamdring_core.judge.feasibility import check_with_actuators
+from glamdring_core.verify.bundle_evaluation import load_bundle_policy
+
 POINTS_PER_ROUND = 8
 """Payloads per batched rollout: one round narrows the bracket ninefold, so two rounds resolve 1/81 of it."""
 TOLERANCE_KG = 0.25
@@ -86,8 +92,6 @@ def design_margin(robot: Any, rebuild: Callable[[float], Any], policy: Any, band
     kg more payload (its motors, gains and stance kept), evaluated with the
     :func:`~glamdring_core.evaluation.rollouts.evaluate_variants` ``options`` and judged against ``band`` with its assigned
     motors and the envelope ``margin``."""
-    from glamdring_core.evaluation.rollouts import evaluate_variants
-    from glamdring_core.judge.feasibility import check_with_actuators
 
     def meets(extra: Sequence[float]) -> list[tuple[bool, list[str]]]:
         robots = [rebuild(float(e)) for e in extra]
@@ -104,9 +108,6 @@ def bundle_payload_margin(directory: str | Path, backend: str = "mujoco", policy
                           tolerance: float = TOLERANCE_KG) -> SimulatedMargin:
     """The simulated payload margin of a result bundle's design in ``backend``, evaluated as ``glamdring
     evaluate`` does (the bundle's policy, settings, assigned motors and spec)."""
-    from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
-    from glamdring_core.env.reward import Band
-    from glamdring_core.verify.bundle_evaluation import load_bundle_policy
 
     d = Path(directory)
     result = load_result(d)

@@ -12,9 +12,10 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import mujoco
 import numpy as np
 
-from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.actuators.catalog import load_catalog, no_load_check
 from glamdring_core.base.layout import JointLayout
 from glamdring_core.env.controller import Controller
 from glamdring_core.extend.contracts import ControllerFactory, ExecutorFactory, Objective, Sampler, SimulatorFactory
@@ -101,7 +102,6 @@ def check_objective(objective: Any) -> None:
 def check_catalog(name: str) -> None:
     """The registered catalogue loads, has unique names and positive motor data, and its motors' no-load speeds
     agree with their own electrical model (within 10 %)."""
-    from glamdring_core.actuators.catalog import load_catalog, no_load_check
 
     cat = load_catalog(name)
     names = cat.names()
@@ -131,7 +131,6 @@ def check_robot_family(family: Any) -> None:
     """Contract check for a robot family: design variables named with units, a non-empty box whose centre region
     holds an admissible design, and a robot built there that both writers describe and MuJoCo loads standing.
     Raises ``AssertionError`` naming the violated clause."""
-    import mujoco
 
 
     configure = getattr(family, CONFIGURE_HOOK, None)

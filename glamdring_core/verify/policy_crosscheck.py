@@ -13,6 +13,14 @@ import math
 from pathlib import Path
 from typing import Any
 
+from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
+from glamdring_core.env.reward import Band
+from glamdring_core.evaluation.rollouts import evaluate_variants
+from glamdring_core.judge.feasibility import check_with_actuators
+from glamdring_core.judge.feasibility import payload_margin as quasi_static_margin
+from glamdring_core.verify.bundle_evaluation import load_bundle_policy
+from glamdring_core.verify.payload_sim import design_margin
+
 ENGINES: tuple[str, str] = ("mujoco", "pybullet")
 """The two engines a crosscheck compares (the first is the reference the relative gaps divide by)."""
 BUNDLE_TOLERANCES: dict[str, float] = {"velocity": 0.15, "cot": 0.20, "max_actuator_power": 0.30,
@@ -25,13 +33,6 @@ on the simulated payload margin."""
 def engine_report(directory: str | Path, backend: str, payload_margin: bool = True) -> dict[str, Any]:
     """One engine's evaluation of a bundle: the ``metrics`` of ``glamdring evaluate``, ``feasible`` and its
     ``reasons`` with the assigned motors, and (``payload_margin``) ``payload_margin_sim`` in kg with its search."""
-    from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
-    from glamdring_core.env.reward import Band
-    from glamdring_core.evaluation.rollouts import evaluate_variants
-    from glamdring_core.judge.feasibility import check_with_actuators
-    from glamdring_core.judge.feasibility import payload_margin as quasi_static_margin
-    from glamdring_core.verify.bundle_evaluation import load_bundle_policy
-    from glamdring_core.verify.payload_sim import design_margin
 
     d = Path(directory)
     result = load_result(d)

@@ -16,12 +16,19 @@ randomised yet (the robot descriptions put the payload at the trunk centre).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import attrs
 import numpy as np
 
+from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
 from glamdring_core.env.disturbance import Disturbance, RandomizationRanges
+from glamdring_core.env.observation import EnvConfig, make_controller, observation_layout
+from glamdring_core.env.reward import Band
+from glamdring_core.evaluation.rollouts import evaluate_variants
+from glamdring_core.judge.feasibility import check_with_actuators
+from glamdring_core.verify.bundle_evaluation import load_bundle_policy
 
 __all__ = ["BATCHES", "Disturbance", "RandomizationRanges", "bundle_robustness", "episode_robot",
            "randomized_evaluation"]
@@ -58,8 +65,6 @@ def randomized_evaluation(robot: Any, policy: Any, band: Any, options: Mapping[s
     ``options`` of :func:`~glamdring_core.evaluation.rollouts.evaluate_variants`; returns the report: ``success_rate``,
     ``velocity_p10``, ``velocity_median``, ``power_p90`` (W, peak actuator), ``cot_median``, ``falls``,
     ``episodes``, ``seed``, the ``ranges`` and one row per episode."""
-    from glamdring_core.evaluation.rollouts import evaluate_variants
-    from glamdring_core.judge.feasibility import check_with_actuators
 
     ranges = ranges or RandomizationRanges()
     rng = np.random.default_rng([int(seed), 0x5EED])
@@ -95,7 +100,6 @@ def randomized_evaluation(robot: Any, policy: Any, band: Any, options: Mapping[s
 
 def _obs_layout(robots: Sequence[Any], options: Mapping[str, Any]) -> list[dict[str, Any]]:
     """The observation blocks of the controller the evaluation builds for ``robots``."""
-    from glamdring_core.env.observation import EnvConfig, make_controller, observation_layout
 
     env = EnvConfig(controller=str(options.get("controller", "hopf")),
                     action_mode=str(options.get("action_mode", "increment")),
@@ -107,11 +111,7 @@ def _obs_layout(robots: Sequence[Any], options: Mapping[str, Any]) -> list[dict[
 def bundle_robustness(directory: Any, backend: str = "mujoco", episodes: int = 16, seed: int = 0,
                       policy_format: str = "onnx") -> dict[str, Any]:
     """:func:`randomized_evaluation` of a result bundle's design with the settings ``glamdring evaluate`` uses."""
-    from pathlib import Path
 
-    from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
-    from glamdring_core.env.reward import Band
-    from glamdring_core.verify.bundle_evaluation import load_bundle_policy
 
     d = Path(directory)
     result = load_result(d)

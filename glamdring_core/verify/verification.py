@@ -17,6 +17,14 @@ from typing import Any
 
 import attrs
 
+from glamdring_core.actuators.thermal import thermal_margins
+from glamdring_core.base.atomic_io import read_json, write_json
+from glamdring_core.sim.backend import robots_layout
+from glamdring_core.training.group_job import job_evaluation_options
+from glamdring_core.training.policy_files import load_policy
+from glamdring_core.verify.payload_sim import design_margin
+from glamdring_core.verify.robustness import randomized_evaluation
+
 VERIFICATION_FILE = "verification.json"
 
 
@@ -28,8 +36,6 @@ def _key(chosen: Any) -> dict[str, Any]:
 def design_thermal(metrics: Any, actuators: Any, robot: Any) -> list[dict[str, Any]] | None:
     """:func:`glamdring_core.actuators.thermal.thermal_margins` of an evaluation for continuous duty (None when the
     evaluation logged no mean squared torques)."""
-    from glamdring_core.actuators.thermal import thermal_margins
-    from glamdring_core.sim.backend import robots_layout
 
     if metrics.joint_stats is None:
         return None
@@ -42,11 +48,6 @@ def verify_design(ctx: Any, chosen: Any, episodes: int, say: Any = None) -> dict
     """``payload_margin_sim`` (kg, with its search) and, when ``episodes`` > 0, the ``robustness`` report of the
     chosen design (its robot with the assigned motors and the policy that drives it), cached in
     ``verification.json``."""
-    from glamdring_core.base.atomic_io import read_json, write_json
-    from glamdring_core.training.group_job import job_evaluation_options
-    from glamdring_core.training.policy_files import load_policy
-    from glamdring_core.verify.payload_sim import design_margin
-    from glamdring_core.verify.robustness import randomized_evaluation
 
     path = Path(ctx.out) / VERIFICATION_FILE
     key = {**_key(chosen), "episodes": int(episodes)}

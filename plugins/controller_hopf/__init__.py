@@ -8,8 +8,8 @@ oscillator equation), :mod:`.joint_map` (affine readout), :mod:`.cpg` (the batch
 from __future__ import annotations
 
 from glamdring_controller_hopf.config import ACTION_DIM, ACTION_NAMES, OBS_DIM, HopfConfig
-from glamdring_controller_hopf.cpg import HopfCPG
-from glamdring_controller_hopf.trace import CPGTrace, default_stance, measured_frequency, open_loop_targets
+from glamdring_controller_hopf.cpg import HopfCPG, open_loop_targets
+from glamdring_controller_hopf.trace import CPGTrace, default_stance, measured_frequency
 from glamdring_core.env.gaits import canonical_phase_matrix
 from glamdring_core.extend.hookspecs import hookimpl
 

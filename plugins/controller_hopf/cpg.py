@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import attrs
 import numpy as np
 
 from glamdring_controller_hopf import fused
@@ -29,8 +30,10 @@ from glamdring_controller_hopf.config import (
 )
 from glamdring_controller_hopf.dynamics import euler_limit_cycle, euler_step, substeps
 from glamdring_controller_hopf.joint_map import joint_targets
+from glamdring_controller_hopf.trace import DEFAULT_JOINT_HIGH, DEFAULT_JOINT_LOW, CPGTrace, default_stance
 from glamdring_core.base.errors import FieldError
 from glamdring_core.env.gaits import (
+    GAIT_NAMES,
     UPPER,
     canonical_phase_matrix,
     phase_matrix_from_relative_phases,
@@ -91,7 +94,6 @@ class HopfCPG:
                  dt: float = 0.01, action_mode: str | None = None,
                  initial_phases: Sequence[float] | None = None) -> None:
         if action_mode is not None:
-            import attrs
 
             config = attrs.evolve(config, action_mode=action_mode)
         if int(n_envs) != n_envs or n_envs < 1:
@@ -217,16 +219,14 @@ class HopfCPG:
     @staticmethod
     def default_stance(l_upper: float, l_lower: float) -> np.ndarray:
         """:func:`glamdring_controller_hopf.trace.default_stance` (:class:`glamdring_core.env.controller.OpenLoopTrace`)."""
-        from glamdring_controller_hopf.trace import default_stance
 
         return default_stance(l_upper, l_lower)
 
     @staticmethod
     def open_loop_targets(seconds: float, omega: float, mu: float, gait: str, *, stance: np.ndarray,
                           rng: np.random.Generator | None):
-        """:func:`glamdring_controller_hopf.trace.open_loop_targets` with the default config
+        """:func:`open_loop_targets` with the default config
         (:class:`glamdring_core.env.controller.OpenLoopTrace`)."""
-        from glamdring_controller_hopf.trace import open_loop_targets
 
         return open_loop_targets(seconds, omega, mu, gait, stance=stance, rng=rng)
 
@@ -372,3 +372,43 @@ class HopfCPG:
         phi = self._p[:, I_PHI]
         rel = (self._p[:, OBS_PARAM_ORDER] - self._p0[:, OBS_PARAM_ORDER]) / self._obs_spread
         return np.concatenate([self.x, self.y, np.cos(phi), np.sin(phi), rel], axis=1).astype(np.float32)
+
+
+def open_loop_targets(seconds: float, omega: float = 5.0, mu: float = 1.0, gait: str = "trot", *,
+                      stance=None, joint_low=DEFAULT_JOINT_LOW, joint_high=DEFAULT_JOINT_HIGH, s=None,
+                      config: HopfConfig = HopfConfig(), dt: float = 0.01,
+                      rng: np.random.Generator | None = None) -> CPGTrace:
+    """Run the CPG alone with fixed parameters (zero increments) for ``seconds`` s.
+
+    :param omega: ω in rad/s, within ``config.omega_range``. :param mu: μ within ``config.mu_range``.
+    :param gait: canonical gait for φ (walk, trot, pace, bound).
+    :param stance: [hr, hp, k] offsets in rad (default :func:`default_stance`).
+    :param s: scales (s_hr, s_hp, s_k) in rad/unit (default the config's initial scales).
+    :param rng: perturbs the initial state (see :meth:`HopfCPG.reset`); ``None`` starts exactly on the cycle.
+    :raises FieldError: for an out-of-range ω, μ, ``seconds`` or an unknown gait.
+    """
+    lo_w, hi_w = config.omega_range
+    lo_m, hi_m = config.mu_range
+    if not (np.isfinite(omega) and lo_w <= omega <= hi_w):
+        raise FieldError("<cli>", "omega", omega, f"[{lo_w:g}, {hi_w:g}] rad/s", "out of range")
+    if not (np.isfinite(mu) and lo_m <= mu <= hi_m):
+        raise FieldError("<cli>", "mu", mu, f"[{lo_m:g}, {hi_m:g}]", "out of range")
+    if gait not in GAIT_NAMES:
+        raise FieldError("<cli>", "gait", gait, f"one of {', '.join(GAIT_NAMES)}", "unknown gait")
+    if not (np.isfinite(seconds) and 0 < seconds <= 600):
+        raise FieldError("<cli>", "seconds", seconds, "(0, 600] s", "out of range")
+    stance = default_stance() if stance is None else np.asarray(stance, dtype=float)
+    cpg = HopfCPG(1, stance, joint_low, joint_high, config=config, dt=dt)
+    cpg.set_params(omega=omega, mu=mu, phi=canonical_phase_matrix(gait), s=s, as_initial=True)
+    cpg.reset(rng=rng)
+    steps = int(round(seconds / dt))
+    xs, ys, qs = [cpg.x[0].copy()], [cpg.y[0].copy()], [cpg.targets()[0]]
+    zero = np.zeros((1, ACTION_DIM))
+    for _ in range(steps):
+        qs.append(cpg.step(zero)[0])
+        xs.append(cpg.x[0].copy())
+        ys.append(cpg.y[0].copy())
+    p = cpg.params()
+    return CPGTrace(t=np.arange(steps + 1) * dt, x=np.array(xs), y=np.array(ys), targets=np.array(qs),
+                    omega=float(p["omega"][0]), mu=float(p["mu"][0]), gait=gait, phi=p["phi"][0],
+                    s=p["s"][0], b=p["b"][0], dt=dt)

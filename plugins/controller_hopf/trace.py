@@ -5,12 +5,8 @@ from __future__ import annotations
 import attrs
 import numpy as np
 
-from glamdring_controller_hopf.config import ACTION_DIM, HopfConfig
-from glamdring_controller_hopf.cpg import HopfCPG
 from glamdring_core.base.errors import FieldError
 from glamdring_core.env.gaits import (
-    GAIT_NAMES,
-    canonical_phase_matrix,
     phase_row_from_matrix,
     time_averaged_phase_matrix,
 )
@@ -86,41 +82,3 @@ def default_stance(l_upper: float = DEFAULT_LEG[0], l_lower: float = DEFAULT_LEG
     return np.array([0.0, pose[0], pose[1]])
 
 
-def open_loop_targets(seconds: float, omega: float = 5.0, mu: float = 1.0, gait: str = "trot", *,
-                      stance=None, joint_low=DEFAULT_JOINT_LOW, joint_high=DEFAULT_JOINT_HIGH, s=None,
-                      config: HopfConfig = HopfConfig(), dt: float = 0.01,
-                      rng: np.random.Generator | None = None) -> CPGTrace:
-    """Run the CPG alone with fixed parameters (zero increments) for ``seconds`` s.
-
-    :param omega: ω in rad/s, within ``config.omega_range``. :param mu: μ within ``config.mu_range``.
-    :param gait: canonical gait for φ (walk, trot, pace, bound).
-    :param stance: [hr, hp, k] offsets in rad (default :func:`default_stance`).
-    :param s: scales (s_hr, s_hp, s_k) in rad/unit (default the config's initial scales).
-    :param rng: perturbs the initial state (see :meth:`HopfCPG.reset`); ``None`` starts exactly on the cycle.
-    :raises FieldError: for an out-of-range ω, μ, ``seconds`` or an unknown gait.
-    """
-    lo_w, hi_w = config.omega_range
-    lo_m, hi_m = config.mu_range
-    if not (np.isfinite(omega) and lo_w <= omega <= hi_w):
-        raise FieldError("<cli>", "omega", omega, f"[{lo_w:g}, {hi_w:g}] rad/s", "out of range")
-    if not (np.isfinite(mu) and lo_m <= mu <= hi_m):
-        raise FieldError("<cli>", "mu", mu, f"[{lo_m:g}, {hi_m:g}]", "out of range")
-    if gait not in GAIT_NAMES:
-        raise FieldError("<cli>", "gait", gait, f"one of {', '.join(GAIT_NAMES)}", "unknown gait")
-    if not (np.isfinite(seconds) and 0 < seconds <= 600):
-        raise FieldError("<cli>", "seconds", seconds, "(0, 600] s", "out of range")
-    stance = default_stance() if stance is None else np.asarray(stance, dtype=float)
-    cpg = HopfCPG(1, stance, joint_low, joint_high, config=config, dt=dt)
-    cpg.set_params(omega=omega, mu=mu, phi=canonical_phase_matrix(gait), s=s, as_initial=True)
-    cpg.reset(rng=rng)
-    steps = int(round(seconds / dt))
-    xs, ys, qs = [cpg.x[0].copy()], [cpg.y[0].copy()], [cpg.targets()[0]]
-    zero = np.zeros((1, ACTION_DIM))
-    for _ in range(steps):
-        qs.append(cpg.step(zero)[0])
-        xs.append(cpg.x[0].copy())
-        ys.append(cpg.y[0].copy())
-    p = cpg.params()
-    return CPGTrace(t=np.arange(steps + 1) * dt, x=np.array(xs), y=np.array(ys), targets=np.array(qs),
-                    omega=float(p["omega"][0]), mu=float(p["mu"][0]), gait=gait, phi=p["phi"][0],
-                    s=p["s"][0], b=p["b"][0], dt=dt)

@@ -16,22 +16,18 @@ from typing import Any
 
 import attrs
 import numpy as np
+import pybullet_data
 
 from glamdring_core.base.errors import SpecError
-from glamdring_core.base.layout import QUADRUPED
+from glamdring_core.robot.design import EmptyDesignSpaceError, LinkBounds, PDGains
 from glamdring_core.robot.family import DesignVariable
 from glamdring_core.spec.model import RobotSpec
 from glamdring_robot_file._parse import RobotFileError
+from glamdring_robot_file.description import FileRobotDescription
+from glamdring_robot_file.links import Inertial
 from glamdring_robot_file.quadruped import STANCE_HEIGHT_FRACTION, ImportedQuadruped
-from glamdring_robot_quadruped.description import RobotDescription
-from glamdring_robot_quadruped.morphology import (
-    DEFAULT_RULES,
-    AdmissibilityRules,
-    EmptyDesignSpaceError,
-    LinkBounds,
-    StancePose,
-    admissible_mask,
-)
+from glamdring_robot_quadruped.constants import QUADRUPED
+from glamdring_robot_quadruped.morphology import DEFAULT_RULES, AdmissibilityRules, StancePose, admissible_mask
 
 #: ``[robot] path`` prefix naming a file that ships with PyBullet (``pybullet_data.getDataPath()``).
 PYBULLET_DATA = "pybullet_data:"
@@ -41,44 +37,11 @@ def resolve_path(value: str, spec_file: str) -> Path:
     """``[robot] path`` as a file: ``pybullet_data:<path>`` inside PyBullet's data folder, a relative path from
     the spec file's folder, an absolute path as is."""
     if value.startswith(PYBULLET_DATA):
-        import pybullet_data
-
         return Path(pybullet_data.getDataPath()) / value[len(PYBULLET_DATA):]
     p = Path(value).expanduser()
     if not p.is_absolute() and spec_file and not spec_file.startswith("<"):
         p = Path(spec_file).resolve().parent / p
     return p
-
-
-@attrs.frozen(eq=False)
-class FileRobotDescription(RobotDescription):
-    """A :class:`~glamdring_robot_quadruped.description.RobotDescription` whose geometry, masses and writers are those
-    of a robot file: ``imported`` is the scaled robot; the box fields hold its trunk's bounding box and mass."""
-
-    imported: Any = None
-    robot_mass: float = 0.0
-    """The scaled robot's mass without the payload (kg); ``imported`` carries the payload in its trunk."""
-
-    @property
-    def total_mass(self) -> float:
-        """The file's robot (scaled) plus the payload (kg)."""
-        return float(self.robot_mass) + float(self.payload_mass)
-
-    @property
-    def standing_height(self) -> float:
-        """Trunk-frame origin height (m) with the feet on the ground in the stance pose."""
-        return float(self.imported.standing_height(self.stance))
-
-    def mjcf(self, friction: float, timestep: float, standalone: bool) -> str:
-        """The MJCF :func:`glamdring_robot_quadruped.writers.to_mjcf` writes for this robot (same conventions)."""
-        if standalone:
-            return self.imported.to_mjcf(friction=friction, timestep=timestep, actuators=self.actuators,
-                                         kp=dict(self.kp), kd=dict(self.kd), stance=self.stance, standalone=True)
-        return self.imported.to_mjcf(friction=friction, timestep=timestep, stance=self.stance)
-
-    def urdf(self) -> str:
-        """The URDF :func:`glamdring_robot_quadruped.writers.to_urdf` writes for this robot."""
-        return self.imported.to_urdf(actuators=self.actuators)
 
 
 class FileFamily:
@@ -157,11 +120,9 @@ class FileFamily:
         height = STANCE_HEIGHT_FRACTION * (float(morph.l_upper) + float(morph.l_lower))
         return StancePose(float(q[0]), float(q[1]), float(q[2]), height)
 
-    def tune_pd(self, morph: Any, payload_mass: float, body: Any, actuator_masses: Mapping[str, float]) -> Any:
+    def tune_pd(self, morph: Any, payload_mass: float, body: Any, actuator_masses: Mapping[str, float]) -> PDGains:
         """The quadruped's PD rule on the scaled robot's own mass matrix in its stance (the motor masses are the
         file's, see the module docstring)."""
-        from glamdring_robot_quadruped.pd import PDGains
-
         kp, kd = self._scaled(morph).default_gains()
         return PDGains(kp=kp, kd=kd)
 
@@ -169,14 +130,12 @@ class FileFamily:
               stance: tuple[float, float, float, float]) -> FileRobotDescription:
         """The scaled robot with the payload as a point mass at the trunk's centre of mass (in its written
         inertial, so both engines carry it)."""
-        from glamdring_robot_file.quadruped import Inertial
-
         robot = self._scaled(morph)
         mass_without_payload = float(robot.total_mass)
         if payload_mass > 0:
             point = Inertial(float(payload_mass), robot.trunk.com.copy(), np.zeros((3, 3)))
             robot = attrs.evolve(robot, trunk=Inertial.combine([robot.trunk, point]))
-        _, half = robot._trunk_box()
+        _, half = robot.trunk_box()
         leg = robot.legs[0]
         limits = {jt: (float(j.limits[0]), float(j.limits[1])) for jt, j in zip(QUADRUPED.joint_types, leg.joints,
                                                                                    strict=True)}

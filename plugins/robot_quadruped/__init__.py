@@ -17,7 +17,9 @@ import numpy as np
 from glamdring_core.extend.hookspecs import hookimpl
 from glamdring_core.robot.family import DesignVariable
 from glamdring_robot_quadruped.constants import QUADRUPED
-from glamdring_robot_quadruped.morphology import DEFAULT_RULES
+from glamdring_robot_quadruped.description import build_robot
+from glamdring_robot_quadruped.morphology import DEFAULT_RULES, admissible_mask, compute_link_bounds, stance_pose
+from glamdring_robot_quadruped.pd import tune_pd
 
 
 class QuadrupedFamily:
@@ -32,28 +34,23 @@ class QuadrupedFamily:
     rules = DEFAULT_RULES
 
     def link_bounds(self, body: Any, catalog: Any, payload_mass: float) -> Any:
-        from glamdring_robot_quadruped.morphology import compute_link_bounds
 
         return compute_link_bounds(body, catalog, payload_mass)
 
     def admissible(self, l_upper: Any, l_lower: Any) -> np.ndarray:
-        from glamdring_robot_quadruped.morphology import admissible_mask
 
         return np.asarray(admissible_mask(l_upper, l_lower, self.rules), dtype=bool)
 
     def stance(self, morph: Any) -> Any:
-        from glamdring_robot_quadruped.morphology import stance_pose
 
         return stance_pose(morph)
 
     def tune_pd(self, morph: Any, payload_mass: float, body: Any, actuator_masses: Mapping[str, float]) -> Any:
-        from glamdring_robot_quadruped.pd import tune_pd
 
         return tune_pd(morph, payload_mass, body, actuator_masses)
 
     def build(self, morph: Any, body: Any, actuators: Mapping[str, Any], payload_mass: float, pd: Any,
               stance: tuple[float, float, float, float]) -> Any:
-        from glamdring_robot_quadruped.description import build_robot
 
         return build_robot(morph, body, actuators, payload_mass, pd=pd, stance=stance)
 

@@ -37,6 +37,7 @@ from typing import Any
 import attrs
 import numpy as np
 
+from glamdring_core.actuators.catalog import load_catalog
 from glamdring_core.base.errors import FieldError
 from glamdring_core.base.layout import JointLayout
 from glamdring_robot_quadruped import writers
@@ -58,6 +59,7 @@ from glamdring_robot_quadruped.constants import (
     QUADRUPED,
 )
 from glamdring_robot_quadruped.morphology import Body, Morphology, stance_pose
+from glamdring_robot_quadruped.pd import tune_pd
 
 
 def nominal_actuators(catalog: str = "default") -> dict[str, Any]:
@@ -66,7 +68,6 @@ def nominal_actuators(catalog: str = "default") -> dict[str, Any]:
     Why the strongest: during training the gait must not be clipped by a motor that has not been chosen yet; the
     logged envelope then selects the real motor and Refine rebuilds with its mass.
     """
-    from glamdring_core.actuators.catalog import load_catalog
 
     strongest = load_catalog(catalog).strongest()
     return {jt: strongest for jt in JOINT_TYPES}
@@ -336,7 +337,6 @@ def build_robot(
         stance_height=height,
     )
     if pd is None:
-        from glamdring_robot_quadruped.pd import tune_pd
 
         pd = tune_pd(Morphology(l_u, l_l), desc.payload_mass, body, {jt: float(acts[jt].mass) for jt in JOINT_TYPES})
     kp = {jt: float(pd.kp[jt]) for jt in JOINT_TYPES}

@@ -17,7 +17,6 @@ import math
 
 import numpy as np
 
-from glamdring_core.robot.design import stance_angles as stance_angles  # TEMP re-export
 
 
 def foot_position_sagittal(l_upper: float, l_lower: float, hip_pitch, knee):

@@ -14,6 +14,7 @@ physics substep (see :class:`glamdring_core.sim.backend.BatchBackend`). Two step
 from __future__ import annotations
 
 from glamdring_core.extend.hookspecs import hookimpl
+from glamdring_sim_mujoco.backend import make_backend as _make
 
 
 def make_backend(robots, sim_config=None, seed: int = 0):
@@ -21,7 +22,6 @@ def make_backend(robots, sim_config=None, seed: int = 0):
 
     The engine is imported here, not at plugin load, so listing plugins or validating a spec stays fast.
     """
-    from glamdring_sim_mujoco.backend import make_backend as _make
 
     return _make(robots, sim_config, seed)
 

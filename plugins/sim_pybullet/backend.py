@@ -11,18 +11,20 @@ the MuJoCo backend is listed in ``docs/simulators.md``.
 
 from __future__ import annotations
 
+import ctypes
+import math
 import os
+import sys
 import tempfile
 from collections.abc import Sequence
 
+import attrs
 import numpy as np
 
 
 def _import_pybullet_quietly():
     """Import pybullet without its "pybullet build time" banner (C-level output on fds 1/2 would clutter the
     terminal and could corrupt ``--json`` output)."""
-    import ctypes
-    import sys
 
     sys.stdout.flush()
     sys.stderr.flush()
@@ -225,9 +227,7 @@ def make_backend(robots: Sequence[RobotDescription], sim_config: SimConfig | Non
     The control period is kept; the physics step is divided by the smallest integer that brings it to
     :data:`PYBULLET_MAX_DT` or below (the PD law then runs at that rate, see ``docs/simulators.md``).
     """
-    import math
 
-    import attrs
 
     cfg = sim_config or SimConfig()
     split = max(1, math.ceil(cfg.physics_dt / PYBULLET_MAX_DT - 1e-9))
