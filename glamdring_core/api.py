@@ -371,6 +371,7 @@ def figures(directory: str | Path) -> dict[str, Any]:
         from glamdring_core.verify.bundle_evaluation import gait_trace
 
         _, trace = gait_trace(d)
-        out["gait"] = plots.plot_gait(None, trace, legs=result_layout(result).legs, title=f"Selected design: nearest gait {result.gait.nearest} "
-                                                          f"(distance {result.gait.distance:.3f})")
+        out["gait"] = plots.plot_gait(None, trace, legs=result_layout(result).legs,
+                                      title=f"Selected design: nearest gait {result.gait.nearest} "
+                                            f"(distance {result.gait.distance:.3f})")
     return out

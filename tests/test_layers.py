@@ -129,8 +129,9 @@ def test_no_private_names_imported_across_modules():
 
 
 @pytest.mark.timeout(300)  # bounds the fresh process too (subprocess.run ends it when the test is stopped)
-@pytest.mark.parametrize("module", ["glamdring_core.pipeline.synthesis", "glamdring_core.pipeline.bundle_writer", "glamdring_core.training.group_training",
-                                    "glamdring_core.api", "glamdring_core.experiments"])
+@pytest.mark.parametrize("module", ["glamdring_core.pipeline.synthesis", "glamdring_core.pipeline.bundle_writer",
+                                    "glamdring_core.training.group_training", "glamdring_core.api",
+                                    "glamdring_core.experiments"])
 def test_each_pipeline_module_imports_first(module):
     res = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

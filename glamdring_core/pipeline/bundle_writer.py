@@ -273,7 +273,8 @@ def write_bundle(ctx: Context, result: RunResult, chosen: Refined | None, search
         _, trace = evaluate_with_trace([robot], policy, job.band, **{**job_evaluation_options(job), "eval_seconds": 3.0})
         g = result.gait
         assert g is not None
-        plots.plot_gait(out / "gait.png", trace, legs=ctx.family.layout.legs, title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})")
+        plots.plot_gait(out / "gait.png", trace, legs=ctx.family.layout.legs,
+                        title=f"Selected design: nearest gait {g.nearest} (distance {g.distance:.3f})")
     else:
         remove_design_files(out)
         strongest = ctx.catalog.strongest()

@@ -63,6 +63,22 @@ class RobotDescription(Protocol):
         """The stance pose of every joint (rad), leg-major, shape ``(n_joints,)``."""
         ...
 
+    def kp_vector(self) -> np.ndarray:
+        """PD stiffness of every joint (N·m/rad), leg-major, shape ``(n_joints,)``."""
+        ...
+
+    def kd_vector(self) -> np.ndarray:
+        """PD damping of every joint (N·m·s/rad), leg-major, shape ``(n_joints,)``."""
+        ...
+
+    def limits_array(self) -> np.ndarray:
+        """Joint ranges (rad), leg-major, shape ``(n_joints, 2)``."""
+        ...
+
+    def joint_actuators(self) -> list[Any]:
+        """The catalogue actuator of every joint, leg-major."""
+        ...
+
     def to_mjcf(self, friction: float = 1.0, timestep: float = 0.005, standalone: bool = False) -> str:
         """MJCF of the robot on a ground plane. ``standalone=False``: the model glamdring's MuJoCo backend simulates
         (torque actuators driven by the backend's PD law); ``True``: the bundle's ``robot.xml`` for use without

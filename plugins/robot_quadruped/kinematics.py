@@ -18,7 +18,6 @@ import math
 import numpy as np
 
 
-
 def foot_position_sagittal(l_upper: float, l_lower: float, hip_pitch, knee):
     """Foot position (x, z) in m relative to the hip-pitch axis for the given angles (rad); vectorised."""
     hip_pitch = np.asarray(hip_pitch, dtype=float)

@@ -122,7 +122,8 @@ def to_mjcf(desc: RobotDescription, friction: float = DEFAULT_FRICTION, timestep
             f'            <geom type="capsule" fromto="0 0 0 0 0 {fmt(-desc.l_lower)}" size="{fmt(desc.link_radius * 0.8)}"'
             f' contype="0" group="1"{leg_look}/>',
             f'            <geom name="{leg}_foot" type="sphere" pos="0 0 {fmt(-desc.l_lower)}" size="{fmt(desc.foot_radius)}"/>',
-            f'            <site name="{leg}_foot_touch" type="sphere" pos="0 0 {fmt(-desc.l_lower)}" size="{fmt(desc.foot_radius * 1.25)}"/>',
+            f'            <site name="{leg}_foot_touch" type="sphere" pos="0 0 {fmt(-desc.l_lower)}"'
+            f' size="{fmt(desc.foot_radius * 1.25)}"/>',
             "          </body>",
             "        </body>",
             "      </body>",
