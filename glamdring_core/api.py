@@ -8,16 +8,39 @@ A notebook session (docs/api.md): ``spec = load_spec(...)``; ``bounds(spec)``; `
 
 from __future__ import annotations
 
+import contextlib
+import math
+import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
 import attrs
+import click
 
-from glamdring_core.base.atomic_io import write_json, write_text
-from glamdring_core.base.limits import check_api
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.base.atomic_io import RunLock, check_out_path, read_json, write_json, write_text
+from glamdring_core.base.errors import GlamdringError
+from glamdring_core.base.limits import CLI, check_api
+from glamdring_core.base.schemas import FRONT
+from glamdring_core.builtin.executors import RaySettings, parse_ray_address, parse_resource, ray_settings
+from glamdring_core.bundle import manifest
+from glamdring_core.bundle.deploy import Controller
+from glamdring_core.bundle.load import load_result as _load
 from glamdring_core.bundle.load import result_layout
 from glamdring_core.extend import registry as plugins
+from glamdring_core.report import plots
+from glamdring_core.report.front_plot import plot_pareto
+from glamdring_core.report.html import write_html
+from glamdring_core.report.markdown import render_report
+from glamdring_core.robot.design import Morphology, nominal_actuators
+from glamdring_core.robot.family import family_for
+from glamdring_core.spec.fingerprint import check_run_dir
 from glamdring_core.spec.loader import Spec, load_spec, override
+from glamdring_core.spec.loader import override as _override
+from glamdring_core.spec.resolved import dump_toml, spec_to_toml_dict
+from glamdring_core.training.log import plot_groups
+from glamdring_core.training.policy_files import load_policy
 
 __all__ = ["load_spec", "resolve_spec", "list_plugins", "resolve_run", "RunOptions", "run_synthesis",
            "train_one_group", "regenerate_report", "bounds", "sample", "model", "evaluate", "load_result", "figures",
@@ -47,7 +70,6 @@ class RunOptions:
     def executor_name(self, spec: Spec) -> str:
         """The executor of the run: this option, else the spec's, else ``ray`` when a Ray address is given, else
         ``local``. A Ray address on the command line with another executor raises :class:`GlamdringError`."""
-        from glamdring_core.base.errors import GlamdringError
 
         name = self.executor or spec.search.executor
         if name is None:
@@ -60,7 +82,6 @@ class RunOptions:
         """The :class:`~glamdring_core.builtin.executors.RaySettings` of the run: options beat the spec, which
         beats Ray's own ``RAY_ADDRESS`` (read when the executor connects). Malformed values raise
         :class:`GlamdringError` naming the option or spec field."""
-        from glamdring_core.builtin.executors import RaySettings, parse_ray_address, parse_resource
 
         s = spec.search
         if self.ray_address is not None:
@@ -99,7 +120,6 @@ def list_plugins() -> dict[str, Any]:
 def resolve_run(spec: Spec, options: RunOptions) -> dict[str, Any]:
     """Resolve every plugin a run needs (unknown names raise with the available list) and check the numeric run
     options against their ranges (:data:`glamdring_core.base.limits.CLI`) before any work starts."""
-    from glamdring_core.base.limits import CLI
 
     for key, value in (("run --workers", options.workers), ("run --ray-cpus-per-task", options.ray_cpus_per_task),
                        ("run --ray-retries", options.ray_max_retries)):
@@ -121,7 +141,6 @@ def resolve_run(spec: Spec, options: RunOptions) -> dict[str, Any]:
 
 def prepare_run_dir(spec: Spec, options: RunOptions) -> Path:
     """Create the run directory and write the resolved spec (``spec.resolved.toml``) and run options into it."""
-    from glamdring_core.spec.loader import dump_toml, spec_to_toml_dict
 
     out = Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -135,9 +154,7 @@ def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
 
     The run directory is locked for the run (a second run on it fails at once, :class:`~glamdring_core.base.atomic_io.
     RunLock`) and its fingerprint is checked before anything is written into it."""
-    from glamdring_core.base.atomic_io import RunLock, check_out_path
-    from glamdring_core.pipeline.synthesis import synthesize
-    from glamdring_core.spec.fingerprint import check_run_dir
+    from glamdring_core.pipeline.synthesis import synthesize  # deferred: torch (the training stack)
 
     out = check_out_path(options.out)
     with RunLock(out):
@@ -145,12 +162,9 @@ def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
         prepare_run_dir(spec, options)
         log = None
         if progress:
-            import click
 
             log = lambda msg: click.echo(msg, err=True)  # noqa: E731
-        import contextlib
 
-        from glamdring_core.builtin.executors import ray_settings
 
         executor = options.executor_name(spec)
         # the settings every RayExecutor the synthesis makes uses (its factory takes only ``workers``)
@@ -163,16 +177,15 @@ def run_synthesis(spec: Spec, options: RunOptions, progress: bool = True):
 
 def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", progress: bool = True) -> dict[str, Any]:
     """Train group ``group`` of the spec's variants alone (resuming from its checkpoint) and evaluate its variants."""
-    import time
 
-    from glamdring_core.base.atomic_io import check_out_path, write_json
-    from glamdring_core.base.errors import GlamdringError
-    from glamdring_core.pipeline.context import Context
-    from glamdring_core.pipeline.synthesis import group_job, stage_bounds, stage_candidates
-    from glamdring_core.spec.fingerprint import check_run_dir
-    from glamdring_core.training.group_job import evaluate_job
-    from glamdring_core.training.group_training import train_group
-    from glamdring_core.training.policy_files import load_policy
+    from glamdring_core.pipeline.context import Context  # deferred: torch (the training stack)
+    from glamdring_core.pipeline.synthesis import (  # deferred: torch (the training stack)
+        group_job,
+        stage_bounds,
+        stage_candidates,
+    )
+    from glamdring_core.training.group_job import evaluate_job  # deferred: torch (the training stack)
+    from glamdring_core.training.group_training import train_group  # deferred: torch (the training stack)
 
     plugins.registry("simulator").get(backend)
     check_out_path(out)
@@ -180,7 +193,7 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     check_run_dir(ctx.out, ctx.spec, ctx.backend)
     bounds = stage_bounds(ctx)
     if spec.screen > 0:  # the design search's candidates are screened from the init policy, as `run` does
-        from glamdring_core.training.prior import resolve_init
+        from glamdring_core.training.prior import resolve_init  # deferred: torch (the training stack)
 
         ctx = attrs.evolve(ctx, init=resolve_init(spec, bounds))
     variants, _ = stage_candidates(ctx, bounds, lambda _: None)
@@ -188,7 +201,6 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
     if group not in groups:
         raise GlamdringError(f"--group {group}: allowed 0..{groups[-1]} ({len(groups)} groups of {spec.search.group_size})")
     job = attrs.evolve(group_job(ctx, group, variants, bounds), resume_checkpoint=True)
-    from glamdring_core.bundle import manifest
 
     group_files = [f"groups/{Path(job.out_dir).name}/{n}" for n in manifest.SUB_ARTEFACTS]
     if manifest.read_manifest(ctx.out) is not None:  # a finished run: its group policies must be the ones it wrote
@@ -211,11 +223,7 @@ def train_one_group(spec: Spec, out: Path, group: int, backend: str = "mujoco", 
 def regenerate_report(directory: Path) -> list[Path]:
     """Rewrite ``report.md``, ``report.html``, ``variants.png``, ``envelopes.png`` and (when the groups'
     ``training.json`` are there) ``training.png`` of a run directory from ``result.json``."""
-    from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.bundle.load import load_result
-    from glamdring_core.pipeline.bundle_writer import chosen_refinement
-    from glamdring_core.report import plots
-    from glamdring_core.report.markdown import render_report
+    from glamdring_core.pipeline.bundle_writer import chosen_refinement  # deferred: torch (the training stack)
 
     result = load_result(directory)
     spec = result.spec
@@ -238,19 +246,15 @@ def regenerate_report(directory: Path) -> list[Path]:
         written.append(plots.plot_robustness(directory / "robustness.png", result.robustness, t["v_min"], t["v_max"],
                                              t["p_max"]))
     if result.screen is not None and (directory / "front.json").is_file():
-        from glamdring_core.base.atomic_io import read_json
-        from glamdring_core.base.schemas import FRONT
-        from glamdring_core.report.front_plot import plot_pareto
 
         written.append(plot_pareto(directory / "pareto.png", read_json(directory / "front.json", FRONT), result))
-    from glamdring_core.pipeline.bundle_writer import group_training_logs
-    from glamdring_core.training.log import plot_groups
+    from glamdring_core.pipeline.bundle_writer import group_training_logs  # deferred: torch (the training stack)
 
     logs = group_training_logs(directory)
     if logs:
         written.append(plot_groups(directory / "training.png", logs))
     if result.gait is not None and (directory / "policy.safetensors").exists():
-        from glamdring_core.verify.bundle_evaluation import gait_trace
+        from glamdring_core.verify.bundle_evaluation import gait_trace  # deferred: torch (the training stack)
 
         _, trace = gait_trace(directory)
         g = result.gait
@@ -259,7 +263,6 @@ def regenerate_report(directory: Path) -> list[Path]:
     media = tuple(name for name in ("gait.gif", "gait.mp4") if (directory / name).is_file())
     write_text(directory / "report.md", render_report(result, media))
     written.append(directory / "report.md")
-    from glamdring_core.report.html import write_html
 
     written.append(write_html(result, directory))
     return written
@@ -267,8 +270,6 @@ def regenerate_report(directory: Path) -> list[Path]:
 
 def bounds(spec: Spec) -> Any:
     """The admissible link box 𝓛 of ``spec`` (:class:`~glamdring_core.robot.design.LinkBounds`, m)."""
-    from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.robot.family import family_for
 
     return family_for(spec.robot, spec.source).link_bounds(spec.body.to_body(), load_catalog(spec.catalog.name),
                                                            spec.task.payload_mass)
@@ -280,12 +281,9 @@ def sample(spec: Spec, k: int | None = None, seed: int | None = None) -> list[An
     pose), without writing anything. With a design search the trained variants are the screen's candidates instead
     (``variants.json`` of a run). A ``k`` that ``[search] group_size`` does not divide is grouped by their greatest
     common divisor: groups only matter to training, not to the sample."""
-    import math
-    import tempfile
 
-    from glamdring_core.pipeline.context import Context
-    from glamdring_core.pipeline.synthesis import stage_bounds, stage_variants
-    from glamdring_core.spec.loader import override as _override
+    from glamdring_core.pipeline.context import Context  # deferred: torch (the training stack)
+    from glamdring_core.pipeline.synthesis import stage_bounds, stage_variants  # deferred: torch (the training stack)
 
     k = None if k is None else check_api("sample", "k", k)
     seed = None if seed is None else check_api("sample", "seed", seed)
@@ -301,9 +299,6 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
     """The :class:`~glamdring_core.robot.description.RobotDescription` of one body of ``spec`` (link lengths in m),
     with the spec's trunk and payload, PD gains tuned for the motors (catalogue names per joint type; default the
     nominal, strongest ones). ``desc.to_mjcf(standalone=True)`` / ``desc.to_urdf()`` write it."""
-    from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.robot.design import Morphology, nominal_actuators
-    from glamdring_core.robot.family import family_for
 
     upper, lower = check_api("model", "upper", upper), check_api("model", "lower", lower)
 
@@ -319,7 +314,6 @@ def model(spec: Spec, upper: float, lower: float, actuators: dict[str, str] | No
 
 def load_result(directory: str | Path) -> Any:
     """A run directory's ``result.json`` as a typed :class:`~glamdring_core.bundle.record.RunResult`."""
-    from glamdring_core.bundle.load import load_result as _load
 
     return _load(directory)
 
@@ -328,7 +322,7 @@ def evaluate(directory: str | Path, backend: str = "mujoco", payload: float | No
              seconds: float | None = None, policy_format: str = "onnx") -> dict[str, Any]:
     """Re-evaluate a saved design in any engine (``glamdring evaluate``): the ``result.json`` metrics keys;
     ``policy_format`` ``onnx`` (the shipped actor) or ``torch``."""
-    from glamdring_core.verify.bundle_evaluation import evaluate_bundle
+    from glamdring_core.verify.bundle_evaluation import evaluate_bundle  # deferred: torch (the training stack)
 
     plugins.registry("simulator").get(backend)
     return evaluate_bundle(directory, backend, payload, seconds, policy_format)
@@ -336,7 +330,6 @@ def evaluate(directory: str | Path, backend: str = "mujoco", payload: float | No
 
 def controller(directory: str | Path) -> Any:
     """The bundle's deployable :class:`~glamdring_core.bundle.deploy.Controller` (no torch needed)."""
-    from glamdring_core.bundle.deploy import Controller
 
     return Controller.from_bundle(directory)
 
@@ -344,10 +337,10 @@ def controller(directory: str | Path) -> Any:
 def figures(directory: str | Path) -> dict[str, Any]:
     """A run directory's figures as matplotlib ``Figure`` objects (variants, envelopes, training, gait; no backend is
     chosen, nothing is written): ``figures(DIR)["variants"]`` shows inline in a notebook."""
-    from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.pipeline.bundle_writer import chosen_refinement, group_training_logs
-    from glamdring_core.report import plots
-    from glamdring_core.training.log import plot_groups
+    from glamdring_core.pipeline.bundle_writer import (  # deferred: torch (the training stack)
+        chosen_refinement,
+        group_training_logs,
+    )
 
     d = Path(directory)
     result = load_result(d)
@@ -368,7 +361,7 @@ def figures(directory: str | Path) -> dict[str, Any]:
     if logs:
         out["training"] = plot_groups(None, logs)
     if result.gait is not None and (d / "policy.safetensors").exists():
-        from glamdring_core.verify.bundle_evaluation import gait_trace
+        from glamdring_core.verify.bundle_evaluation import gait_trace  # deferred: torch (the training stack)
 
         _, trace = gait_trace(d)
         out["gait"] = plots.plot_gait(None, trace, legs=result_layout(result).legs,

@@ -24,12 +24,26 @@ Each numeric kwarg must be finite and inside its range (:data:`glamdring_core.ba
 
 from __future__ import annotations
 
+import os
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.base.errors import ArgumentError
+from glamdring_core.base.limits import check_api
+from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
+from glamdring_core.bundle.policy_meta import read_policy_meta
 from glamdring_core.env.observation import DEFAULT_CONTROLLER
+from glamdring_core.env.reward import Band
+from glamdring_core.extend.registry import registry
+from glamdring_core.robot.design import Body, Morphology, nominal_actuators
+from glamdring_core.robot.family import DEFAULT_FAMILY, family_for
+from glamdring_core.spec.loader import Spec, load_spec
 
 
 class CPGQuadrupedEnv(gym.Env):
@@ -51,13 +65,7 @@ class CPGQuadrupedEnv(gym.Env):
                  render_mode: str | None = None, *, robot: Any = None, bounds: Any = None,
                  action_mode: str = "increment", controller: str = DEFAULT_CONTROLLER, fused: bool = True,
                  init_phases: Any = None) -> None:
-        from glamdring_core.base.errors import ArgumentError
-        from glamdring_core.base.limits import check_api
-        from glamdring_core.env.reward import Band
-        from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig
-        from glamdring_core.extend.registry import registry
-        from glamdring_core.robot.design import Body, Morphology, nominal_actuators
-        from glamdring_core.robot.family import DEFAULT_FAMILY
+        from glamdring_core.env.vec_env import CPGVecEnv, EnvConfig  # deferred: torch (the training stack)
 
         if render_mode not in (None, "rgb_array"):
             raise ArgumentError("render_mode", render_mode, "None or 'rgb_array'")
@@ -91,10 +99,6 @@ class CPGQuadrupedEnv(gym.Env):
         """The env of one variant (``upper``, ``lower`` in m) of a spec (a path or a :class:`~glamdring_core.spec.loader.
         Spec`): its trunk, payload, nominal motors of its catalogue, tuned PD, velocity band, power budget, link box
         and training action mode."""
-        from glamdring_core.actuators.catalog import load_catalog
-        from glamdring_core.robot.design import Morphology, nominal_actuators
-        from glamdring_core.robot.family import family_for
-        from glamdring_core.spec.loader import Spec, load_spec
 
         s = spec if isinstance(spec, Spec) else load_spec(spec)
         family = family_for(s.robot, s.source)
@@ -114,10 +118,7 @@ class CPGQuadrupedEnv(gym.Env):
     def from_bundle(cls, directory: Any, **kwargs: Any) -> CPGQuadrupedEnv:
         """The env of a result bundle's selected design (its motors, gains and stance; the policy's link box and
         action mode), e.g. to run the bundle's ``policy.onnx`` in a gymnasium loop."""
-        from pathlib import Path
 
-        from glamdring_core.bundle.load import design_robot, evaluation_options, load_result
-        from glamdring_core.bundle.policy_meta import read_policy_meta
 
         d = Path(directory)
         result = load_result(d)
@@ -132,14 +133,12 @@ class CPGQuadrupedEnv(gym.Env):
         """An (H, W, 3) uint8 frame (``render_mode="rgb_array"``), camera following the trunk; None otherwise."""
         if self.render_mode != "rgb_array":
             return None
-        import mujoco
 
         sim = self._venv.sim
         if not hasattr(sim, "datas"):
             raise RuntimeError("render needs the MuJoCo backend (route 'loop')")
         model, data = sim.models[0], sim.datas[0]
         if self._renderer is None:
-            import os
 
             # MuJoCo's default OpenGL (GLFW) needs a display; trying it without one leaves GLFW in a state that can
             # abort the process later, so headless machines without MUJOCO_GL=egl/osmesa go straight to PyBullet.
@@ -151,10 +150,8 @@ class CPGQuadrupedEnv(gym.Env):
                 self._camera = mujoco.MjvCamera()
                 self._camera.distance, self._camera.elevation, self._camera.azimuth = 1.8, -18.0, 120.0
             except Exception:  # no OpenGL context here: PyBullet's software renderer
-                import tempfile
-                from pathlib import Path
 
-                from glamdring_core.report.video import PyBulletPainter
+                from glamdring_core.report.video import PyBulletPainter  # deferred: pybullet (this engine)
 
                 self._urdf_dir = tempfile.TemporaryDirectory()
                 urdf = Path(self._urdf_dir.name) / "robot.urdf"

@@ -1,5 +1,7 @@
-"""Deprecated import path: moved to :mod:`glamdring_core.base.layout` (this alias goes in the next release)."""
+"""Deprecated import path: its names moved to
+:mod:`glamdring_core.base.layout`
+(this alias goes in the next release)."""
 
-from glamdring_core.base.moved import alias_module
+from glamdring_core.base.moved import forward_names
 
-alias_module(__name__, "glamdring_core.base.layout")
+__getattr__ = forward_names(__name__, "glamdring_core.base.layout")

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import re
 import string
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from glamdring_core.base.errors import SpecError
-from glamdring_core.spec.loader import Spec, bundled_spec, load_spec, override, spec_from_dict, spec_to_toml_dict
+from glamdring_core.spec.loader import Spec, bundled_spec, load_spec, override, spec_from_dict
+from glamdring_core.spec.resolved import spec_to_toml_dict
 
 
 def write(tmp_path, text: str):
@@ -178,3 +180,17 @@ def test_learning_overrides_accept_their_edge_values(tmp_path):
     path.write_text('[training]\npreset = "smoke"\n[training.overrides]\naction_mode = "increment"\nselect_every = 0\nselect_after = 0.0\n')
     cfg = load_spec(path).training_config
     assert (cfg.action_mode, cfg.select_every, cfg.select_after) == ("increment", 0, 0.0)
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in Path(bundled_spec("default")).parent.glob("*.toml")))
+def test_every_bundled_spec_round_trips_through_tomli_w(tmp_path, name):
+    """``spec.resolved.toml`` (tomli-w) reads back as the same spec, for every bundled spec."""
+    from glamdring_core.spec.resolved import dump_toml
+
+    spec = load_spec(bundled_spec(name))
+    text = dump_toml(spec_to_toml_dict(spec))
+    again = tmp_path / "spec.resolved.toml"
+    again.write_text(text)
+    back = load_spec(again)
+    assert {k: v for k, v in back.to_dict().items() if k != "source"} == \
+        {k: v for k, v in spec.to_dict().items() if k != "source"}

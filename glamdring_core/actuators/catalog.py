@@ -28,6 +28,7 @@ from glamdring_core.actuators.model import (
     did_you_mean,
 )
 from glamdring_core.base.errors import CatalogError, GlamdringError
+from glamdring_core.base.inputs import read_limited
 from glamdring_core.extend.registry import registry
 
 #: Tolerance of the consistency check "V/Kt_joint predicts the datasheet no-load speed" (docs/actuator_sources.md: ~15 %). Not a
@@ -62,7 +63,6 @@ def _read_text(path: Any) -> tuple[str, str]:
     display = str(path)
     try:
         if isinstance(path, (str, os.PathLike)):
-            from glamdring_core.base.inputs import read_limited
 
             return display, read_limited(path).decode("utf-8")
         return display, path.read_text(encoding="utf-8")

@@ -48,7 +48,7 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (
     """``(figure, axes)`` like ``pyplot.subplots``, but a bare :class:`matplotlib.figure.Figure` that pyplot does not
     track: no backend is chosen (``savefig`` picks the writer from the file type: PNG, PDF, SVG) and a notebook's
     inline plotting is left alone. Returned figures display in Jupyter as they are."""
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # deferred: matplotlib (drawing a figure)
 
     fig = Figure(figsize=figsize, dpi=dpi, layout="constrained" if constrained_layout else None)
     return fig, fig.subplots(nrows, ncols, **subplot_kw)

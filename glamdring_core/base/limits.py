@@ -14,6 +14,7 @@ import math
 from typing import Any
 
 import attrs
+import numpy as np
 
 from glamdring_core.base.errors import ArgumentError
 
@@ -42,7 +43,6 @@ class Range:
         ``name``. Booleans, strings and NaN/±inf are refused, never coerced."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             try:  # numpy scalars
-                import numpy as np
 
                 if isinstance(value, np.generic) and not isinstance(value, np.bool_):
                     value = value.item()

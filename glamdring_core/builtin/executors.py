@@ -144,7 +144,7 @@ def check_reachable(address: str, timeout: float = 5.0) -> None:
     target: str | None = address
     if address == "auto":
         try:
-            from ray._private.services import canonicalize_bootstrap_address
+            from ray._private.services import canonicalize_bootstrap_address  # deferred: ray (the optional extra)
 
             target = canonicalize_bootstrap_address("auto")
         except Exception as exc:
@@ -239,7 +239,7 @@ class ProgressBoard:
 def _progress_board(ray: Any) -> Any:
     options: dict[str, Any] = {"num_cpus": 0}
     try:
-        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy  # deferred: ray (the optional extra)
 
         options["scheduling_strategy"] = NodeAffinitySchedulingStrategy(ray.get_runtime_context().get_node_id(), soft=True)
     except Exception:  # a Ray Client driver has no node of its own: let Ray place the board
@@ -285,7 +285,7 @@ class RayExecutor:
 
     def __init__(self, workers: int | None = None, settings: RaySettings | None = None) -> None:
         try:
-            import ray  # noqa: F401
+            import ray  # noqa: F401  deferred: ray (the optional extra), checked for here
         except ImportError:
             raise GlamdringError("executor 'ray' needs the ray extra: pip install 'glamdring[ray]'") from None
         self.workers = workers
@@ -305,7 +305,7 @@ class RayExecutor:
     def _session(self) -> Iterator[Any]:
         """Ray, initialised for one ``map``: joined to the cluster or started locally, and shut down afterwards
         (a Ray the caller initialised is used as it is and left running)."""
-        import ray
+        import ray  # deferred: ray (the optional extra)
 
         if ray.is_initialized():
             yield ray

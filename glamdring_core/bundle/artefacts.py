@@ -124,7 +124,7 @@ def _dims(value_info: Any) -> list[Any]:
 def check_onnx(path: str | Path, obs_dim: int, action_dim: int) -> None:
     """Refuse a ``policy.onnx`` that is not an actor of ``obs_dim`` inputs and ``action_dim`` outputs (see the
     module docstring)."""
-    import onnx
+    import onnx  # deferred: onnx (checking the actor)
 
     path = Path(path)
     if path.is_symlink() or not path.is_file():
@@ -157,7 +157,7 @@ def check_onnx(path: str | Path, obs_dim: int, action_dim: int) -> None:
 
 def onnx_session(path: str | Path) -> Any:
     """An onnxruntime CPU session of ``path`` (:class:`BundleError` when onnxruntime cannot load it)."""
-    import onnxruntime as ort
+    import onnxruntime as ort  # deferred: onnxruntime (running the actor)
 
     try:
         return ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])

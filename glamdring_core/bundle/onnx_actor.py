@@ -12,7 +12,7 @@ from glamdring_core.bundle.artefacts import check_onnx, onnx_session
 
 def onnx_actions(path: Path, obs):
     """Run the exported actor with onnxruntime (used by tests and by users without torch)."""
-    import onnxruntime as ort
+    import onnxruntime as ort  # deferred: onnxruntime (running the actor)
 
     sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     return sess.run(["action"], {"obs": np.asarray(obs, dtype=np.float32)})[0]

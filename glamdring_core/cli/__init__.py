@@ -6,15 +6,21 @@ Exit codes: 0 success (feasible design), 2 bad input (the message names file, fi
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 from typing import Any
 
 import click
+from rich.console import Console
+from rich.table import Table
 
 from glamdring_core import __version__, api
-from glamdring_core.base.errors import GlamdringError
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.base.atomic_io import write_text
+from glamdring_core.base.errors import GlamdringError, SpecError
 from glamdring_core.cli.common import (
     GlamdringGroup,
+    bundled_spec_names,
     debugging,
     echo_json,
     fail,
@@ -24,8 +30,9 @@ from glamdring_core.cli.common import (
     spec_file,
     spec_files,
 )
-from glamdring_core.spec.loader import dropped_budget_overrides, dump_toml, spec_to_toml_dict
+from glamdring_core.spec.loader import bundled_spec, dropped_budget_overrides
 from glamdring_core.spec.presets import PRESETS
+from glamdring_core.spec.resolved import dump_toml, spec_to_toml_dict
 
 
 @click.group(cls=GlamdringGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -46,8 +53,6 @@ def plugins_cmd(as_json: bool) -> None:
     if as_json:
         echo_json(info)
         return
-    from rich.console import Console
-    from rich.table import Table
 
     table = Table(title="glamdring plugins")
     for col in ("kind", "name", "plugin", "distribution"):
@@ -92,15 +97,13 @@ def validate_cmd(spec_paths: tuple[str, ...], as_json: bool) -> None:
 
 def _validated(path: str) -> Any:
     """The spec at ``path`` after every check ``run`` makes before training."""
-    from glamdring_core.actuators.catalog import load_catalog
 
     spec = api.load_spec(path)
     load_catalog(spec.catalog.name)
     api.resolve_run(spec, api.RunOptions())
     init = spec.training.init
     if init not in ("prior", "scratch"):
-        from glamdring_core.base.errors import SpecError
-        from glamdring_core.training.prior import PRIOR_FILE
+        from glamdring_core.training.prior import PRIOR_FILE  # deferred: torch (the training stack)
 
         if not (Path(init) / PRIOR_FILE).is_file():
             raise SpecError(path, "training.init", init, '"prior", "scratch" or a glamdring pretrain output directory',
@@ -117,9 +120,6 @@ def _validated(path: str) -> Any:
 def init_cmd(path: str, template: str, force: bool) -> None:
     """Write a commented spec file to edit: every section with its units and defaults (a copy of a bundled spec).
     ``glamdring validate SPEC.toml`` checks it; ``glamdring run SPEC.toml`` runs it."""
-    from glamdring_core.base.atomic_io import write_text
-    from glamdring_core.cli.common import bundled_spec_names
-    from glamdring_core.spec.loader import bundled_spec
 
     names = bundled_spec_names()
     if template not in names:
@@ -214,7 +214,6 @@ def _run_json(outcome: Any) -> dict[str, Any]:
 
 def _add_subcommands() -> None:
     """Attach the command groups that live in their own modules (one module per area)."""
-    import importlib
 
     for module, names in _SUBCOMMANDS:
         mod = importlib.import_module(f"glamdring_core.cli.{module}")

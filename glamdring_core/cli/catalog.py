@@ -8,10 +8,13 @@ from pathlib import Path
 
 import click
 import numpy as np
+from rich.console import Console
+from rich.table import Table
 
 from glamdring_core import actuators as act
 from glamdring_core.base.errors import GlamdringError
-from glamdring_core.base.figures import finish
+from glamdring_core.base.figures import check_plot_path, finish, subplots
+from glamdring_core.base.inputs import read_limited, short
 from glamdring_core.cli.common import echo_json, handle_errors
 from glamdring_core.cli.options import bounded
 from glamdring_core.robot.family import default_layout
@@ -38,8 +41,6 @@ def list_cmd(catalog_name: str, as_json: bool) -> None:
     if as_json:
         echo_json([a.to_dict() for a in cat])
         return
-    from rich.console import Console
-    from rich.table import Table
 
     table = Table(title=f"catalogue {cat.name} ({cat.source})")
     cols = ("name", "vendor", "family", "N", "V", "stall N·m", "rated N·m", "ω₀ rad/s", "kg", "USD", "derived")
@@ -113,9 +114,8 @@ def envelope_cmd(name: str, speeds: str, catalog_name: str, as_json: bool) -> No
 def plot_catalog(cat: act.Catalog, out: Path) -> Path:
     """Draw every envelope of ``cat`` on one torque–speed chart (linear axes, so the speed droop reads as the line
     it is) and save it as ``out`` (PNG, or PDF/SVG by suffix)."""
-    import matplotlib
+    import matplotlib  # deferred: matplotlib (drawing a figure)
 
-    from glamdring_core.base.figures import subplots
 
     fig, ax = subplots(figsize=(7.0, 3.6), dpi=200)
     colors = [matplotlib.colormaps["tab10"](i) for i in range(10)] + ["black"]
@@ -149,7 +149,6 @@ def plot_catalog(cat: act.Catalog, out: Path) -> Path:
 @handle_errors
 def plot_cmd(catalog_name: str, out_path: str, as_json: bool) -> None:
     """Plot every actuator's torque–speed envelope on one chart (PNG, or PDF/SVG by suffix)."""
-    from glamdring_core.base.figures import check_plot_path
 
     check_plot_path(out_path, "--out")
     cat = act.load_catalog(catalog_name)
@@ -161,7 +160,6 @@ def plot_cmd(catalog_name: str, out_path: str, as_json: bool) -> None:
 
 
 def _load_points(path: str) -> dict[str, np.ndarray]:
-    from glamdring_core.base.inputs import read_limited, short
 
     try:
         data = json.loads(read_limited(path).decode("utf-8"))

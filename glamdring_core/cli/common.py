@@ -4,14 +4,21 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
+import warnings
 from collections.abc import Callable
+from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import click
 
 from glamdring_core.base.atomic_io import clean_json
 from glamdring_core.base.errors import GlamdringError
+from glamdring_core.bundle.manifest import ManifestWarning
+from glamdring_core.cli.options import OptionError
+from glamdring_core.spec.loader import bundled_spec
 
 EXIT_BAD_INPUT = 2
 EXIT_INFEASIBLE = 3
@@ -36,7 +43,6 @@ def fail(exc: BaseException, code: int = EXIT_BAD_INPUT) -> None:
 def describe_os_error(exc: BaseException) -> str:
     """A one-line message for an error from outside glamdring's own checks (file system, memory, recursion,
     undecodable or malformed input)."""
-    import json
 
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename else ""
@@ -69,7 +75,6 @@ class GlamdringGroup(click.Group):
             raise
 
     def invoke(self, ctx: click.Context) -> Any:
-        import json
 
         one_line_warnings()
         try:
@@ -91,7 +96,6 @@ class GlamdringGroup(click.Group):
 def usage_error(exc: click.UsageError) -> None:
     """Print a click usage error (unknown option, missing argument, bad value) as one line, exit 2; a bad numeric
     option is exactly the API's :class:`~glamdring_core.base.errors.ArgumentError` line."""
-    from glamdring_core.cli.options import OptionError
 
     if isinstance(exc, OptionError):
         fail(GlamdringError(exc.message), EXIT_BAD_INPUT)
@@ -101,9 +105,7 @@ def usage_error(exc: click.UsageError) -> None:
 
 def one_line_warnings() -> None:
     """Show glamdring's own warnings (e.g. a bundle without a manifest) as one ``warning: …`` line on stderr."""
-    import warnings
 
-    from glamdring_core.bundle.manifest import ManifestWarning
 
     previous = warnings.showwarning
     if getattr(previous, "_glamdring", False):
@@ -121,7 +123,6 @@ def one_line_warnings() -> None:
 
 def debugging() -> bool:
     """Whether ``glamdring --debug`` (or ``GLAMDRING_DEBUG=1``) asked for tracebacks."""
-    import os
 
     ctx = click.get_current_context(silent=True)
     root = ctx.find_root() if ctx else None
@@ -157,7 +158,6 @@ def echo_json(obj: Any) -> None:
 
 def bundled_spec_names() -> list[str]:
     """Names of the spec files shipped with the package (``glamdring run NAME`` works from any directory)."""
-    from importlib import resources
 
     return sorted(p.name[:-5] for p in resources.files("glamdring_specs").iterdir() if p.name.endswith(".toml"))
 
@@ -165,7 +165,6 @@ def bundled_spec_names() -> list[str]:
 def spec_file(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
     """Click callback for a SPEC argument: an existing file as given, else the bundled spec of that name
     (``default``, ``payload50``, …); neither is refused naming both (exit 2)."""
-    from pathlib import Path
 
     if value is None:
         return None
@@ -175,7 +174,6 @@ def spec_file(ctx: click.Context, param: click.Parameter, value: str | None) -> 
         return value
     names = bundled_spec_names()
     if value in names:
-        from glamdring_core.spec.loader import bundled_spec
 
         return str(bundled_spec(value))
     raise click.BadParameter(f"{value!r} is neither a spec file nor a bundled spec name ({', '.join(names)}); "

@@ -8,12 +8,15 @@ from pathlib import Path
 import click
 import numpy as np
 
+from glamdring_core.base.atomic_io import clean_json
 from glamdring_core.base.errors import GlamdringError
-from glamdring_core.base.figures import finish
+from glamdring_core.base.figures import check_plot_path, finish, subplots
 from glamdring_core.base.layout import joint_type_label
 from glamdring_core.cli.common import fail
 from glamdring_core.cli.options import bounded
+from glamdring_core.env.controller import OpenLoopTrace
 from glamdring_core.env.gaits import GAIT_NAMES, classify
+from glamdring_core.extend import registry as plugins
 from glamdring_core.robot.family import default_layout
 
 
@@ -46,7 +49,6 @@ def trace_payload(trace, every: int) -> dict:
 
 def plot_trace(trace, path: str) -> None:
     """Write a PNG of the oscillator states and the joint targets of one trace."""
-    from glamdring_core.base.figures import subplots
 
     layout = default_layout()  # the CPG alone drives no robot: the default family's joints, leg-major
     legs, nj = layout.legs, layout.joints_per_leg
@@ -103,8 +105,6 @@ def trace_cmd(omega, mu, gait, seconds, l_upper, l_upper_alias, l_lower, l_lower
     """Oscillator states and joint targets of the CPG alone, at fixed ω, μ and a canonical gait."""
     l_upper = l_upper if l_upper_alias is None else l_upper_alias
     l_lower = l_lower if l_lower_alias is None else l_lower_alias
-    from glamdring_core.env.controller import OpenLoopTrace
-    from glamdring_core.extend import registry as plugins
 
     try:
         family = plugins.registry("controller").get("hopf")
@@ -112,7 +112,6 @@ def trace_cmd(omega, mu, gait, seconds, l_upper, l_upper_alias, l_lower, l_lower
             raise GlamdringError("the registered controller 'hopf' has no open-loop trace (default_stance, "
                                  "open_loop_targets)")
         if plot:
-            from glamdring_core.base.figures import check_plot_path
 
             check_plot_path(plot)
         rng = None if seed is None else np.random.default_rng(seed)
@@ -128,7 +127,6 @@ def trace_cmd(omega, mu, gait, seconds, l_upper, l_upper_alias, l_lower, l_lower
         fail(exc)
         return
     if as_json:
-        from glamdring_core.base.atomic_io import clean_json
 
         # compact (traces are long); NaN (e.g. a frequency not measurable in a short trace) is written as null
         click.echo(json.dumps(clean_json(payload), separators=(",", ":"), allow_nan=False))

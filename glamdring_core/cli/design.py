@@ -10,16 +10,18 @@ from typing import Any
 
 import click
 
+from glamdring_core import api
+from glamdring_core.actuators.catalog import load_catalog
 from glamdring_core.base.layout import joint_type_abbrev
 from glamdring_core.cli.common import echo_json, handle_errors, spec_file
 from glamdring_core.cli.options import bounded
 from glamdring_core.robot.design import LinkBounds
+from glamdring_core.robot.family import family_for
+from glamdring_core.spec.loader import load_spec
 
 
 def spec_bounds(spec: Any) -> tuple[LinkBounds, Any]:
     """The admissible box 𝓛 of a spec and the catalogue it was computed from."""
-    from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.robot.family import family_for
 
     catalog = load_catalog(spec.catalog.name)
     family = family_for(spec.robot, spec.source)
@@ -33,10 +35,9 @@ def spec_variants(spec: Any, k: int | None = None, seed: int | None = None) -> l
     PD gains use the catalogue's strongest unit on every joint (the nominal actuators before assignment, as the
     bounds assume); Refine re-tunes them with the chosen motors.
     """
-    from glamdring_core.api import sample
 
     return [{"index": v.index, "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
-             "pd": {"kp": dict(v.kp), "kd": dict(v.kd)}, "stance": dict(v.stance)} for v in sample(spec, k, seed)]
+             "pd": {"kp": dict(v.kp), "kd": dict(v.kd)}, "stance": dict(v.stance)} for v in api.sample(spec, k, seed)]
 
 
 @click.command("bounds")
@@ -45,7 +46,6 @@ def spec_variants(spec: Any, k: int | None = None, seed: int | None = None) -> l
 @handle_errors
 def bounds(spec_path: str, as_json: bool) -> None:
     """Print the admissible link-length box of SPEC (m)."""
-    from glamdring_core.spec.loader import load_spec
 
     box, catalog = spec_bounds(load_spec(spec_path))
     if as_json:
@@ -64,7 +64,6 @@ def bounds(spec_path: str, as_json: bool) -> None:
 @handle_errors
 def sample(spec_path: str, k: int | None, seed: int | None, as_json: bool) -> None:
     """Sample SPEC's link-length variants with their PD gains and stance pose."""
-    from glamdring_core.spec.loader import load_spec
 
     variants = spec_variants(load_spec(spec_path), k, seed)
     if as_json:

@@ -39,7 +39,7 @@ def experiment(name: str, preset: str, seeds: int | None, k: int | None, out: st
 
     A rerun with the same OUT reuses every finished sub-run.
     """
-    from glamdring_core.experiments import ExperimentOptions, run_experiment
+    from glamdring_core.experiments import ExperimentOptions, run_experiment  # deferred: torch (the training stack)
 
     log = None if quiet or as_json else (lambda msg: click.echo(msg, err=True))
     if seeds is None:

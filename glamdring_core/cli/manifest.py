@@ -7,7 +7,9 @@ from pathlib import Path
 
 import click
 
+from glamdring_core.bundle.manifest import MANIFEST_FILE, check_all
 from glamdring_core.cli.common import echo_json, handle_errors
+from glamdring_core.verify.bundle_contents import resign
 
 
 @click.command("manifest")
@@ -20,8 +22,6 @@ from glamdring_core.cli.common import echo_json, handle_errors
 def manifest_cmd(run_dir: str, update: bool, as_json: bool) -> None:
     """Check that every artefact of DIR (a run directory or a pretrain output) is the one its run wrote: same size
     and SHA-256 as in DIR/manifest.json, none missing, none added. Exit 2 naming the first file that differs."""
-    from glamdring_core.bundle.manifest import MANIFEST_FILE, check_all
-    from glamdring_core.verify.bundle_contents import resign
 
     d = Path(run_dir)
     if update:

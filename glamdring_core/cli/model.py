@@ -7,26 +7,26 @@ from pathlib import Path
 
 import click
 
+from glamdring_core.actuators.catalog import load_catalog
+from glamdring_core.base.atomic_io import clean_json, refuse_nul, refuse_special, write_text
 from glamdring_core.base.errors import GlamdringError, SpecError
 from glamdring_core.cli.common import echo_json, fail, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
+from glamdring_core.robot.design import Morphology, nominal_actuators
+from glamdring_core.robot.family import family_for
+from glamdring_core.spec.loader import load_spec
 
 
 def _description(spec_path: str, upper: float, lower: float, actuators: str | None):
-    from glamdring_core.robot.design import nominal_actuators
-    from glamdring_core.spec.loader import load_spec
 
     spec = load_spec(spec_path)
     body = spec.body.to_body()
     payload = float(spec.task.payload_mass)
     catalog = spec.catalog.name
-    from glamdring_core.robot.design import Morphology
-    from glamdring_core.robot.family import family_for
 
     family = family_for(spec.robot, spec.source)
     acts = nominal_actuators(family.joint_types, catalog)
     if actuators:
-        from glamdring_core.actuators.catalog import load_catalog
 
         names = [a.strip() for a in actuators.split(",")]
         jts = tuple(family.joint_types)
@@ -41,11 +41,8 @@ def _description(spec_path: str, upper: float, lower: float, actuators: str | No
 
 def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
     """Why (l_upper, l_lower) is not a body the synthesis of SPEC could return, or None when it could."""
-    from glamdring_core.actuators.catalog import load_catalog
-    from glamdring_core.spec.loader import load_spec
 
     spec = load_spec(spec_path)
-    from glamdring_core.robot.family import family_for
 
     family = family_for(spec.robot, spec.source)
     box = family.link_bounds(spec.body.to_body(), load_catalog(spec.catalog.name), float(spec.task.payload_mass))
@@ -81,7 +78,6 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
     """Write the MJCF or URDF of one variant of SPEC."""
     try:
         if out:
-            from glamdring_core.base.atomic_io import refuse_nul, refuse_special
 
             refuse_nul(out, "--out")
             refuse_special(Path(out))  # before any work: a FIFO or device is never replaced
@@ -97,7 +93,6 @@ def model(spec: str, upper: float, lower: float, actuators: str | None, fmt: str
         click.echo(note, err=True)
     if out:
         try:
-            from glamdring_core.base.atomic_io import write_text
 
             write_text(Path(out), text)
         except OSError as exc:
@@ -126,7 +121,7 @@ def crosscheck_cmd(spec: str, upper: float | None, lower: float | None, actuator
     """Compare MuJoCo and PyBullet. DIR (a result bundle): its design and policy in both engines — velocity, CoT,
     power, both payload margins and the verdict side by side. SPEC with --upper/--lower: one variant under the same
     open-loop trot."""
-    from glamdring_core.verify.open_loop_crosscheck import crosscheck
+    from glamdring_core.verify.open_loop_crosscheck import crosscheck  # deferred: torch (the training stack)
 
     if Path(spec).is_dir():
         _crosscheck_bundle(spec, as_json)
@@ -141,7 +136,6 @@ def crosscheck_cmd(spec: str, upper: float | None, lower: float | None, actuator
         fail(exc)
         return
     if as_json:
-        from glamdring_core.base.atomic_io import clean_json
 
         click.echo(json.dumps(clean_json(res), allow_nan=False))
         return
@@ -154,7 +148,10 @@ def crosscheck_cmd(spec: str, upper: float | None, lower: float | None, actuator
 
 def _crosscheck_bundle(directory: str, as_json: bool) -> None:
     """``glamdring crosscheck DIR``: the bundle's design in both engines (:mod:`glamdring_core.verify.policy_crosscheck`)."""
-    from glamdring_core.verify.policy_crosscheck import ENGINES, crosscheck_bundle
+    from glamdring_core.verify.policy_crosscheck import (  # deferred: torch (the training stack)
+        ENGINES,
+        crosscheck_bundle,
+    )
 
     try:
         res = crosscheck_bundle(directory)

@@ -7,6 +7,7 @@ from typing import Any
 
 import click
 
+from glamdring_core.base.errors import ArgumentError
 from glamdring_core.base.limits import CLI, Range
 
 
@@ -31,7 +32,6 @@ class Bounded(click.ParamType):
         return "INTEGER" if self.rng.integer else "FLOAT"
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
-        from glamdring_core.base.errors import ArgumentError
 
         try:
             if isinstance(value, str):

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import shlex
 import sys
+from pathlib import Path
 
 import click
 
+from glamdring_core import api
 from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
+from glamdring_core.extend import registry as plugins
 
 
 @click.command("pretrain")
@@ -31,11 +34,10 @@ def pretrain(out: str, steps: int, seed: int, workers: int | None, coverage_grid
     """Train one morphology-conditioned CPG policy over the whole admissible link box (a new body set every few
     updates, payload 0–50 % of the nominal mass): a prior that synthesis fine-tunes from (``--init``). Then map it
     zero-shot over the box (DIR/coverage/map.json, map.png) to show where it already walks."""
-    from pathlib import Path
 
-    from glamdring_core.pipeline.design_map import map_design_space
-    from glamdring_core.training.prior import pretrain as run_pretrain
-    from glamdring_core.training.prior import prior_spec
+    from glamdring_core.pipeline.design_map import map_design_space  # deferred: torch (the training stack)
+    from glamdring_core.training.prior import pretrain as run_pretrain  # deferred: torch (the training stack)
+    from glamdring_core.training.prior import prior_spec  # deferred: torch (the training stack)
 
     record = run_pretrain(out, steps, seed, progress=not quiet, command=shlex.join(["glamdring", *sys.argv[1:]]))
     if coverage_grid and not (Path(out) / "coverage" / "map.json").exists():
@@ -64,9 +66,7 @@ def map_cmd(spec_path: str, grid: int, policy: str, out: str, workers: int | Non
             as_json: bool) -> None:
     """Zero-shot evaluation of a policy over an N×N grid of (l_upper, l_lower) in SPEC's admissible box: where the
     task can be met, and which check fails elsewhere."""
-    from glamdring_core import api
-    from glamdring_core.extend import registry as plugins
-    from glamdring_core.pipeline.design_map import map_design_space
+    from glamdring_core.pipeline.design_map import map_design_space  # deferred: torch (the training stack)
 
     spec = api.load_spec(spec_path)
     plugins.registry("simulator").get(backend)

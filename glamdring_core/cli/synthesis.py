@@ -7,9 +7,14 @@ from pathlib import Path
 
 import click
 
+from glamdring_core import api
+from glamdring_core.api import figures, regenerate_report
+from glamdring_core.base.errors import FieldError
 from glamdring_core.base.figures import finish
 from glamdring_core.cli.common import echo_json, handle_errors, nonempty_path, spec_file
 from glamdring_core.cli.options import bounded
+from glamdring_core.extend import registry as plugins
+from glamdring_core.report.video import render_bundle
 from glamdring_core.spec.presets import PRESETS
 
 
@@ -27,7 +32,6 @@ from glamdring_core.spec.presets import PRESETS
 def train(spec_path: str, group: int, preset: str | None, backend: str, out: str | None, seed: int | None,
           as_json: bool, quiet: bool) -> None:
     """Train one group's CPG policy alone (resumes from its last checkpoint) and evaluate its variants."""
-    from glamdring_core import api
 
     spec = api.resolve_spec(spec_path, preset=preset, seed=seed)
     report = api.train_one_group(spec, Path(out or Path("runs") / Path(spec_path).stem), group, backend,
@@ -65,13 +69,11 @@ def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float |
     """Re-evaluate a saved design in any engine; prints the same metrics as result.json (with --randomize: the
     success rate and spread over randomised episodes)."""
     policy_format = policy_alias or policy_format
-    from glamdring_core.base.errors import FieldError
-    from glamdring_core.extend import registry as plugins
-    from glamdring_core.verify.bundle_evaluation import evaluate_bundle
+    from glamdring_core.verify.bundle_evaluation import evaluate_bundle  # deferred: torch (the training stack)
 
     plugins.registry("simulator").get(backend)
     if randomize:
-        from glamdring_core.verify.robustness import bundle_robustness
+        from glamdring_core.verify.robustness import bundle_robustness  # deferred: torch (the training stack)
 
         if payload is not None or seconds is not None:
             raise FieldError("<cli>", "--payload" if payload is not None else "--seconds",
@@ -107,7 +109,6 @@ def evaluate(run_dir: str, backend: str, payload: float | None, seconds: float |
 def report(run_dir: str, formats: tuple[str, ...], as_json: bool) -> None:
     """Regenerate report.md, report.html (one self-contained page: figures and gait video embedded) and every plot
     they show from the run directory's result.json."""
-    from glamdring_core.api import figures, regenerate_report
 
     written = [str(p) for p in regenerate_report(Path(run_dir))]
     for fmt in formats:
@@ -139,8 +140,6 @@ def render(run_dir: str, out: str | None, seconds: float, engine: str, engine_al
     """Replay the selected design under its policy and write a video from a tracking camera (no display or GPU
     needed). A video inside DIR is embedded in DIR/report.html (and linked from DIR/report.md)."""
     engine = engine_alias or engine
-    from glamdring_core.api import regenerate_report
-    from glamdring_core.report.video import render_bundle
 
     d = Path(run_dir)
     path = Path(out) if out else d / "gait.mp4"

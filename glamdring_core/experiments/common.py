@@ -19,7 +19,8 @@ from glamdring_core.base.errors import FieldError, GlamdringError
 from glamdring_core.experiments.paper import ABLATION_SPECS, FAIL_MARKS
 from glamdring_core.extend import registry as plugins
 from glamdring_core.pipeline.synthesis import Outcome, synthesize
-from glamdring_core.spec.loader import Spec, bundled_spec, load_spec, spec_from_dict, spec_to_toml_dict
+from glamdring_core.spec.loader import Spec, bundled_spec, load_spec, spec_from_dict
+from glamdring_core.spec.resolved import spec_to_toml_dict
 
 
 @attrs.frozen

@@ -48,7 +48,8 @@ from glamdring_core.pipeline.context import Context, tuned_variant
 from glamdring_core.pipeline.synthesis import group_jobs, run_group_jobs, stage_bounds, stage_variants
 from glamdring_core.robot.design import Morphology, nominal_actuators
 from glamdring_core.spec.fingerprint import check_run_dir
-from glamdring_core.spec.loader import Spec, bundled_spec, spec_from_dict, spec_to_toml_dict
+from glamdring_core.spec.loader import Spec, bundled_spec, spec_from_dict
+from glamdring_core.spec.resolved import spec_to_toml_dict
 from glamdring_core.training.prior import resolve_init
 
 

@@ -153,7 +153,7 @@ def _mean_frequency(cpg: dict[str, Any]) -> float | None:
 
 def plot_map(path: Path | None, cells: list[dict[str, Any]], grid: int, info: dict[str, Any]) -> Any:
     """``map.png``: velocity, max actuator power, upright and feasible over the box, with the overlay."""
-    from matplotlib.colors import ListedColormap
+    from matplotlib.colors import ListedColormap  # deferred: matplotlib (drawing a figure)
 
 
     up = np.array([c["upper"] for c in cells]).reshape(grid, grid)

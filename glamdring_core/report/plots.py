@@ -116,7 +116,7 @@ def plot_variants(path: Path | None, variants: Sequence[Mapping[str, Any]], v_mi
         a2.plot(selected, powr[k], "k*", ms=14)
     for a in (a1, a2):
         a.grid(alpha=0.3, axis="y")
-    from matplotlib.patches import Patch
+    from matplotlib.patches import Patch  # deferred: matplotlib (drawing a figure)
 
     handles = [Patch(color="tab:green", label="feasible"), Patch(color="tab:orange", label="upright, infeasible"),
                Patch(color="tab:red", label="fell")]
@@ -161,7 +161,7 @@ def plot_robustness(path: Path | None, report: Mapping[str, Any], v_min: float, 
     a2.set_xlabel("pushes received")
     a2.set_ylabel("episodes")
     a2.set_xticks(counts)
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import MaxNLocator  # deferred: matplotlib (drawing a figure)
 
     a2.yaxis.set_major_locator(MaxNLocator(integer=True))
     a2.legend(fontsize=8)

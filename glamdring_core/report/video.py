@@ -58,13 +58,13 @@ def _write_video(frames: list[np.ndarray], path: Path, fps: float) -> Path:
 
     with atomic_path(path) as tmp:
         if path.suffix.lower() == ".gif":
-            from PIL import Image
+            from PIL import Image  # deferred: Pillow/imageio (writing a video)
 
             images = [Image.fromarray(f) for f in frames]
             images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
                            duration=int(round(1000.0 / fps)), loop=0, optimize=True)
         else:
-            import imageio.v2 as imageio
+            import imageio.v2 as imageio  # deferred: Pillow/imageio (writing a video)
 
             writer: Any = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=7,
                                              pixelformat="yuv420p", macro_block_size=8)

@@ -1,3 +1,8 @@
 """The synthesis specification: the TOML loader and its validation (:mod:`.loader`), the frozen data of a
 validated spec (:mod:`.model`) and the training presets (:mod:`.presets`).
 """
+
+from glamdring_core.base.moved import forward_names
+
+#: ``glamdring_core.spec`` was a module: its names still resolve (with a DeprecationWarning) for one release.
+__getattr__ = forward_names(__name__, "glamdring_core.spec.loader")

@@ -49,6 +49,7 @@ from glamdring_core.spec.model import (
     TrainingSpec,
 )
 from glamdring_core.spec.presets import PRESETS, TrainingConfig
+from glamdring_core.spec.resolved import spec_to_toml_dict
 
 __all__ = ["BodySpec", "CatalogSpec", "ControllerSpec", "RobotSpec", "SearchSpec", "Spec", "TaskSpec", "TrainingSpec"]
 
@@ -459,56 +460,6 @@ def spec_from_resolved(data: Any, file: str) -> Spec:
     if training:
         doc["training"]["overrides"] = training
     return spec_from_dict(doc, file, check_plugins=False)
-
-
-def spec_to_toml_dict(spec: Spec) -> dict[str, Any]:
-    """The spec as a TOML-shaped dict (only explicitly set optional fields), the inverse of :func:`spec_from_dict`."""
-    task = {k: v for k, v in attrs.asdict(spec.task).items() if v is not None and k != "nominal_mass"}
-    search = {("K" if k == "k" else k): v for k, v in attrs.asdict(spec.search).items() if v is not None}
-    training: dict[str, Any] = {"preset": spec.training.preset, "init": spec.training.init}
-    if spec.training.randomize is not None:
-        training["randomize"] = spec.training.randomize
-    if spec.training.overrides:
-        training["overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in spec.training.overrides.items()}
-    return {
-        "task": task,
-        "catalog": attrs.asdict(spec.catalog),
-        "search": search,
-        "body": attrs.asdict(spec.body),
-        "controller": attrs.asdict(spec.controller),
-        "robot": {k: v for k, v in attrs.asdict(spec.robot).items() if v is not None},
-        "training": training,
-    }
-
-
-def dump_toml(data: dict[str, Any]) -> str:
-    """Write a two-level dict of scalars/lists as TOML (enough for resolved specs)."""
-    lines: list[str] = []
-
-    def fmt(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(fmt(x) for x in v) + "]"
-        return repr(v)
-
-    def table(name: str, content: dict[str, Any]) -> None:
-        lines.append(f"[{name}]")
-        subs = {}
-        for k, v in content.items():
-            if isinstance(v, dict):
-                subs[k] = v
-            elif v is not None:
-                lines.append(f"{k} = {fmt(v)}")
-        lines.append("")
-        for k, v in subs.items():
-            table(f"{name}.{k}", v)
-
-    for name, content in data.items():
-        table(name, content)
-    return "\n".join(lines)
 
 
 def bundled_spec(name: str = "default") -> Path:

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from glamdring_core.actuators.catalog import load_catalog
@@ -192,7 +193,6 @@ class ExplorationAnneal(BaseCallback):
         cap = exploration_cap(self.cfg, progress)
         log_std = getattr(self.model.policy, "log_std", None)
         if cap is not None and log_std is not None:
-            import torch
 
             with torch.no_grad():
                 log_std.clamp_(max=cap)

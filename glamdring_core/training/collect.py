@@ -16,16 +16,17 @@ import math
 from typing import Any
 
 import numpy as np
+import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import FlattenExtractor
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
 
 def supported(model: Any) -> bool:
     """Whether :func:`collect_rollouts` computes what SB3 would for ``model`` (else SB3's loop is used)."""
-    from stable_baselines3.common.distributions import DiagGaussianDistribution
-    from stable_baselines3.common.policies import ActorCriticPolicy
-    from stable_baselines3.common.torch_layers import FlattenExtractor
 
     p = model.policy
     return (type(p) is ActorCriticPolicy and isinstance(p.action_dist, DiagGaussianDistribution)
@@ -60,7 +61,6 @@ def policy_step(policy: Any, obs: Any) -> tuple[Any, Any, Any]:
 
 def collect_rollouts(model: Any, env: Any, callback: Any, rollout_buffer: Any, n_rollout_steps: int) -> bool:
     """``OnPolicyAlgorithm.collect_rollouts`` (SB3 2.x) for a :func:`supported` model; same return value."""
-    import torch as th
 
     policy = model.policy
     policy.set_training_mode(False)

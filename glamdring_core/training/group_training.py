@@ -18,6 +18,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from stable_baselines3.common.utils import set_random_seed
+
 from glamdring_core.base.atomic_io import atomic_path, read_json
 from glamdring_core.base.errors import BundleError
 from glamdring_core.base.schemas import TRAINING_LOG as TRAINING_LOG_SCHEMA
@@ -86,7 +88,6 @@ def train_group(job: GroupJob, warm_start: Path | None = None, timesteps: int | 
         statistics of its training (:func:`~glamdring_core.training.policy_files.training_state`).
     :param timesteps: override of ``job.cfg.total_timesteps``.
     """
-    from stable_baselines3.common.utils import set_random_seed
 
 
     out = Path(job.out_dir)

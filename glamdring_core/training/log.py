@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from glamdring_core.base.atomic_io import write_text
+from glamdring_core.base.atomic_io import clean_json, write_text
 from glamdring_core.base.figures import finish, subplots
 
 WINDOW_EPISODES = 64
@@ -122,7 +122,6 @@ class TrainingLog:
         try:
             text = json.dumps(self.to_dict(), allow_nan=False, separators=(",", ":"))
         except ValueError:  # a non-finite number somewhere: the generic cleaner writes it as null
-            from glamdring_core.base.atomic_io import clean_json
 
             text = json.dumps(clean_json(self.to_dict()), separators=(",", ":"))
         write_text(path, text)

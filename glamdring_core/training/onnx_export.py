@@ -12,13 +12,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import onnx
+import torch
+
 from glamdring_core.base.atomic_io import atomic_path
 
 
 def export_actor(policy, path: Path, metadata: Mapping[str, Any] | None = None) -> Path:
     """Write ``policy``'s deterministic actor to ``path`` (ONNX opset 17); ``metadata`` (JSON-able values) is stored
     in the model's ``metadata_props`` as JSON strings, so the file says how to build its input."""
-    import torch
 
     class Actor(torch.nn.Module):
         def __init__(self, p) -> None:
@@ -38,7 +40,6 @@ def export_actor(policy, path: Path, metadata: Mapping[str, Any] | None = None) 
         torch.onnx.export(actor, (dummy,), str(tmp), input_names=["obs"], output_names=["action"],
                           dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}}, opset_version=17, dynamo=False)
         if metadata:
-            import onnx
 
             model = onnx.load(str(tmp))
             for key, value in metadata.items():

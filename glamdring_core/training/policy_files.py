@@ -31,7 +31,7 @@ from glamdring_core.spec.presets import TrainingConfig
 def save_policy(model, directory: Path, weights: str = POLICY_WEIGHTS, meta_name: str = POLICY_META,
                 extra: dict[str, Any] | None = None) -> None:
     """Write the policy's tensors as safetensors and its architecture as JSON (atomically)."""
-    from safetensors.torch import save_file
+    from safetensors.torch import save_file  # deferred: torch (the training stack)
 
     directory.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in model.policy.state_dict().items()}
@@ -53,8 +53,8 @@ def save_policy(model, directory: Path, weights: str = POLICY_WEIGHTS, meta_name
 def load_state_dict(path: Path) -> dict:
     """Load tensors from a safetensors file without unpickling; anything else is refused with a clear message."""
 
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
+    from safetensors import SafetensorError  # deferred: torch (the training stack)
+    from safetensors.torch import load_file  # deferred: torch (the training stack)
 
     if path.is_symlink():
         raise BundleError(f"{path}: is a symbolic link; glamdring never reads through links (remove it)")
@@ -71,7 +71,7 @@ def load_state_dict(path: Path) -> dict:
         state = load_file(str(path))
     except (SafetensorError, OSError, ValueError, RuntimeError) as exc:
         raise BundleError(f"{path}: corrupt policy weights ({str(exc)[:160]})") from None
-    import torch
+    import torch  # deferred: torch (the training stack)
 
     for name, tensor in state.items():
         if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
@@ -90,8 +90,8 @@ def load_weights_into(policy: Any, path: Path) -> None:
 
 def build_policy(meta: dict[str, Any]):
     """An SB3 ``ActorCriticPolicy`` with the architecture of ``meta`` (no weights loaded)."""
-    import torch
-    from stable_baselines3.common.policies import ActorCriticPolicy
+    import torch  # deferred: torch (the training stack)
+    from stable_baselines3.common.policies import ActorCriticPolicy  # deferred: torch (the training stack)
 
     obs_space = spaces.Box(-np.inf, np.inf, (meta["obs_dim"],), np.float32)
     act_space = spaces.Box(-1.0, 1.0, (meta["action_dim"],), np.float32)
@@ -150,9 +150,9 @@ def write_sb3_zip(policy: Any, cfg: TrainingConfig, path: Path) -> Path:
     (atomically, never through a link): a plain ``stable_baselines3.PPO`` with the run's PPO settings as constants,
     so SB3 users can ``PPO.load`` it without glamdring installed. The bundle's zip is always rebuilt this way from
     the safetensors weights, never copied from a cache, so what SB3 users load is exactly what glamdring verified."""
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    import torch  # deferred: torch (the training stack)
+    from stable_baselines3 import PPO  # deferred: torch (the training stack)
+    from stable_baselines3.common.vec_env import DummyVecEnv  # deferred: torch (the training stack)
 
 
     class _Spaces(gym.Env):

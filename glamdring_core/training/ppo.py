@@ -13,13 +13,17 @@ from __future__ import annotations
 import math
 import os
 
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.vec_env import VecNormalize
+
 from glamdring_core.spec.presets import TrainingConfig
 from glamdring_core.training import collect as ppo_loop
 
 
 def set_torch_threads(n: int) -> None:
     """Limit torch to ``n`` intra-op threads (training workers already run in parallel, so 1 each is the default)."""
-    import torch
 
     torch.set_num_threads(max(1, int(n)))
     os.environ.setdefault("OMP_NUM_THREADS", str(n))
@@ -102,7 +106,6 @@ def anneal_fraction(anneal_after: float, progress: float) -> float | None:
 
 
 def _ppo_class():
-    from stable_baselines3 import PPO
 
     class GlamdringPPO(PPO):
         """SB3 PPO whose learning rate may follow :class:`AdaptiveLR` (``TrainingConfig.desired_kl``).
@@ -152,7 +155,6 @@ minibatch. torch's ``fused`` Adam is not used because it differs in the last bit
 
 def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = None):
     """An SB3 PPO over ``env`` configured from ``cfg``."""
-    import torch
 
     # The update's Normal distributions need no argument checks (finite means by construction); skipping them
     # changes no number and saves their comparisons and reductions in every minibatch.
@@ -181,7 +183,6 @@ def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = 
     )
     model.adaptive_lr = adaptive
     if tensorboard_log is None:
-        from stable_baselines3.common.logger import Logger
 
         # without a TensorBoard folder SB3 would create an empty /tmp/SB3-<date> folder per model
         model.set_logger(Logger(folder=None, output_formats=[]))
@@ -192,7 +193,6 @@ def wrap_for_training(env, cfg: TrainingConfig):
     """``env`` as PPO sees it: wrapped in a rewards-only ``VecNormalize`` when ``cfg.normalize_reward``."""
     if not cfg.normalize_reward:
         return env
-    from stable_baselines3.common.vec_env import VecNormalize
 
     class RewardNormalize(VecNormalize):
         """SB3's ``VecNormalize(norm_obs=False, norm_reward=True)`` without the per-step work that changes nothing

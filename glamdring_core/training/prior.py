@@ -34,6 +34,7 @@ from typing import Any
 
 import attrs
 import numpy as np
+from stable_baselines3.common.utils import set_random_seed
 
 from glamdring_core.actuators.catalog import catalog_digest, load_catalog
 from glamdring_core.base.atomic_io import RunLock, check_out_path, clean_json, read_json, refuse_nul, write_json
@@ -266,7 +267,6 @@ def pretrain(out: str | Path, steps: int, seed: int = 0, progress: bool = True,
              command: str | None = None) -> dict[str, Any]:
     """Train a prior into ``out`` (see the module docstring); resumes from ``out``'s checkpoint. Returns the
     ``prior.json`` record."""
-    from stable_baselines3.common.utils import set_random_seed
 
 
     if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 10**9:

@@ -19,14 +19,14 @@ def make_backend(robots, sim_config=None, seed: int = 0):
 
     The engine is imported here, not at plugin load, so listing plugins or validating a spec stays fast.
     """
-    from glamdring_sim_pybullet.backend import make_backend as _make
+    from glamdring_sim_pybullet.backend import make_backend as _make  # deferred: pybullet (this engine)
 
     return _make(robots, sim_config, seed)
 
 
 def make_painter(urdf, width: int, height: int):
     """Painter factory registered as ``"pybullet"``: ``factory(urdf, width, height)`` (the engine is imported on use)."""
-    from glamdring_sim_pybullet.painter import PyBulletPainter
+    from glamdring_sim_pybullet.painter import PyBulletPainter  # deferred: pybullet (this engine)
 
     return PyBulletPainter(urdf, width, height)
 

@@ -33,7 +33,7 @@ def _import_pybullet_quietly():
     try:
         for fd in saved:
             os.dup2(devnull, fd)
-        import pybullet
+        import pybullet  # deferred: pybullet (this engine)
 
         ctypes.CDLL(None).fflush(None)  # the banner may sit in C stdio's buffer: flush it into /dev/null
     finally:

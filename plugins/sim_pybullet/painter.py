@@ -14,7 +14,7 @@ class PyBulletPainter:
     following the trunk, over a checker floor."""
 
     def __init__(self, urdf: Path, width: int = 640, height: int = 360) -> None:
-        from glamdring_sim_pybullet.backend import pb
+        from glamdring_sim_pybullet.backend import pb  # deferred: pybullet (this engine)
 
         self.pb, self.width, self.height = pb, width, height
         self.client = pb.connect(pb.DIRECT)
