@@ -290,7 +290,6 @@ def test_the_revisit_takes_a_new_set_only_if_the_gait_passes_with_it(monkeypatch
 
     import attrs
 
-    import glamdring_core.pipeline.context as candidates
     import glamdring_core.pipeline.design_search as ds
     from glamdring_core.pipeline.context import Context, Variant
     from glamdring_core.spec.loader import load_spec
@@ -304,7 +303,7 @@ def test_the_revisit_takes_a_new_set_only_if_the_gait_passes_with_it(monkeypatch
     stalled = attrs.evolve(m, velocity=-0.05, upright=False, upright_fraction=0.3, first_fall_time=1.0, cot=None)
     monkeypatch.setattr(ds, "price", lambda ctx, i, lu, ll, metrics, motors: SimpleNamespace(
         best=None if motors == other else SimpleNamespace(actuators=other)))
-    monkeypatch.setattr(candidates, "zero_shot", lambda ctx, i, v, acts, bounds: (None, m if passes_as_built else stalled))
+    monkeypatch.setattr(ds, "zero_shot", lambda ctx, i, v, acts, bounds: (None, m if passes_as_built else stalled))
     spec = load_spec(screened_run / "spec.resolved.toml")
     ctx = Context.create(spec, tmp_path / "ctx")
     bounds = LinkBounds(tuple(json.loads((screened_run / "bounds.json").read_text())["upper"]),

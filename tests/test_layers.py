@@ -126,3 +126,11 @@ def test_the_deploy_runtime_and_the_cli_start_without_torch():
     code = "import sys, glamdring_core.bundle.deploy, glamdring_core.cli; print('torch' in sys.modules)"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.stdout.strip() == "False", res.stderr
+
+
+@pytest.mark.parametrize("code", ["import glamdring_core.backend", "from glamdring_core.spec import load_spec",
+                                  "from glamdring_core.contracts import check_simulator"])
+def test_an_old_import_path_still_works_and_warns(code):
+    res = subprocess.run([sys.executable, "-W", "error::DeprecationWarning", "-c", code], capture_output=True, text=True)
+    assert res.returncode != 0 and "is deprecated: import from glamdring_core." in res.stderr
+    assert subprocess.run([sys.executable, "-W", "ignore::DeprecationWarning", "-c", code]).returncode == 0

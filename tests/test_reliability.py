@@ -296,10 +296,10 @@ def test_refine_directories_are_keyed_by_variant_and_motors(tmp_path):
     b = {**a, "knee": cat[1]}
     assert refine_dir(ctx, 3, a) != refine_dir(ctx, 3, b) != refine_dir(ctx, 4, b)
     d = refine_dir(ctx, 3, a)
-    _check_candidate(d, refine_key(3, a))
-    _check_candidate(d, refine_key(3, a))  # resume: same key passes
+    _check_candidate(d, refine_key(3, a, JOINT_TYPES))
+    _check_candidate(d, refine_key(3, a, JOINT_TYPES))  # resume: same key passes
     with pytest.raises(BundleError, match="candidate.json"):
-        _check_candidate(d, refine_key(3, b))
+        _check_candidate(d, refine_key(3, b, JOINT_TYPES))
 
 
 def test_design_files_are_removed_when_the_run_ends_infeasible(bundle):
