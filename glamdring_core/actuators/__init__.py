@@ -1,4 +1,5 @@
-"""Actuators, catalogues of them, and motor assignment: the public face of three modules.
+"""Motors: the actuator model, catalogue files, motor cover and assignment, thermal rating; this package re-exports
+the names of the first three.
 
 * :mod:`glamdring_core.actuators.model` — :class:`Actuator` (torque–speed envelope, power draw) and :class:`Catalog`;
 * :mod:`glamdring_core.actuators.catalog` — catalogue TOML reading and validation, lookup by registered name;

@@ -1,5 +1,6 @@
 """The synthesis specification: the TOML loader and its validation (:mod:`.loader`), the frozen data of a
-validated spec (:mod:`.model`) and the training presets (:mod:`.presets`).
+validated spec (:mod:`.model`), the training presets (:mod:`.presets`), a spec written back as TOML
+(:mod:`.resolved`) and a run directory's fingerprint (:mod:`.fingerprint`).
 """
 
 from glamdring_core.base.moved import forward_names
