@@ -9,11 +9,13 @@ only the members below.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from glamdring_core.base.errors import FieldError
 from glamdring_core.base.layout import JointLayout
 
 
@@ -88,3 +90,58 @@ class RobotDescription(Protocol):
     def to_urdf(self) -> str:
         """URDF of the same bodies, masses, inertias and joints (PyBullet)."""
         ...
+
+
+class JointTables:
+    """What every description derives from its per-joint-type tables, in its layout's joint order: the base of a
+    family's description (the box quadruped's and a robot file's). A subclass gives ``layout`` and the tables."""
+
+    actuators: Mapping[str, Any]
+    kp: Mapping[str, float]
+    kd: Mapping[str, float]
+    stance: tuple[float, ...]
+    joint_limits: Mapping[str, tuple[float, float]]
+    payload_mass: float
+
+    @property
+    def layout(self) -> JointLayout:
+        """The robot's joint layout (the subclass's)."""
+        raise NotImplementedError
+
+    def check_tables(self, lengths: Mapping[str, float]) -> None:
+        """Refuse a description whose ``lengths`` (name → m or kg) are not finite and > 0, whose payload (kg) is
+        negative, or that lacks an actuator or a gain for a joint type of its layout (:class:`FieldError`)."""
+        for name, v in lengths.items():
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise FieldError("<robot>", name, v, "a finite number > 0 (SI units)")
+        if not (math.isfinite(self.payload_mass) and self.payload_mass >= 0):
+            raise FieldError("<robot>", "payload_mass", self.payload_mass, "a finite number >= 0 kg")
+        for jt in self.layout.joint_types:
+            if jt not in self.actuators:
+                raise FieldError("<robot>", f"actuators.{jt}", None, f"an actuator for each of {self.layout.joint_types}")
+            if jt not in self.kp or jt not in self.kd:
+                raise FieldError("<robot>", f"kp/kd.{jt}", None, "a gain for each joint type")
+
+    def joint_names(self) -> list[str]:
+        """Every joint's name, leg-major (the layout's ``joint_names``)."""
+        return list(self.layout.joint_names)
+
+    def q_stance(self) -> np.ndarray:
+        """(n_joints,) stance joint angles (rad): :attr:`stance` on every leg."""
+        return self.layout.tile(np.asarray(self.stance, dtype=float))
+
+    def kp_vector(self) -> np.ndarray:
+        """(n_joints,) proportional gains (N·m/rad) in joint order."""
+        return np.asarray(self.layout.by_joint(self.kp), dtype=float)
+
+    def kd_vector(self) -> np.ndarray:
+        """(n_joints,) derivative gains (N·m·s/rad) in joint order."""
+        return np.asarray(self.layout.by_joint(self.kd), dtype=float)
+
+    def limits_array(self) -> np.ndarray:
+        """(n_joints, 2) joint limits (rad) in joint order."""
+        return np.array(self.layout.by_joint(self.joint_limits), dtype=float)
+
+    def joint_actuators(self) -> list[Any]:
+        """The actuator object of every joint, in joint order."""
+        return self.layout.by_joint(self.actuators)

@@ -4,8 +4,6 @@
 * :class:`AdaptiveLR` (rsl_rl's KL rule) and :class:`AnnealedLR` are the learning-rate schedules,
   :func:`exploration_cap` the log-std cap of the exploration annealing;
 * :func:`wrap_for_training` adds the rewards-only normalisation.
-
-SB3 and torch are imported inside the functions, so importing this module stays cheap.
 """
 
 from __future__ import annotations

@@ -9,22 +9,20 @@ family's stand-ins for the box quadruped's trunk (:mod:`glamdring_robot_quadrupe
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import attrs
-import numpy as np
 
-from glamdring_core.base.errors import FieldError
 from glamdring_core.base.layout import JointLayout
+from glamdring_core.robot.description import JointTables
 from glamdring_robot_file import writers
 from glamdring_robot_file.quadruped import ImportedQuadruped
 from glamdring_robot_quadruped.constants import DEFAULT_FRICTION, QUADRUPED
 
 
 @attrs.frozen(eq=False)
-class FileRobotDescription:
+class FileRobotDescription(JointTables):
     """One design of a robot file (SI units).
 
     :param body_length: / :param body_width: / :param body_height: the trunk's collision bounding box edges (m).
@@ -60,17 +58,8 @@ class FileRobotDescription:
     robot_mass: float
 
     def __attrs_post_init__(self) -> None:
-        for name in ("body_length", "body_width", "body_height", "body_mass", "l_upper", "l_lower"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise FieldError("<robot>", name, v, "a finite number > 0 (SI units)")
-        if not (math.isfinite(self.payload_mass) and self.payload_mass >= 0):
-            raise FieldError("<robot>", "payload_mass", self.payload_mass, "a finite number >= 0 kg")
-        for jt in self.layout.joint_types:
-            if jt not in self.actuators:
-                raise FieldError("<robot>", f"actuators.{jt}", None, f"an actuator for each of {self.layout.joint_types}")
-            if jt not in self.kp or jt not in self.kd:
-                raise FieldError("<robot>", f"kp/kd.{jt}", None, "a gain for each joint type")
+        self.check_tables({n: getattr(self, n) for n in ("body_length", "body_width", "body_height", "body_mass",
+                                                         "l_upper", "l_lower")})
 
     # ----- layout and masses -----
     @property
@@ -89,29 +78,11 @@ class FileRobotDescription:
         return float(self.imported.standing_height(self.stance))
 
     # ----- per joint, in joint order -----
-    def joint_names(self) -> list[str]:
-        """The joint names of :attr:`layout`, leg-major."""
-        return list(self.layout.joint_names)
 
-    def q_stance(self) -> np.ndarray:
-        """(n_joints,) stance joint angles (rad): :attr:`stance` on every leg."""
-        return self.layout.tile(np.asarray(self.stance, dtype=float))
 
-    def kp_vector(self) -> np.ndarray:
-        """(n_joints,) proportional gains (N·m/rad) in joint order."""
-        return np.asarray(self.layout.by_joint(self.kp), dtype=float)
 
-    def kd_vector(self) -> np.ndarray:
-        """(n_joints,) derivative gains (N·m·s/rad) in joint order."""
-        return np.asarray(self.layout.by_joint(self.kd), dtype=float)
 
-    def limits_array(self) -> np.ndarray:
-        """(n_joints, 2) joint limits (rad) in joint order."""
-        return np.array(self.layout.by_joint(self.joint_limits), dtype=float)
 
-    def joint_actuators(self) -> list[Any]:
-        """The actuator object of every joint, in joint order."""
-        return self.layout.by_joint(self.actuators)
 
     # ----- writers -----
     def to_mjcf(self, friction: float = DEFAULT_FRICTION, timestep: float = 0.005, standalone: bool = False) -> str:

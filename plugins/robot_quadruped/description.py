@@ -30,7 +30,6 @@ with the chosen motors' masses and envelopes.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -38,8 +37,8 @@ import attrs
 import numpy as np
 
 from glamdring_core.actuators.catalog import load_catalog
-from glamdring_core.base.errors import FieldError
 from glamdring_core.base.layout import JointLayout
+from glamdring_core.robot.description import JointTables
 from glamdring_robot_quadruped import writers
 from glamdring_robot_quadruped.constants import (
     DEFAULT_FRICTION,
@@ -106,7 +105,7 @@ def point_shift(m: float, d: np.ndarray) -> np.ndarray:
 
 
 @attrs.frozen(eq=False)
-class RobotDescription:
+class RobotDescription(JointTables):
     """Every number a simulator needs for one quadruped variant (SI units).
 
     :param body_length: trunk box x edge (m). :param body_width: y edge (m). :param body_height: z edge (m).
@@ -143,17 +142,8 @@ class RobotDescription:
     hip_lateral_offset: float = HIP_LATERAL_OFFSET
 
     def __attrs_post_init__(self) -> None:
-        for name in ("body_length", "body_width", "body_height", "body_mass", "l_upper", "l_lower"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise FieldError("<robot>", name, v, "a finite number > 0 (SI units)")
-        if not (math.isfinite(self.payload_mass) and self.payload_mass >= 0):
-            raise FieldError("<robot>", "payload_mass", self.payload_mass, "a finite number >= 0 kg")
-        for jt in self.layout.joint_types:
-            if jt not in self.actuators:
-                raise FieldError("<robot>", f"actuators.{jt}", None, f"an actuator for each of {self.layout.joint_types}")
-            if jt not in self.kp or jt not in self.kd:
-                raise FieldError("<robot>", f"kp/kd.{jt}", None, "a gain for each joint type")
+        self.check_tables({n: getattr(self, n) for n in ("body_length", "body_width", "body_height", "body_mass",
+                                                         "l_upper", "l_lower")})
 
     # ----- layout -----
     @property
@@ -178,13 +168,7 @@ class RobotDescription:
         s = np.array([1.0, -1.0, 1.0, -1.0])
         return np.stack([np.zeros(4), s * self.hip_lateral_offset, np.zeros(4)], axis=1)
 
-    def joint_names(self) -> list[str]:
-        """The joint names of :attr:`layout`, leg-major (:attr:`~glamdring_core.base.layout.JointLayout.joint_names`)."""
-        return list(self.layout.joint_names)
 
-    def q_stance(self) -> np.ndarray:
-        """(n_joints,) stance joint angles (rad): :attr:`stance` on every leg."""
-        return self.layout.tile(np.asarray(self.stance, dtype=float))
 
     def to_mjcf(self, friction: float = DEFAULT_FRICTION, timestep: float = 0.005, standalone: bool = False) -> str:
         """MJCF of this robot (:func:`glamdring_robot_quadruped.writers.to_mjcf`)."""
@@ -194,21 +178,9 @@ class RobotDescription:
         """URDF of this robot (:func:`glamdring_robot_quadruped.writers.to_urdf`)."""
         return writers.to_urdf(self)
 
-    def kp_vector(self) -> np.ndarray:
-        """(n_joints,) proportional gains (N·m/rad) in joint order."""
-        return np.asarray(self.layout.by_joint(self.kp), dtype=float)
 
-    def kd_vector(self) -> np.ndarray:
-        """(n_joints,) derivative gains (N·m·s/rad) in joint order."""
-        return np.asarray(self.layout.by_joint(self.kd), dtype=float)
 
-    def limits_array(self) -> np.ndarray:
-        """(n_joints, 2) joint limits (rad) in joint order."""
-        return np.array(self.layout.by_joint(self.joint_limits), dtype=float)
 
-    def joint_actuators(self) -> list[Any]:
-        """The actuator object of every joint, in joint order."""
-        return self.layout.by_joint(self.actuators)
 
     # ----- masses and inertias -----
     def _masses(self) -> dict[str, float]:
