@@ -75,9 +75,16 @@ class LocalExecutor:
         if self.workers <= 1 or len(items) <= 1:
             return [fn(item) for item in items]
         ctx = mp.get_context("spawn")  # fork + torch threads is unsafe; spawn gives clean workers
-        with ctx.Pool(processes=min(self.workers, len(items)), initializer=die_with_parent,
-                      initargs=(os.getpid(),)) as pool:
-            return pool.map(fn, items, chunksize=1)
+        pool = ctx.Pool(processes=min(self.workers, len(items)), initializer=die_with_parent, initargs=(os.getpid(),))
+        try:
+            results = pool.map(fn, items, chunksize=1)
+            pool.close()  # the workers exit by themselves and release what they hold (no leaked semaphores)
+            return results
+        except BaseException:
+            pool.terminate()
+            raise
+        finally:
+            pool.join()
 
 
 # ------------------------------------------------------------------------------------------------------------------
