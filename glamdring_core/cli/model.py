@@ -52,7 +52,7 @@ def _outside_note(spec_path: str, upper: float, lower: float) -> str | None:
     if not box.lower[0] <= lower <= box.lower[1]:
         why.append(f"l_lower = {lower:g} m is outside [{box.lower[0]:.3f}, {box.lower[1]:.3f}] m")
     if not family.admissible(upper, lower):
-        why.append("no admissible stance pose or segment ratio under the family's rules")
+        why.append(family.rules.explain(upper, lower))
     if not why:
         return None
     return (f"note: this body is not admissible for {spec_path} ({'; '.join(why)}; `glamdring bounds` shows the box): "

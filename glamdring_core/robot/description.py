@@ -13,6 +13,7 @@ import math
 from collections.abc import Mapping
 from typing import Any, Protocol, runtime_checkable
 
+import attrs
 import numpy as np
 
 from glamdring_core.base.errors import FieldError
@@ -92,26 +93,42 @@ class RobotDescription(Protocol):
         ...
 
 
-class JointTables:
-    """What every description derives from its per-joint-type tables, in its layout's joint order: the base of a
-    family's description (the box quadruped's and a robot file's). A subclass gives ``layout`` and the tables."""
+@attrs.frozen(eq=False)
+class BuiltRobot:
+    """The fields every family's description has, checked when it is built, and what derives from them in its
+    layout's joint order (joint names, stance, gains, limits, actuators): the base of a family's description (the
+    box quadruped's and a robot file's). A subclass gives ``layout`` and its own fields (SI units throughout)."""
 
-    actuators: Mapping[str, Any]
-    kp: Mapping[str, float]
-    kd: Mapping[str, float]
-    stance: tuple[float, ...]
-    joint_limits: Mapping[str, tuple[float, float]]
+    body_length: float
+    """Trunk x edge (m)."""
+    body_width: float
+    """Trunk y edge (m)."""
+    body_height: float
+    """Trunk z edge (m)."""
+    body_mass: float
+    """Trunk mass (kg), as the family counts it."""
+    l_upper: float
+    """Thigh length: hip-pitch axis to knee (m)."""
+    l_lower: float
+    """Shank length: knee to foot centre (m)."""
     payload_mass: float
+    """Payload at the trunk (kg)."""
+    actuators: Mapping[str, Any]
+    """Joint type → actuator object."""
+    kp: Mapping[str, float]
+    """Joint type → proportional gain (N·m/rad)."""
+    kd: Mapping[str, float]
+    """Joint type → derivative gain (N·m·s/rad)."""
+    stance: tuple[float, ...]
+    """One leg's stance angles (rad) in ``layout.leg_joints`` order, the same for every leg."""
+    stance_height: float
+    """Hip-pitch axis to foot centre in the stance pose (m)."""
 
-    @property
-    def layout(self) -> JointLayout:
-        """The robot's joint layout (the subclass's)."""
-        raise NotImplementedError
-
-    def check_tables(self, lengths: Mapping[str, float]) -> None:
-        """Refuse a description whose ``lengths`` (name → m or kg) are not finite and > 0, whose payload (kg) is
-        negative, or that lacks an actuator or a gain for a joint type of its layout (:class:`FieldError`)."""
-        for name, v in lengths.items():
+    def __attrs_post_init__(self) -> None:
+        """Refuse lengths or masses that are not finite and > 0, a negative payload, or a joint type of the layout
+        without an actuator or a gain (:class:`FieldError`)."""
+        for name in ("body_length", "body_width", "body_height", "body_mass", "l_upper", "l_lower"):
+            v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise FieldError("<robot>", name, v, "a finite number > 0 (SI units)")
         if not (math.isfinite(self.payload_mass) and self.payload_mass >= 0):
@@ -121,6 +138,11 @@ class JointTables:
                 raise FieldError("<robot>", f"actuators.{jt}", None, f"an actuator for each of {self.layout.joint_types}")
             if jt not in self.kp or jt not in self.kd:
                 raise FieldError("<robot>", f"kp/kd.{jt}", None, "a gain for each joint type")
+
+    @property
+    def layout(self) -> JointLayout:
+        """The robot's joint layout (the subclass's)."""
+        raise NotImplementedError
 
     def joint_names(self) -> list[str]:
         """Every joint's name, leg-major (the layout's ``joint_names``)."""
@@ -140,7 +162,7 @@ class JointTables:
 
     def limits_array(self) -> np.ndarray:
         """(n_joints, 2) joint limits (rad) in joint order."""
-        return np.array(self.layout.by_joint(self.joint_limits), dtype=float)
+        return np.array(self.layout.by_joint(self.joint_limits), dtype=float)  # type: ignore[attr-defined]  # each subclass has joint_limits (its default differs)
 
     def joint_actuators(self) -> list[Any]:
         """The actuator object of every joint, in joint order."""

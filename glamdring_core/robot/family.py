@@ -47,7 +47,8 @@ class RobotFamily(Protocol):
     joint_types: tuple[str, ...]
     rules: Any
     """The geometric admissibility rules the samplers and the screen draw designs under: ``rules.mask(l_upper,
-    l_lower)`` is the elementwise admissibility (a boolean array); :meth:`admissible` applies them."""
+    l_lower)`` is the elementwise admissibility (a boolean array), ``rules.explain(l_upper, l_lower)`` says why one
+    design is not admissible (``""`` when it is); :meth:`admissible` applies them."""
 
     def link_bounds(self, body: Any, catalog: Any, payload_mass: float) -> Any:
         """The admissible box of the design variables (:class:`~glamdring_core.robot.design.LinkBounds`, m) for this

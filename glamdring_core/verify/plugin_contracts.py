@@ -154,6 +154,7 @@ def check_robot_family(family: Any) -> None:
     assert mask.shape == grid_u.shape and mask.dtype == bool, "admissible must return a boolean array of the input shape"
     assert mask.any(), "no admissible design on a 7 × 7 grid of the box"
     i, j = np.argwhere(mask)[len(np.argwhere(mask)) // 2]
+    assert family.rules.explain(float(grid_u[i, j]), float(grid_l[i, j])) == "", "rules.explain must be '' when admissible"
     morph = Morphology(float(grid_u[i, j]), float(grid_l[i, j]))
     pose = family.stance(morph)
     acts = nominal_actuators(family.joint_types, "default")

@@ -10,19 +10,18 @@ family's stand-ins for the box quadruped's trunk (:mod:`glamdring_robot_quadrupe
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
 
 import attrs
 
 from glamdring_core.base.layout import JointLayout
-from glamdring_core.robot.description import JointTables
+from glamdring_core.robot.description import BuiltRobot
 from glamdring_robot_file import writers
 from glamdring_robot_file.quadruped import ImportedQuadruped
 from glamdring_robot_quadruped.constants import DEFAULT_FRICTION, QUADRUPED
 
 
 @attrs.frozen(eq=False)
-class FileRobotDescription(JointTables):
+class FileRobotDescription(BuiltRobot):
     """One design of a robot file (SI units).
 
     :param body_length: / :param body_width: / :param body_height: the trunk's collision bounding box edges (m).
@@ -40,26 +39,10 @@ class FileRobotDescription(JointTables):
     :param robot_mass: the scaled robot's mass without the payload (kg).
     """
 
-    body_length: float
-    body_width: float
-    body_height: float
-    body_mass: float
-    l_upper: float
-    l_lower: float
-    payload_mass: float
-    actuators: Mapping[str, Any]
-    kp: Mapping[str, float]
-    kd: Mapping[str, float]
-    stance: tuple[float, float, float]
-    stance_height: float
     joint_limits: Mapping[str, tuple[float, float]]
     foot_radius: float
     imported: ImportedQuadruped
     robot_mass: float
-
-    def __attrs_post_init__(self) -> None:
-        self.check_tables({n: getattr(self, n) for n in ("body_length", "body_width", "body_height", "body_mass",
-                                                         "l_upper", "l_lower")})
 
     # ----- layout and masses -----
     @property

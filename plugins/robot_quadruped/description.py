@@ -38,7 +38,7 @@ import numpy as np
 
 from glamdring_core.actuators.catalog import load_catalog
 from glamdring_core.base.layout import JointLayout
-from glamdring_core.robot.description import JointTables
+from glamdring_core.robot.description import BuiltRobot
 from glamdring_robot_quadruped import writers
 from glamdring_robot_quadruped.constants import (
     DEFAULT_FRICTION,
@@ -105,7 +105,7 @@ def point_shift(m: float, d: np.ndarray) -> np.ndarray:
 
 
 @attrs.frozen(eq=False)
-class RobotDescription(JointTables):
+class RobotDescription(BuiltRobot):
     """Every number a simulator needs for one quadruped variant (SI units).
 
     :param body_length: trunk box x edge (m). :param body_width: y edge (m). :param body_height: z edge (m).
@@ -120,18 +120,6 @@ class RobotDescription(JointTables):
     :param joint_limits: joint type → (lower, upper) (rad).
     """
 
-    body_length: float
-    body_width: float
-    body_height: float
-    body_mass: float
-    l_upper: float
-    l_lower: float
-    payload_mass: float
-    actuators: Mapping[str, Any]
-    kp: Mapping[str, float]
-    kd: Mapping[str, float]
-    stance: tuple[float, float, float]
-    stance_height: float
     joint_limits: Mapping[str, tuple[float, float]] = attrs.field(factory=lambda: dict(DEFAULT_JOINT_LIMITS))
     link_density: float = LINK_LINEAR_DENSITY
     link_radius: float = LINK_RADIUS
@@ -140,10 +128,6 @@ class RobotDescription(JointTables):
     motor_radius: float = MOTOR_RADIUS
     hip_inset: float = HIP_INSET
     hip_lateral_offset: float = HIP_LATERAL_OFFSET
-
-    def __attrs_post_init__(self) -> None:
-        self.check_tables({n: getattr(self, n) for n in ("body_length", "body_width", "body_height", "body_mass",
-                                                         "l_upper", "l_lower")})
 
     # ----- layout -----
     @property

@@ -239,6 +239,10 @@ class AdmissibilityRules:
         a family hands it."""
         return admissible_mask(l_upper, l_lower, self)
 
+    def explain(self, l_upper: float, l_lower: float) -> str:
+        """Why a design (m) is not admissible under these rules (:func:`is_admissible`), or ``""`` when it is."""
+        return is_admissible(Morphology(l_upper, l_lower), self)[1]
+
 
 DEFAULT_RULES = AdmissibilityRules()
 
