@@ -103,46 +103,42 @@ def anneal_fraction(anneal_after: float, progress: float) -> float | None:
     return min(1.0, (progress - anneal_after) / (1.0 - anneal_after))
 
 
-def _ppo_class():
+class GlamdringPPO(PPO):
+    """SB3 PPO whose learning rate may follow :class:`AdaptiveLR` (``TrainingConfig.desired_kl``).
 
-    class GlamdringPPO(PPO):
-        """SB3 PPO whose learning rate may follow :class:`AdaptiveLR` (``TrainingConfig.desired_kl``).
+    This class owns two parts of SB3's loop openly, through SB3 methods that are not public API (pinned by the
+    ``stable-baselines3`` version range in ``pyproject.toml``; ``tests/test_learning.py`` and
+    ``tests/test_fused.py`` check the numbers): :meth:`collect_rollouts` runs
+    :func:`glamdring_core.training.collect.collect_rollouts`, which computes SB3's numbers with less per-step overhead,
+    and ``_update_current_progress_remaining`` measures progress against :attr:`schedule_timesteps`, because a
+    training split over several ``learn`` calls must follow one schedule. SB3's public callbacks cannot do
+    either: they see the loop but cannot replace it or the progress it passes to the schedules.
+    """
 
-        This class owns two parts of SB3's loop openly, through SB3 methods that are not public API (pinned by the
-        ``stable-baselines3`` version range in ``pyproject.toml``; ``tests/test_learning.py`` and
-        ``tests/test_fused.py`` check the numbers): :meth:`collect_rollouts` runs
-        :func:`glamdring_core.training.collect.collect_rollouts`, which computes SB3's numbers with less per-step overhead,
-        and ``_update_current_progress_remaining`` measures progress against :attr:`schedule_timesteps`, because a
-        training split over several ``learn`` calls must follow one schedule. SB3's public callbacks cannot do
-        either: they see the loop but cannot replace it or the progress it passes to the schedules.
-        """
+    adaptive_lr: AdaptiveLR | None = None
+    schedule_timesteps: int | None = None
+    """Total env-steps the learning-rate (and clip-range) schedules run over. SB3 measures progress against
+    the current ``learn`` call, so training in several calls (prior rounds, benchmark chunks) would restart
+    the schedule each time, and with ``reset_num_timesteps=False`` anneal it almost from the start; set, the
+    schedules read ``num_timesteps / schedule_timesteps`` whatever the calls (``training_callbacks`` sets it to
+    the training's total). None: SB3's own progress."""
+    lean_rollouts: bool = True
+    """Collect with :func:`glamdring_core.training.collect.collect_rollouts` (SB3's numbers, less overhead) where it
+    applies; False: SB3's own loop."""
 
-        adaptive_lr: AdaptiveLR | None = None
-        schedule_timesteps: int | None = None
-        """Total env-steps the learning-rate (and clip-range) schedules run over. SB3 measures progress against
-        the current ``learn`` call, so training in several calls (prior rounds, benchmark chunks) would restart
-        the schedule each time, and with ``reset_num_timesteps=False`` anneal it almost from the start; set, the
-        schedules read ``num_timesteps / schedule_timesteps`` whatever the calls (``training_callbacks`` sets it to
-        the training's total). None: SB3's own progress."""
-        lean_rollouts: bool = True
-        """Collect with :func:`glamdring_core.training.collect.collect_rollouts` (SB3's numbers, less overhead) where it
-        applies; False: SB3's own loop."""
+    def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:
 
-        def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:
+        if self.lean_rollouts and ppo_loop.supported(self):
+            return ppo_loop.collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps)
+        return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
 
-            if self.lean_rollouts and ppo_loop.supported(self):
-                return ppo_loop.collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps)
-            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+    def _update_current_progress_remaining(self, num_timesteps: int, total_timesteps: int) -> None:
+        super()._update_current_progress_remaining(num_timesteps, self.schedule_timesteps or total_timesteps)
 
-        def _update_current_progress_remaining(self, num_timesteps: int, total_timesteps: int) -> None:
-            super()._update_current_progress_remaining(num_timesteps, self.schedule_timesteps or total_timesteps)
-
-        def train(self) -> None:
-            super().train()
-            if self.adaptive_lr is not None:
-                self.adaptive_lr.update(self.logger.name_to_value.get("train/approx_kl"))
-
-    return GlamdringPPO
+    def train(self) -> None:
+        super().train()
+        if self.adaptive_lr is not None:
+            self.adaptive_lr.update(self.logger.name_to_value.get("train/approx_kl"))
 
 
 ADAM_KWARGS = {"eps": 1e-5, "foreach": True}
@@ -160,7 +156,7 @@ def make_ppo(env, cfg: TrainingConfig, seed: int, tensorboard_log: str | None = 
     n_steps = cfg.n_steps
     adaptive = AdaptiveLR(cfg.learning_rate, cfg.desired_kl) if cfg.desired_kl else None
     schedule = AnnealedLR(cfg.learning_rate, cfg.anneal_after, cfg.lr_final_fraction)
-    model = _ppo_class()(
+    model = GlamdringPPO(
         "MlpPolicy",
         env,
         n_steps=n_steps,
