@@ -150,11 +150,44 @@ def test_screened_synthesis_writes_front_pareto_and_finalists(screened_run):
     assert chosen["actuators"] == result["design"]["actuators"]
     assert chosen["cot"] == pytest.approx(result["metrics"]["cot"])
     assert result["design"]["policy_source"] in ("group", "refined", "init")
-    feasible = [f["score"] for f in finalists if f["feasible"]]
-    assert chosen["score"] == min(feasible)
+    # the bodies are ranked on the median of their replicas' CoT, and the best replica is the one shipped
+    feasible = [f for f in finalists if f["feasible"]]
+    assert chosen["replica_spread"]["cot_median"] == min(f["replica_spread"]["cot_median"] for f in feasible)
+    assert chosen["cot"] == chosen["replica_spread"]["cot_min"]
     # every trained variant is built with its chosen motors
     for v in json.loads((screened_run / "variants.json").read_text()):
         assert set(v["actuators"]) == set(JOINT_TYPES)
+
+
+def test_each_finalist_reports_its_replicas_trained_apart(screened_run):
+    """K = 4 with the default two replicas: two bodies, each trained in two groups that no replica shares."""
+    result = json.loads((screened_run / "result.json").read_text())
+    variants = json.loads((screened_run / "variants.json").read_text())
+    assert len({(v["l_upper"], v["l_lower"]) for v in variants}) == 2
+    for f in result["finalists"]:
+        reps = f["replicas"]
+        assert len(reps) == 2 and f["variant"] in [r["variant"] for r in reps]
+        assert all(r["cot"] is not None for r in reps)
+        mates = [variants[r["variant"]] for r in reps]
+        assert len({v["group"] for v in mates}) == 2  # each replica its own training
+        assert len({(v["l_upper"], v["l_lower"], tuple(sorted(v["actuators"].items()))) for v in mates}) == 1
+        sp = f["replica_spread"]
+        assert sp["n"] == 2 and sp["cot_min"] <= sp["cot_median"] <= sp["cot_max"]
+    assert "median" in result["choice"]
+    assert "replicas' CoT" in (screened_run / "report.md").read_text()
+
+
+def test_bodies_rank_on_their_replicas_median_with_failures_last():
+    from glamdring_core.pipeline.replicas import BodyReplicas, rank_bodies, replica_count
+
+    lucky = BodyReplicas(0, {0: 0.70, 4: 1.10})  # best single training, worse median
+    steady = BodyReplicas(1, {1: 0.80, 5: 0.82})
+    failing = BodyReplicas(2, {2: 0.60, 6: None})
+    assert [b.body for b in rank_bodies([lucky, steady, failing], 1.0)] == [1, 0, 2]
+    assert lucky.best(1.0) == 0 and failing.best(1.0) == 2 and failing.median() == 0.60
+    assert BodyReplicas(3, {3: None}).best(1.0) is None
+    assert [b.body for b in rank_bodies([lucky, steady], -1.0)] == [0, 1]  # a score to maximise
+    assert replica_count(2, 8) == 2 and replica_count(3, 2) == 2 and replica_count(1, 8) == 1
 
 
 def test_each_candidate_keeps_its_own_best_checkpoint(screened_run):

@@ -77,7 +77,7 @@ VARIANT: dict[str, Any] = {
     "type": "object", "required": ["index", "l_upper", "l_lower", "group", "kp", "kd", "stance"],
     "properties": {"index": _INDEX, "group": _INDEX, "l_upper": _LINK, "l_lower": _LINK, "kp": _JOINT_TABLE,
                    "kd": _JOINT_TABLE, "stance": STANCE,
-                   "actuators": {"oneOf": [{"type": "null"}, actuators_schema()]}},
+                   "actuators": {"oneOf": [{"type": "null"}, actuators_schema()]}, "body": _INDEX},
 }
 VARIANTS: dict[str, Any] = {"type": "array", "items": VARIANT, "minItems": 1, "maxItems": 1024}
 """``variants.json``: one entry per sampled variant (at least one; K ≤ 1024)."""

@@ -31,6 +31,7 @@ from glamdring_core.extend import registry as plugins
 from glamdring_core.judge.feasibility import Feasibility, payload_margin
 from glamdring_core.judge.ranking import objective_metrics, score_with_actuators
 from glamdring_core.pipeline.design_search import front_entries
+from glamdring_core.pipeline.replicas import bodies_of, replica_records, replica_scores
 from glamdring_core.report import plots
 from glamdring_core.report.front_plot import plot_pareto
 from glamdring_core.report.html import write_html
@@ -171,8 +172,17 @@ def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, A
                                  "cot_max_abs_rel": float(np.max(errors)) if errors else None,
                                  "fell_as_built": sum(not e["rebuilt_upright"] for e in search["errors"])}}
     finalists = []
-    for rf in search.get("finalists", []):
+    refined = search.get("finalists", [])
+    scored = [(rf, score_with_actuators(t.objective, rf.metrics, dict(rf.actuators), ctx.margin, t.v_min, t.v_max)
+               if rf.feasible else None) for rf in refined]
+    as_built = search.get("as_built", [])
+    scores = replica_scores(variants, as_built, scored)
+    metrics = {a.variant: a.metrics for a in as_built} | {rf.variant: rf.metrics for rf in refined}
+    sources = {rf.variant: rf.policy_source for rf in refined}
+    bodies = {b.body: b for b in bodies_of(variants, scores)}
+    for rf in refined:
         v, m, acts = variants[rf.variant], rf.metrics, dict(rf.actuators)
+        body = bodies.get(v.body_key)
         finalists.append({
             "variant": rf.variant, "link_lengths": {"upper": v.l_upper, "lower": v.l_lower},
             "actuators": {j: acts[j].name for j in ctx.family.joint_types}, "policy_source": rf.policy_source,
@@ -180,6 +190,8 @@ def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, A
             "max_actuator_power": m.max_actuator_power, "payload_margin": payload_margin(m, acts, ctx.margin),
             "total_mass": m.total_mass, "cost_usd": float(4 * sum(a.cost for a in acts.values())),
             "score": score_with_actuators(t.objective, m, acts, ctx.margin, t.v_min, t.v_max) if rf.feasible else None,
+            "body": v.body_key,
+            **(replica_records(body, metrics, sources) if body is not None else {}),
         })
     choice = None
     if chosen is not None:
@@ -189,9 +201,18 @@ def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, A
         sign = -1.0 if plugins.registry("objective").get(t.objective).direction == "max" else 1.0
         others.sort(key=lambda f: sign * f["score"])
         runner = (f"; runner-up variant {others[0]['variant']} at {others[0]['score']:.3f}" if others else "")
-        choice = (f"variant {chosen.variant} has the best {t.objective} as built ({mine['score']:.3f}, policy: "
-                  f"{chosen.policy_source}) of {sum(f['feasible'] for f in finalists)} feasible finalists, chosen from "
-                  f"{screen['meeting_spec']} screened bodies that meet the spec{runner}")
+        spread = mine.get("replica_spread", {})
+        if spread.get("n", 1) > 1 and spread.get("cot_median") is not None:
+            choice = (f"variant {chosen.variant}'s body has the best median {t.objective} over its "
+                      f"{spread['n']} trainings ({spread['feasible']} feasible, CoT {spread['cot_min']:.3f} / "
+                      f"{spread['cot_median']:.3f} / {spread['cot_max']:.3f} min / median / max); its best replica "
+                      f"is shipped ({mine['score']:.3f}, policy: {chosen.policy_source}); "
+                      f"{sum(f['feasible'] for f in finalists)} feasible finalists, chosen from "
+                      f"{screen['meeting_spec']} screened bodies that meet the spec{runner}")
+        else:
+            choice = (f"variant {chosen.variant} has the best {t.objective} as built ({mine['score']:.3f}, policy: "
+                      f"{chosen.policy_source}) of {sum(f['feasible'] for f in finalists)} feasible finalists, "
+                      f"chosen from {screen['meeting_spec']} screened bodies that meet the spec{runner}")
     return {"screen": screen, "finalists": finalists, "choice": choice}
 
 

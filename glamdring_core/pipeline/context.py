@@ -50,17 +50,27 @@ class Variant:
     actuators: dict[str, str] | None = None
     """Joint type → the catalogue motor this variant is built and trained with; None = the nominal (strongest)
     motor everywhere, as the paper trains every variant."""
+    body: int | None = None
+    """Design search with ``[search] replicas`` > 1: the index of the variant that is this body's first replica
+    (its own index on that one); every replica of a body has the same link lengths and motors and another training.
+    None: the variant is its own body (the paper's pipeline, one replica)."""
+
+    @property
+    def body_key(self) -> int:
+        """The body this variant trains: :attr:`body`, or its own index when it is its own body."""
+        return self.index if self.body is None else self.body
 
     def to_dict(self) -> dict[str, Any]:
         d = attrs.asdict(self)
-        if self.actuators is None:
-            del d["actuators"]
+        for optional in ("actuators", "body"):
+            if d[optional] is None:
+                del d[optional]
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Variant:
         return cls(**{k: d[k] for k in ("index", "l_upper", "l_lower", "group", "kp", "kd", "stance")},
-                   actuators=d.get("actuators"))
+                   actuators=d.get("actuators"), body=d.get("body"))
 
 
 @attrs.frozen

@@ -47,6 +47,7 @@ from glamdring_core.pipeline.context import (
     tuned_variant,
     zero_shot,
 )
+from glamdring_core.pipeline.replicas import bodies_of, rank_bodies, replica_count, replica_scores
 from glamdring_core.pipeline.screen import evaluate_robots, screen_points
 from glamdring_core.robot.design import LinkBounds, Morphology, nominal_actuators
 from glamdring_core.training.group_training import train_group
@@ -191,10 +192,16 @@ def stage_rebuild(ctx: Context, bounds: LinkBounds, bodies: list[Screened],
     return rebuilt, errors
 
 
+def replicas(ctx: Context) -> int:
+    """Trainings per candidate body (:func:`glamdring_core.pipeline.replicas.replica_count` of the spec's)."""
+    return replica_count(ctx.spec.search.replicas, ctx.spec.k)
+
+
 def pick_candidates(ctx: Context, rebuilt: list[Screened], bodies: list[Screened], bounds: LinkBounds) -> list[Screened]:
-    """The K candidates: best as built first, each ≥ SPREAD/√K (unit box) from every candidate taken before it;
-    filled with the next best (as built, then first pass, then any screened body) when too few are that far apart."""
-    k = ctx.spec.k
+    """The K // replicas candidate bodies: best as built first, each ≥ SPREAD/√K (unit box) from every candidate
+    taken before it; filled with the next best (as built, then first pass, then any screened body) when too few are
+    that far apart."""
+    k = ctx.spec.k // replicas(ctx)
     lo, span = bounds.lo, np.maximum(bounds.hi - bounds.lo, 1e-9)
     d_min = SPREAD / np.sqrt(k)
 
@@ -219,16 +226,22 @@ def pick_candidates(ctx: Context, rebuilt: list[Screened], bodies: list[Screened
 
 def candidate_variants(ctx: Context, chosen: list[Screened]) -> list[Variant]:
     """The candidates as variants built with their chosen motors (nominal where none is feasible), PD re-tuned,
-    grouped by total leg length in groups of ``group_size``."""
+    grouped by total leg length in groups of ``group_size``; with replicas, replica r of body i is variant
+    r·len(chosen) + i, and each replica of the candidates trains in groups of its own (the same bodies together,
+    another seed), so no two replicas of a body ever share a training."""
 
     g = ctx.spec.search.group_size
     nominal = nominal_actuators(ctx.family.joint_types, ctx.spec.catalog.name)
     by_length = sorted(chosen, key=lambda b: (b.l_upper + b.l_lower, b.index))
+    r_count, n = replicas(ctx), len(by_length)
+    groups_per_replica = -(-n // g)
     out = []
-    for i, b in enumerate(by_length):
-        acts = _acts(ctx, b.best.actuators) if b.best is not None else nominal
-        out.append(tuned_variant(ctx, i, Morphology(b.l_upper, b.l_lower), i // g, acts, ctx.payload,
-                                 record_motors=True))
+    for r in range(r_count):
+        for i, b in enumerate(by_length):
+            acts = _acts(ctx, b.best.actuators) if b.best is not None else nominal
+            v = tuned_variant(ctx, r * n + i, Morphology(b.l_upper, b.l_lower), r * groups_per_replica + i // g,
+                              acts, ctx.payload, record_motors=True)
+            out.append(attrs.evolve(v, body=i) if r_count > 1 else v)
     return out
 
 
@@ -288,9 +301,15 @@ def revisit(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics]
     return out
 
 
-def finalist_order(ctx: Context, as_built: list[AsBuilt]) -> list[int]:
-    """Feasible candidates as built, best score first (ties: variant order)."""
+def finalist_order(ctx: Context, as_built: list[AsBuilt], variants: Sequence[Variant] | None = None) -> list[int]:
+    """Feasible candidates as built, best first (ties: variant order). With replicas (``variants`` given), one per
+    body: each body's best feasible replica, the bodies ranked on the median of their replicas' scores
+    (:func:`glamdring_core.pipeline.replicas.rank_bodies`)."""
     s = _sign(ctx)
+    if variants is not None and any(v.body is not None for v in variants):
+        scores = {a.variant: (a.score if a.feasible else None) for a in as_built}
+        best = [b.best(s) for b in rank_bodies(bodies_of(variants, scores), s)]
+        return [v for v in best if v is not None]
     ok = [a for a in as_built if a.feasible and a.score is not None]
     return [a.variant for a in sorted(ok, key=lambda a: (s * float(a.score or 0.0), a.variant))]
 
@@ -377,7 +396,7 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     write_json(ctx.out / "feasibility.json", [v.to_dict() for v in verdicts])
     summary = summarise(verdicts)
     say(summary)
-    order = finalist_order(ctx, as_built)
+    order = finalist_order(ctx, as_built, variants)
     train_refines_in_parallel(ctx, order[:ctx.spec.search.finalists], variants,
                                {a.variant: a.actuators for a in as_built}, bounds)
     refine_log: list[dict[str, Any]] = []
@@ -394,8 +413,23 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     feasible = [r for r in done if r.feasible]
     scored = [(k, score_with_actuators(t.objective, r.metrics, dict(r.actuators), ctx.margin, t.v_min, t.v_max))
               for k, r in enumerate(feasible)]
-    ranked = rank_items(plugins.registry("objective").get(t.objective), scored)  # stable: earlier first on a tie
-    best_first = [feasible[k] for k in ranked] + [feasible[k] for k, s in scored if s is None]
+    if any(v.body is not None for v in variants):
+        best_first = replica_ranked(ctx, variants, as_built, feasible, scored)
+    else:
+        ranked = rank_items(plugins.registry("objective").get(t.objective), scored)  # stable: earlier first on a tie
+        best_first = [feasible[k] for k in ranked] + [feasible[k] for k, s in scored if s is None]
     chosen = next((r for r in best_first if gate is None or gate.accepts(r)), None)
     search["finalists"] = done
+    search["as_built"] = as_built
     return chosen, order, verdicts, [a.metrics for a in as_built], refine_log, summary
+
+
+def replica_ranked(ctx: Context, variants: Sequence[Variant], as_built: Sequence[AsBuilt], feasible: list[Refined],
+                   scored: list[tuple[int, float | None]]) -> list[Refined]:
+    """The feasible refined finalists best first by their body's median over its replicas (the refined replica's
+    score in place of its as-built one), fewer failing replicas first."""
+    s = _sign(ctx)
+    scores = replica_scores(variants, as_built, [(feasible[k], sc) for k, sc in scored])
+    order = {b.body: rank for rank, b in enumerate(rank_bodies(bodies_of(variants, scores), s))}
+    keyed = [(order.get(variants[rf.variant].body_key, len(order)), k) for k, rf in enumerate(feasible)]
+    return [feasible[k] for _, k in sorted(keyed)]

@@ -99,9 +99,12 @@ def stage_variants(ctx: Context, bounds: LinkBounds, proposed: list[Variant] | N
     if path.exists():
         cached = [Variant.from_dict(d) for d in read_json(path, schemas.VARIANTS)]
         g = ctx.spec.search.group_size
-        if [(v.index, v.group) for v in cached] != [(i, i // g) for i in range(ctx.spec.k)]:
+        expected = ([(v.index, v.group, v.body) for v in proposed] if proposed is not None
+                    else [(i, i // g, None) for i in range(ctx.spec.k)])
+        if [(v.index, v.group, v.body) for v in cached] != expected:
             raise BundleError(f"{path}: holds {len(cached)} variants, not the spec's K = {ctx.spec.k} in groups of "
-                              f"{g} (indices 0…K−1 in order); delete it to resample")
+                              f"{g} (indices 0…K−1 in order, replicas as [search] replicas sets them); delete it "
+                              "to resample")
         return cached
     if proposed is not None:
         write_json(path, [v.to_dict() for v in proposed])

@@ -24,6 +24,7 @@ from glamdring_core.report.markdown import (
     joint_types_text,
     motors_text,
     refinement_how,
+    replica_text,
     result_joint_types,
 )
 from glamdring_core.report.markdown import fmt as _f
@@ -176,7 +177,7 @@ def _search(result: RunResult, directory: Path) -> str:
         rows.append([f["variant"], f"{f['link_lengths']['upper']:.3f}", f"{f['link_lengths']['lower']:.3f}",
                      motors_text(f["actuators"]), f["policy_source"], _f(f["velocity"]), _f(f["cot"]),
                      _f(f["cot_mechanical"]), _f(f["max_actuator_power"], ".1f"), _f(f["payload_margin"], ".1f"),
-                     f"{f['cost_usd']:.0f}", "✔" if f["feasible"] else "✘"])
+                     f"{f['cost_usd']:.0f}", "✔" if f["feasible"] else "✘", replica_text(f)])
         rc.append("sel" if f["variant"] == chosen else "")
     return ('<h2 id="search">Design search</h2>'
             f"<p><b>Why this design:</b> {_e(result.choice or 'no finalist stayed feasible')}.</p>"
@@ -186,8 +187,9 @@ def _search(result: RunResult, directory: Path) -> str:
             f"{_e(_f(err.get('cot_max_abs_rel'), '.1%'))} ({err.get('fell_as_built', 0)} fell as built).</p>"
             "<p>Finalists, as built:</p>"
             + _table(["finalist", "l_u (m)", "l_l (m)", f"motors ({abbrev})", "policy", "v̄ (m/s)", "CoT", "CoT mech",
-                      "max P (W)", "payload margin (kg)", "cost (USD)", "feasible"], rows,
-                     ["n", "n", "n", "", "", "n", "n", "n", "n", "n", "n", ""], rc)
+                      "max P (W)", "payload margin (kg)", "cost (USD)", "feasible",
+                      "replicas' CoT (min / median / max)"], rows,
+                     ["n", "n", "n", "", "", "n", "n", "n", "n", "n", "n", "", ""], rc)
             + _figure(directory, "pareto.png", "pareto.png — CoT against velocity and motor cost: every screened body "
                       "× motor set meeting the spec (front.json), the Pareto front ringed, finalists as built, the "
                       "chosen design starred."))

@@ -69,6 +69,15 @@ def as_built(result: RunResult) -> dict[int, dict[str, Any]]:
     return out
 
 
+def replica_text(finalist: dict[str, Any]) -> str:
+    """A finalist's replicas as ``min / median / max (feasible of n)`` of their CoT, "—" without replicas."""
+    sp = finalist.get("replica_spread") or {}
+    if not sp.get("n") or sp.get("cot_median") is None:
+        return "—"
+    return (f"{sp['cot_min']:.3f} / {sp['cot_median']:.3f} / {sp['cot_max']:.3f} "
+            f"({sp['feasible']} of {sp['n']} feasible)")
+
+
 VARIANTS_NOTE = ("Training-time columns: each variant evaluated after its group's training, with the motors it trained "
                  "with (the paper's pipeline: the catalogue's strongest everywhere; a design search: its chosen set). "
                  "*Assigned motors*: the set the variant was given afterwards. *As built*: the variant rebuilt with "
@@ -135,14 +144,15 @@ def render_report(result: RunResult, media: tuple[str, ...] = ()) -> str:
                   f"error median {_f(err.get('cot_median_abs_rel'), '.1%')}, max {_f(err.get('cot_max_abs_rel'), '.1%')}"
                   f" ({err.get('fell_as_built', 0)} fell as built)", "",
                   f"| finalist | l_u (m) | l_l (m) | motors ({jt_abbrev}) | policy | v̄ (m/s) | CoT | CoT mech | max P (W) "
-                  "| payload margin (kg) | cost (USD) | feasible |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| payload margin (kg) | cost (USD) | feasible | replicas' CoT (min / median / max) |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for f in result.finalists or []:
             a = f["actuators"]
             lines.append(f"| {f['variant']} | {f['link_lengths']['upper']:.3f} | {f['link_lengths']['lower']:.3f} | "
                          f"{motors_text(a)} | {f['policy_source']} | {f['velocity']:.3f} "
                          f"| {_f(f['cot'])} | {_f(f['cot_mechanical'])} | {f['max_actuator_power']:.1f} | "
-                         f"{_f(f['payload_margin'], '.1f')} | {f['cost_usd']:.0f} | {'✔' if f['feasible'] else '✘'} |")
+                         f"{_f(f['payload_margin'], '.1f')} | {f['cost_usd']:.0f} | {'✔' if f['feasible'] else '✘'} | "
+                         f"{replica_text(f)} |")
         lines += ["", "![Pareto front: CoT vs velocity and motor cost](pareto.png)", ""]
     if result.refinement:
         lines += ["## Refinement", ""]

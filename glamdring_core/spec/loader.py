@@ -123,6 +123,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("assignment", "assignment", "str", lambda v: v in ("objective", "cheapest"),
                    '"objective" or "cheapest"'),
             _Field("finalists", "finalists", "int", lambda v: 1 <= v <= 64, "an integer in [1, 64]"),
+            _Field("replicas", "replicas", "int", lambda v: 1 <= v <= 8, "an integer in [1, 8]"),
             _Field("checkpoint", "checkpoint", "str", lambda v: v in ("variant", "group"), '"variant" or "group"'),
             _Field("reward", "reward", "str", lambda v: v in ("objective", "paper"), '"objective" or "paper"'),
         ],

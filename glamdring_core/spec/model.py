@@ -129,6 +129,13 @@ class SearchSpec:
     """Design search: how many of the trained candidates, best first as built, are fine-tuned as built (Refine) before
     the best is chosen; three keeps Refine under a minute per finalist on 2 cores while a training outlier cannot
     decide the answer."""
+    replicas: int = 2
+    """Design search: how many times each candidate body is trained (ours; the paper trains each variant once). The
+    K trained variants are K // replicas bodies, each trained ``replicas`` times in groups that differ only in their
+    training seed; a body is ranked on the median of its replicas' scores as built (a second training reproduces a
+    median, not a lucky best) and its best replica is refined and shipped. Two keeps the cost of training K
+    variants while every finalist's CoT comes with a second training (docs/synthesis.md § replicas). 1 = every
+    variant a distinct body. The paper's pipeline (``screen = 0``) ignores it."""
     checkpoint: str = "variant"
     """Design search: whose checkpoint drives a trained candidate. ``variant`` (ours): checkpoint selection also keeps
     each candidate's own best checkpoint, and the candidate is judged and refined with it, since the design is one
