@@ -95,18 +95,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--replicas", type=int, default=5)
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--mates", type=int, default=3, help="other bodies in the group (the spec's group size − 1)")
-    ap.add_argument("--preset", default="quick")
+    ap.add_argument("--preset", default=None,
+                    help="training preset (default: the spec's own, keeping its [training.overrides] budget fields)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", required=True)
     ap.add_argument("--json", default=None, help="also write the document here (e.g. under docs/data)")
     a = ap.parse_args(argv)
+    from glamdring_core import api
     motors = tuple(m.strip() for m in a.motors.split(","))
     jobs = [(a.spec, tuple(a.body), motors, s, a.mates, a.preset, str(Path(a.out) / f"r{s}"))
             for s in range(a.first_seed, a.first_seed + a.replicas)]
     t0 = time.time()
     with ProcessPoolExecutor(max_workers=a.workers) as pool:
         records = list(pool.map(run_replica, jobs))
-    doc = {"benchmark": "training_spread", "spec": Path(a.spec).name, "preset": a.preset, "body": a.body,
+    doc = {"benchmark": "training_spread", "spec": Path(a.spec).name, "preset": a.preset or "the spec's",
+           "training_overrides": dict(api.load_spec(a.spec).training.overrides), "body": a.body,
            "motors": list(motors), "mates": a.mates, "wall_seconds": round(time.time() - t0, 1),
            "summary": summary(records), "replicas": records}
     text = json.dumps(doc, indent=1)
