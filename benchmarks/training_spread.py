@@ -11,6 +11,9 @@ the CoT over the replicas.
     python benchmarks/training_spread.py --body 0.318 0.350 --replicas 5 --out runs/spread/b0 \\
         --json docs/data/spread/training_spread_b0.json
 
+``--paired 2`` adds ``pipeline_summary``: the body as the design search trains a finalist with ``[search] replicas =
+2`` — two trainings, the best shipped — taking replicas r and r + R/2 as one pipeline training.
+
 Replicas run ``--workers`` at a time (one torch thread each); a rerun with the same ``--out`` reuses finished
 replicas (each writes ``replica.json`` last).
 """
@@ -87,6 +90,25 @@ def summary(records: list[dict]) -> dict:
     return out
 
 
+def paired_summary(records: list[dict], per_body: int) -> dict:
+    """The design search's outcome for the body with ``[search] replicas = per_body``: replicas split into
+    consecutive blocks of ``len(records) // per_body`` seeds, and the best feasible CoT of replica ``r``,
+    ``r + n``, … (one per block) is one pipeline training of the body (its best replica is the one shipped); min /
+    median / max and max/min over those pipeline trainings."""
+    n = len(records) // per_body
+    outcomes = []
+    for r in range(n):
+        block = [records[r + j * n] for j in range(per_body)]
+        cots = [b["cot"] for b in block if b["feasible"] and b["cot"] is not None]
+        outcomes.append({"seeds": [b["seed"] for b in block], "cot": min(cots) if cots else None})
+    ok = sorted(o["cot"] for o in outcomes if o["cot"] is not None)
+    out: dict = {"per_body": per_body, "trainings": outcomes}
+    if ok:
+        out |= {"cot_min": ok[0], "cot_median": statistics.median(ok), "cot_max": ok[-1],
+                "cot_max_over_min": ok[-1] / ok[0]}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--spec", default=str(ROOT / "specs" / "default.toml"))
@@ -100,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", required=True)
     ap.add_argument("--json", default=None, help="also write the document here (e.g. under docs/data)")
+    ap.add_argument("--paired", type=int, default=None, metavar="R",
+                    help="also summarise the body as a design search with [search] replicas = R trains it: the best "
+                         "of replicas r, r + n, … (n = replicas / R) per pipeline training")
     a = ap.parse_args(argv)
     from glamdring_core import api
     motors = tuple(m.strip() for m in a.motors.split(","))
@@ -112,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
            "training_overrides": dict(api.load_spec(a.spec).training.overrides), "body": a.body,
            "motors": list(motors), "mates": a.mates, "wall_seconds": round(time.time() - t0, 1),
            "summary": summary(records), "replicas": records}
+    if a.paired:
+        doc["pipeline_summary"] = paired_summary(records, a.paired)
     text = json.dumps(doc, indent=1)
     print(text)
     if a.json:
