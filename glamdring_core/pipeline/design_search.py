@@ -5,13 +5,15 @@ built, revisit the motors, refine the finalists as built.
         with the init policy; every catalogue motor set priced on each gait (:mod:`glamdring_core.judge.motor_sets`)
     → as-built check: the 4·K best bodies rebuilt with their chosen set (PD re-tuned) and evaluated again; their sets
         re-priced on the rebuilt gait (the first pass is an estimate: its error is recorded)
-    → candidates: the K best as built, each at least :data:`SPREAD` of the box from every better one, grouped by
-        total leg length (similar bodies share a policy), built and trained with their chosen motors
+    → candidates: the K // replicas best as built, each at least :data:`SPREAD` of the box from every better one,
+        grouped by total leg length (similar bodies share a policy), built and trained with their chosen motors,
+        each body ``[search] replicas`` times in groups of its own (:mod:`glamdring_core.pipeline.replicas`)
     → motor revisit: after training each candidate's set is re-chosen on its trained gait; a changed set is rebuilt
         and evaluated zero-shot, until the choice stops changing or :data:`MAX_REVISITS` rounds
-    → finalists: the ``[search] finalists`` best as built, each fine-tuned as built (Refine); of the group policy,
-        the fine-tuned policy and the init policy on the finalist as built, the feasible one the objective scores
-        best is kept; the best finalist is the design.
+    → finalists: the ``[search] finalists`` bodies with the best median over their replicas as built, each body's
+        best replica fine-tuned as built (Refine); of the group policy, the fine-tuned policy and the init policy on
+        the finalist as built, the feasible one the objective scores best is kept; the finalist whose body's median
+        (the refined score in place of its replica's) is best is the design.
 
 Every stage caches its output in the run directory (``screen.json``, ``screen_rebuilt.json``, ``revisit.json``,
 ``refine/…``), so a rerun resumes.
