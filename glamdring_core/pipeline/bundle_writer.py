@@ -179,6 +179,7 @@ def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, A
     scores = replica_scores(variants, as_built, scored)
     metrics = {a.variant: a.metrics for a in as_built} | {rf.variant: rf.metrics for rf in refined}
     sources = {rf.variant: rf.policy_source for rf in refined}
+    score_of = {rf.variant: sc for rf, sc in scored}
     bodies = {b.body: b for b in bodies_of(variants, scores)}
     for rf in refined:
         v, m, acts = variants[rf.variant], rf.metrics, dict(rf.actuators)
@@ -189,8 +190,7 @@ def search_record(ctx: Context, variants: Sequence[Variant], search: dict[str, A
             "feasible": rf.feasible, "velocity": m.velocity, "cot": m.cot, "cot_mechanical": m.cot_mechanical,
             "max_actuator_power": m.max_actuator_power, "payload_margin": payload_margin(m, acts, ctx.margin),
             "total_mass": m.total_mass, "cost_usd": float(4 * sum(a.cost for a in acts.values())),
-            "score": score_with_actuators(t.objective, m, acts, ctx.margin, t.v_min, t.v_max) if rf.feasible else None,
-            "body": v.body_key,
+            "score": score_of[rf.variant], "body": v.body_key,
             **(replica_records(body, metrics, sources) if body is not None else {}),
         })
     choice = None

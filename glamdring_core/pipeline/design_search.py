@@ -49,7 +49,7 @@ from glamdring_core.pipeline.context import (
     tuned_variant,
     zero_shot,
 )
-from glamdring_core.pipeline.replicas import bodies_of, rank_bodies, replica_count, replica_scores
+from glamdring_core.pipeline.replicas import bodies_of, has_replicas, rank_bodies, replica_count, replica_scores
 from glamdring_core.pipeline.screen import evaluate_robots, screen_points
 from glamdring_core.robot.design import LinkBounds, Morphology, nominal_actuators
 from glamdring_core.training.group_training import train_group
@@ -308,9 +308,8 @@ def finalist_order(ctx: Context, as_built: list[AsBuilt], variants: Sequence[Var
     body: each body's best feasible replica, the bodies ranked on the median of their replicas' scores
     (:func:`glamdring_core.pipeline.replicas.rank_bodies`)."""
     s = _sign(ctx)
-    if variants is not None and any(v.body is not None for v in variants):
-        scores = {a.variant: (a.score if a.feasible else None) for a in as_built}
-        best = [b.best(s) for b in rank_bodies(bodies_of(variants, scores), s)]
+    if variants is not None and has_replicas(variants):
+        best = [b.best(s) for b in rank_bodies(bodies_of(variants, replica_scores(variants, as_built, ())), s)]
         return [v for v in best if v is not None]
     ok = [a for a in as_built if a.feasible and a.score is not None]
     return [a.variant for a in sorted(ok, key=lambda a: (s * float(a.score or 0.0), a.variant))]
@@ -415,7 +414,7 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     feasible = [r for r in done if r.feasible]
     scored = [(k, score_with_actuators(t.objective, r.metrics, dict(r.actuators), ctx.margin, t.v_min, t.v_max))
               for k, r in enumerate(feasible)]
-    if any(v.body is not None for v in variants):
+    if has_replicas(variants):
         best_first = replica_ranked(ctx, variants, as_built, feasible, scored)
     else:
         ranked = rank_items(plugins.registry("objective").get(t.objective), scored)  # stable: earlier first on a tie

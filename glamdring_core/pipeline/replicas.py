@@ -1,7 +1,7 @@
 """Replicas of a design search's candidate bodies: selection that sees training noise.
 
 One group training of a body is one draw from a wide distribution: two trainings of the same body with the same
-motors end at gaits whose CoT differs by up to 30 % (docs/results.md § training spread). With ``[search] replicas``
+motors can end at gaits of clearly different CoT, so one training cannot rank two bodies. With ``[search] replicas``
 = R > 1 the design search trains each of its K // R candidate bodies R times, in groups that differ only in their
 training seed. A body is ranked on the **median** of its replicas' scores — what a second training would
 reproduce — with replicas that fail a check counted first (fewer failures rank higher), and its **best** replica is
@@ -69,6 +69,11 @@ def replica_scores(variants: Sequence[Any], as_built: Sequence[Any],
     for rf, s in refined:
         scores[rf.variant] = s if rf.feasible else None
     return scores
+
+
+def has_replicas(variants: Iterable[Any]) -> bool:
+    """Whether any variant is a replica of a body (``Variant.body`` set): the design search ranks by body then."""
+    return any(v.body is not None for v in variants)
 
 
 def rank_bodies(bodies: Sequence[BodyReplicas], sign: float) -> list[BodyReplicas]:
