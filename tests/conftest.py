@@ -13,7 +13,7 @@ from click.testing import CliRunner, Result
 
 from glamdring_core.cli import main
 from glamdring_core.extend import registry as plugins
-from tests.helpers import PERMISSIVE, tree_state
+from tests.helpers import PERMISSIVE, SCREEN_SPEC, tree_state
 
 
 @pytest.fixture(scope="session")
@@ -87,3 +87,15 @@ def pytest_runtest_call(item):
         changed = sorted(k for k in state.keys() | after.keys() if state.get(k) != after.get(k))
         assert not changed, f"the test changed the shared fixture {name!r} (work on a copy): {changed[:10]}"
     return result
+
+
+@pytest.fixture(scope="session")
+def screened_run(cli, tmp_path_factory) -> Path:
+    """A smoke synthesis with a 12-body screen (objective CoT, a permissive band)."""
+    tmp = tmp_path_factory.mktemp("screen")
+    spec = tmp / "screen.toml"
+    spec.write_text(SCREEN_SPEC)
+    out = tmp / "run"
+    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
+    assert res.exit_code == 0, res.output
+    return out

@@ -100,3 +100,21 @@ def drop_a1_leg(root, leg: str = "RR") -> None:
 def drop_a1_trunk(root) -> None:
     """``edited_a1`` edit: remove the trunk link."""
     root.remove(next(el for el in root.findall("link") if el.get("name") == "trunk"))
+
+
+# A smoke design search with a 12-body screen (objective CoT, a permissive band): the ``screened_run`` fixture.
+SCREEN_SPEC = """
+[task]
+v_min = 0.0
+v_max = 5.0
+p_max = 2000.0
+objective = "cot"
+[search]
+K = 4
+group_size = 4
+seed = 0
+screen = 12
+finalists = 2
+[training]
+preset = "smoke"
+"""

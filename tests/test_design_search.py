@@ -16,34 +16,7 @@ from glamdring_core.judge.motor_sets import Limits, best_motor_set, non_dominate
 from glamdring_core.pipeline.screen import screen_points
 from glamdring_robot_quadruped.constants import JOINT_TYPES
 from glamdring_robot_quadruped.morphology import DEFAULT_RULES, LinkBounds, admissible_mask
-
-SCREEN_SPEC = """
-[task]
-v_min = 0.0
-v_max = 5.0
-p_max = 2000.0
-objective = "cot"
-[search]
-K = 4
-group_size = 4
-seed = 0
-screen = 12
-finalists = 2
-[training]
-preset = "smoke"
-"""
-
-
-@pytest.fixture(scope="module")
-def screened_run(cli, tmp_path_factory) -> Path:
-    """A smoke synthesis with a 12-body screen (objective CoT, a permissive band)."""
-    tmp = tmp_path_factory.mktemp("screen")
-    spec = tmp / "screen.toml"
-    spec.write_text(SCREEN_SPEC)
-    out = tmp / "run"
-    res = cli(["run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
-    assert res.exit_code == 0, res.output
-    return out
+from tests.helpers import SCREEN_SPEC
 
 
 def _metrics(run: Path) -> tuple[VariantMetrics, dict]:

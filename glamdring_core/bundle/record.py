@@ -209,6 +209,10 @@ class RunResult:
     robustness_gate: dict[str, Any] | None = None
     """Robust feasibility (``[task] robustness``): ``required`` fraction, ``episodes`` and every refined design
     ``checked`` (variant, success_rate, passed); None when the spec does not ask for it."""
+    engines: dict[str, Any] | None = None
+    """One verdict across engines (``[task] engines``, :class:`glamdring_core.verify.engines.EngineGate`): the
+    ``required`` engines, the chosen design's ``velocity``, ``cot`` and ``feasible`` in each (keyed by engine),
+    ``agree`` and every design ``checked``; None when only the run's engine is required."""
     thermal: list[dict[str, Any]] | None = None
     """Per actuator of the chosen design: RMS torque against the rated one and the two-node winding temperature
     (:func:`glamdring_core.actuators.thermal.thermal_margins`, continuous duty), None without one."""
@@ -232,6 +236,7 @@ class RunResult:
             **({} if self.payload_margin_search is None else {"payload_margin_search": self.payload_margin_search}),
             **({} if self.thermal is None else {"thermal": self.thermal}),
             **({} if self.robustness_gate is None else {"robustness_gate": self.robustness_gate}),
+            **({} if self.engines is None else {"engines": self.engines}),
         }
 
     @classmethod
@@ -283,6 +288,7 @@ class RunResult:
                                    if isinstance(data.get("payload_margin_search"), dict) else None),
             thermal=data.get("thermal") if isinstance(data.get("thermal"), list) else None,
             robustness_gate=data.get("robustness_gate") if isinstance(data.get("robustness_gate"), dict) else None,
+            engines=data.get("engines") if isinstance(data.get("engines"), dict) else None,
         )
 
     @classmethod

@@ -76,11 +76,12 @@ def _gait(phases: list[float]) -> dict[str, Any]:
 def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], metrics: Sequence[VariantMetrics],
                  verdicts: Sequence[Feasibility], ranked: list[int], refine_log: list[dict[str, Any]],
                  chosen: Refined | None, summary: str, wall: float, search: dict[str, Any] | None = None,
-                 verification: dict[str, Any] | None = None, gate: Any = None) -> RunResult:
+                 verification: dict[str, Any] | None = None, gate: Any = None, engines: Any = None) -> RunResult:
     """Assemble ``result.json`` from the stage outputs (``chosen``: the refined design, None when infeasible;
     ``search``: the design search's stages, None for the paper's pipeline; ``verification``: the chosen design's
     simulated payload margin and randomised evaluation, :func:`glamdring_core.verify.verification.verify_design`;
-    ``gate``: the robust-feasibility verdicts, :class:`glamdring_core.verify.verification.RobustnessGate`)."""
+    ``gate``: the robust-feasibility verdicts, :class:`glamdring_core.verify.verification.RobustnessGate`;
+    ``engines``: the verdicts in the other engines, :class:`glamdring_core.verify.engines.EngineGate`)."""
 
     objective_name = ctx.spec.task.objective
     t = ctx.spec.task
@@ -119,6 +120,9 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
     gate_record = None if gate is None else gate.record()
     if gate_record is not None:
         result["robustness_gate"] = gate_record
+    engines_record = None if engines is None else engines.record(chosen)
+    if engines_record is not None:
+        result["engines"] = engines_record
     if chosen:
         idx, m, acts = chosen.variant, chosen.metrics, chosen.actuators
         v = variants[idx]
@@ -224,6 +228,24 @@ def chosen_refinement(result: RunResult) -> dict[str, Any] | None:
     return (entries or result.refinement)[-1]["metrics"]["operating_points"] if result.refinement else None
 
 
+def engines_text(engines: dict[str, Any] | None, backend: str) -> str:
+    """``; in pybullet: v̄ = … m/s, CoT = … (feasible, 4 % from mujoco)`` for each other engine of ``result.json``
+    ``engines`` (empty without one), with a warning when an engine disagrees."""
+    if not engines or backend not in engines:
+        return ""
+    parts = []
+    for e in engines["required"]:
+        r = engines.get(e)
+        if e == backend or not isinstance(r, dict):
+            continue
+        cot = "n/a" if r.get("cot") is None else f"{r['cot']:.3f}"
+        parts.append(f"; in {e}: v̄ = {r['velocity']:.3f} m/s, CoT = {cot} "
+                     f"({'feasible' if r['feasible'] else 'INFEASIBLE'}, {r['velocity_gap']:.0%} from {backend})")
+    if not engines.get("agree", True):
+        parts.append(" — no finalist holds in every engine: this design holds in " + backend + " only")
+    return "".join(parts)
+
+
 def summary_text(result: RunResult) -> str:
     """A few lines for the terminal."""
     d, m, g = result.design, result.metrics, result.gait
@@ -236,6 +258,7 @@ def summary_text(result: RunResult) -> str:
         margin += f" quasi-static, {m.payload_margin_sim:.1f} kg simulated"
     rob = result.robustness
     robust = "" if not rob else f"; randomised: {rob['success_rate']:.2f} of {rob['episodes']} episodes meet the spec"
+    robust += engines_text(result.engines, result.backend)
     return (f"FEASIBLE design (variant {d.variant}): l_upper = {d.link_lengths['upper']:.3f} m, "
             f"l_lower = {d.link_lengths['lower']:.3f} m; motors {', '.join(f'{j}={n}' for j, n in a.items())}"
             f"\n  v̄ = {m.velocity:.3f} m/s, CoT = {cot}, max actuator power = "

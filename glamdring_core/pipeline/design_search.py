@@ -53,6 +53,7 @@ from glamdring_core.pipeline.replicas import bodies_of, has_replicas, rank_bodie
 from glamdring_core.pipeline.screen import evaluate_robots, screen_points
 from glamdring_core.robot.design import LinkBounds, Morphology, nominal_actuators
 from glamdring_core.training.group_training import train_group
+from glamdring_core.verify.engines import EngineGate, choose
 
 if TYPE_CHECKING:  # type-only: synthesis imports this module at run time
     from glamdring_core.pipeline.context import Context, Refined, Variant
@@ -386,10 +387,13 @@ def objective_assignment(ctx: Context, variants: list[Variant], metrics: list[Va
 
 
 def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics], bounds: LinkBounds,
-                   say: Callable[[str], None], search: dict[str, Any], gate: Any = None) -> tuple:
+                   say: Callable[[str], None], search: dict[str, Any], gate: Any = None,
+                   engines: EngineGate | None = None) -> tuple:
     """Design search after training: motor revisit, then Refine of the ``finalists`` best as built; the best
-    feasible finalist (that the robustness ``gate`` accepts, :class:`~glamdring_core.verify.verification.RobustnessGate`)
-    is the design. Returns (chosen, order, verdicts, as-built metrics, refine log, summary)."""
+    feasible finalist (that the robustness ``gate`` accepts, :class:`~glamdring_core.verify.verification.RobustnessGate`,
+    and that holds in every engine of ``[task] engines``, :class:`~glamdring_core.verify.engines.EngineGate`, else
+    the best in the run's engine) is the design. Returns (chosen, order, verdicts, as-built metrics, refine log,
+    summary)."""
 
     t = ctx.spec.task
     as_built = revisit(ctx, variants, metrics, bounds, say)
@@ -419,7 +423,7 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     else:
         ranked = rank_items(plugins.registry("objective").get(t.objective), scored)  # stable: earlier first on a tie
         best_first = [feasible[k] for k in ranked] + [feasible[k] for k, s in scored if s is None]
-    chosen = next((r for r in best_first if gate is None or gate.accepts(r)), None)
+    chosen, _ = choose(best_first, gate, engines)
     search["finalists"] = done
     search["as_built"] = as_built
     return chosen, order, verdicts, [a.metrics for a in as_built], refine_log, summary

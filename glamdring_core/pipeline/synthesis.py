@@ -57,6 +57,7 @@ from glamdring_core.training.group_training import train_group
 from glamdring_core.training.policy_files import load_policy
 from glamdring_core.training.prior import resolve_init
 from glamdring_core.training.remote import run_shipped
+from glamdring_core.verify.engines import EngineGate
 from glamdring_core.verify.verification import RobustnessGate, verify_design
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -278,28 +279,33 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     write_json(out / "evaluations.json", [m.to_dict() for m in metrics])
 
     gate = RobustnessGate(ctx, spec.task.robustness, spec.training_config.verify_episodes, say)
+    engines = EngineGate(ctx, spec.task.engines, say)
     if search is not None:
 
         chosen, ranked, verdicts, metrics, refine_log, summary = ds.search_refine(ctx, variants, metrics, bounds, say,
-                                                                                  search, gate)
+                                                                                  search, gate, engines)
     else:
-        chosen, ranked, verdicts, refine_log, summary = _paper_refine(ctx, variants, metrics, bounds, say, gate)
+        chosen, ranked, verdicts, refine_log, summary = _paper_refine(ctx, variants, metrics, bounds, say, gate,
+                                                                      engines)
     verification = None
     if chosen is not None:
 
         verification = verify_design(ctx, chosen, spec.training_config.verify_episodes, say)
     result = results.build_result(ctx, bounds, variants, metrics, verdicts, ranked, refine_log, chosen, summary,
-                                  time.time() - t0, search, verification, gate)
+                                  time.time() - t0, search, verification, gate, engines)
     path = results.write_bundle(ctx, result, chosen, search)
     return Outcome(result.feasible, results.summary_text(result), path, result)
 
 
 def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMetrics], bounds: LinkBounds,
                   say: Callable[[str], None],
-                  gate: Any = None) -> tuple[Refined | None, list[int], list[Feasibility], list, str]:
+                  gate: Any = None,
+                  engines: EngineGate | None = None) -> tuple[Refined | None, list[int], list[Feasibility], list, str]:
     """Algorithm 1 lines 17–22: feasibility against the catalogue, ranking, (as-built re-ranking,) and Refine in
     rank order until one candidate stays feasible (and, with ``[task] robustness``, passes the ``gate``:
-    :class:`~glamdring_core.verify.verification.RobustnessGate`)."""
+    :class:`~glamdring_core.verify.verification.RobustnessGate`) and holds in every engine of ``[task] engines``
+    (:class:`~glamdring_core.verify.engines.EngineGate`); when no candidate holds in every engine, the first that
+    holds in the run's engine."""
     spec = ctx.spec
     verdicts = stage_feasibility(ctx, metrics)
     if spec.search.assignment == "objective":
@@ -314,6 +320,7 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
         if ranked != before:
             say(f"as-built order (assigned motors, zero-shot): {ranked} (training-time order {before})")
     refine_log: list[dict[str, Any]] = []
+    fallback: Refined | None = None
     for rank, idx in enumerate(ranked):
         names = verdicts[idx].assignment.names()
         acts = assigned_actuators(verdicts[idx], ctx.catalog)
@@ -322,13 +329,17 @@ def _paper_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
         refine_log.append(refine_entry(rf, rank, ctx.family.joint_types))
         write_json(ctx.out / "refine.json", refine_log)
         if rf.feasible and (gate is None or gate.accepts(rf)):
-            return rf, ranked, verdicts, refine_log, summary
+            if engines is None or engines.accepts(rf):
+                return rf, ranked, verdicts, refine_log, summary
+            fallback = fallback or rf
+            say(f"variant {idx} does not hold in every engine of task.engines; trying the next")
+            continue
         if rf.feasible:
             say(f"variant {idx} is not robust enough; trying the next")
             continue
         say(f"variant {idx} is no longer feasible after refinement: {'; '.join(r.message for r in rf.reasons)}; "
             "trying the next")
-    return None, ranked, verdicts, refine_log, summary
+    return fallback, ranked, verdicts, refine_log, summary
 
 
 def _infeasible_without_variants(ctx: Context, why: str, wall: float) -> Outcome:

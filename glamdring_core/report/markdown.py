@@ -232,6 +232,17 @@ def _verification_rows(result: RunResult, m: Any) -> list[str]:
         tried = ", ".join(f"variant {c['variant']} {c['success_rate']:.2f}" for c in gate["checked"])
         rows.append(f"| robust feasibility (task.robustness) | required {gate['required']:.2f} of {gate['episodes']} "
                     f"episodes; checked: {tried or '—'} |")
+    engines = result.engines or {}
+    for e in engines.get("required", []):
+        r = engines.get(e)
+        if e == result.backend or not isinstance(r, dict):
+            continue
+        cot = "n/a" if r.get("cot") is None else f"{r['cot']:.3f}"
+        why = "" if r["feasible"] else " — " + "; ".join(r.get("reasons") or [])
+        rows.append(f"| the same policy in {e} (task.engines) | v̄ {r['velocity']:.3f} m/s "
+                    f"({r['velocity_gap']:.0%} from {result.backend}), CoT {cot}, "
+                    f"{'feasible' if r['feasible'] else 'infeasible'}{why}; "
+                    f"{'holds in every engine' if engines.get('agree') else 'no finalist holds in every engine'} |")
     heat = result.thermal or []
     if heat:
         w = max(heat, key=lambda r: r["tau_rms"] / r["rated_torque"])

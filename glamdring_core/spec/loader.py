@@ -63,7 +63,7 @@ __all__ = ["BodySpec", "CatalogSpec", "ControllerSpec", "RobotSpec", "SearchSpec
 class _Field:
     key: str
     attr: str
-    kind: str  # "float" | "int" | "str"
+    kind: str  # "float" | "int" | "str" | "bool" | "strlist"
     check: Callable[[Any], bool]
     allowed: str
 
@@ -95,6 +95,8 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
                    "a fraction in [0, 1] of randomised episodes (0: off)"),
             _Field("max_cost_usd", "max_cost_usd", "float", _num(0.0, 1e7, lo_open=True),
                    "a number in (0, 1e7] USD (all 12 motors)"),
+            _Field("engines", "engines", "strlist", lambda v: 1 <= len(v) == len(set(v)),
+                   'a non-empty list of distinct registered simulators, e.g. ["mujoco", "pybullet"]'),
         ],
     ),
     "catalog": (
@@ -195,6 +197,10 @@ def _typed(file: str, field: str, value: Any, kind: str, allowed: str) -> Any:
         if not isinstance(value, bool):
             raise SpecError(file, field, value, allowed, "expected true or false")
         return value
+    if kind == "strlist":
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise SpecError(file, field, value, allowed, "expected a list of strings")
+        return tuple(value)
     raise AssertionError(kind)
 
 
@@ -352,6 +358,12 @@ def _check_registered(spec: Spec) -> None:
             raise SpecError(spec.source, field, values[field], "one of " + ", ".join(names),
                             f"unknown {kind}" + _suggest(values[field], names))
 
+    engines = plugins.registry("simulator").names()
+    for engine in spec.task.engines:
+        if engine not in engines:
+            raise SpecError(spec.source, "task.engines", list(spec.task.engines),
+                            "a list of registered simulators: " + ", ".join(engines),
+                            f"unknown simulator {engine!r}" + _suggest(engine, engines))
     family_for(spec.robot, spec.source)  # a family that reads a robot file checks it here (SpecError)
 
 

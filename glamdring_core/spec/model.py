@@ -56,6 +56,12 @@ class TaskSpec:
     least this fraction of its randomised episodes (``TrainingConfig.verify_episodes`` of them,
     :mod:`glamdring_core.verify.robustness`) meets every check of the spec; None or 0: the nominal verdict alone."""
 
+    engines: tuple[str, ...] = attrs.field(default=("mujoco", "pybullet"), converter=tuple)
+    """The simulator engines a chosen design must walk in (ours; the paper uses one): the run judges candidates in
+    its backend, and a refined design is chosen only when every other engine of this list also finds it feasible
+    with its motors and within 15 % of its velocity (:mod:`glamdring_core.verify.engines`); both by default, since a
+    gait found in one contact model alone is a bet on it. ``["mujoco"]``: the run's engine alone."""
+
     @property
     def ground(self) -> Any:
         """The :class:`~glamdring_core.sim.terrain.Terrain` of the spec, None on flat ground."""
