@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -259,3 +260,33 @@ def test_cli_assign(tmp_path):
     assert _run("assign", str(pts)).exit_code == 2
     bad_cat = _run("list", "--catalog", "nonexistent")
     assert bad_cat.exit_code == 2 and "default" in bad_cat.output
+
+
+def test_cli_check_lists_published_and_derived_figures_and_every_point_within_tolerance():
+    res = _run("check", "--json")
+    assert res.exit_code == 0, res.output
+    rows = {r["actuator"]: r for r in json.loads(res.output)}
+    assert set(rows) == set(load_catalog("default").names())
+    for name, r in rows.items():
+        a = load_catalog("default").get(name)
+        assert set(r["published"]) | set(r["derived"]) >= {"kt", "resistance", "peak_torque", "no_load_speed"}
+        assert not set(r["published"]) & set(r["derived"]) and r["derived"] == {
+            k: v for k, v in a.derived.items() if k in r["derived"]}
+        assert r["points"] and all(p["ok"] and abs(p["rel_error"]) <= p["tolerance"] for p in r["points"]), r
+    # the points are the model's: RobStride 04's no-load V/Kt_joint against its datasheet 200 rpm
+    nl = next(p for p in rows["RobStride 04"]["points"] if p["point"] == "no_load_speed")
+    assert nl["published"] == pytest.approx(20.94) and nl["rel_error"] == pytest.approx(0.092, abs=0.005)
+    # a derived figure is never checked against itself (AK60-6's no-load speed comes from V/(N·Kt))
+    assert "no_load_speed" not in [p["point"] for p in rows["AK60-6"]["points"]]
+
+
+def test_cli_check_exits_1_on_a_figure_the_model_does_not_reproduce(tmp_path):
+    text = (Path(__file__).resolve().parents[1] / "catalogs" / "default.toml").read_text()
+    assert "no_load_speed = 20.94" in text
+    path = tmp_path / "edited.toml"
+    path.write_text(text.replace("no_load_speed = 20.94", "no_load_speed = 30.0", 1))
+    res = _run("check", "--catalog", str(path), "--json")
+    assert res.exit_code == 1
+    bad = [(r["actuator"], p["point"]) for r in json.loads(res.output) for p in r["points"] if not p["ok"]]
+    assert bad == [("RobStride 03", "no_load_speed")]
+    assert "OUTSIDE" in _run("check", "--catalog", str(path)).output

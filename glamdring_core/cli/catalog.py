@@ -55,6 +55,42 @@ def list_cmd(catalog_name: str, as_json: bool) -> None:
     Console(width=max(console.width, 112)).print(table)  # 11 columns need ~110 characters
 
 
+@catalog.command("check")
+@_CATALOG_OPTION
+@_JSON_OPTION
+@handle_errors
+def check_cmd(catalog_name: str, as_json: bool) -> None:
+    """Every motor's published and derived figures and the model's error against each published point (peak torque,
+    no-load speed, rated torque); exit 1 when an error is outside its tolerance."""
+    from glamdring_core.actuators.datasheet import datasheet_check
+
+    rows = datasheet_check(act.load_catalog(catalog_name))
+    if as_json:
+        echo_json(rows)
+    else:
+        table = Table(title=f"catalogue {catalog_name}: the model against the published points")
+        for c in ("motor", "published / derived", "point", "published", "model", "error", "tolerance",
+                  "verdict"):
+            table.add_column(c, justify="left" if c in ("motor", "point", "verdict") else "right", no_wrap=True)
+        notes: list[str] = []
+        for r in rows:
+            first = (r["actuator"], f"{len(r['published'])} / {len(r['derived'])}")
+            if not r["points"]:
+                table.add_row(*first, "—", "", "", "", "", "no published point")
+            for k, p in enumerate(r["points"]):
+                verdict = "ok" if p["ok"] else "OUTSIDE"
+                if p.get("why"):
+                    notes.append(f"[{len(notes) + 1}] {r['actuator']} {p['point']}: {p['why']}")
+                    verdict += f" [{len(notes)}]"
+                table.add_row(*(first if k == 0 else ("", "")), p["point"], f"{p['published']:.4g} {p['unit']}",
+                              f"{p['model']:.4g}", f"{p['rel_error']:+.1%}", f"±{p['tolerance']:.0%}", verdict)
+        Console(width=max(Console().width, 112)).print(table)  # 8 columns need ~110 characters
+        for n in notes:
+            click.echo(n)
+    if not all(r["ok"] for r in rows):
+        raise SystemExit(1)
+
+
 @catalog.command("show")
 @click.argument("name")
 @_CATALOG_OPTION
