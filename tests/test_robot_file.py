@@ -398,3 +398,93 @@ def test_missing_collision_mesh_is_dropped_and_noted(mini, tmp_path):
     assert any("'meshes/mini_body.obj' not found, dropped" in n for n in bare.notes)
     assert bare.total_mass == pytest.approx(mini.total_mass)
     assert _stand_mujoco(mujoco.MjModel.from_xml_string(bare.to_mjcf(standalone=True))) > 0.6
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# a chosen motor replaces the file's own, mass for mass ([robot] own_motor_mass)
+# ----------------------------------------------------------------------------------------------------------------
+
+OWN = {"hip_roll": 0.6, "hip_pitch": 0.6, "knee": 0.6}
+
+
+def _file_family(own):
+    from glamdring_core.robot.family import family_for
+    from glamdring_core.spec.loader import spec_from_dict
+
+    robot = {"family": "file", "path": str(A1), "thigh": "*_upper", "calf": "*_lower"}
+    if own is not None:
+        robot["own_motor_mass"] = own
+    spec = spec_from_dict({"robot": robot}, "s.toml")
+    return family_for(spec.robot, spec.source)
+
+
+def test_the_own_motors_put_back_give_the_file_s_robot():
+    from glamdring_core.robot.design import Morphology
+
+    fam = _file_family(OWN)
+    assert fam.bare.total_mass == pytest.approx(fam.robot.total_mass - 12 * 0.6)
+    morph = Morphology(0.24, 0.18)
+    same, file = fam._built(morph, OWN), fam._scaled(morph)
+    # the thigh's own knee motor is not stretched with the link: only the bare link scales with its length
+    assert same.total_mass == pytest.approx(file.total_mass - 0.6 * 4 * (0.24 / 0.2 - 1), abs=1e-9)
+    at_file_length = fam._built(Morphology(0.2, 0.2), OWN)
+    for a, b in zip(at_file_length.legs, fam.robot.legs, strict=True):
+        for part in ("hip", "thigh", "calf"):
+            x, y = getattr(a, part), getattr(b, part)
+            assert x.mass == pytest.approx(y.mass) and np.allclose(x.com, y.com, atol=1e-9)
+            assert np.allclose(x.inertia, y.inertia, atol=1e-9)
+    assert np.allclose(at_file_length.trunk.inertia, fam.robot.trunk.inertia, atol=1e-9)
+
+
+def test_a_heavier_motor_weighs_where_it_sits():
+    from glamdring_core.robot.design import Morphology
+
+    fam = _file_family(OWN)
+    morph = Morphology(0.2, 0.2)
+    light, heavy = fam._built(morph, OWN), fam._built(morph, {"hip_roll": 0.6, "hip_pitch": 0.6, "knee": 1.6})
+    assert heavy.total_mass == pytest.approx(light.total_mass + 4.0)
+    for a, b in zip(light.legs, heavy.legs, strict=True):
+        assert b.hip.mass == pytest.approx(a.hip.mass) and b.thigh.mass == pytest.approx(a.thigh.mass + 1.0)
+        assert np.allclose(b.thigh.com, a.thigh.com) and np.allclose(b.thigh.inertia, a.thigh.inertia)
+    assert heavy.trunk.mass == pytest.approx(light.trunk.mass)
+    # on a longer thigh the motor stays near the hip where the file has it, and the link's COM moves down
+    long_light = fam._built(Morphology(0.3, 0.2), OWN)
+    long_heavy = fam._built(Morphology(0.3, 0.2), {"hip_roll": 0.6, "hip_pitch": 0.6, "knee": 1.6})
+    for a, b in zip(long_light.legs, long_heavy.legs, strict=True):
+        hp = a.joints[1].anchor
+        assert np.linalg.norm(b.thigh.com - hp) < np.linalg.norm(a.thigh.com - hp)
+    # the family builds with the chosen motors' masses, and without own_motor_mass it keeps the file's
+    from types import SimpleNamespace
+
+    acts = {j: SimpleNamespace(mass=1.42) for j in JOINT_TYPES}
+    pd = SimpleNamespace(kp={j: 1.0 for j in JOINT_TYPES}, kd={j: 0.1 for j in JOINT_TYPES})
+    built = fam.build(morph, None, acts, 0.0, pd, (0.0, 0.8, -1.5, 0.3))
+    assert built.robot_mass == pytest.approx(fam.robot.total_mass + 12 * (1.42 - 0.6))
+    kept = _file_family(None).build(morph, None, acts, 0.0, pd, (0.0, 0.8, -1.5, 0.3))
+    assert kept.robot_mass == pytest.approx(fam.robot.total_mass)
+
+
+@pytest.mark.parametrize(("own", "field", "problem"), [
+    ({"hip_roll": 0.6, "hip_pitch": 0.6}, "robot.own_motor_mass", "exactly the keys"),
+    ({"hip_roll": 0.6, "hip_pitch": 0.6, "knee": 0.0}, "robot.own_motor_mass.knee", "out of range"),
+    ({"hip_roll": 0.6, "hip_pitch": 0.6, "knee": 1.0}, "robot.own_motor_mass", "thigh link"),
+])
+def test_bad_own_motor_masses_are_refused(own, field, problem):
+    from glamdring_core.base.errors import SpecError
+
+    with pytest.raises(SpecError) as info:
+        _file_family(own)
+    assert info.value.field == field and problem in str(info.value)
+
+
+def test_own_motor_mass_survives_the_resolved_spec_and_the_log_says_what_is_modelled():
+    from glamdring_core.spec.loader import spec_from_dict
+    from glamdring_core.spec.resolved import dump_toml, spec_to_toml_dict
+
+    robot = {"family": "file", "path": str(A1), "thigh": "*_upper", "calf": "*_lower", "own_motor_mass": OWN}
+    spec = spec_from_dict({"robot": robot}, "s.toml")
+    assert spec.to_dict()["robot"]["own_motor_mass"] == OWN
+    assert "[robot.own_motor_mass]" in dump_toml(spec_to_toml_dict(spec))
+    assert spec_from_dict(spec_to_toml_dict(spec), "s.toml") == spec
+    assert "mass for mass" in _file_family(OWN).motor_note
+    assert "do not change the robot" in _file_family(None).motor_note

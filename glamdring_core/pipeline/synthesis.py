@@ -271,6 +271,9 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     init = resolve_init(spec, bounds)
     ctx = attrs.evolve(ctx, init=init)
     say(f"init: {init.note}")
+    motor_note = getattr(ctx.family, "motor_note", None)  # a family that does not model its motors' masses says so
+    if motor_note:
+        say(motor_note)
     variants, search = stage_candidates(ctx, bounds, say)
     n_groups = len({v.group for v in variants})
     say(f"{len(variants)} variants in {n_groups} groups of {spec.search.group_size}; training "

@@ -63,7 +63,7 @@ __all__ = ["BodySpec", "CatalogSpec", "ControllerSpec", "RobotSpec", "SearchSpec
 class _Field:
     key: str
     attr: str
-    kind: str  # "float" | "int" | "str" | "bool" | "strlist"
+    kind: str  # "float" | "int" | "str" | "bool" | "strlist" | "masses"
     check: Callable[[Any], bool]
     allowed: str
 
@@ -149,6 +149,8 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("calf", "calf", "str", lambda v: bool(v.strip()), "a glob pattern of the calf links"),
             _Field("scale_min", "scale_min", "float", _num(0.1, 1.0), "a number in [0.1, 1] (fraction of the file's length)"),
             _Field("scale_max", "scale_max", "float", _num(1.0, 5.0), "a number in [1, 5] (fraction of the file's length)"),
+            _Field("own_motor_mass", "own_motor_mass", "masses", lambda v: True,
+                   "a table { hip_roll = kg, hip_pitch = kg, knee = kg }, each in (0, 20] kg"),
         ],
     ),
     "controller": (
@@ -197,6 +199,15 @@ def _typed(file: str, field: str, value: Any, kind: str, allowed: str) -> Any:
         if not isinstance(value, bool):
             raise SpecError(file, field, value, allowed, "expected true or false")
         return value
+    if kind == "masses":
+        joints = ("hip_roll", "hip_pitch", "knee")
+        if not isinstance(value, dict) or set(value) != set(joints):
+            raise SpecError(file, field, value, allowed, "expected a table with exactly the keys " + ", ".join(joints))
+        for k in joints:
+            v = value[k]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and 0 < v <= 20):
+                raise SpecError(file, f"{field}.{k}", v, "a number in (0, 20] kg", "out of range")
+        return {k: float(value[k]) for k in joints}
     if kind == "strlist":
         if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
             raise SpecError(file, field, value, allowed, "expected a list of strings")

@@ -173,6 +173,19 @@ class RobotSpec:
     """``file`` family: the smallest thigh or calf length, as a fraction of the file's own (the box's lower edge)."""
     scale_max: float = 1.5
     """``file`` family: the largest thigh or calf length, as a fraction of the file's own (the box's upper edge)."""
+    own_motor_mass: tuple[tuple[str, float], ...] | None = attrs.field(
+        default=None, converter=lambda v: None if v is None else tuple(sorted(dict(v).items())))
+    """``file`` family: what the file's own motors weigh (kg per joint type: ``hip_roll``, ``hip_pitch``,
+    ``knee``; a TOML table, kept as sorted pairs so the spec stays hashable), so that a chosen motor replaces the
+    file's mass for mass; None: the file's motors stay in its links and the chosen motors' masses do not change the
+    robot."""
+
+    def to_table(self) -> dict[str, Any]:
+        """The ``[robot]`` table of the spec: its set fields (``own_motor_mass`` as a table)."""
+        out = {k: v for k, v in attrs.asdict(self).items() if v is not None}
+        if self.own_motor_mass is not None:
+            out["own_motor_mass"] = dict(self.own_motor_mass)
+        return out
 
 
 @attrs.frozen
@@ -265,7 +278,7 @@ class Spec:
             "search": {**attrs.asdict(self.search), "K": self.k, "screen": self.screen},
             "body": attrs.asdict(self.body),
             "controller": attrs.asdict(self.controller),
-            "robot": {k: v for k, v in attrs.asdict(self.robot).items() if v is not None},
+            "robot": self.robot.to_table(),
             "training": {"preset": self.training.preset, "init": self.training.init,
                          **attrs.asdict(self.training_config)},
         }

@@ -27,7 +27,7 @@ def spec_to_toml_dict(spec: Spec) -> dict[str, Any]:
         "search": search,
         "body": attrs.asdict(spec.body),
         "controller": attrs.asdict(spec.controller),
-        "robot": {k: v for k, v in attrs.asdict(spec.robot).items() if v is not None},
+        "robot": spec.robot.to_table(),
         "training": training,
     }
 

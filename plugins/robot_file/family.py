@@ -4,8 +4,11 @@
 ``scale_min``/``scale_max``) designs the leg lengths of that robot: the trunk, its mass and inertia, the hips and the
 joint limits come from the file (:class:`~glamdring_robot_file.quadruped.ImportedQuadruped`), the thigh and calf are
 rescaled to each design (mass ∝ length), and the catalogue assigns one motor per joint type as for the built-in
-quadruped. The motors' torque–speed envelopes and electrical models come from the catalogue; their *masses* do not
-change the robot (the file's motors stay in its links), and the spec's ``[body]`` table is not used.
+quadruped. The motors' torque–speed envelopes and electrical models come from the catalogue. Their masses replace
+the file's motors where ``[robot] own_motor_mass`` says what those weigh (kg per joint type): each leg's own motors
+are taken out of the links that hold them and the chosen ones put in
+(:meth:`~glamdring_robot_file.quadruped.ImportedQuadruped.with_motor_masses`); without it the file's motors stay in
+its links and the chosen motors' masses do not change the robot. The spec's ``[body]`` table is not used.
 """
 
 from __future__ import annotations
@@ -57,8 +60,15 @@ class FileFamily:
     contract_example = RobotSpec(family="file", path=PYBULLET_DATA + "a1/a1.urdf")
     """What the registry-wide contract test configures this family with: the Unitree A1 that ships with PyBullet."""
 
-    def __init__(self, robot: ImportedQuadruped | None = None, scale: tuple[float, float] = (0.6, 1.5)) -> None:
+    def __init__(self, robot: ImportedQuadruped | None = None, scale: tuple[float, float] = (0.6, 1.5),
+                 own_motor_mass: Mapping[str, float] | None = None) -> None:
         self.robot, self.scale = robot, scale
+        self.own_motor_mass = None if own_motor_mass is None else dict(own_motor_mass)
+        """The file's own motor mass per joint type (kg), or None: the file's motors stay and the chosen motors'
+        masses do not change the robot."""
+        self.bare = None if robot is None or own_motor_mass is None else robot.with_motor_masses(
+            {j: -float(m) for j, m in own_motor_mass.items()})
+        """The file's robot without its own motors (None without ``own_motor_mass``)."""
 
     # ----- configuration
     def configure(self, spec: Any, spec_file: str) -> FileFamily:
@@ -77,7 +87,21 @@ class FileFamily:
             robot = ImportedQuadruped.load(path, thigh=spec.thigh, calf=spec.calf)
         except RobotFileError as exc:
             raise SpecError(spec_file, "robot.path", spec.path, "a quadruped URDF/MJCF file", str(exc)) from None
-        return FileFamily(robot, (float(spec.scale_min), float(spec.scale_max)))
+        own = None if spec.own_motor_mass is None else dict(spec.own_motor_mass)
+        try:
+            return FileFamily(robot, (float(spec.scale_min), float(spec.scale_max)), own)
+        except ValueError as exc:
+            raise SpecError(spec_file, "robot.own_motor_mass", own,
+                            "each motor lighter than the link of the file that holds it", str(exc)) from None
+
+    @property
+    def motor_note(self) -> str:
+        """One line for the run log: whether the chosen motors' masses replace the file's."""
+        if self.own_motor_mass is None:
+            return ("motors: the file's own stay in its links and the chosen motors' masses do not change the robot "
+                    "(set [robot] own_motor_mass to swap them mass for mass)")
+        own = ", ".join(f"{j} {m:.3f} kg" for j, m in self.own_motor_mass.items())
+        return f"motors: the chosen motors replace the file's own ({own}) mass for mass"
 
     def _robot(self) -> ImportedQuadruped:
         if self.robot is None:
@@ -113,6 +137,14 @@ class FileFamily:
     def _scaled(self, morph: Any) -> ImportedQuadruped:
         return self._robot().scaled(float(morph.l_upper), float(morph.l_lower))
 
+    def _built(self, morph: Any, motor_masses: Mapping[str, float]) -> ImportedQuadruped:
+        """The scaled robot with ``motor_masses`` (kg per joint type) in place of the file's own motors (the file's
+        as they are without ``own_motor_mass``). The links are scaled bare, so a motor's mass is not stretched."""
+        if self.bare is None:
+            return self._scaled(morph)
+        scaled = self.bare.scaled(float(morph.l_upper), float(morph.l_lower))
+        return scaled.with_motor_masses({j: float(motor_masses[j]) for j in self.joint_types}, where=self._robot())
+
     def stance(self, morph: Any) -> StancePose:
         """Leg FL's stance of the scaled robot (the file's zero pose accounted for) at
         ``STANCE_HEIGHT_FRACTION`` × (thigh + calf) below the hip-pitch joint."""
@@ -121,16 +153,16 @@ class FileFamily:
         return StancePose(float(q[0]), float(q[1]), float(q[2]), height)
 
     def tune_pd(self, morph: Any, payload_mass: float, body: Any, actuator_masses: Mapping[str, float]) -> PDGains:
-        """The quadruped's PD rule on the scaled robot's own mass matrix in its stance (the motor masses are the
-        file's, see the module docstring)."""
-        kp, kd = self._scaled(morph).default_gains()
+        """The quadruped's PD rule on the scaled robot's own mass matrix in its stance, with ``actuator_masses`` in
+        place of the file's motors where ``own_motor_mass`` is known (see the module docstring)."""
+        kp, kd = self._built(morph, actuator_masses).default_gains()
         return PDGains(kp=kp, kd=kd)
 
     def build(self, morph: Any, body: Any, actuators: Mapping[str, Any], payload_mass: float, pd: Any,
               stance: tuple[float, float, float, float]) -> FileRobotDescription:
-        """The scaled robot with the payload as a point mass at the trunk's centre of mass (in its written
-        inertial, so both engines carry it)."""
-        robot = self._scaled(morph)
+        """The scaled robot with the chosen motors' masses (where ``own_motor_mass`` is known) and the payload as a
+        point mass at the trunk's centre of mass (in its written inertial, so both engines carry it)."""
+        robot = self._built(morph, {j: float(actuators[j].mass) for j in self.joint_types})
         mass_without_payload = float(robot.total_mass)
         if payload_mass > 0:
             point = Inertial(float(payload_mass), robot.trunk.com.copy(), np.zeros((3, 3)))

@@ -44,7 +44,7 @@ from glamdring_core.robot.design import G, stance_angles
 from glamdring_robot_file import writers
 from glamdring_robot_file._parse import Geom, RobotFileError, parse_mjcf, parse_urdf
 from glamdring_robot_file.assemble import assemble
-from glamdring_robot_file.links import Inertial, Leg, capsule, scale_link_inertial
+from glamdring_robot_file.links import Inertial, Leg, capsule, physical_inertia, scale_link_inertial
 from glamdring_robot_quadruped.constants import JOINT_TYPES, LEGS, LINK_RADIUS
 from glamdring_robot_quadruped.pd import PDConstants
 
@@ -269,6 +269,35 @@ class ImportedQuadruped:
         s0 = self.legs[0]
         return attrs.evolve(self, legs=(legs[0], legs[1], legs[2], legs[3]),
                             scale=(self.scale[0] * l_thigh / s0.thigh_length, self.scale[1] * l_calf / s0.calf_length))
+
+    # ------------------------------------------------------------------ motors
+    def with_motor_masses(self, delta: Mapping[str, float], where: ImportedQuadruped | None = None
+                          ) -> ImportedQuadruped:
+        """Every leg's motors made heavier by ``delta`` (kg per joint type; negative: lighter): the hip-roll motors
+        in the trunk, the hip-pitch motor in the hip link, the knee motor in the thigh link (coaxial with the hip,
+        driving the knee through a linkage, as on the A1, the Go2 and the Mini Cheetah). Each change is a point mass
+        at the centre of mass of that link in ``where`` (default: this robot; the file's robot for a scaled one):
+        a file gives no motor position, and a joint axis fixes none along itself, while a link that holds a motor
+        has its centre of mass near it — so taking a motor out leaves the link's centre of mass and rotational
+        inertia as they were, and putting one back at the same point restores the file's link exactly.
+        ``ValueError`` when a link would keep less than 5 % of its mass."""
+        ref = self if where is None else where
+
+        def moved(inert: Inertial, at: np.ndarray, dm: float, what: str) -> Inertial:
+            if dm == 0.0:
+                return inert
+            if inert.mass + dm <= 0.05 * inert.mass:
+                raise ValueError(f"{what}: the file's motors ({-dm:.3f} kg) weigh as much as the link "
+                                 f"({inert.mass:.3f} kg)")
+            out = Inertial.combine([inert, Inertial(float(dm), at.copy(), np.zeros((3, 3)))])
+            return Inertial(out.mass, out.com, physical_inertia(out.inertia)[0])
+
+        d_hr, d_hp, d_kn = (float(delta.get(j, 0.0)) for j in ("hip_roll", "hip_pitch", "knee"))
+        trunk = moved(self.trunk, ref.trunk.com, 4.0 * d_hr, f"trunk '{self.trunk_link}'")
+        legs = [attrs.evolve(leg, hip=moved(leg.hip, r.hip.com, d_hp, f"hip link '{leg.hip_link}'"),
+                             thigh=moved(leg.thigh, r.thigh.com, d_kn, f"thigh link '{leg.thigh_link}'"))
+                for leg, r in zip(self.legs, ref.legs, strict=True)]
+        return attrs.evolve(self, trunk=trunk, legs=(legs[0], legs[1], legs[2], legs[3]))
 
     # ------------------------------------------------------------------ writers
     def to_mjcf(self, friction: float = 1.0, timestep: float = 0.005, actuators: Mapping[str, Any] | None = None,
