@@ -94,9 +94,12 @@ class RunOptions:
 
 
 def resolve_spec(path: str | Path, *, objective: str | None = None, preset: str | None = None,
-                 seed: int | None = None, k: int | None = None, init: str | None = None) -> Spec:
-    """Load a spec file and apply CLI overrides (CLI beats spec)."""
-    return override(load_spec(path), objective=objective, preset=preset, seed=seed, k=k, init=init)
+                 seed: int | None = None, k: int | None = None, init: str | None = None,
+                 pipeline: str | None = None) -> Spec:
+    """Load a spec file and apply CLI overrides (CLI beats spec; ``pipeline = "paper"`` fixes what the paper's
+    pipeline fixes, :mod:`glamdring_core.spec.pipeline`)."""
+    return override(load_spec(path), objective=objective, preset=preset, seed=seed, k=k, init=init,
+                    pipeline=pipeline)
 
 
 def list_plugins() -> dict[str, Any]:

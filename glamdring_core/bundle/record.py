@@ -209,6 +209,9 @@ class RunResult:
     robustness_gate: dict[str, Any] | None = None
     """Robust feasibility (``[task] robustness``): ``required`` fraction, ``episodes`` and every refined design
     ``checked`` (variant, success_rate, passed); None when the spec does not ask for it."""
+    pipeline: dict[str, Any] | None = None
+    """The paper's pipeline (``[search] pipeline = "paper"``): ``mode`` and every remaining ``departures`` entry
+    (``what``, ``paper``, ``ours``, ``docs``); None for glamdring's own pipeline."""
     engines: dict[str, Any] | None = None
     """One verdict across engines (``[task] engines``, :class:`glamdring_core.verify.engines.EngineGate`): the
     ``required`` engines, the chosen design's ``velocity``, ``cot`` and ``feasible`` in each (keyed by engine),
@@ -237,6 +240,7 @@ class RunResult:
             **({} if self.thermal is None else {"thermal": self.thermal}),
             **({} if self.robustness_gate is None else {"robustness_gate": self.robustness_gate}),
             **({} if self.engines is None else {"engines": self.engines}),
+            **({} if self.pipeline is None else {"pipeline": self.pipeline}),
         }
 
     @classmethod
@@ -289,6 +293,7 @@ class RunResult:
             thermal=data.get("thermal") if isinstance(data.get("thermal"), list) else None,
             robustness_gate=data.get("robustness_gate") if isinstance(data.get("robustness_gate"), dict) else None,
             engines=data.get("engines") if isinstance(data.get("engines"), dict) else None,
+            pipeline=data.get("pipeline") if isinstance(data.get("pipeline"), dict) else None,
         )
 
     @classmethod

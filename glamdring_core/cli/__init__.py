@@ -163,17 +163,23 @@ def init_cmd(path: str, template: str, force: bool) -> None:
 @click.option("--init", "init", default=None, callback=nonempty_path,
               help="Initial policy: prior (default: the shipped prior when the spec lies inside its ranges), scratch "
                    "(the paper's from-scratch mode) or a glamdring pretrain output directory.")
+@click.option("--pipeline", type=click.Choice(["glamdring", "paper"]), default=None,
+              help="Method: glamdring (the design search, the default) or paper (Algorithm 1 as written: bounded "
+                   "increments from scratch, cheapest covering motors; overrides [search] pipeline).")
 @click.option("--quiet", is_flag=True, help="No progress display.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print one JSON object (status, design, metrics, result, out, files) instead of the summary.")
 def run_cmd(spec_path: str, backend: str, objective: str | None, preset: str | None, out: str | None, seed: int | None,
             executor: str | None, workers: int | None, ray_address: str | None, ray_cpus_per_task: float | None,
             ray_resources: tuple[str, ...], ray_retries: int | None, k: int | None, init: str | None,
-            quiet: bool, as_json: bool) -> None:
+            pipeline: str | None, quiet: bool, as_json: bool) -> None:
     """Synthesize a robot for SPEC (a spec file, or a bundled spec's name: default, payload50, power40w): writes
     OUT/result.json; exit 0 feasible, 3 infeasible, 2 bad input."""
+    if pipeline == "paper" and init not in (None, "scratch"):
+        raise click.UsageError(f"--init {init} with --pipeline paper: the paper's pipeline trains from scratch")
     try:
-        spec = api.resolve_spec(spec_path, objective=objective, preset=preset, seed=seed, k=k, init=init)
+        spec = api.resolve_spec(spec_path, objective=objective, preset=preset, seed=seed, k=k, init=init,
+                                pipeline=pipeline)
         dropped = dropped_budget_overrides(api.load_spec(spec_path), preset)
         if dropped:
             click.echo(f"note: --preset {preset} replaces the spec's budget overrides {', '.join(dropped)}", err=True)

@@ -89,12 +89,14 @@ def locomotion_reasons(m: VariantMetrics, v_min: float, v_max: float, p_max: flo
 
 
 def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, catalog: Catalog,
-                  margin: float, layout: JointLayout | None = None) -> Feasibility:
-    """Run every check on one variant's metrics (``layout``: the robot's joint layout; None: the default family's)."""
+                  margin: float, layout: JointLayout | None = None, thermal: bool = True) -> Feasibility:
+    """Run every check on one variant's metrics (``layout``: the robot's joint layout; None: the default family's;
+    ``thermal``: False leaves out the continuous-duty check, as the paper's pipeline does)."""
     layout = default_layout() if layout is None else layout
     reasons = locomotion_reasons(m, v_min, v_max, p_max, layout)
     points = {j: joint_points(m, j) for j in layout.joint_types}
-    assignment = assign(points, catalog, margin, rms_by_joint_type(m, layout), layout.joint_types)
+    rms = rms_by_joint_type(m, layout) if thermal else None
+    assignment = assign(points, catalog, margin, rms, layout.joint_types)
     uncovered = [j for j in layout.joint_types if assignment.actuators[j] is None]
     for joint, msg in zip(uncovered, assignment.messages, strict=True):
         speed, tau = assignment.binding.get(joint, (None, None))
@@ -103,9 +105,11 @@ def check_variant(m: VariantMetrics, v_min: float, v_max: float, p_max: float, c
 
 
 def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min: float, v_max: float, p_max: float,
-                         margin: float, layout: JointLayout | None = None) -> tuple[bool, list[Reason]]:
+                         margin: float, layout: JointLayout | None = None,
+                         thermal: bool = True) -> tuple[bool, list[Reason]]:
     """Re-check a refined design against the *assigned* actuators (not the whole catalogue): ``actuators`` maps
-    every joint type of the robot's ``layout`` (None: the default family's) to its motor."""
+    every joint type of the robot's ``layout`` (None: the default family's) to its motor; ``thermal``: False
+    leaves out the continuous-duty check (the paper's pipeline)."""
 
     layout = default_layout() if layout is None else layout
     reasons = locomotion_reasons(m, v_min, v_max, p_max, layout)
@@ -116,7 +120,7 @@ def check_with_actuators(m: VariantMetrics, actuators: Mapping[str, Any], v_min:
             ratio = coverage_ratio(act, pts)
             reasons.append(Reason("envelope", f"{act.name} no longer covers joint {joint} with {margin:.0%} margin "
                                               f"(demand/available {ratio:.2f})", joint, ratio, 1.0 / (1.0 + margin)))
-    for joint, rms in (rms_by_joint_type(m, layout) or {}).items():
+    for joint, rms in ((rms_by_joint_type(m, layout) if thermal else None) or {}).items():
         act = actuators[joint]
         if not runs_cool(act, rms):
             reasons.append(Reason("thermal", f"{act.name} overheats on joint {joint}: RMS torque {rms:.1f} N·m > "

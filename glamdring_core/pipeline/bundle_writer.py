@@ -39,6 +39,7 @@ from glamdring_core.report.markdown import render_report
 from glamdring_core.robot.design import LinkBounds
 from glamdring_core.sim.backend import SimConfig
 from glamdring_core.sim.terrain import mjcf_with_terrain
+from glamdring_core.spec.pipeline import paper_departures
 from glamdring_core.training.group_job import job_evaluation_options
 from glamdring_core.training.log import plot_groups
 from glamdring_core.training.log import summarise as summarise_training
@@ -120,6 +121,8 @@ def build_result(ctx: Context, bounds: LinkBounds, variants: Sequence[Variant], 
     gate_record = None if gate is None else gate.record()
     if gate_record is not None:
         result["robustness_gate"] = gate_record
+    if ctx.spec.search.paper:
+        result["pipeline"] = {"mode": "paper", "departures": paper_departures(ctx.spec, ctx.backend)}
     engines_record = None if engines is None else engines.record(chosen)
     if engines_record is not None:
         result["engines"] = engines_record

@@ -142,7 +142,7 @@ def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBou
         group=group, robots=tuple(robot_for(ctx, v) for v in members), band=ctx.band, cfg=ctx.spec.training_config,
         reward=training_reward(ctx), out_dir=str(group_dir(ctx, group)), seed=ctx.spec.search.seed * 1000 + group,
         backend=ctx.backend, bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
-        catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
+        catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective, thermal=not ctx.spec.search.paper,
         excursion_seconds=ctx.spec.catalog.excursion_seconds,
         env=EnvConfig(controller=ctx.spec.controller.name, init_phases=ctx.initial_phases),
         init_dir=None if ctx.prior is None else str(ctx.prior.directory), terrain=ctx.spec.task.ground,
@@ -216,7 +216,8 @@ def stage_train_and_evaluate(ctx: Context, variants: list[Variant], bounds: Link
 def stage_feasibility(ctx: Context, metrics: list[VariantMetrics]) -> list[Feasibility]:
     """Algorithm 1 line 17: velocity band ∧ upright ∧ per-actuator power ∧ envelope coverage, per variant."""
     t = ctx.spec.task
-    verdicts = [check_variant(m, t.v_min, t.v_max, t.p_max, ctx.catalog, ctx.margin) for m in metrics]
+    verdicts = [check_variant(m, t.v_min, t.v_max, t.p_max, ctx.catalog, ctx.margin, thermal=not ctx.spec.search.paper)
+                for m in metrics]
     write_json(ctx.out / "feasibility.json", [v.to_dict() for v in verdicts])
     return verdicts
 
@@ -271,6 +272,10 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     init = resolve_init(spec, bounds)
     ctx = attrs.evolve(ctx, init=init)
     say(f"init: {init.note}")
+    if spec.search.paper:
+        say(f"pipeline: the paper's (Algorithm 1: K = {spec.k} Latin-hypercube bodies, bounded increments from "
+            "scratch, cheapest covering motors, the paper's order, no thermal check, one engine); what still "
+            "differs: result.json pipeline.departures")
     motor_note = getattr(ctx.family, "motor_note", None)  # a family that does not model its motors' masses says so
     if motor_note:
         say(motor_note)
@@ -282,7 +287,7 @@ def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str 
     write_json(out / "evaluations.json", [m.to_dict() for m in metrics])
 
     gate = RobustnessGate(ctx, spec.task.robustness, spec.training_config.verify_episodes, say)
-    engines = EngineGate(ctx, spec.task.engines, say)
+    engines = EngineGate(ctx, () if spec.search.paper else spec.task.engines, say)  # the paper uses one engine
     if search is not None:
 
         chosen, ranked, verdicts, metrics, refine_log, summary = ds.search_refine(ctx, variants, metrics, bounds, say,

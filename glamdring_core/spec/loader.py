@@ -48,6 +48,7 @@ from glamdring_core.spec.model import (
     TaskSpec,
     TrainingSpec,
 )
+from glamdring_core.spec.pipeline import PAPER_SEARCH, PAPER_TRAINING, PIPELINES, apply_pipeline
 from glamdring_core.spec.presets import PRESETS, TrainingConfig
 from glamdring_core.spec.resolved import spec_to_toml_dict
 
@@ -128,6 +129,7 @@ _SCHEMA: dict[str, tuple[type, list[_Field]]] = {
             _Field("replicas", "replicas", "int", lambda v: 1 <= v <= 8, "an integer in [1, 8]"),
             _Field("checkpoint", "checkpoint", "str", lambda v: v in ("variant", "group"), '"variant" or "group"'),
             _Field("reward", "reward", "str", lambda v: v in ("objective", "paper"), '"objective" or "paper"'),
+            _Field("pipeline", "pipeline", "str", lambda v: v in PIPELINES, " or ".join(f'"{p}"' for p in PIPELINES)),
         ],
     ),
     "body": (
@@ -329,6 +331,7 @@ def spec_from_dict(data: dict[str, Any], file: str = "<spec>", check_plugins: bo
                 raise SpecError(file, name, value, f.allowed, "out of range")
             kwargs[f.attr] = v
         tables[table] = kwargs
+    apply_pipeline(file, tables)
     body = BodySpec(**tables.get("body", {}))
     task_kw = tables.get("task", {})
     task = TaskSpec(**task_kw, nominal_mass=body.nominal_mass)
@@ -434,7 +437,7 @@ def load_spec(path: str | Path) -> Spec:
 
 
 def override(spec: Spec, *, objective: str | None = None, preset: str | None = None, seed: int | None = None,
-             k: int | None = None, init: str | None = None) -> Spec:
+             k: int | None = None, init: str | None = None, pipeline: str | None = None) -> Spec:
     """Apply command-line overrides (CLI beats spec), re-validated. ``preset`` also drops the spec's overrides of
     :data:`BUDGET_FIELDS` (see :func:`dropped_budget_overrides`), so a command-line preset fixes the budget."""
     data = spec_to_toml_dict(spec)
@@ -453,6 +456,16 @@ def override(spec: Spec, *, objective: str | None = None, preset: str | None = N
         data.setdefault("search", {})["seed"] = seed
     if k is not None:
         data.setdefault("search", {})["K"] = k
+    if pipeline is not None:
+        data.setdefault("search", {})["pipeline"] = pipeline
+        if pipeline == "paper":  # the command line beats the spec: the settings the paper fixes are its own
+            for key in PAPER_SEARCH:
+                data["search"].pop(key, None)
+            data.get("task", {}).pop("robustness", None)
+            training = data.setdefault("training", {})
+            training.pop("init", None)
+            kept = {k: v for k, v in training.get("overrides", {}).items() if k not in PAPER_TRAINING}
+            training["overrides"] = kept
     return spec_from_dict(data, spec.source)
 
 

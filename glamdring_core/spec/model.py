@@ -147,6 +147,17 @@ class SearchSpec:
     each candidate's own best checkpoint, and the candidate is judged and refined with it, since the design is one
     body, not the group's mean; ``group``: every candidate of a group uses the group's selected checkpoint (the
     paper's one policy per group). The paper's pipeline (``screen = 0``) always uses the group's."""
+    pipeline: str | None = None
+    """The method (:mod:`glamdring_core.spec.pipeline`): ``glamdring`` (None, the default: the design search and the
+    CPU recipe) or ``paper`` (Algorithm 1 as written: no screen, the cheapest covering motors, the paper's order,
+    bounded increments from scratch, no thermal check, one engine; the settings it fixes are refused if the spec
+    sets them otherwise). ``glamdring run --pipeline`` overrides it."""
+
+    @property
+    def paper(self) -> bool:
+        """Whether the run follows the paper's pipeline."""
+        return self.pipeline == "paper"
+
     reward: str = "objective"
     """Design search: the training reward of the candidates. ``objective`` (ours): with the ``cot`` objective the power
     penalty's weight is :attr:`~glamdring_core.env.reward.RewardConfig.w_power_cot` instead of ``w_power``, so that
@@ -275,7 +286,8 @@ class Spec:
             "source": self.source,
             "task": {**attrs.asdict(self.task), "payload_mass": self.task.payload_mass},
             "catalog": attrs.asdict(self.catalog),
-            "search": {**attrs.asdict(self.search), "K": self.k, "screen": self.screen},
+            "search": {**{k: v for k, v in attrs.asdict(self.search).items() if k != "pipeline" or v is not None},
+                       "K": self.k, "screen": self.screen},
             "body": attrs.asdict(self.body),
             "controller": attrs.asdict(self.controller),
             "robot": self.robot.to_table(),

@@ -60,7 +60,7 @@ class Selector:
         job = self.job
         for vid, m in zip(job.variant_ids, metrics, strict=True):
             score = score_checkpoint([m], job.band.v_min, job.band.v_max, job.band.p_max, self.catalog, job.margin,
-                                     job.objective)
+                                     job.objective, job.thermal)
             if vid in self.variant_best and not score > self.variant_best[vid]:
                 continue
             self.variant_best[vid] = score
@@ -75,7 +75,7 @@ class Selector:
         job = self.job
         metrics = evaluate_each(job, model.policy) if job.variant_ids else evaluate_job(job, model.policy)
         score = score_checkpoint(metrics, job.band.v_min, job.band.v_max, job.band.p_max, self.catalog, job.margin,
-                                 job.objective)
+                                 job.objective, job.thermal)
         if job.variant_ids:
             self._keep_variant_bests(model, update, metrics)
         better = self.best is None or score > self.best

@@ -42,14 +42,15 @@ class SelectionScore:
 
 
 def score_checkpoint(metrics: Sequence[Any], v_min: float, v_max: float, p_max: float, catalog: Any,
-                     margin: float, objective: str) -> SelectionScore:
-    """The :class:`SelectionScore` of one evaluation (a list of ``VariantMetrics``) of a group's policy."""
+                     margin: float, objective: str, thermal: bool = True) -> SelectionScore:
+    """The :class:`SelectionScore` of one evaluation (a list of ``VariantMetrics``) of a group's policy
+    (``thermal``: whether feasibility includes the continuous-duty check)."""
 
     obj = plugins.registry("objective").get(objective)
     sign = 1.0 if obj.direction == "max" else -1.0
     feasible, scores = 0, []
     for m in metrics:
-        verdict = check_variant(m, v_min, v_max, p_max, catalog, margin)
+        verdict = check_variant(m, v_min, v_max, p_max, catalog, margin, thermal=thermal)
         if not verdict.feasible:
             continue
         feasible += 1

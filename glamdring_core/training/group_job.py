@@ -64,6 +64,8 @@ class GroupJob:
     """Envelope excursions this short (s) are not operating points (``[catalog] excursion_seconds``)."""
     objective: str = "speed"
     """Design objective that breaks ties in checkpoint selection (:mod:`glamdring_core.training.checkpoints`)."""
+    thermal: bool = True
+    """Whether checkpoint selection's feasibility includes the continuous-duty check (False: the paper's pipeline)."""
     init_dir: str | None = None
     """A directory with ``policy.safetensors``/``policy.json`` to start from (a prior, :mod:`glamdring_core.training.prior`);
     None: random initialisation (the paper's from-scratch training)."""
