@@ -30,6 +30,13 @@ def summarise(run: Path) -> dict:
                    finalists=[{k: f.get(k) for k in ("variant", "policy_source", "cot", "velocity", "feasible",
                                                       "replicas", "replica_spread")}
                               for f in r.get("finalists") or []])
+    engines = r.get("engines")
+    if engines:
+        row["engines"] = {"agree": engines.get("agree"),
+                          **{e: {k: engines[e].get(k) for k in ("velocity", "cot", "feasible", "velocity_gap")}
+                             for e in engines.get("required", []) if isinstance(engines.get(e), dict)},
+                          "checked": [{"variant": c["design"]["variant"], "passed": c["passed"]}
+                                      for c in engines.get("checked", [])]}
     row["trained"] = trained_replicas(run)
     return row
 

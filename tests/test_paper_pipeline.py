@@ -49,6 +49,20 @@ def test_a_spec_that_contradicts_the_paper_s_pipeline_is_refused(table, key, val
     assert info.value.field == "training.overrides.action_mode"
 
 
+def test_an_explicit_exploration_schedule_is_kept_and_listed_as_a_departure():
+    spec = spec_from_dict({"search": {"pipeline": "paper"},
+                           "training": {"preset": "quick", "overrides": {"anneal_after": 0.6, "lr_final_fraction": 0.1}}},
+                          "p.toml")
+    cfg = spec.training_config
+    assert cfg.action_mode == "increment" and cfg.anneal_after == 0.6 and cfg.lr_final_fraction == 0.1
+    assert cfg.log_std_init == PAPER_TRAINING["log_std_init"]
+    from glamdring_core.spec.pipeline import paper_departures
+
+    listed = {d["what"]: d for d in paper_departures(spec, "mujoco")}
+    assert listed["training.overrides.anneal_after"]["ours"] == "0.6"
+    assert "training.overrides.log_std_init" not in listed
+
+
 def test_the_paper_pipeline_runs_and_records_its_departures(cli, tmp_path):
     out = tmp_path / "P0"
     res = cli(["run", "default", "--pipeline", "paper", "--preset", "smoke", "--k", "4", "--seed", "0",

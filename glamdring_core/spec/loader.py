@@ -465,7 +465,7 @@ def override(spec: Spec, *, objective: str | None = None, preset: str | None = N
             training = data.setdefault("training", {})
             training.pop("init", None)
             kept = {k: v for k, v in training.get("overrides", {}).items() if k not in PAPER_TRAINING}
-            training["overrides"] = kept
+            training["overrides"] = kept  # the spec's CPU recipe is not the paper's; its explicit overrides go too
     return spec_from_dict(data, spec.source)
 
 

@@ -4,10 +4,11 @@
 ``"paper"``: Algorithm 1 as the paper writes it — K Latin-hypercube bodies in groups of 4, TunePD, the Hopf CPG from
 trot, bounded increments that accumulate, training from scratch, post-hoc envelope feasibility, the cheapest covering
 motor per joint type, Refine with the chosen motors in the paper's order — so the spec's settings that would change
-it are fixed here (:data:`PAPER_SEARCH`, :data:`PAPER_TRAINING`): a spec that sets one of them to anything else is
-refused (exit 2) rather than silently overridden. The pipeline also skips what the paper does not do (the thermal
-check, the second engine); what still differs from the paper is listed by :func:`paper_departures` and recorded in
-``result.json`` ``pipeline``.
+it are fixed here (:data:`PAPER_SEARCH`, :data:`PAPER_TRAINING`): a spec that sets a search setting or the action
+mode to anything else is refused (exit 2) rather than silently overridden. An explicit ``[training.overrides]`` of
+the exploration schedule is kept — the action stays an increment that accumulates — and listed as a departure. The
+pipeline also skips what the paper does not do (the thermal check, the second engine); what still differs from the
+paper is listed by :func:`paper_departures` and recorded in ``result.json`` ``pipeline``.
 """
 
 from __future__ import annotations
@@ -59,10 +60,10 @@ def apply_pipeline(file: str, tables: dict[str, dict[str, Any]]) -> None:
         _refuse(file, "training.init", training["init"], PAPER_INIT)
     training["init"] = PAPER_INIT
     overrides = training.setdefault("overrides", {})
+    if overrides.get("action_mode", "increment") != "increment":
+        _refuse(file, "training.overrides.action_mode", overrides["action_mode"], "increment")
     for key, paper in PAPER_TRAINING.items():
-        if key in overrides and overrides[key] != paper:
-            _refuse(file, f"training.overrides.{key}", overrides[key], paper)
-        overrides[key] = paper
+        overrides.setdefault(key, paper)  # an explicit exploration schedule stays: a listed departure
 
 
 def paper_departures(spec: Any, backend: str) -> list[dict[str, str]]:
@@ -87,4 +88,8 @@ def paper_departures(spec: Any, backend: str) -> list[dict[str, str]]:
                     "docs": "docs/experiments.md"})
     if spec.k != 32:
         out.append({"what": "K", "paper": "32 variants", "ours": f"{spec.k} variants", "docs": "docs/synthesis.md"})
+    for key, paper in PAPER_TRAINING.items():
+        if getattr(cfg, key) != paper:
+            out.append({"what": f"training.overrides.{key}", "paper": repr(paper), "ours": repr(getattr(cfg, key)),
+                        "docs": "docs/env.md"})
     return out
