@@ -140,3 +140,31 @@ def test_fused_env_and_lean_rollouts_train_the_same_policy(robots):
         np.testing.assert_allclose(b_fast[k], b_ref[k], rtol=0, atol=1e-5, err_msg=k)
     for k in w_ref:
         np.testing.assert_allclose(w_fast[k].numpy(), w_ref[k].numpy(), rtol=0, atol=1e-6, err_msg=k)
+
+
+def test_the_run_s_workers_cache_the_kernels_inside_the_run_directory(tmp_path, monkeypatch):
+    """``numba_cache`` points ``NUMBA_CACHE_DIR`` into the run directory for the run's duration (the spawned
+    workers read it when they import the kernels), restores what was there, and leaves it alone when off; a
+    process started with it caches the kernels there."""
+    import os
+    import subprocess
+    import sys
+
+    from glamdring_core.pipeline.synthesis import NUMBA_CACHE, numba_cache
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    with numba_cache(tmp_path):
+        assert os.environ["NUMBA_CACHE_DIR"] == str((tmp_path / NUMBA_CACHE).resolve())
+        code = ("import numpy as np; from glamdring_core.env import fused_step as f; "
+                "assert f.CACHE; print(f._max0(np.float64(-1.0)))")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=dict(os.environ),
+                             timeout=120)
+        assert out.returncode == 0, out.stderr
+    assert "NUMBA_CACHE_DIR" not in os.environ
+    assert any((tmp_path / NUMBA_CACHE).rglob("*.nbi")), "the worker cached its compiled kernel in the run directory"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "/elsewhere")
+    with numba_cache(tmp_path / "other", enabled=False):
+        assert os.environ["NUMBA_CACHE_DIR"] == "/elsewhere"
+    with numba_cache(tmp_path / "third"):
+        pass
+    assert os.environ["NUMBA_CACHE_DIR"] == "/elsewhere"

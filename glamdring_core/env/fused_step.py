@@ -7,11 +7,16 @@ pairwise sums (:func:`_row_mean`), ``np.maximum(x, 0)`` keeps NaN and −0.0 (:f
 ``exp`` stays a numpy call between the two reward kernels (numpy's SIMD ``exp`` differs from libm's in the last bit).
 ``tests/test_fused.py`` compares the fused env with the numpy env step by step. Without numba (``AVAILABLE`` False)
 the env keeps the numpy path.
+
+The kernels compile once per process (≈ 5–10 s). A process started with ``NUMBA_CACHE_DIR`` set (the run's worker
+processes, :func:`glamdring_core.pipeline.synthesis.numba_cache`) caches the compiled kernels there and later
+workers load them; without it nothing is cached, so nothing is written outside a run directory.
 """
 
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -27,14 +32,17 @@ REWARD_TERMS = ("reward_alive", "reward_vel", "reward_power", "reward_effort", "
                 "reward_lateral")
 """The rows of :func:`reward` 's ``terms`` output, in the order (and with the keys) of ``compute_reward``."""
 
+CACHE = bool(os.environ.get("NUMBA_CACHE_DIR"))
+"""Whether this process caches the compiled kernels (in ``$NUMBA_CACHE_DIR``, read when the module is imported)."""
+
 if AVAILABLE:
 
-    @njit(cache=False)
+    @njit(cache=CACHE)
     def _max0(x):  # pragma: no cover - compiled
         """``np.maximum(x, 0.0)`` of one value (NaN and −0.0 pass through, as in numpy)."""
         return x if (x >= 0.0 or x != x) else 0.0
 
-    @njit(cache=False)
+    @njit(cache=CACHE)
     def _row_sum(a, i):  # pragma: no cover - compiled
         """``a.sum(axis=1)[i]`` of a C-contiguous float64 (n, m) array, as numpy adds it (pairwise, 8 partial sums)."""
         m = a.shape[1]
@@ -62,12 +70,12 @@ if AVAILABLE:
             k += 1
         return res
 
-    @njit(cache=False)
+    @njit(cache=CACHE)
     def _row_mean(a, i):  # pragma: no cover - compiled
         """``a.mean(axis=1)[i]``: the pairwise row sum divided by the row length."""
         return _row_sum(a, i) / a.shape[1]
 
-    @njit(cache=False)
+    @njit(cache=CACHE)
     def velocities(base_pos, prev_x, dt, alpha, v_fwd, v_avg, power, p_avg, fallen, invalid, done_fall, lo, hi,
                    sigma, exp_arg):  # pragma: no cover - compiled
         """Forward velocity (m/s) and its moving average, the power moving average, ``fallen | invalid``, and the
@@ -85,7 +93,7 @@ if AVAILABLE:
             d = _max0(lo - v) + _max0(v - hi)
             exp_arg[i] = -((d / sigma) ** 2)
 
-    @njit(cache=False)
+    @njit(cache=CACHE)
     def reward(gauss, v_fwd, v_avg, base_lin_vel, base_ang_vel, gravity, power, p_avg, tau, stall, action,
                prev_action, fallen, steps, dt, lambda_v, lambda_p, ramp, lo, w_vel, p_max, v_min, v_max, w_power,
                w_effort, w_smooth, w_increment, fall_penalty, violation_delay, alive_bonus, w_tilt, w_yaw, w_lateral,
@@ -142,7 +150,7 @@ if AVAILABLE:
             timeout[i] = steps[i] >= max_steps
             dones[i] = fallen[i] or timeout[i]
 
-    @njit(cache=False)
+    @njit(cache=CACHE)
     def observation(out, controller, q, stance_q, qd, qd_scale, lin_vel, ang_vel, ang_scale, gravity, prev_action,
                     links, clip):  # pragma: no cover - compiled
         """``fill_observation``: the blocks in order, cast to float32, NaN → 0, ±inf → ±clip, clipped to ±clip."""

@@ -12,8 +12,10 @@ uninterrupted run exactly.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -253,12 +255,42 @@ def stage_reselect(ctx: Context, ranked: list[int], variants: list[Variant], ver
 # ------------------------------------------------------------------------------------------------------------------
 
 
+NUMBA_CACHE = Path(".cache") / "numba"
+"""Where in a run directory the local worker processes cache the env's compiled kernels (:func:`numba_cache`)."""
+
+
+@contextlib.contextmanager
+def numba_cache(out: Path, enabled: bool = True) -> Iterator[None]:
+    """While a run lasts, the worker processes it spawns cache the env's compiled kernels in ``out/.cache/numba``
+    (``NUMBA_CACHE_DIR``, :mod:`glamdring_core.env.fused_step`): each later worker loads them instead of compiling
+    for 5–10 s. Off (``enabled`` False) for executors whose workers run on other machines, where the path would
+    lie outside any run directory; the previous value is restored afterwards."""
+    if not enabled:
+        yield
+        return
+    before = os.environ.get("NUMBA_CACHE_DIR")
+    os.environ["NUMBA_CACHE_DIR"] = str((Path(out) / NUMBA_CACHE).resolve())
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("NUMBA_CACHE_DIR", None)
+        else:
+            os.environ["NUMBA_CACHE_DIR"] = before
+
+
 def synthesize(spec: Spec, out: Path, *, backend: str = "mujoco", executor: str = "local", workers: int | None = None,
                progress: bool = True, log: Callable[[str], None] | None = None) -> Outcome:
     """Run Algorithm 1 for ``spec`` into ``out`` (resuming finished stages) and write the result bundle."""
 
-    say = log or (lambda s: None)
     out.mkdir(parents=True, exist_ok=True)
+    with numba_cache(out, enabled=executor == "local"):
+        return _synthesize(spec, out, backend, executor, workers, progress, log)
+
+
+def _synthesize(spec: Spec, out: Path, backend: str, executor: str, workers: int | None, progress: bool,
+                log: Callable[[str], None] | None) -> Outcome:
+    say = log or (lambda s: None)
     ctx = Context(spec, out, load_catalog(spec.catalog.name), backend, executor, workers, progress)
     check_run_dir(ctx.out, ctx.spec, ctx.backend)
     t0 = time.time()
