@@ -42,7 +42,9 @@ def test_crosscheck_cli_json():
 
 def test_crosscheck_of_a_bundle_holds_the_engines_to_one_verdict(cli, feasible_bundle):
     """``glamdring crosscheck DIR``: the smoke bundle's design and policy in both engines, side by side — the same
-    verdict, and velocity, CoT, peak power and the simulated payload margin within the documented tolerances."""
+    verdict (the pipeline chose it for holding in both, ``[task] engines``), velocity, CoT and peak power within the
+    documented tolerances, and the simulated payload margin's gap reported against its tolerance (a fall threshold,
+    which the two contact models put in different places: docs/simulators.md)."""
     import json
 
     from glamdring_core.verify.policy_crosscheck import BUNDLE_TOLERANCES, ENGINES
@@ -56,9 +58,11 @@ def test_crosscheck_of_a_bundle_holds_the_engines_to_one_verdict(cli, feasible_b
         assert data[engine]["payload_margin_search"]["evaluations"] > 0
     for key in ("velocity", "cot", "max_actuator_power"):
         assert data["gaps"][key] is not None and data["gaps"][key] <= BUNDLE_TOLERANCES[key], (key, data["gaps"][key])
-    if data["verdicts_agree"]:
-        assert data["gaps"]["payload_margin_sim"] <= BUNDLE_TOLERANCES["payload_margin_sim"]
-    else:  # the one disagreement allowed: a peak-envelope check within 10 % of its bar (docs/simulators.md)
-        reasons = data["mujoco"]["reasons"] + data["pybullet"]["reasons"]
-        assert reasons and all(r["check"] == "envelope" and r["value"] <= 1.1 * r["limit"] for r in reasons), reasons
+    assert data["verdicts_agree"] and data["mujoco"]["feasible"], (data["mujoco"]["reasons"], data["pybullet"]["reasons"])
+    result = json.loads((feasible_bundle / "result.json").read_text())
+    assert result["engines"]["agree"] and result["engines"]["pybullet"]["feasible"]
+    assert data["pybullet"]["velocity"] == pytest.approx(result["engines"]["pybullet"]["velocity"], rel=0.03)
+    gap = data["gaps"]["payload_margin_sim"]
+    assert gap is not None and data["within_tolerance"]["payload_margin_sim"] == (gap <= BUNDLE_TOLERANCES[
+        "payload_margin_sim"])
     assert cli(["crosscheck", str(feasible_bundle.parent / "nope.toml")]).exit_code == 2

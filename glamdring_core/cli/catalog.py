@@ -12,6 +12,7 @@ from rich.console import Console
 from rich.table import Table
 
 from glamdring_core import actuators as act
+from glamdring_core.actuators.datasheet import datasheet_check
 from glamdring_core.base.errors import GlamdringError
 from glamdring_core.base.figures import check_plot_path, finish, subplots
 from glamdring_core.base.inputs import read_limited, short
@@ -62,8 +63,6 @@ def list_cmd(catalog_name: str, as_json: bool) -> None:
 def check_cmd(catalog_name: str, as_json: bool) -> None:
     """Every motor's published and derived figures and the model's error against each published point (peak torque,
     no-load speed, rated torque); exit 1 when an error is outside its tolerance."""
-    from glamdring_core.actuators.datasheet import datasheet_check
-
     rows = datasheet_check(act.load_catalog(catalog_name))
     if as_json:
         echo_json(rows)

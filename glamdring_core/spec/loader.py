@@ -48,7 +48,7 @@ from glamdring_core.spec.model import (
     TaskSpec,
     TrainingSpec,
 )
-from glamdring_core.spec.pipeline import PAPER_SEARCH, PAPER_TRAINING, PIPELINES, apply_pipeline
+from glamdring_core.spec.pipeline import PIPELINES, apply_pipeline, choose_pipeline
 from glamdring_core.spec.presets import PRESETS, TrainingConfig
 from glamdring_core.spec.resolved import spec_to_toml_dict
 
@@ -457,15 +457,7 @@ def override(spec: Spec, *, objective: str | None = None, preset: str | None = N
     if k is not None:
         data.setdefault("search", {})["K"] = k
     if pipeline is not None:
-        data.setdefault("search", {})["pipeline"] = pipeline
-        if pipeline == "paper":  # the command line beats the spec: the settings the paper fixes are its own
-            for key in PAPER_SEARCH:
-                data["search"].pop(key, None)
-            data.get("task", {}).pop("robustness", None)
-            training = data.setdefault("training", {})
-            training.pop("init", None)
-            kept = {k: v for k, v in training.get("overrides", {}).items() if k not in PAPER_TRAINING}
-            training["overrides"] = kept  # the spec's CPU recipe is not the paper's; its explicit overrides go too
+        choose_pipeline(data, pipeline)
     return spec_from_dict(data, spec.source)
 
 

@@ -66,6 +66,21 @@ def apply_pipeline(file: str, tables: dict[str, dict[str, Any]]) -> None:
         overrides.setdefault(key, paper)  # an explicit exploration schedule stays: a listed departure
 
 
+def choose_pipeline(data: dict[str, Any], pipeline: str) -> None:
+    """``--pipeline`` on a spec's TOML-shaped ``data`` (in place): the command line beats the spec, so for the
+    paper's pipeline the settings it fixes are dropped from the spec (the spec's CPU recipe overrides too) and fixed
+    again by :func:`apply_pipeline` when ``data`` is validated."""
+    data.setdefault("search", {})["pipeline"] = pipeline
+    if pipeline != "paper":
+        return
+    for key in PAPER_SEARCH:
+        data["search"].pop(key, None)
+    data.get("task", {}).pop("robustness", None)
+    training = data.setdefault("training", {})
+    training.pop("init", None)
+    training["overrides"] = {k: v for k, v in training.get("overrides", {}).items() if k not in PAPER_TRAINING}
+
+
 def paper_departures(spec: Any, backend: str) -> list[dict[str, str]]:
     """What a run of the paper's pipeline still does differently from the paper (``result.json`` ``pipeline``
     ``departures``): ``what`` differs, ``paper``, ``ours`` and the ``docs`` page that explains it."""
