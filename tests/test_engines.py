@@ -31,21 +31,18 @@ def _designs(*feasible: bool) -> list[SimpleNamespace]:
 def test_the_first_design_that_holds_in_every_engine_is_chosen():
     best_first = _designs(True, True, True)
     engines = _Gate({1, 2})
-    chosen, agree = choose(best_first, None, engines)
-    assert (chosen.variant, agree) == (1, True) and engines.asked == [0, 1]
+    assert choose(best_first, None, engines).variant == 1 and engines.asked == [0, 1]
 
 
 def test_without_one_that_holds_everywhere_the_run_engine_best_is_shipped_and_flagged():
-    chosen, agree = choose(_designs(False, True, True), None, _Gate(set()))
-    assert (chosen.variant, agree) == (1, False)
+    assert choose(_designs(False, True, True), None, _Gate(set())).variant == 1
 
 
 def test_the_robustness_gate_comes_first_and_infeasible_designs_are_never_chosen():
     robust, engines = _Gate({2}), _Gate({0, 1, 2})
-    chosen, agree = choose(_designs(False, True, True), robust, engines)
-    assert (chosen.variant, agree) == (2, True)
+    assert choose(_designs(False, True, True), robust, engines).variant == 2
     assert robust.asked == [1, 2] and engines.asked == [2]
-    assert choose(_designs(False, False), None, _Gate({0, 1})) == (None, True)
+    assert choose(_designs(False, False), None, _Gate({0, 1})) is None
 
 
 def test_one_engine_turns_the_gate_off():

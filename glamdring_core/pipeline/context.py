@@ -207,7 +207,8 @@ def _refine_job(ctx: Context, candidate: int, variant: Variant, actuators: dict[
                     reward=attrs.evolve(training_reward(ctx), ramp_fraction=1e-9), out_dir=str(refine_dir(ctx, variant.index, actuators)),
                     seed=ctx.spec.search.seed * 1000 + 500 + candidate, backend=ctx.backend,
                     bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
-                    catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective, thermal=not ctx.spec.search.paper,
+                    catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
+                    thermal=ctx.spec.search.thermal_check,
                     excursion_seconds=ctx.spec.catalog.excursion_seconds,
                     env=EnvConfig(controller=ctx.spec.controller.name, init_phases=ctx.initial_phases),
                     terrain=ctx.spec.task.ground)
@@ -312,13 +313,13 @@ def refine(ctx: Context, rank: int, variant: Variant, actuators: dict[str, Any],
     best: tuple[str, VariantMetrics, Path, list] | None = None
     for name, m, where in options:
         ok, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin,
-                                     thermal=not ctx.spec.search.paper)
+                                     thermal=ctx.spec.search.thermal_check)
         if ok and (best is None or not better_or_equal(t.objective, score(best[1]), score(m))):
             best = (name, m, where, r)
     if best is None:  # nothing feasible: report the fine-tuned evaluation and why it fails
         _, m, where = options[1]
         _, r = check_with_actuators(m, actuators, t.v_min, t.v_max, t.p_max, ctx.margin,
-                                     thermal=not ctx.spec.search.paper)
+                                     thermal=ctx.spec.search.thermal_check)
         return Refined(variant.index, actuators, job, m, where, True, False, tuple(r), m0, "refined")
     name, m, where, r = best
     return Refined(variant.index, actuators, job, m, where, name == "refined", True, tuple(r), m0, name)

@@ -423,7 +423,7 @@ def search_refine(ctx: Context, variants: list[Variant], metrics: list[VariantMe
     else:
         ranked = rank_items(plugins.registry("objective").get(t.objective), scored)  # stable: earlier first on a tie
         best_first = [feasible[k] for k in ranked] + [feasible[k] for k, s in scored if s is None]
-    chosen, _ = choose(best_first, gate, engines)
+    chosen = choose(best_first, gate, engines)
     search["finalists"] = done
     search["as_built"] = as_built
     return chosen, order, verdicts, [a.metrics for a in as_built], refine_log, summary

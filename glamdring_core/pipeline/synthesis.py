@@ -144,7 +144,8 @@ def group_job(ctx: Context, group: int, variants: list[Variant], bounds: LinkBou
         group=group, robots=tuple(robot_for(ctx, v) for v in members), band=ctx.band, cfg=ctx.spec.training_config,
         reward=training_reward(ctx), out_dir=str(group_dir(ctx, group)), seed=ctx.spec.search.seed * 1000 + group,
         backend=ctx.backend, bounds=ctx.observation_bounds(bounds), progress=ctx.progress,
-        catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective, thermal=not ctx.spec.search.paper,
+        catalog=ctx.spec.catalog.name, margin=ctx.margin, objective=ctx.spec.task.objective,
+        thermal=ctx.spec.search.thermal_check,
         excursion_seconds=ctx.spec.catalog.excursion_seconds,
         env=EnvConfig(controller=ctx.spec.controller.name, init_phases=ctx.initial_phases),
         init_dir=None if ctx.prior is None else str(ctx.prior.directory), terrain=ctx.spec.task.ground,
@@ -218,7 +219,7 @@ def stage_train_and_evaluate(ctx: Context, variants: list[Variant], bounds: Link
 def stage_feasibility(ctx: Context, metrics: list[VariantMetrics]) -> list[Feasibility]:
     """Algorithm 1 line 17: velocity band ∧ upright ∧ per-actuator power ∧ envelope coverage, per variant."""
     t = ctx.spec.task
-    verdicts = [check_variant(m, t.v_min, t.v_max, t.p_max, ctx.catalog, ctx.margin, thermal=not ctx.spec.search.paper)
+    verdicts = [check_variant(m, t.v_min, t.v_max, t.p_max, ctx.catalog, ctx.margin, thermal=ctx.spec.search.thermal_check)
                 for m in metrics]
     write_json(ctx.out / "feasibility.json", [v.to_dict() for v in verdicts])
     return verdicts

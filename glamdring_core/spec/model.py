@@ -158,6 +158,11 @@ class SearchSpec:
         """Whether the run follows the paper's pipeline."""
         return self.pipeline == "paper"
 
+    @property
+    def thermal_check(self) -> bool:
+        """Whether feasibility includes the continuous-duty (thermal) check: ours, so not in the paper's pipeline."""
+        return not self.paper
+
     reward: str = "objective"
     """Design search: the training reward of the candidates. ``objective`` (ours): with the ``cot`` objective the power
     penalty's weight is :attr:`~glamdring_core.env.reward.RewardConfig.w_power_cot` instead of ``w_power``, so that

@@ -130,14 +130,14 @@ class EngineGate:
         return out
 
 
-def choose(best_first: list[Any], gate: Any, engines: EngineGate | None) -> tuple[Any, bool]:
+def choose(best_first: list[Any], gate: Any, engines: EngineGate | None) -> Any:
     """The first design of ``best_first`` that the robustness ``gate`` (None: none) and the ``engines`` accept,
-    else the first the ``gate`` accepts (the run's engine alone); the second value is False in that fallback."""
+    else the first the ``gate`` accepts (the run's engine alone; ``engines.record`` says so), else None."""
     fallback = None
     for rf in best_first:
         if not rf.feasible or (gate is not None and not gate.accepts(rf)):
             continue
         if engines is None or engines.accepts(rf):
-            return rf, True
+            return rf
         fallback = fallback or rf
-    return fallback, fallback is None
+    return fallback
